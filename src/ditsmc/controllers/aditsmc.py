@@ -1,0 +1,66 @@
+"""Adaptive discrete integral terminal sliding-mode control, ADITSMC (paper eq. 19-21)."""
+
+from __future__ import annotations
+
+from fractions import Fraction
+from typing import Any
+
+import numpy as np
+
+from .._validation import positive_float
+from ..discretize import DiscreteModel
+from .base import IntegralTerminal, SlidingModeController
+
+__all__ = ["ADITSMC"]
+
+
+class ADITSMC(IntegralTerminal, SlidingModeController):
+    """u = (SB)^-1 [lambda1^-1 s(k) - lambda1^-1 lambda2 E(k) + S x_r(k+1) - S A x(k)
+    - S D(k-1) - J(k)]  (eq. 20), J_i(k) = beta_hat_i(k) sgn(s_i(k))  (eq. 21),
+    beta_hat_i(k) = (Ts / zeta) |s_i(k)|  (eq. 19).
+
+    Eq. 19 is implemented as printed.  Note what it is: beta_hat sgn(s) = (Ts/zeta) s, a
+    linear term of gain 1e-4 with Table 1's zeta = 100, not a switch (the text's "zeta of
+    O(Ts^2)" and Table 1's 100 disagree; Table 1 is used).  ADITSMC has no constant beta:
+    eq. 20 contains only J(k).
+
+    Parameters
+    ----------
+    model : DiscreteModel
+    lambda1, lambda2 : float
+        Table 1: 0.975, 1.135; > 0.
+    alpha : Fraction, tuple or str
+        Ratio of odd integers in (0, 1); Table 1: 17/19.
+    zeta : float
+        Table 1: 100; > 0.
+    **options
+        ``formulation``, ``c``, ``linearization``.
+    """
+
+    name = "ADITSMC"
+
+    def __init__(
+        self,
+        model: DiscreteModel,
+        *,
+        lambda1: float = 0.975,
+        lambda2: float = 1.135,
+        alpha: Any = Fraction(17, 19),
+        zeta: float = 100.0,
+        **options: Any,
+    ) -> None:
+        super().__init__(model, **options)
+        self._init_surface(lambda1, lambda2, alpha)
+        self.zeta = positive_float("zeta", zeta)
+
+    def _target(self, sigma: np.ndarray) -> tuple[np.ndarray, ...]:
+        s, E, equivalent = self._surface(sigma)
+        beta_hat = (self.Ts / self.zeta) * np.abs(s)  # eq. 19
+        J = beta_hat * np.sign(s)  # eq. 21
+        return equivalent - J, s, E, beta_hat, J
+
+    def _gains(self) -> dict[str, Any]:
+        return {
+            "lambda1": self.lambda1, "lambda2": self.lambda2, "alpha": str(self.alpha_ratio),
+            "zeta": self.zeta,
+        }

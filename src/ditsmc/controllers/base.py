@@ -1,0 +1,288 @@
+"""The contract every controller keeps, and the machinery the paper's three laws share.
+
+All three laws of the paper (eq. 17-21 and 61) have one shape: pick the torque u(k) so that the
+sliding variable at the next sample lands on a target,
+
+    sigma(k+1) = S A x(k) + S B u(k) + S D(k) - S x_r(k+1)  =  target(k)             (eq. 15)
+    u(k) = (S B)^-1 [ target(k) + S x_r(k+1) - S A x(k) - S D_hat(k) ],  D_hat(k) = D(k-1)
+
+where D(k-1) = x(k) - A x(k-1) - B u(k-1) is the one-step delay estimate (eq. 16).  A new law
+is one subclass that says what ``target`` is (see ``dsmc.py`` for the smallest example).
+
+Two formulations (keyword ``formulation``):
+
+``"literal"``
+    The printed scheme: e = y - y_r with y = q (eq. 10, S = C = [I 0]), E(k) = E(k-1) +
+    sig(e(k))^alpha (eq. 12), beta applied to s as printed, one linearization at ``q_op``.
+    A one-step-ahead *position* law cancels the zero-order-hold sampling zero at z = -1:
+    the velocity obeys v(k+1) = -v(k) + ..., an undamped (-1)^k mode (see
+    ``docs``/the report).  Kept so that its failure can be shown.
+``"corrected"`` (default)
+    Three departures, each tested:
+
+    1. sigma = S (x - x_r) with S = [c I, I] (position and velocity error) in place of e
+       (eq. 10, 15): the sliding variable's zero is at (1 - c Ts/2)/(1 + c Ts/2), inside the
+       unit circle, instead of the sampling zero at -1.
+    2. The discrete integral is scaled by the sampling period, E(k) = E(k-1) +
+       Ts sig(sigma(k))^alpha (eq. 12): the terminal term's 2-cycle amplitude drops from
+       (lambda2 / 2 lambda1)^(1/(1-alpha)) = 5.8e-3 to about 1e-21.
+    3. The model is re-linearized at the reference state x_r(k) at every step (reading §2.2's
+       "linearized at the desired point" with x_r the desired state), so that the delay
+       estimate's loop matrix I - M(q_r) M(q)^-1 stays near zero even where M(q) varies widely
+       (the complex reference of Fig. 11-12); a fixed M(q*) makes it reach 8 at q2 = pi.
+
+    and one reading of Table 1: beta is scaled by Ts^2 (``beta_scaling="ts2"``), so that the
+    quasi-sliding band kappa + beta is O(Ts^2) as eq. 22 and 51 state.  As printed (0.05 on s),
+    each switch moves the torque by hundreds of N*m.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+from fractions import Fraction
+from typing import Any, Literal
+
+import numpy as np
+
+from .._validation import odd_ratio, one_of, positive_float
+from ..discretize import DiscreteModel
+
+__all__ = ["Controller", "IntegralTerminal", "SlidingModeController", "StepInternals", "SwitchingGain", "sig"]
+
+Formulation = Literal["corrected", "literal"]
+
+
+def sig(x: np.ndarray, alpha: float) -> np.ndarray:
+    """sig(x)^alpha = sign(x) |x|^alpha: the real odd root the paper's (e)^alpha means (eq. 12).
+
+    Never NaN for a negative argument, unlike ``x ** alpha``.
+    """
+    return np.sign(x) * np.abs(x) ** alpha
+
+
+@dataclass(frozen=True)
+class StepInternals:
+    """What a sliding-mode controller computed at one step (for plots and tests).
+
+    Attributes
+    ----------
+    sigma : ndarray, shape (n,)
+        Sliding error: e = q - q_r (literal) or S (x - x_r) (corrected), rad or rad/s.
+    s : ndarray, shape (n,)
+        Sliding variable s(k) (eq. 11; for DSMC s = sigma).
+    E : ndarray, shape (n,)
+        Discrete integral E(k) after this step's update (eq. 12); zeros for DSMC.
+    beta_hat : ndarray, shape (n,)
+        Switching gain used this step: beta_hat(k) of eq. 19 for ADITSMC, the (scaled) beta
+        for DSMC and DITSMC.
+    switching : ndarray, shape (n,)
+        The switching term subtracted from the target: J(k) (eq. 21) or beta sgn(s) (eq. 18, 62).
+    D_hat : ndarray, shape (2n,)
+        Delay estimate D_hat(k) = D(k-1) (eq. 16).
+    """
+
+    sigma: np.ndarray
+    s: np.ndarray
+    E: np.ndarray
+    beta_hat: np.ndarray
+    switching: np.ndarray
+    D_hat: np.ndarray
+
+
+class Controller(ABC):
+    """The contract: ``reset()``, then ``u = step(x, xr, xr_next)`` once per sample.
+
+    Any loop can drive a controller: this package's simulator, a physics engine, a real arm.
+    The controller never sees the plant, only measurements.
+    """
+
+    n_joints: int
+    Ts: float
+
+    @abstractmethod
+    def reset(self) -> None:
+        """Forget all history (E, the delay estimate, the previous torque)."""
+
+    @abstractmethod
+    def step(self, x: np.ndarray, xr: np.ndarray, xr_next: np.ndarray) -> np.ndarray:
+        """Torque for this sample.
+
+        Parameters
+        ----------
+        x : array_like, shape (2n,)
+            Measured state ``[q, qd]`` at sample k, rad and rad/s.
+        xr : array_like, shape (2n,)
+            Reference state ``[q_r, qd_r]`` at sample k.
+        xr_next : array_like, shape (2n,)
+            Reference state at sample k + 1.
+
+        Returns
+        -------
+        ndarray, shape (n,)
+            Torque u(k) in N*m, to be held over [k Ts, (k+1) Ts).
+        """
+
+
+class SlidingModeController(Controller):
+    """Shared machinery of DSMC, DITSMC and ADITSMC (see the module docstring).
+
+    Subclasses take the gains their law uses (keyword-only) and implement :meth:`_target`.
+
+    Parameters
+    ----------
+    model : DiscreteModel
+        From :func:`ditsmc.discretize`; its arm is the controller's model of the plant.
+    formulation : {"corrected", "literal"}
+        See the module docstring.  Default ``"corrected"``.
+    c : float, optional
+        Position weight of the corrected sliding error sigma = c e + e_dot, in 1/s (default 20).
+        Not accepted with ``formulation="literal"``, which has no such weight.
+    linearization : {"reference", "fixed"}, optional
+        ``"reference"`` re-linearizes at q_r(k) every step; ``"fixed"`` uses ``model`` as given.
+        Default: ``"reference"`` for corrected, ``"fixed"`` for literal.
+
+    Raises
+    ------
+    ValueError
+        Naming the argument, for a value out of range, an unknown option, or a singular S B.
+    """
+
+    name: str = "SMC"
+
+    def __init__(
+        self,
+        model: DiscreteModel,
+        *,
+        formulation: Formulation = "corrected",
+        c: float | None = None,
+        linearization: Literal["reference", "fixed"] | None = None,
+    ) -> None:
+        if not isinstance(model, DiscreteModel):
+            raise ValueError(
+                f"model must be a DiscreteModel from ditsmc.discretize, got {type(model).__name__}"
+            )
+        self.model = model
+        self.formulation = one_of("formulation", formulation, ("corrected", "literal"))
+        literal = self.formulation == "literal"
+        if c is not None and literal:
+            raise ValueError(
+                "c applies only to formulation='corrected' (the literal sliding error is e = q - q_r)"
+            )
+        self.c = None if literal else positive_float("c", 20.0 if c is None else c)
+        self.linearization = one_of(
+            "linearization", linearization or ("fixed" if literal else "reference"), ("reference", "fixed")
+        )
+        self.n_joints = n = model.n_joints
+        self.Ts = model.Ts
+        eye = np.eye(n)
+        # Literal: S = C = [I 0] (eq. 10, y = q); corrected: S = [c I, I].
+        self.S = np.hstack([eye, np.zeros((n, n))]) if literal else np.hstack([self.c * eye, eye])
+        self._check_invertible(model)
+        self.reset()
+
+    # ------------------------------------------------------------------ contract
+    def reset(self) -> None:
+        n = self.n_joints
+        self._E = np.zeros(n)  # E(k-1); E(-1) = 0
+        self._prev: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
+        self.last: StepInternals | None = None
+
+    def step(self, x: np.ndarray, xr: np.ndarray, xr_next: np.ndarray) -> np.ndarray:
+        n2 = 2 * self.n_joints
+        x = _as_state("x", x, n2)
+        xr = _as_state("xr", xr, n2)
+        xr_next = _as_state("xr_next", xr_next, n2)
+        A, B = self._model_at(xr)
+        if self._prev is None:
+            D_hat = np.zeros(n2)  # no measurement before k = 0: D_hat(0) = 0
+        else:
+            x_prev, u_prev, A_prev, B_prev = self._prev
+            D_hat = x - A_prev @ x_prev - B_prev @ u_prev  # eq. 16, with the model used at k-1
+        S = self.S
+        sigma = S @ (x - xr)
+        target, s, E, beta_hat, switching = self._target(sigma)
+        u = np.linalg.solve(S @ B, target + S @ xr_next - S @ (A @ x) - S @ D_hat)
+        self._E = E
+        self._prev = (x, u, A, B)
+        self.last = StepInternals(
+            sigma=sigma, s=s, E=E, beta_hat=beta_hat, switching=switching, D_hat=D_hat
+        )
+        return u
+
+    @abstractmethod
+    def _target(self, sigma: np.ndarray) -> tuple[np.ndarray, ...]:
+        """Return (target sigma(k+1), s(k), E(k), beta_hat(k), switching term) for this law."""
+
+    # ------------------------------------------------------------------ helpers
+    def _model_at(self, xr: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        if self.linearization == "fixed":
+            return self.model.A, self.model.B
+        m = self.model.at(xr[: self.n_joints])
+        return m.A, m.B
+
+    def _check_invertible(self, model: DiscreteModel) -> None:
+        SB = self.S @ model.B
+        cond = np.linalg.cond(SB)
+        if not np.isfinite(cond) or cond > 1e12:
+            raise ValueError(
+                f"model: S B (the sliding variable's input matrix, CB in eq. 17) is singular "
+                f"(condition number {cond:.3g}); the control law needs its inverse"
+            )
+
+    def describe(self) -> dict[str, Any]:
+        """The controller's settings as plain values (for results and reports)."""
+        return {
+            "controller": self.name,
+            "formulation": self.formulation,
+            "c": self.c,
+            "linearization": self.linearization,
+            "Ts": self.Ts,
+            "q_op": self.model.x_op[: self.n_joints].tolist(),
+            **self._gains(),
+        }
+
+    def _gains(self) -> dict[str, Any]:
+        return {}
+
+    def __repr__(self) -> str:
+        opts = ", ".join(f"{k}={v!r}" for k, v in self.describe().items() if k != "controller")
+        return f"{self.name}({opts})"
+
+
+class SwitchingGain:
+    """Mixin: the constant switching gain beta of eq. 18 and 62, and its scaling."""
+
+    def _init_beta(self, beta: float, beta_scaling: str | None) -> None:
+        self.beta = positive_float("beta", beta)
+        default = "none" if self.formulation == "literal" else "ts2"
+        self.beta_scaling = one_of("beta_scaling", beta_scaling or default, ("ts2", "none"))
+        # ts2: the switch moves s by beta Ts^2, so that the band kappa + beta is O(Ts^2) (eq. 22, 51).
+        self.beta_eff = self.beta * (self.Ts**2 if self.beta_scaling == "ts2" else 1.0)
+
+
+class IntegralTerminal:
+    """Mixin: the discrete integral terminal surface s(k) = lambda1 sigma(k) + lambda2 E(k-1)
+    (eq. 11) with E(k) = E(k-1) + w sig(sigma(k))^alpha (eq. 12)."""
+
+    def _init_surface(self, lambda1: float, lambda2: float, alpha: Any) -> None:
+        self.lambda1 = positive_float("lambda1", lambda1)
+        self.lambda2 = positive_float("lambda2", lambda2)
+        self.alpha_ratio = odd_ratio("alpha", alpha)
+        self.alpha = float(self.alpha_ratio)
+        # Literal: w = 1 as printed (eq. 12); corrected: w = Ts (departure 2).
+        self.integral_weight = 1.0 if self.formulation == "literal" else self.Ts
+
+    def _surface(self, sigma: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Return s(k) (eq. 11), E(k) (eq. 12) and the equivalent-control target of eq. 17,
+        lambda1^-1 s(k) - lambda1^-1 lambda2 E(k), which makes s(k+1) = s(k) (eq. 13)."""
+        s = self.lambda1 * sigma + self.lambda2 * self._E
+        E = self._E + self.integral_weight * sig(sigma, self.alpha)
+        return s, E, (s - self.lambda2 * E) / self.lambda1
+
+
+def _as_state(name: str, value: np.ndarray, size: int) -> np.ndarray:
+    arr = np.asarray(value, dtype=float)
+    if arr.shape != (size,):
+        raise ValueError(f"{name} must have shape ({size},) = [q, qd], got shape {arr.shape}")
+    return arr

@@ -1,0 +1,175 @@
+"""Stage 2 -- the discrete model x(k+1) = A x(k) + B u(k) + D(k), y = C x (paper eq. 2-8).
+
+Jacobian linearization of the arm at an explicit operating point (eq. 3-6), then an exact
+zero-order hold by the augmented matrix exponential (eq. 7):
+
+    expm([[A_l, B_l], [0, 0]] * Ts) = [[A, B], [0, I]].
+
+The A_l^-1 (A - I) B formula is avoided on purpose: A_l is singular for this arm.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.linalg import expm
+
+from ._validation import positive_float, vector
+from .model import Arm
+
+__all__ = ["DiscreteModel", "discretize", "zoh"]
+
+
+def zoh(A_l: np.ndarray, B_l: np.ndarray, Ts: float) -> tuple[np.ndarray, np.ndarray]:
+    """Exact zero-order-hold discretization (paper eq. 7: A = e^{A_l Ts}, B = int_0^Ts e^{A_l t} B_l dt).
+
+    Parameters
+    ----------
+    A_l : ndarray, shape (nx, nx)
+    B_l : ndarray, shape (nx, nu)
+    Ts : float
+        Sampling period in s, > 0.
+
+    Returns
+    -------
+    A : ndarray, shape (nx, nx)
+    B : ndarray, shape (nx, nu)
+    """
+    Ts = positive_float("Ts", Ts)
+    nx, nu = B_l.shape
+    if A_l.shape != (nx, nx):
+        raise ValueError(f"A_l must have shape ({nx}, {nx}) to match B_l, got {A_l.shape}")
+    aug = np.zeros((nx + nu, nx + nu))
+    aug[:nx, :nx] = A_l
+    aug[:nx, nx:] = B_l
+    phi = expm(aug * Ts)
+    return phi[:nx, :nx], phi[:nx, nx:]
+
+
+def _double_integrator_zoh(minv: np.ndarray, Ts: float) -> tuple[np.ndarray, np.ndarray]:
+    """Closed-form ZOH of A_l = [[0, I], [0, 0]], B_l = [[0], [M^-1]]: the exact result of
+    :func:`zoh` for that case (tested against it), without a matrix exponential per step."""
+    n = minv.shape[0]
+    eye = np.eye(n)
+    A = np.block([[eye, Ts * eye], [np.zeros((n, n)), eye]])
+    B = np.vstack([0.5 * Ts**2 * minv, Ts * minv])
+    return A, B
+
+
+@dataclass(frozen=True)
+class DiscreteModel:
+    """The sampled linear model of eq. 7 at one operating point.
+
+    Attributes
+    ----------
+    A : ndarray, shape (2n, 2n)
+    B : ndarray, shape (2n, n)
+    C : ndarray, shape (n, 2n)
+        The paper's output matrix ``[I 0]`` (y = q, §2.2).
+    Ts : float
+        Sampling period in s.
+    A_l, B_l : ndarray
+        The continuous Jacobians (eq. 3-4) that A and B sample.
+    x_op : ndarray, shape (2n,)
+        Operating state ``[q*, qd*]``.
+    u_op : ndarray, shape (n,)
+        Operating torque in N*m.
+    arm : Arm
+        The arm that was linearized (the controller's model, not necessarily the plant).
+    include_gravity : bool
+        Whether G(q) was part of f when linearizing.
+    """
+
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+    Ts: float
+    A_l: np.ndarray
+    B_l: np.ndarray
+    x_op: np.ndarray
+    u_op: np.ndarray
+    arm: Arm = field(repr=False)
+    include_gravity: bool = False
+
+    @property
+    def n_joints(self) -> int:
+        """Number of joints n."""
+        return self.B.shape[1]
+
+    def at(self, q: np.ndarray) -> "DiscreteModel":
+        """Re-linearize at joint angles ``q`` with this model's qd*, u* and Ts (same arm).
+
+        With qd* = 0, u* = 0 and gravity left out (the defaults), A_l is the double integrator
+        and only B depends on q, through M(q)^-1; that case takes a closed form equal to the
+        matrix exponential (see ``tests/test_discretize.py``).
+        """
+        qd_op = self.x_op[self.n_joints :]
+        return discretize(
+            self.arm,
+            self.Ts,
+            q_op=q,
+            qd_op=qd_op,
+            u_op=self.u_op,
+            include_gravity=self.include_gravity,
+        )
+
+
+def discretize(
+    arm: Arm,
+    Ts: float = 0.01,
+    *,
+    q_op: np.ndarray | None = None,
+    qd_op: np.ndarray | None = None,
+    u_op: np.ndarray | None = None,
+    include_gravity: bool = False,
+) -> DiscreteModel:
+    """Linearize ``arm`` (eq. 3-6) and sample it with a zero-order hold (eq. 7).
+
+    Parameters
+    ----------
+    arm : Arm
+        The controller's model of the arm.
+    Ts : float
+        Sampling period in s (Table 1: 0.01).
+    q_op : array_like, shape (n,), optional
+        Joint angles of the operating point, rad.  Default ``0`` (both links horizontal).
+        The paper says only "the desired equilibrium point"; the controllers re-linearize
+        along the reference by default (see :mod:`ditsmc.controllers`), so this default
+        matters only for ``linearization="fixed"``.
+    qd_op : array_like, shape (n,), optional
+        Joint velocities of the operating point, rad/s.  Default ``0`` (an equilibrium).
+    u_op : array_like, shape (n,), optional
+        Operating torque in N*m.  Default ``0``.
+    include_gravity : bool
+        Keep G(q) in f.  Default ``False``, as eq. 2 prints it: the one-step delay estimate
+        (eq. 16) absorbs gravity into D(k).
+
+    Returns
+    -------
+    DiscreteModel
+
+    Raises
+    ------
+    ValueError
+        If ``Ts`` is not a finite positive number or an operating point has the wrong shape.
+    """
+    Ts = positive_float("Ts", Ts)
+    n = arm.n_joints
+    q = np.zeros(n) if q_op is None else vector("q_op", q_op, n)
+    qd = np.zeros(n) if qd_op is None else vector("qd_op", qd_op, n)
+    u = np.zeros(n) if u_op is None else vector("u_op", u_op, n)
+    x = np.concatenate([q, qd])
+    if not include_gravity and not qd.any() and not u.any():
+        minv = np.linalg.inv(arm.mass_matrix(q))
+        A_l = np.block([[np.zeros((n, n)), np.eye(n)], [np.zeros((n, 2 * n))]])
+        B_l = np.vstack([np.zeros((n, n)), minv])
+        A, B = _double_integrator_zoh(minv, Ts)
+    else:
+        A_l, B_l = arm.dynamics_jacobian(x, u, include_gravity=include_gravity)
+        A, B = zoh(A_l, B_l, Ts)
+    C = np.hstack([np.eye(n), np.zeros((n, n))])
+    return DiscreteModel(
+        A=A, B=B, C=C, Ts=Ts, A_l=A_l, B_l=B_l, x_op=x, u_op=u, arm=arm,
+        include_gravity=include_gravity,
+    )

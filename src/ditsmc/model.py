@@ -1,0 +1,295 @@
+"""Stage 1 -- the arm: Lagrangian dynamics M(q) q'' + C(q, q') q' + G(q) = tau + d (paper eq. 1, 57).
+
+The controllers only see an arm through :class:`Arm` (``n_joints``, ``mass_matrix``, ...), so
+an n-joint arm (URDF, MuJoCo) can stand in for :class:`TwoLinkArm` later without changing them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from typing import Literal, Protocol, runtime_checkable
+
+import numpy as np
+
+from ._validation import finite_float, one_of, positive_float, vector
+
+__all__ = ["Arm", "TwoLinkArm"]
+
+
+@runtime_checkable
+class Arm(Protocol):
+    """What the rest of the package needs of a rigid arm with ``n_joints`` revolute joints.
+
+    All angles in rad, velocities in rad/s, torques in N*m.  ``x`` is ``[q, qd]``, shape ``(2n,)``.
+    """
+
+    n_joints: int
+
+    def mass_matrix(self, q: np.ndarray) -> np.ndarray: ...  # (n, n)
+
+    def coriolis_matrix(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray: ...  # (n, n)
+
+    def gravity(self, q: np.ndarray) -> np.ndarray: ...  # (n,)
+
+    def forward_dynamics(self, x: np.ndarray, tau: np.ndarray) -> np.ndarray: ...  # (2n,)
+
+    def dynamics_jacobian(
+        self, x: np.ndarray, tau: np.ndarray, *, include_gravity: bool = True
+    ) -> tuple[np.ndarray, np.ndarray]: ...  # (2n, 2n), (2n, n)
+
+
+@dataclass(frozen=True)
+class TwoLinkArm:
+    r"""Planar two-link arm with the lumped parameters of the paper (eq. 57-60).
+
+    .. math::
+
+        M(q) = \begin{bmatrix} v + q_{01} + 2 q_{02}\cos q_2 & q_{01} + q_{02}\cos q_2 \\
+                               q_{01} + q_{02}\cos q_2 & q_{01}\end{bmatrix},\quad
+        C(q,\dot q) = q_{02}\sin q_2 \begin{bmatrix} -\dot q_2 & -(\dot q_1+\dot q_2) \\
+                                                    \dot q_1 & 0\end{bmatrix},
+
+        G(q) = g\,[\,g_1\cos q_1 + g_2\cos(q_1+q_2),\; g_2\cos(q_1+q_2)\,]^T .
+
+    Parameters
+    ----------
+    v, q01, q02 : float
+        Lumped inertia parameters in kg*m^2 (paper §4.2: 13.33, 8.98, 8.75).
+    g : float
+        Gravitational acceleration in m/s^2 (9.8).
+    g1, g2 : float
+        Gravity moment coefficients in kg*m (eq. 60 prints 15 and 8.75).
+    l1 : float
+        Length of link 1 in m; used only by :meth:`with_payload` (1.0 m for the arm of
+        :meth:`from_links` that matches the paper).
+    m11 : {"consistent", "printed"}
+        ``"consistent"`` (default) uses ``M11 = v + q01 + 2 q02 cos q2``, the only form for which
+        ``dM/dt - 2C`` is skew-symmetric with the printed C (eq. 59).  ``"printed"`` uses eq. 58
+        as printed, ``v + q01 + q02 cos q2`` -- a typo: with the paper's values that M is not
+        even positive definite for |q2| < 0.578 rad (det M < 0 at q2 = 0), and Mdot - 2C is not
+        skew-symmetric.  Available to show this, not to simulate with.
+    """
+
+    v: float = 13.33
+    q01: float = 8.98
+    q02: float = 8.75
+    g: float = 9.8
+    g1: float = 15.0
+    g2: float = 8.75
+    l1: float = 1.0
+    m11: Literal["consistent", "printed"] = "consistent"
+    n_joints: int = field(default=2, init=False)
+
+    def __post_init__(self) -> None:
+        for name in ("v", "q01", "l1"):
+            positive_float(name, getattr(self, name))
+        for name in ("q02", "g", "g1", "g2"):
+            finite_float(name, getattr(self, name))
+        one_of("m11", self.m11, ("consistent", "printed"))
+        if self.m11 == "printed":
+            return  # indefinite near q2 = 0 for the paper's values: kept only to show that
+        # det M = v q01 - q02^2 cos^2 q2 > 0 and M22 = q01 > 0 for every q2 iff v q01 > q02^2.
+        if self.v * self.q01 - self.q02**2 <= 0:
+            raise ValueError(
+                f"v={self.v}, q01={self.q01}, q02={self.q02} give a mass matrix that is not "
+                "positive definite for every q2"
+            )
+
+    # ------------------------------------------------------------------ constructors
+    @classmethod
+    def from_links(
+        cls,
+        *,
+        m1: float = 10.0,
+        l1: float = 1.0,
+        lc1: float = 0.5,
+        I1: float = 0.83,
+        m2: float = 10.0,
+        lc2: float = 0.875,
+        I2: float = 1.32375,
+        g: float = 9.8,
+    ) -> "TwoLinkArm":
+        """Build the lumped parameters from physical link data.
+
+        Parameters
+        ----------
+        m1, m2 : float
+            Link masses in kg.
+        l1 : float
+            Length of link 1 in m (joint 1 to joint 2).
+        lc1, lc2 : float
+            Distance from each link's joint to its centre of mass, in m.
+        I1, I2 : float
+            Inertia of each link about its centre of mass (axis normal to the plane), kg*m^2.
+        g : float
+            Gravity in m/s^2, along -y; angles are measured from the horizontal x axis.
+
+        Returns
+        -------
+        TwoLinkArm
+            With ``v = m1 lc1^2 + I1 + m2 l1^2``, ``q01 = m2 lc2^2 + I2``, ``q02 = m2 l1 lc2``,
+            ``g1 = m1 lc1 + m2 l1``, ``g2 = m2 lc2``.  The defaults give exactly the paper's
+            v = 13.33, q01 = 8.98, q02 = 8.75, g1 = 15, g2 = 8.75.
+        """
+        vals = dict(m1=m1, l1=l1, lc1=lc1, I1=I1, m2=m2, lc2=lc2, I2=I2, g=g)
+        for name, val in vals.items():
+            positive_float(name, val, allow_zero=name in ("lc1", "lc2", "I1", "I2"))
+        return cls(
+            v=m1 * lc1**2 + I1 + m2 * l1**2,
+            q01=m2 * lc2**2 + I2,
+            q02=m2 * l1 * lc2,
+            g=g,
+            g1=m1 * lc1 + m2 * l1,
+            g2=m2 * lc2,
+            l1=l1,
+        )
+
+    def with_payload(self, mass: float, *, distance: float = 0.875) -> "TwoLinkArm":
+        """Return this arm with a point mass added on link 2.
+
+        Parameters
+        ----------
+        mass : float
+            Payload in kg (>= 0).
+        distance : float
+            Its distance from joint 2 along link 2, in m.
+
+        Returns
+        -------
+        TwoLinkArm
+            ``v += m l1^2``, ``q01 += m r^2``, ``q02 += m l1 r``, ``g1 += m l1``, ``g2 += m r``.
+        """
+        m = positive_float("mass", mass, allow_zero=True)
+        r = finite_float("distance", distance)
+        return replace(
+            self,
+            v=self.v + m * self.l1**2,
+            q01=self.q01 + m * r**2,
+            q02=self.q02 + m * self.l1 * r,
+            g1=self.g1 + m * self.l1,
+            g2=self.g2 + m * r,
+        )
+
+    # ------------------------------------------------------------------ dynamics
+    @property
+    def _k11(self) -> float:
+        return 2.0 if self.m11 == "consistent" else 1.0
+
+    def mass_matrix(self, q: np.ndarray) -> np.ndarray:
+        """Inertia matrix M(q) (eq. 58, with the 2 in M11 unless ``m11="printed"``).
+
+        Parameters
+        ----------
+        q : array_like, shape (2,)
+            Joint angles in rad.
+
+        Returns
+        -------
+        ndarray, shape (2, 2)
+            Symmetric positive definite, kg*m^2.
+        """
+        c2 = np.cos(q[1])
+        m12 = self.q01 + self.q02 * c2
+        return np.array([[self.v + self.q01 + self._k11 * self.q02 * c2, m12], [m12, self.q01]])
+
+    def coriolis_matrix(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+        """Coriolis and centrifugal matrix C(q, qd) as printed in eq. 59.
+
+        Parameters
+        ----------
+        q, qd : array_like, shape (2,)
+            Joint angles (rad) and velocities (rad/s).
+
+        Returns
+        -------
+        ndarray, shape (2, 2)
+            In kg*m^2/s; ``C @ qd`` is the velocity torque in N*m.
+        """
+        h = self.q02 * np.sin(q[1])
+        return np.array([[-h * qd[1], -h * (qd[0] + qd[1])], [h * qd[0], 0.0]])
+
+    def gravity(self, q: np.ndarray) -> np.ndarray:
+        """Gravity torque G(q) (eq. 60), shape (2,), in N*m."""
+        c12 = np.cos(q[0] + q[1])
+        return self.g * np.array([self.g1 * np.cos(q[0]) + self.g2 * c12, self.g2 * c12])
+
+    def energy(self, x: np.ndarray) -> float:
+        """Kinetic plus potential energy in J of state ``x = [q, qd]`` (for the energy test)."""
+        q, qd = x[:2], x[2:]
+        potential = self.g * (self.g1 * np.sin(q[0]) + self.g2 * np.sin(q[0] + q[1]))
+        return float(0.5 * qd @ self.mass_matrix(q) @ qd + potential)
+
+    def forward_dynamics(self, x: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        """State derivative of eq. 1: ``[qd, M^-1 (tau - C qd - G)]``.
+
+        Parameters
+        ----------
+        x : array_like, shape (4,)
+            ``[q1, q2, qd1, qd2]`` in rad and rad/s.
+        tau : array_like, shape (2,)
+            Joint torques in N*m (control plus disturbance).
+
+        Returns
+        -------
+        ndarray, shape (4,)
+            ``[qd1, qd2, qdd1, qdd2]`` in rad/s and rad/s^2.
+        """
+        q, qd = x[:2], x[2:]
+        rhs = tau - self.coriolis_matrix(q, qd) @ qd - self.gravity(q)
+        return np.concatenate([qd, np.linalg.solve(self.mass_matrix(q), rhs)])
+
+    # ------------------------------------------------------------------ derivatives
+    def _mass_matrix_dq2(self, q: np.ndarray) -> np.ndarray:
+        s2 = np.sin(q[1])
+        return -self.q02 * s2 * np.array([[self._k11, 1.0], [1.0, 0.0]])
+
+    def dynamics_jacobian(
+        self, x: np.ndarray, tau: np.ndarray, *, include_gravity: bool = True
+    ) -> tuple[np.ndarray, np.ndarray]:
+        r"""Analytic Jacobians of the state equation (eq. 3-4): :math:`A_l = \partial f/\partial x`,
+        :math:`B_l = \partial f/\partial u`.
+
+        Parameters
+        ----------
+        x : array_like, shape (4,)
+            Operating state ``[q, qd]``.
+        tau : array_like, shape (2,)
+            Operating torque in N*m.
+        include_gravity : bool
+            The paper's eq. 2 leaves G out of f (its one-step delay estimate absorbs gravity);
+            ``False`` linearizes that f, ``True`` the full eq. 1.
+
+        Returns
+        -------
+        A_l : ndarray, shape (4, 4)
+        B_l : ndarray, shape (4, 2)
+        """
+        x = vector("x", x, 4)
+        tau = vector("tau", tau, 2)
+        q, qd = x[:2], x[2:]
+        minv = np.linalg.inv(self.mass_matrix(q))
+        h = self.q02 * np.sin(q[1])
+        hc = self.q02 * np.cos(q[1])
+        cqd = np.array([-h * (2 * qd[0] * qd[1] + qd[1] ** 2), h * qd[0] ** 2])
+        rhs = tau - cqd - (self.gravity(q) if include_gravity else 0.0)
+        # d(C qd)/dq: only q2 enters.
+        dcqd_dq = np.zeros((2, 2))
+        dcqd_dq[:, 1] = np.array([-hc * (2 * qd[0] * qd[1] + qd[1] ** 2), hc * qd[0] ** 2])
+        dcqd_dqd = np.array([[-2 * h * qd[1], -2 * h * (qd[0] + qd[1])], [2 * h * qd[0], 0.0]])
+        drhs_dq = -dcqd_dq
+        if include_gravity:
+            s1, s12 = np.sin(q[0]), np.sin(q[0] + q[1])
+            dg = self.g * np.array(
+                [[-self.g1 * s1 - self.g2 * s12, -self.g2 * s12], [-self.g2 * s12, -self.g2 * s12]]
+            )
+            drhs_dq = drhs_dq - dg
+        qdd = minv @ rhs
+        dqdd_dq = minv @ drhs_dq
+        # d(M^-1 rhs)/dq2 = -M^-1 (dM/dq2) M^-1 rhs + M^-1 d rhs/dq2
+        dqdd_dq[:, 1] -= minv @ self._mass_matrix_dq2(q) @ qdd
+        A_l = np.zeros((4, 4))
+        A_l[:2, 2:] = np.eye(2)
+        A_l[2:, :2] = dqdd_dq
+        A_l[2:, 2:] = -minv @ dcqd_dqd
+        B_l = np.vstack([np.zeros((2, 2)), minv])
+        return A_l, B_l

@@ -1,0 +1,184 @@
+"""Reference trajectories q_r(t), qd_r(t) (paper §4.2 and §4.3).
+
+A reference is any object with ``n_joints`` and ``__call__(t) -> (q_r, qd_r)``, vectorized
+over ``t`` (shape ``(N,)`` in, ``(N, n)`` out).  The simulator samples it at k Ts; the
+controllers get x_r(k) and x_r(k+1) from those samples.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Callable, Protocol, runtime_checkable
+
+import numpy as np
+
+from ._validation import finite_float
+
+__all__ = [
+    "ComplexReference",
+    "FunctionReference",
+    "PaperReference",
+    "Reference",
+    "SampledReference",
+    "reference_by_name",
+]
+
+
+@runtime_checkable
+class Reference(Protocol):
+    n_joints: int
+
+    def __call__(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]: ...
+
+
+@dataclass(frozen=True)
+class PaperReference:
+    """q1r = sin(w t), q2r = cos(w t), w = 0.008 pi rad/s (§4.2); starts at q = (0, 1).
+
+    Its period is 2 pi / w = 250 s.
+    """
+
+    omega: float = 0.008 * np.pi
+    name: str = "paper"
+    n_joints: int = field(default=2, init=False)
+
+    def __call__(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        t = np.asarray(t, dtype=float)
+        w = self.omega
+        q = np.stack([np.sin(w * t), np.cos(w * t)], axis=-1)
+        qd = np.stack([w * np.cos(w * t), -w * np.sin(w * t)], axis=-1)
+        return q, qd
+
+
+@dataclass(frozen=True)
+class ComplexReference:
+    """q_ir = 3 sin(0.035 t) + 2 cos(0.087 t) on both joints (§4.3, Figures 11-12).
+
+    q2 sweeps through every angle, so M(q) varies over its whole range.
+    """
+
+    a: float = 3.0
+    w1: float = 0.035
+    b: float = 2.0
+    w2: float = 0.087
+    name: str = "complex"
+    n_joints: int = field(default=2, init=False)
+
+    def __call__(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        t = np.asarray(t, dtype=float)
+        q = self.a * np.sin(self.w1 * t) + self.b * np.cos(self.w2 * t)
+        qd = self.a * self.w1 * np.cos(self.w1 * t) - self.b * self.w2 * np.sin(self.w2 * t)
+        return np.stack([q, q], axis=-1), np.stack([qd, qd], axis=-1)
+
+
+@dataclass(frozen=True)
+class FunctionReference:
+    """A user-given reference: ``fn(t) -> (q_r, qd_r)`` (vectorized), or ``fn(t) -> q_r`` with
+    qd_r by central differences of step ``h`` s.
+
+    Parameters
+    ----------
+    fn : callable
+        Maps times (N,) to angles (N, n) in rad [and velocities (N, n) in rad/s].
+    n_joints : int
+    h : float
+        Finite-difference step in s when ``fn`` returns angles only.
+    """
+
+    fn: Callable[[np.ndarray], object]
+    n_joints: int = 2
+    h: float = 1e-6
+    name: str = "function"
+
+    def __call__(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        out = self.fn(t)
+        if isinstance(out, tuple):
+            q, qd = (np.asarray(a, dtype=float) for a in out)
+        else:
+            q = np.asarray(out, dtype=float)
+            qd = (np.asarray(self.fn(t + self.h), float) - np.asarray(self.fn(t - self.h), float)) / (2 * self.h)
+        shape = (t.size, self.n_joints)
+        if q.shape != shape or qd.shape != shape:
+            raise ValueError(
+                f"reference function must return arrays of shape {shape} for {t.size} times, "
+                f"got {q.shape} and {qd.shape}"
+            )
+        return q, qd
+
+
+@dataclass(frozen=True)
+class SampledReference:
+    """A reference given as samples, linearly interpolated.
+
+    Parameters
+    ----------
+    t : ndarray, shape (N,)
+        Strictly increasing times in s.
+    q : ndarray, shape (N, n)
+        Angles in rad.
+    qd : ndarray, shape (N, n), optional
+        Velocities in rad/s; default ``np.gradient(q, t)``.
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray | None = None
+    name: str = "sampled"
+
+    def __post_init__(self) -> None:
+        t = np.asarray(self.t, dtype=float)
+        q = np.asarray(self.q, dtype=float)
+        if t.ndim != 1 or t.size < 2 or np.any(np.diff(t) <= 0):
+            raise ValueError("t must be a strictly increasing 1-D array of at least 2 times")
+        if q.ndim != 2 or q.shape[0] != t.size:
+            raise ValueError(f"q must have shape ({t.size}, n_joints), got {q.shape}")
+        qd = np.gradient(q, t, axis=0) if self.qd is None else np.asarray(self.qd, dtype=float)
+        if qd.shape != q.shape:
+            raise ValueError(f"qd must have the shape of q {q.shape}, got {qd.shape}")
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd)) and np.all(np.isfinite(t))):
+            raise ValueError("t, q and qd must be finite")
+        object.__setattr__(self, "t", t)
+        object.__setattr__(self, "q", q)
+        object.__setattr__(self, "qd", qd)
+
+    @property
+    def n_joints(self) -> int:
+        return self.q.shape[1]
+
+    def __call__(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        if t.min() < self.t[0] - 1e-9 or t.max() > self.t[-1] + 1e-9:
+            raise ValueError(
+                f"reference sampled on [{self.t[0]}, {self.t[-1]}] s is asked for t in "
+                f"[{t.min()}, {t.max()}] s; give samples up to the run's end plus one period"
+            )
+        q = np.stack([np.interp(t, self.t, self.q[:, i]) for i in range(self.n_joints)], axis=-1)
+        qd = np.stack([np.interp(t, self.t, self.qd[:, i]) for i in range(self.n_joints)], axis=-1)
+        return q, qd
+
+
+def reference_by_name(name: str) -> Reference:
+    """``"paper"`` (§4.2) or ``"complex"`` (§4.3)."""
+    table = {"paper": PaperReference, "complex": ComplexReference}
+    if name not in table:
+        raise ValueError(f"reference must be one of {sorted(table)}, got {name!r}")
+    return table[name]()
+
+
+def sample(reference: Reference, Ts: float, n_steps: int) -> tuple[np.ndarray, np.ndarray]:
+    """Sample ``reference`` at k Ts, k = 0..n_steps (one more than the run, for x_r(k+1)).
+
+    Returns
+    -------
+    t : ndarray, shape (n_steps + 1,)
+    xr : ndarray, shape (n_steps + 1, 2n)
+    """
+    Ts = finite_float("Ts", Ts)
+    t = np.arange(n_steps + 1) * Ts
+    q, qd = reference(t)
+    xr = np.hstack([np.asarray(q, float), np.asarray(qd, float)])
+    if not np.all(np.isfinite(xr)):
+        k = int(np.argmax(~np.all(np.isfinite(xr), axis=1)))
+        raise ValueError(f"reference is not finite at t = {t[k]} s (sample {k})")
+    return t, xr

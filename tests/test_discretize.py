@@ -1,0 +1,83 @@
+"""The discrete model (eq. 2-8): closed forms, scipy as an independent ZOH, finite differences."""
+
+import numpy as np
+import pytest
+from scipy.signal import cont2discrete
+
+import ditsmc
+from ditsmc.discretize import zoh
+
+
+def test_zoh_of_a_double_integrator_is_the_closed_form():
+    # x'' = u: A = [[1, T], [0, 1]], B = [T^2/2, T] (exact; tolerance 1e-15 for rounding).
+    T = 0.01
+    A, B = zoh(np.array([[0.0, 1.0], [0.0, 0.0]]), np.array([[0.0], [1.0]]), T)
+    np.testing.assert_allclose(A, [[1, T], [0, 1]], atol=1e-15)
+    np.testing.assert_allclose(B, [[T**2 / 2], [T]], atol=1e-15)
+
+
+@pytest.mark.parametrize("include_gravity", [False, True])
+def test_zoh_agrees_with_scipy_cont2discrete(arm, rng, include_gravity):
+    for _ in range(10):
+        x = np.concatenate([rng.uniform(-3, 3, 2), rng.uniform(-2, 2, 2)])
+        u = rng.normal(size=2) * 20
+        m = ditsmc.discretize(arm, 0.01, q_op=x[:2], qd_op=x[2:], u_op=u, include_gravity=include_gravity)
+        Ad, Bd, *_ = cont2discrete((m.A_l, m.B_l, np.eye(4), np.zeros((4, 2))), 0.01, method="zoh")
+        np.testing.assert_allclose(m.A, Ad, atol=1e-12, rtol=0)
+        np.testing.assert_allclose(m.B, Bd, atol=1e-12, rtol=0)
+
+
+def test_closed_form_at_rest_equals_the_matrix_exponential(arm, rng):
+    # discretize() takes a closed form at qd = 0, u = 0 without gravity; it must equal expm.
+    for q in rng.uniform(-3, 3, size=(10, 2)):
+        m = ditsmc.discretize(arm, 0.01, q_op=q)
+        A, B = zoh(m.A_l, m.B_l, 0.01)
+        np.testing.assert_allclose(m.A, A, atol=1e-15)
+        np.testing.assert_allclose(m.B, B, atol=1e-15)
+
+
+@pytest.mark.parametrize("include_gravity", [False, True])
+def test_analytic_jacobian_matches_central_differences(arm, rng, include_gravity):
+    # Central differences with h = 1e-6 have truncation O(h^2 f''') ~ 1e-11 and rounding
+    # ~ eps |f| / h ~ 1e-8 for |f| ~ 50: tolerance 1e-6 absolute.
+    def f(x, u):
+        q, qd = x[:2], x[2:]
+        g = arm.gravity(q) if include_gravity else 0.0
+        rhs = u - arm.coriolis_matrix(q, qd) @ qd - g
+        return np.concatenate([qd, np.linalg.solve(arm.mass_matrix(q), rhs)])
+
+    h = 1e-6
+    for _ in range(20):
+        x = np.concatenate([rng.uniform(-3, 3, 2), rng.uniform(-2, 2, 2)])
+        u = rng.normal(size=2) * 30
+        A_l, B_l = arm.dynamics_jacobian(x, u, include_gravity=include_gravity)
+        A_fd = np.column_stack([(f(x + h * e, u) - f(x - h * e, u)) / (2 * h) for e in np.eye(4)])
+        B_fd = np.column_stack([(f(x, u + h * e) - f(x, u - h * e)) / (2 * h) for e in np.eye(2)])
+        np.testing.assert_allclose(A_l, A_fd, atol=1e-6)
+        np.testing.assert_allclose(B_l, B_fd, atol=1e-6)
+
+
+def test_at_rest_the_jacobian_is_the_double_integrator(arm):
+    m = ditsmc.discretize(arm, 0.01, q_op=[0.4, 1.2])
+    np.testing.assert_array_equal(m.A_l[:2, 2:], np.eye(2))
+    assert not m.A_l[2:].any()
+    np.testing.assert_allclose(m.B_l[2:], np.linalg.inv(arm.mass_matrix([0.4, 1.2])), rtol=1e-14)
+    np.testing.assert_array_equal(m.C, [[1, 0, 0, 0], [0, 1, 0, 0]])
+
+
+def test_at_relinearizes(arm):
+    m = ditsmc.discretize(arm, 0.01).at(np.array([0.0, 2.0]))
+    np.testing.assert_allclose(m.B_l[2:], np.linalg.inv(arm.mass_matrix([0.0, 2.0])), rtol=1e-14)
+
+
+@pytest.mark.parametrize("Ts", [0.0, -0.01, float("nan"), float("inf"), "x"])
+def test_bad_sampling_period_names_Ts(arm, Ts):
+    with pytest.raises(ValueError, match="Ts"):
+        ditsmc.discretize(arm, Ts)
+
+
+def test_bad_operating_point_names_it(arm):
+    with pytest.raises(ValueError, match="q_op"):
+        ditsmc.discretize(arm, 0.01, q_op=[1.0, 2.0, 3.0])
+    with pytest.raises(ValueError, match="u_op"):
+        ditsmc.discretize(arm, 0.01, u_op=[np.nan, 0.0])

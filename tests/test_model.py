@@ -1,0 +1,146 @@
+"""The arm (eq. 1, 57-60) against invariants and against MuJoCo as an independent implementation."""
+
+import numpy as np
+import pytest
+
+import ditsmc
+from ditsmc.plant import _two_link_rhs, make_sample_map
+
+
+def random_states(rng, n=50):
+    q = rng.uniform(-np.pi, np.pi, size=(n, 2))
+    qd = rng.uniform(-3, 3, size=(n, 2))
+    return q, qd
+
+
+def test_defaults_are_the_papers(arm):
+    assert (arm.v, arm.q01, arm.q02, arm.g) == (13.33, 8.98, 8.75, 9.8)
+    assert (arm.g1, arm.g2) == (15.0, 8.75)
+
+
+def test_from_links_gives_the_papers_lumped_parameters(arm):
+    # The physical arm of the analysis note; exact up to float rounding (1e-12).
+    phys = ditsmc.TwoLinkArm.from_links()
+    for name in ("v", "q01", "q02", "g1", "g2", "g"):
+        assert getattr(phys, name) == pytest.approx(getattr(arm, name), abs=1e-12)
+
+
+def test_mass_matrix_symmetric_positive_definite(arm, rng):
+    for q in rng.uniform(-10, 10, size=(200, 2)):
+        M = arm.mass_matrix(q)
+        np.testing.assert_array_equal(M, M.T)
+        assert np.all(np.linalg.eigvalsh(M) > 0)
+
+
+@pytest.mark.parametrize("form, skew", [("consistent", True), ("printed", False)])
+def test_mdot_minus_2c_skew_symmetric_only_with_the_2(rng, form, skew):
+    # dM/dt = (dM/dq2) qd2; N = dM/dt - 2C must satisfy N + N^T = 0 (to rounding, 1e-12).
+    arm = ditsmc.TwoLinkArm(m11=form)
+    worst = 0.0
+    for q, qd in zip(*random_states(rng)):
+        N = arm._mass_matrix_dq2(q) * qd[1] - 2 * arm.coriolis_matrix(q, qd)
+        worst = max(worst, np.abs(N + N.T).max())
+    assert (worst < 1e-12) == skew
+
+
+def test_energy_conserved_without_torque(arm):
+    # RK4 with h = 1 ms over 5 s of free swinging: energy drift bounded by the integrator's
+    # O(h^4) error, stated as 1e-6 relative (the drift measured is about 1e-9).
+    step = make_sample_map(arm, 0.01, substeps=10)
+    x = np.array([0.3, -0.7, 1.0, -0.5])
+    e0 = arm.energy(x)
+    for _ in range(500):
+        x = step(x, np.zeros(2))
+    assert abs(arm.energy(x) - e0) <= 1e-6 * abs(e0)
+
+
+def test_printed_m11_is_indefinite_near_q2_zero():
+    # det M = v q01 - q01 q02 cos q2 - q02^2 cos^2 q2 for the printed M11: -35.4 at q2 = 0,
+    # zero at cos q2 = 0.838 (q2 = 0.578 rad); hand-computed from the paper's values.
+    arm = ditsmc.TwoLinkArm(m11="printed")
+    assert np.linalg.det(arm.mass_matrix([0.0, 0.0])) == pytest.approx(-35.44, abs=0.01)
+    assert np.linalg.det(arm.mass_matrix([0.0, 0.7])) > 0
+    assert np.linalg.det(arm.mass_matrix([0.0, 0.5])) < 0
+
+
+def test_scalar_rhs_matches_forward_dynamics(arm, rng):
+    f = _two_link_rhs(arm)
+    for q, qd in zip(*random_states(rng)):
+        tau = rng.normal(size=2) * 50
+        x = np.concatenate([q, qd])
+        np.testing.assert_allclose(f(*x, *tau), arm.forward_dynamics(x, tau), rtol=1e-12, atol=1e-12)
+
+
+def test_payload_adds_a_point_mass():
+    # A point mass m at r on link 2 equals from_links with m2' = m2 + m, lc2' = (m2 lc2 + m r)/m2',
+    # I2' = I2 + m2 (lc2 - lc2')^2 + m (r - lc2')^2 (parallel axes): the same arm.
+    m, r = 2.0, 1.0
+    a = ditsmc.TwoLinkArm.from_links().with_payload(m, distance=r)
+    m2 = 10 + m
+    lc2 = (10 * 0.875 + m * r) / m2
+    I2 = 1.32375 + 10 * (0.875 - lc2) ** 2 + m * (r - lc2) ** 2
+    b = ditsmc.TwoLinkArm.from_links(m2=m2, lc2=lc2, I2=I2)
+    for name in ("v", "q01", "q02", "g1", "g2"):
+        assert getattr(a, name) == pytest.approx(getattr(b, name), abs=1e-12)
+
+
+def test_bad_parameters_name_the_argument():
+    with pytest.raises(ValueError, match="v"):
+        ditsmc.TwoLinkArm(v=-1)
+    with pytest.raises(ValueError, match="m11"):
+        ditsmc.TwoLinkArm(m11="other")
+    with pytest.raises(ValueError, match="positive definite"):
+        ditsmc.TwoLinkArm(q02=20.0)
+    with pytest.raises(ValueError, match="m1"):
+        ditsmc.TwoLinkArm.from_links(m1=float("nan"))
+
+
+MJCF = """
+<mujoco>
+  <compiler angle="radian"/>
+  <option gravity="0 -9.8 0" timestep="0.001"/>
+  <worldbody>
+    <body name="link1">
+      <joint name="j1" type="hinge" axis="0 0 1"/>
+      <inertial pos="0.5 0 0" mass="10" diaginertia="0.83 0.83 0.83"/>
+      <body name="link2" pos="1 0 0">
+        <joint name="j2" type="hinge" axis="0 0 1"/>
+        <inertial pos="0.875 0 0" mass="10" diaginertia="1.32375 1.32375 1.32375"/>
+      </body>
+    </body>
+  </worldbody>
+</mujoco>
+"""
+
+
+def _full_inertia(mujoco, m, d, out):
+    """mj_fullM's signature changed in MuJoCo 4 (m, d, dst); 3.x took (m, dst, qM)."""
+    try:
+        mujoco.mj_fullM(m, d, out)
+    except TypeError:
+        mujoco.mj_fullM(m, out, d.qM)
+
+
+def test_against_mujoco(arm, rng):
+    """M, C qd + G against MuJoCo's own Lagrangian (mj_fullM, qfrc_bias) at random states.
+
+    Tolerance 1e-10 (relative to entries of order 1-300): both are exact rigid-body algorithms
+    in double precision; the paper's rounded inertias are exact for this physical arm.
+    """
+    mujoco = pytest.importorskip("mujoco")
+    m = mujoco.MjModel.from_xml_string(MJCF)
+    d = mujoco.MjData(m)
+    for q, qd in zip(*random_states(rng)):
+        d.qpos[:] = q
+        d.qvel[:] = qd
+        mujoco.mj_forward(m, d)
+        M = np.zeros((2, 2))
+        _full_inertia(mujoco, m, d, M)
+        np.testing.assert_allclose(M, arm.mass_matrix(q), rtol=1e-10, atol=1e-10)
+        bias = arm.coriolis_matrix(q, qd) @ qd + arm.gravity(q)
+        np.testing.assert_allclose(d.qfrc_bias, bias, rtol=1e-10, atol=1e-10)
+        tau = rng.normal(size=2) * 30
+        d.qfrc_applied[:] = tau
+        mujoco.mj_forward(m, d)
+        np.testing.assert_allclose(d.qacc, arm.forward_dynamics(np.concatenate([q, qd]), tau)[2:], rtol=1e-9, atol=1e-9)
+        d.qfrc_applied[:] = 0
