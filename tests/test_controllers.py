@@ -1,0 +1,190 @@
+"""Controllers (eq. 10-21, 61-62): hand-computed steps, the corrected eq. 25, option checks."""
+
+from fractions import Fraction
+
+import numpy as np
+import pytest
+
+import ditsmc
+from ditsmc import ADITSMC, DITSMC, DSMC, sig
+
+LAWS = (DSMC, DITSMC, ADITSMC)
+
+
+def test_sig_is_the_real_odd_root():
+    # (-8)^(1/3) = -2 exactly as a real odd root; x ** (1/3) would give NaN for arrays.
+    np.testing.assert_allclose(sig(np.array([-8.0, 8.0, 0.0]), 1 / 3), [-2.0, 2.0, 0.0], rtol=1e-15)
+    e = np.linspace(-1, 1, 101)
+    out = sig(e, 17 / 19)
+    assert np.all(np.isfinite(out))
+    np.testing.assert_array_equal(np.sign(out), np.sign(e))
+
+
+@pytest.mark.parametrize("alpha", [Fraction(17, 19), (17, 19), "17/19", 17 / 19, (3, 5)])
+def test_alpha_accepts_odd_ratios(model, alpha):
+    c = ADITSMC(model, alpha=alpha)
+    assert c.alpha_ratio.numerator % 2 == 1 and c.alpha_ratio.denominator % 2 == 1
+
+
+@pytest.mark.parametrize("alpha", [0.5, (2, 3), "4/5", 1.2, 0, 1, -1 / 3, float("nan"), 0.123456789])
+def test_alpha_rejects_the_rest(model, alpha):
+    with pytest.raises(ValueError, match="alpha"):
+        ADITSMC(model, alpha=alpha)
+
+
+@pytest.mark.parametrize(
+    "law, kw",
+    [(DITSMC, {"lambda1": 0}), (ADITSMC, {"lambda2": -1}), (ADITSMC, {"zeta": 0}),
+     (DSMC, {"beta": 0}), (DITSMC, {"beta": float("nan")}), (ADITSMC, {"c": -2}),
+     (DSMC, {"formulation": "other"}), (DITSMC, {"linearization": "sometimes"}),
+     (DSMC, {"beta_scaling": "ts"})],
+)
+def test_bad_gains_name_the_argument(model, law, kw):
+    with pytest.raises(ValueError, match=next(iter(kw))):
+        law(model, **kw)
+
+
+def test_options_a_law_does_not_use_are_refused(model):
+    # No silently ignored option: DSMC has no integral, ADITSMC no constant beta (eq. 20).
+    with pytest.raises(TypeError):
+        DSMC(model, lambda1=1.0)
+    with pytest.raises(TypeError):
+        ADITSMC(model, beta=0.05)
+    with pytest.raises(ValueError, match="c applies only"):
+        DITSMC(model, formulation="literal", c=10.0)
+
+
+def test_singular_input_matrix_is_refused(arm):
+    m = ditsmc.discretize(arm, 0.01)
+    singular = ditsmc.DiscreteModel(
+        A=m.A, B=np.zeros_like(m.B), C=m.C, Ts=m.Ts, A_l=m.A_l, B_l=np.zeros_like(m.B_l),
+        x_op=m.x_op, u_op=m.u_op, arm=arm,
+    )
+    with pytest.raises(ValueError, match="model: S B"):
+        DSMC(singular, linearization="fixed")
+
+
+def test_wrong_shapes_name_the_argument(model):
+    c = ADITSMC(model)
+    with pytest.raises(ValueError, match="xr_next"):
+        c.step(np.zeros(4), np.zeros(4), np.zeros(3))
+    with pytest.raises(ValueError, match="x must"):
+        c.step(np.zeros(2), np.zeros(4), np.zeros(4))
+    with pytest.raises(ValueError, match="DiscreteModel"):
+        ADITSMC("model")
+
+
+def test_defaults_are_table_1(model):
+    c = ADITSMC(model)
+    assert (c.lambda1, c.lambda2, c.alpha_ratio, c.zeta, c.Ts) == (0.975, 1.135, Fraction(17, 19), 100.0, 0.01)
+    assert DITSMC(model).beta == 0.05 and DSMC(model).beta == 0.05
+
+
+def run_on_linear_plant(ctrl, D, steps):
+    """Drive ``ctrl`` with the discrete model itself as the plant, x(k+1) = A x + B u + D (eq. 7),
+    holding the reference at rest at q = (0, 1)."""
+    A, B = ctrl.model.A, ctrl.model.B
+    x = np.array([0.01, 0.99, 0.0, 0.0])
+    xr = np.array([0.0, 1.0, 0.0, 0.0])
+    out = []
+    for _ in range(steps):
+        u = ctrl.step(x, xr, xr)
+        out.append((x.copy(), u.copy(), ctrl.last))
+        x = A @ x + B @ u + D
+    return out
+
+
+@pytest.mark.parametrize("formulation", ["corrected", "literal"])
+def test_delay_estimate_is_eq16(model, formulation):
+    """D_hat(k) = x(k) - A x(k-1) - B u(k-1) (eq. 16); on the linear plant with a constant D it
+    equals D from the second step on (to rounding, 1e-12)."""
+    D = np.array([0.0, 0.0, 0.003, -0.002])
+    ctrl = ADITSMC(model, formulation=formulation, linearization="fixed")
+    hist = run_on_linear_plant(ctrl, D, 5)
+    np.testing.assert_array_equal(hist[0][2].D_hat, np.zeros(4))
+    for (x0, u0, _), (x1, _, last) in zip(hist, hist[1:]):
+        np.testing.assert_allclose(last.D_hat, x1 - model.A @ x0 - model.B @ u0, atol=1e-15)
+        np.testing.assert_allclose(last.D_hat, D, atol=1e-12)
+
+
+@pytest.mark.parametrize("law", [DITSMC, ADITSMC])
+def test_corrected_eq25_s_next_is_s_minus_lambda1_J(model, law):
+    """With D_hat = D (F = 0), s(k+1) = s(k) - lambda1 J(k): eq. 25 as corrected (the print
+    drops lambda1).  Exact to rounding (1e-12)."""
+    D = np.array([0.0, 0.0, 0.003, -0.002])
+    ctrl = law(model, linearization="fixed")
+    hist = run_on_linear_plant(ctrl, D, 6)
+    for (_, _, a), (_, _, b) in zip(hist[1:], hist[2:]):
+        np.testing.assert_allclose(b.s, a.s - ctrl.lambda1 * a.switching, atol=1e-12)
+
+
+def test_dsmc_reaching_law_eq61(model):
+    """DSMC: s(k+1) = s(k) - beta sgn(s(k)) when F = 0 (eq. 61-62), beta scaled by Ts^2."""
+    D = np.array([0.0, 0.0, 0.003, -0.002])
+    ctrl = DSMC(model, linearization="fixed")
+    hist = run_on_linear_plant(ctrl, D, 6)
+    for (_, _, a), (_, _, b) in zip(hist[1:], hist[2:]):
+        np.testing.assert_allclose(b.s, a.s - 0.05 * 0.01**2 * np.sign(a.s), atol=1e-12)
+
+
+def test_corrected_sigma_and_integral(model):
+    """sigma = c e + e_dot (departure 1) and E(k) = E(k-1) + Ts sig(sigma)^alpha (departure 2);
+    s = lambda1 sigma + lambda2 E(k-1) (eq. 11) -- hand-computed for one step from rest."""
+    ctrl = DITSMC(model, c=20.0)
+    x = np.array([0.01, 1.0, -0.1, 0.0])
+    ctrl.step(x, np.array([0.0, 1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0, 0.0]))
+    sigma = np.array([20 * 0.01 - 0.1, 0.0])
+    np.testing.assert_allclose(ctrl.last.sigma, sigma, rtol=1e-14)
+    np.testing.assert_allclose(ctrl.last.s, 0.975 * sigma, rtol=1e-14)  # E(-1) = 0
+    np.testing.assert_allclose(ctrl.last.E, 0.01 * sig(sigma, 17 / 19), rtol=1e-14)
+
+
+def test_literal_integral_is_unscaled_and_uses_position(model):
+    ctrl = DITSMC(model, formulation="literal")
+    x = np.array([0.01, 1.0, -0.1, 0.0])
+    ctrl.step(x, np.array([0.0, 1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0, 0.0]))
+    np.testing.assert_allclose(ctrl.last.sigma, [0.01, 0.0], rtol=1e-14)
+    np.testing.assert_allclose(ctrl.last.E, sig(np.array([0.01, 0.0]), 17 / 19), rtol=1e-14)
+    assert ctrl.last.beta_hat[0] == 0.05  # beta as printed
+
+
+def test_aditsmc_adaptive_gain_is_eq19(model):
+    ctrl = ADITSMC(model)
+    x = np.array([0.01, 1.0, -0.1, 0.0])
+    ctrl.step(x, np.array([0.0, 1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0, 0.0]))
+    np.testing.assert_allclose(ctrl.last.beta_hat, 0.01 / 100 * np.abs(ctrl.last.s), rtol=1e-14)
+    np.testing.assert_allclose(ctrl.last.switching, 1e-4 * ctrl.last.s, rtol=1e-14)
+
+
+def test_reference_linearization_uses_M_of_q_ref(model, arm):
+    ctrl = ADITSMC(model)
+    A, B = ctrl._model_at(np.array([0.3, 2.5, 0.0, 0.0]))
+    np.testing.assert_allclose(B[2:], 0.01 * np.linalg.inv(arm.mass_matrix([0.3, 2.5])), rtol=1e-14)
+
+
+def test_reset_forgets_history(model):
+    ctrl = ADITSMC(model)
+    x, xr = np.array([0.01, 1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0, 0.0])
+    u0 = ctrl.step(x, xr, xr)
+    ctrl.step(x, xr, xr)
+    ctrl.reset()
+    np.testing.assert_array_equal(ctrl.step(x, xr, xr), u0)
+
+
+@pytest.mark.parametrize("law", LAWS)
+def test_contract_drives_from_any_loop(model, law):
+    """The contract alone (reset, step) closes the loop on a plant the controller never sees:
+    here an explicit-Euler arm with 1 ms steps written in the test."""
+    arm = ditsmc.TwoLinkArm()
+    ctrl = law(model)
+    ctrl.reset()
+    ref = ditsmc.PaperReference()
+    x = np.array([0.0, 1.0, 0.0, 0.0])
+    for k in range(300):
+        q, qd = ref(np.array([k * 0.01, (k + 1) * 0.01]))
+        u = ctrl.step(x, np.r_[q[0], qd[0]], np.r_[q[1], qd[1]])
+        assert u.shape == (2,)
+        for _ in range(10):
+            x = x + 1e-3 * arm.forward_dynamics(x, u)
+    q, _ = ref(np.array([3.0]))
+    assert np.abs(x[:2] - q[0]).max() < 0.01

@@ -1,0 +1,153 @@
+"""The closed loop: accuracy against a tight integrator, the paper's claims, divergence, saving."""
+
+import numpy as np
+import pytest
+
+import ditsmc
+from ditsmc import ADITSMC, DITSMC, DSMC, Disturbance, SimulationDiverged, evaluate, simulate
+from ditsmc.paper import PAPER_TORQUE_NOISE_STD
+
+NOISE = Disturbance(torque_noise_std=PAPER_TORQUE_NOISE_STD)
+
+
+@pytest.mark.parametrize("reference", [ditsmc.PaperReference(), ditsmc.ComplexReference()])
+def test_rk4_matches_a_tight_solve_ivp_integration(model, reference):
+    """The default RK4 (2 substeps) closed loop against DOP853 at 1e-12 per sample over 10 s
+    with noise: measured 3e-12 rad; asserted 1e-9 rad (the stated accuracy, with margin)."""
+    kw = dict(duration=10.0, disturbance=NOISE, seed=3)
+    tight = simulate(ADITSMC(model), reference, integrator="dop853", **kw)
+    rk4 = simulate(ADITSMC(model), reference, **kw)
+    assert np.abs(rk4.q - tight.q).max() < 1e-9
+    assert np.abs(rk4.qd - tight.qd).max() < 1e-7
+
+
+def test_headline_paper_reference(model):
+    """Paper's claim: ADITSMC keeps |e| <= 0.004 rad per joint after the first 20 s of 500 s,
+    with white torque noise (the calibrated level), on the nonlinear plant."""
+    res = simulate(ADITSMC(model), ditsmc.PaperReference(), duration=500.0, disturbance=NOISE, seed=0)
+    m = evaluate(res, transient=20.0)
+    assert res.ok and res.t[-1] == pytest.approx(499.99)
+    assert np.all(m.max_abs_error <= 0.004), m.max_abs_error
+
+
+def test_complex_reference_holds(model):
+    """Figures 11-12: the same default ADITSMC on 3 sin(0.035 t) + 2 cos(0.087 t), 500 s."""
+    res = simulate(ADITSMC(model), ditsmc.ComplexReference(), duration=500.0, disturbance=NOISE, seed=0)
+    m = evaluate(res, transient=20.0)
+    assert res.ok
+    assert np.all(m.max_abs_error <= 0.004), m.max_abs_error
+    # q2 really sweeps every angle on this reference (the reason it is hard):
+    assert np.ptp(res.q[:, 1]) > 2 * np.pi
+
+
+@pytest.mark.parametrize("law", [DSMC, DITSMC, ADITSMC])
+def test_literal_variants_are_reported_as_diverging(model, law):
+    """The printed scheme (y = q) on the nonlinear arm stops with a named step and cause, and
+    the samples before it stay available and finite (no NaN metrics)."""
+    with pytest.raises(SimulationDiverged) as info:
+        simulate(law(model, formulation="literal"), ditsmc.PaperReference(), duration=20.0,
+                 disturbance=NOISE, seed=0)
+    err = info.value
+    assert 1 <= err.step < 100  # measured: 7 to 16 steps
+    assert law.__name__ in str(err) and f"step {err.step}" in str(err)
+    part = err.result
+    assert part.status == "diverged" and part.diverged_at == err.step
+    assert len(part.t) == err.step and np.all(np.isfinite(part.x)) and np.all(np.isfinite(part.u))
+    m = evaluate(part, transient=0.0)
+    assert np.isfinite(m.mse) and np.isfinite(m.iafv)
+
+
+def test_divergence_can_return_instead(model):
+    res = simulate(DSMC(model, formulation="literal"), ditsmc.PaperReference(), duration=5.0,
+                   on_divergence="return")
+    assert res.status == "diverged" and res.cause and len(res.t) == res.diverged_at
+
+
+def test_same_seed_same_result_bit_for_bit(model):
+    kw = dict(duration=5.0, disturbance=Disturbance(torque_noise_std=0.05, velocity_noise_std=1e-3), seed=7)
+    a = simulate(ADITSMC(model), ditsmc.PaperReference(), **kw)
+    b = simulate(ADITSMC(model), ditsmc.PaperReference(), **kw)
+    np.testing.assert_array_equal(a.x, b.x)
+    np.testing.assert_array_equal(a.u, b.u)
+    c = simulate(ADITSMC(model), ditsmc.PaperReference(), **{**kw, "seed": 8})
+    assert not np.array_equal(a.u, c.u)
+
+
+def test_torque_noise_stream_does_not_depend_on_measurement_noise():
+    a = Disturbance(torque_noise_std=0.1).sample(n_steps=100, n_joints=2, Ts=0.01, seed=3)
+    b = Disturbance(torque_noise_std=0.1, position_noise_std=1e-3).sample(n_steps=100, n_joints=2, Ts=0.01, seed=3)
+    np.testing.assert_array_equal(a.d, b.d)
+    assert np.all(a.noise == 0) and np.std(b.noise[:, :2]) == pytest.approx(1e-3, rel=0.2)
+
+
+def test_step_load_starts_at_its_time():
+    s = Disturbance(load=(5.0, -1.0), load_time=0.5).sample(n_steps=100, n_joints=2, Ts=0.01, seed=0)
+    assert np.all(s.d[:50] == 0) and np.all(s.d[50:] == [5.0, -1.0])
+
+
+def test_payload_mismatch_and_step_load_are_rejected_by_the_delay_estimate(model):
+    """A 2 kg payload the model does not know, plus a 10 N*m step load at 5 s: the corrected
+    ADITSMC absorbs both through the delay estimate.  Measured: 9e-4 rad just after the step,
+    5e-5 rad from 10 s on; asserted 2e-3 and 2e-4."""
+    plant = ditsmc.TwoLinkArm().with_payload(2.0, distance=1.0)
+    res = simulate(ADITSMC(model), ditsmc.PaperReference(), duration=30.0, plant=plant,
+                   disturbance=Disturbance(torque_noise_std=0.05, load=10.0, load_time=5.0))
+    assert res.config["plant"]["q01"] > ditsmc.TwoLinkArm().q01
+    assert np.abs(res.e[500:1000]).max() < 2e-3
+    assert np.abs(res.e[1000:]).max() < 2e-4
+
+
+def test_measurement_noise_enters_only_what_the_controller_sees(model):
+    res = simulate(ADITSMC(model), ditsmc.PaperReference(), duration=10.0,
+                   disturbance=Disturbance(position_noise_std=1e-5, velocity_noise_std=1e-4))
+    assert res.ok and np.all(res.d == 0)
+    assert np.abs(res.e[500:]).max() < 1e-3  # after the start-up transient (5 s)
+
+
+def test_user_references(model):
+    ref_fn = ditsmc.FunctionReference(lambda t: np.stack([0.1 * np.sin(t), 1 + 0.0 * t], axis=-1))
+    t = np.linspace(0, 12, 1201)
+    ref_s = ditsmc.SampledReference(t, np.stack([0.1 * np.sin(t), np.ones_like(t)], axis=-1))
+    a = simulate(ADITSMC(model), ref_fn, duration=10.0)
+    b = simulate(ADITSMC(model), ref_s, duration=10.0)
+    np.testing.assert_allclose(a.xr[:, 0], 0.1 * np.sin(a.t), atol=1e-12)
+    np.testing.assert_allclose(a.xr[:, 2], 0.1 * np.cos(a.t), atol=1e-8)
+    assert np.abs(a.e[500:]).max() < 1e-3 and np.abs(b.e[500:]).max() < 1e-3
+    with pytest.raises(ValueError, match="reference sampled on"):
+        simulate(ADITSMC(model), ref_s, duration=20.0)
+
+
+def test_save_and_load(model, tmp_path):
+    res = simulate(DITSMC(model), ditsmc.PaperReference(), duration=2.0, disturbance=NOISE, seed=5)
+    back = ditsmc.SimulationResult.load(res.save(tmp_path / "run.npz"))
+    np.testing.assert_array_equal(back.x, res.x)
+    np.testing.assert_array_equal(back.internals["D_hat"], res.internals["D_hat"])
+    assert back.config["controller"]["controller"] == "DITSMC" and back.seed == 5
+    csv = res.save(tmp_path / "run.csv")
+    lines = csv.read_text().splitlines()
+    assert lines[0].startswith("# {") and lines[1].startswith("t,q1,q2,qd1,qd2,")
+    data = np.loadtxt(csv, delimiter=",", skiprows=2)
+    np.testing.assert_array_equal(data[:, 1:5], res.x)  # %.17g round-trips exactly
+    assert not list(tmp_path.glob(".*.tmp"))
+    with pytest.raises(ValueError, match="path"):
+        res.save(tmp_path / "run.txt")
+
+
+@pytest.mark.parametrize(
+    "kw, name",
+    [({"duration": 0}, "duration"), ({"duration": float("nan")}, "duration"), ({"seed": -1}, "seed"),
+     ({"x0": [0, 1]}, "x0"), ({"substeps": 0}, "substeps"), ({"state_bound": -1}, "state_bound"),
+     ({"on_divergence": "ignore"}, "on_divergence"), ({"integrator": "euler"}, "integrator")],
+)
+def test_bad_simulation_arguments_name_themselves(model, kw, name):
+    with pytest.raises(ValueError, match=name):
+        simulate(ADITSMC(model), ditsmc.PaperReference(), **{"duration": 1.0, **kw})
+
+
+def test_bad_disturbances_name_themselves():
+    with pytest.raises(ValueError, match="torque_noise_std"):
+        Disturbance(torque_noise_std=-1)
+    with pytest.raises(ValueError, match="load_time"):
+        Disturbance(load_time=float("inf"))
+    with pytest.raises(ValueError, match="velocity_noise_std"):
+        Disturbance(velocity_noise_std=(0.1, 0.1, 0.1)).sample(n_steps=3, n_joints=2, Ts=0.01, seed=0)
