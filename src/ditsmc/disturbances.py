@@ -17,7 +17,7 @@ import numpy as np
 
 from ._validation import positive_float
 
-__all__ = ["Disturbance", "DisturbanceSamples"]
+__all__ = ["Disturbance", "DisturbanceSamples", "DisturbanceStream"]
 
 
 def _nonneg(name: str, value: object, n: int) -> np.ndarray:
@@ -93,24 +93,11 @@ class Disturbance:
         seed : int
             Entropy for ``numpy.random.SeedSequence``.
         """
-        n = n_joints
-        torque_ss, meas_ss = np.random.SeedSequence(seed).spawn(2)
-        d = np.zeros((n_steps, n))
-        sd = _nonneg("torque_noise_std", self.torque_noise_std, n)
-        if sd.any():
-            d += np.random.default_rng(torque_ss).standard_normal((n_steps, n)) * sd
-        load = np.asarray(self.load, dtype=float)
-        if load.any():
-            load = np.full(n, float(load)) if load.ndim == 0 else load
-            if load.shape != (n,):
-                raise ValueError(f"load must be a scalar or have shape ({n},), got shape {load.shape}")
-            d[int(np.ceil(self.load_time / Ts - 1e-9)) :] += load
-        noise = np.zeros((n_steps, 2 * n))
-        sq = _nonneg("position_noise_std", self.position_noise_std, n)
-        sv = _nonneg("velocity_noise_std", self.velocity_noise_std, n)
-        if sq.any() or sv.any():
-            noise = np.random.default_rng(meas_ss).standard_normal((n_steps, 2 * n)) * np.concatenate([sq, sv])
-        return DisturbanceSamples(d=d, noise=noise)
+        return self.stream(n_joints=n_joints, Ts=Ts, seed=seed).draw(0, n_steps)
+
+    def stream(self, *, n_joints: int, Ts: float, seed: int) -> "DisturbanceStream":
+        """The same draws as :meth:`sample`, in consecutive chunks (for long batched runs)."""
+        return DisturbanceStream(self, n_joints=n_joints, Ts=Ts, seed=seed)
 
     def describe(self) -> dict[str, object]:
         """Plain values for results and reports."""
@@ -123,3 +110,50 @@ class Disturbance:
             "load": plain(self.load),
             "load_time": self.load_time,
         }
+
+
+class DisturbanceStream:
+    """Draws one run's disturbance chunk by chunk; the concatenated chunks equal
+    :meth:`Disturbance.sample` bit for bit (NumPy's generators fill arrays sequentially)."""
+
+    def __init__(self, dist: Disturbance, *, n_joints: int, Ts: float, seed: int) -> None:
+        n = n_joints
+        if not isinstance(seed, (int, np.integer)) or seed < 0:
+            raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
+        torque_ss, meas_ss = np.random.SeedSequence(int(seed)).spawn(2)
+        self.n = n
+        self.torque_sd = _nonneg("torque_noise_std", dist.torque_noise_std, n)
+        self.meas_sd = np.concatenate([
+            _nonneg("position_noise_std", dist.position_noise_std, n),
+            _nonneg("velocity_noise_std", dist.velocity_noise_std, n),
+        ])
+        load = np.asarray(dist.load, dtype=float)
+        load = np.full(n, float(load)) if load.ndim == 0 else load
+        if load.shape != (n,):
+            raise ValueError(f"load must be a scalar or have shape ({n},), got shape {load.shape}")
+        self.load = load
+        self.load_start = int(np.ceil(dist.load_time / Ts - 1e-9))
+        self._torque = np.random.default_rng(torque_ss) if self.torque_sd.any() else None
+        self._meas = np.random.default_rng(meas_ss) if self.meas_sd.any() else None
+        self._next = 0
+
+    @property
+    def has_measurement_noise(self) -> bool:
+        return self._meas is not None
+
+    def draw(self, k0: int, count: int) -> DisturbanceSamples:
+        """Samples k0 .. k0 + count - 1; chunks must be drawn in order, without gaps."""
+        if k0 != self._next:
+            raise ValueError(f"chunks must be drawn in order: expected k0={self._next}, got {k0}")
+        self._next = k0 + count
+        n = self.n
+        d = np.zeros((count, n))
+        if self._torque is not None:
+            d += self._torque.standard_normal((count, n)) * self.torque_sd
+        if self.load.any():
+            d[max(self.load_start - k0, 0) :] += self.load
+        if self._meas is not None:
+            noise = self._meas.standard_normal((count, 2 * n)) * self.meas_sd
+        else:
+            noise = np.zeros((count, 2 * n))
+        return DisturbanceSamples(d=d, noise=noise)

@@ -38,6 +38,7 @@ def simulate(
     integrator: Literal["rk4", "dop853"] = "rk4",
     state_bound: float = DEFAULT_STATE_BOUND,
     on_divergence: Literal["raise", "return"] = "raise",
+    engine: Literal["auto", "compiled", "python"] = "auto",
 ) -> SimulationResult:
     """Run ``controller`` on ``plant`` along ``reference`` for ``duration`` seconds.
 
@@ -69,6 +70,11 @@ def simulate(
     on_divergence : {"raise", "return"}
         ``"raise"`` raises :class:`SimulationDiverged` (carrying the partial result);
         ``"return"`` returns the partial result with ``status="diverged"``.
+    engine : {"auto", "compiled", "python"}
+        ``"compiled"``: the numba kernel of :mod:`ditsmc.engine` (built-in laws, TwoLinkArm,
+        RK4); ``"python"``: the reference loop that calls ``controller.step`` each sample (any
+        controller, any :class:`~ditsmc.model.Arm`); ``"auto"`` (default) takes the compiled
+        one where it applies.  The two agree to 1e-12 rad over 500 s (``tests/test_engine.py``).
 
     Returns
     -------
@@ -103,50 +109,33 @@ def simulate(
         raise ValueError(f"plant has {plant.n_joints} joints, the controller {n}")
     if getattr(reference, "n_joints", n) != n:
         raise ValueError(f"reference has {reference.n_joints} joints, the controller {n}")
+    if engine not in ("auto", "compiled", "python"):
+        raise ValueError(f"engine must be 'auto', 'compiled' or 'python', got {engine!r}")
     disturbance = Disturbance() if disturbance is None else disturbance
+    if integrator == "dop853" and substeps != DEFAULT_SUBSTEPS:
+        raise ValueError("substeps applies only to integrator='rk4'")
+    advance = make_sample_map(plant, Ts, substeps, integrator=integrator)  # validates substeps
     t_all, xr_all = sample(reference, Ts, n_steps)
     if x0 is None:
         x = np.concatenate([xr_all[0, :n], np.zeros(n)])
     else:
         x = vector("x0", x0, 2 * n)
     x_init = x.copy()
-    dist = disturbance.sample(n_steps=n_steps, n_joints=n, Ts=Ts, seed=int(seed))
-    if integrator == "dop853" and substeps != DEFAULT_SUBSTEPS:
-        raise ValueError("substeps applies only to integrator='rk4'")
-    advance = make_sample_map(plant, Ts, substeps, integrator=integrator)
+    stream = disturbance.stream(n_joints=n, Ts=Ts, seed=int(seed))
 
-    X = np.empty((n_steps, 2 * n))
-    U = np.empty((n_steps, n))
-    internals: dict[str, list[np.ndarray]] = {key: [] for key in INTERNAL_KEYS}
-    controller.reset()
-    stop: tuple[int, str] | None = None
-    k = 0
-    for k in range(n_steps):
-        X[k] = x
-        u = controller.step(x + dist.noise[k], xr_all[k], xr_all[k + 1])
-        last = getattr(controller, "last", None)
-        if last is not None:
-            for key in INTERNAL_KEYS:
-                internals[key].append(getattr(last, key))
-        U[k] = u
-        if not np.all(np.isfinite(u)):
-            stop = (k, f"torque u(k) is not finite ({u})")
-            break
-        try:
-            x = advance(x, u + dist.d[k])
-        except (OverflowError, ValueError, ZeroDivisionError) as exc:
-            stop = (k + 1, f"integration failed ({exc}) after torque {u} N*m")
-            break
-        if not np.all(np.isfinite(x)):
-            stop = (k + 1, f"state is not finite after torque {u} N*m")
-            break
-        if np.max(np.abs(x)) > state_bound:
-            j = int(np.argmax(np.abs(x)))
-            label = f"q{j + 1}" if j < n else f"qd{j - n + 1}"
-            stop = (k + 1, f"|{label}| = {abs(x[j]):.3g} passed the state bound {state_bound:g}")
-            break
+    from .engine import unsupported_reason
 
-    keep = n_steps if stop is None else stop[0]
+    why_not = unsupported_reason(controller, plant) or (
+        "the compiled engine integrates with RK4 only" if integrator != "rk4" else None)
+    if engine == "compiled" and why_not:
+        raise ValueError(f"engine='compiled' cannot run this: {why_not}")
+    engine_used = "python" if (engine == "python" or why_not) else "compiled"
+    if engine_used == "python":
+        keep, X, U, D, internals, stop = _run_python(controller, advance, x, xr_all, stream, n_steps, state_bound)
+    else:
+        keep, X, U, D, internals, stop = _run_compiled(
+            controller, plant, x, xr_all, stream, n_steps, substeps, state_bound)
+
     config = {
         "controller": controller.describe() if hasattr(controller, "describe") else type(controller).__name__,
         "plant": _plain(plant),
@@ -156,16 +145,17 @@ def simulate(
         "n_steps": n_steps,
         "substeps": substeps,
         "integrator": integrator,
+        "engine": engine_used,
         "state_bound": state_bound,
         "x0": x_init.tolist(),
     }
     result = SimulationResult(
         t=t_all[:keep].copy(),
-        x=X[:keep].copy(),
+        x=X[:keep],
         xr=xr_all[:keep].copy(),
-        u=U[:keep].copy(),
-        d=dist.d[:keep].copy(),
-        internals={key: np.asarray(vals[:keep]) for key, vals in internals.items() if vals},
+        u=U[:keep],
+        d=D[:keep],
+        internals={key: vals[:keep] for key, vals in internals.items()},
         config=config,
         seed=int(seed),
         status="ok" if stop is None else "diverged",
@@ -182,6 +172,64 @@ def simulate(
             step=step, cause=cause, result=result,
         )
     return result
+
+
+def _run_python(controller, advance, x, xr_all, stream, n_steps, state_bound):
+    """The reference engine: the controller's own ``step`` and the plant map, one sample at a time."""
+    n = controller.n_joints
+    dist = stream.draw(0, n_steps)
+    X = np.empty((n_steps, 2 * n))
+    U = np.empty((n_steps, n))
+    rows: dict[str, list[np.ndarray]] = {key: [] for key in INTERNAL_KEYS}
+    controller.reset()
+    stop: tuple[int, str] | None = None
+    for k in range(n_steps):
+        X[k] = x
+        u = controller.step(x + dist.noise[k], xr_all[k], xr_all[k + 1])
+        last = getattr(controller, "last", None)
+        if last is not None:
+            for key in INTERNAL_KEYS:
+                rows[key].append(getattr(last, key))
+        U[k] = u
+        if not np.all(np.isfinite(u)):
+            stop = (k, "torque u(k) is not finite")
+            break
+        try:
+            x = advance(x, u + dist.d[k])
+        except (OverflowError, ValueError, ZeroDivisionError) as exc:
+            stop = (k + 1, f"state is not finite after torque {u} N*m ({exc})")
+            break
+        if not np.all(np.isfinite(x)):
+            stop = (k + 1, f"state is not finite after torque {u} N*m")
+            break
+        if np.max(np.abs(x)) > state_bound:
+            j = int(np.argmax(np.abs(x)))
+            label = f"q{j + 1}" if j < n else f"qd{j - n + 1}"
+            stop = (k + 1, f"|{label}| = {abs(x[j]):.3g} passed the state bound {state_bound:g}")
+            break
+    keep = n_steps if stop is None else stop[0]
+    internals = {key: np.asarray(vals[:keep]) for key, vals in rows.items() if vals}
+    return keep, X[:keep].copy(), U[:keep].copy(), dist.d[:keep].copy(), internals, stop
+
+
+def _run_compiled(controller, plant, x, xr_all, stream, n_steps, substeps, state_bound):
+    """The compiled engine as a batch of one, every step recorded."""
+    from .engine import _kernel as K
+    from .engine import cause_text, pack_params, run_block
+
+    params = pack_params(controller, plant, state_bound=state_bound, late_step=n_steps)[:, None]
+    out = run_block(params, x[None, :], [stream], xr_all, n_steps=n_steps, Ts=controller.Ts,
+                    substeps=substeps, record=True)
+    code = int(out.status[0])
+    stop = None if code == K.OK else (int(out.stop[0]), cause_text(code, out.aux[:, 0], out.last_u[0], state_bound))
+    keep = n_steps if stop is None else stop[0]
+    rec = out.rec[0, :keep]
+    internals = {
+        "sigma": rec[:, 6:8], "s": rec[:, 8:10], "E": rec[:, 10:12], "beta_hat": rec[:, 12:14],
+        "switching": rec[:, 14:16], "D_hat": rec[:, 16:20],
+    }
+    controller.reset()  # the controller object was not stepped; leave it as a fresh one
+    return keep, rec[:, 0:4].copy(), rec[:, 4:6].copy(), out.d[0, :keep].copy(), internals, stop
 
 
 def _plain(obj: Any) -> Any:

@@ -1,0 +1,134 @@
+"""The compiled engine: one numba kernel for single runs and batches.
+
+A single run through :func:`ditsmc.simulate` (``engine="compiled"``, the default where it
+applies) is a batch of one with every step recorded; :func:`simulate_batch` runs many scenarios
+in blocks on all cores.  Each run's arithmetic and random draws depend only on its own scenario,
+so a scenario gives the same bits alone, in any batch, in any block or on any worker.
+"""
+
+from __future__ import annotations
+
+import os
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, field
+from typing import Sequence
+
+import numpy as np
+
+from ..disturbances import Disturbance, DisturbanceStream
+from . import _kernel as K
+from .pack import pack_params, unsupported_reason
+
+__all__ = ["BlockOutput", "run_block", "unsupported_reason", "pack_params", "CHUNK"]
+
+CHUNK = 2048  # samples per kernel call: bounds the noise and record buffers of a block
+
+
+@dataclass(frozen=True)
+class BlockOutput:
+    """What :func:`run_block` returns for R runs.
+
+    Attributes
+    ----------
+    status, stop : ndarray (R,) int64
+        Kernel status code and the step at which a run stopped (n_steps if it did not).
+    aux : ndarray (2, R)
+        For a state-bound stop: the state component and its magnitude.
+    acc : ndarray (N_ACC, R)
+        Metric accumulators.
+    last_u : ndarray (R, 2)
+        The last torque computed for each run.
+    rec : ndarray (R, N, REC_WIDTH) or None
+        Per-step record (see ``_kernel.REC_WIDTH``).
+    d : ndarray (R, N, 2) or None
+        The torque disturbance applied, when recorded.
+    """
+
+    status: np.ndarray
+    stop: np.ndarray
+    aux: np.ndarray
+    acc: np.ndarray
+    last_u: np.ndarray
+    rec: np.ndarray | None = None
+    d: np.ndarray | None = field(default=None)
+
+
+def run_block(
+    params: np.ndarray,
+    x0: np.ndarray,
+    streams: Sequence[DisturbanceStream],
+    xr: np.ndarray,
+    *,
+    n_steps: int,
+    Ts: float,
+    substeps: int,
+    record: bool,
+    chunk: int = CHUNK,
+) -> BlockOutput:
+    """Run R packed scenarios for ``n_steps`` samples.
+
+    Parameters
+    ----------
+    params : ndarray (N_PARAMS, R)
+    x0 : ndarray (R, 4)
+    streams : sequence of R DisturbanceStream
+    xr : ndarray (n_steps + 1, 4)
+        Reference states, shared by the runs.
+    """
+    R = params.shape[1]
+    P = np.ascontiguousarray(params)
+    S = np.zeros((K.N_STATE, R))
+    S[K.S_X:K.S_X + 4] = x0.T
+    status = np.zeros(R, dtype=np.int64)
+    stop = np.full(R, n_steps, dtype=np.int64)
+    aux = np.zeros((2, R))
+    acc = np.zeros((K.N_ACC, R))
+    cqr = np.cos(xr[:, 1])
+    noisy = any(s.has_measurement_noise for s in streams)
+    rec_all = np.zeros((R, n_steps, K.REC_WIDTH)) if record else None
+    d_all = np.zeros((R, n_steps, 2)) if record else None
+    empty = K.empty3()
+    for k0 in range(0, n_steps, chunk):
+        count = min(chunk, n_steps - k0)
+        D = np.empty((R, count, 2))
+        NZ = np.zeros((R, count, 4)) if noisy else empty
+        for r, stream in enumerate(streams):
+            draw = stream.draw(k0, count)
+            D[r] = draw.d
+            if noisy:
+                NZ[r] = draw.noise
+        rec = np.zeros((R, count, K.REC_WIDTH)) if record else empty
+        K.advance(k0, k0 + count, P, S, status, stop, aux, acc, xr, cqr, D, NZ, Ts, substeps, rec)
+        if record:
+            rec_all[:, k0:k0 + count] = rec
+            d_all[:, k0:k0 + count] = D
+        if not (status == K.OK).any():
+            break
+    return BlockOutput(status=status, stop=stop, aux=aux, acc=acc, last_u=S[K.S_UP:K.S_UP + 2].T.copy(),
+                       rec=rec_all, d=d_all)
+
+
+def cause_text(code: int, aux: np.ndarray, last_u: np.ndarray, state_bound: float) -> str | None:
+    """The words for a kernel status code (the Python engine uses the same wording)."""
+    if code == K.OK:
+        return None
+    if code == K.TORQUE_NONFINITE:
+        return "torque u(k) is not finite"
+    if code == K.STATE_NONFINITE:
+        return f"state is not finite after torque {last_u} N*m"
+    j = int(aux[0])
+    label = f"q{j + 1}" if j < 2 else f"qd{j - 1}"
+    return f"|{label}| = {aux[1]:.3g} passed the state bound {state_bound:g}"
+
+
+def default_workers() -> int:
+    return max(1, os.cpu_count() or 1)
+
+
+def map_blocks(fn, blocks: Sequence[object], workers: int) -> list[object]:
+    """Run ``fn`` over blocks on ``workers`` threads (the kernel releases the GIL; so does
+    NumPy's random generation)."""
+    if workers <= 1 or len(blocks) <= 1:
+        return [fn(b) for b in blocks]
+    with ThreadPoolExecutor(max_workers=workers) as pool:
+        return list(pool.map(fn, blocks))
