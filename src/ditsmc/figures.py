@@ -1,0 +1,395 @@
+"""Figures of the reproduction, one PNG per figure of the paper's §4.3 (Figures 3-12), plus the
+literal formulation beside the corrected one.
+
+Matplotlib is imported only inside the functions here (``matplotlib.use("Agg")``), so that the
+rest of the package never pays for it.  Long series (50,000 samples) are drawn through a
+min/max envelope (:func:`envelope`) of at most a few thousand points: every local extreme
+stays visible, so chatter shows as a band, at a fraction of the drawing cost.
+
+>>> import numpy as np
+>>> t = np.arange(50_000) * 0.01
+>>> te, ye = envelope(t, np.sin(t) + 1e-3 * (-1.0) ** np.arange(t.size), max_points=2000)
+>>> te.size <= 2000
+True
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from .results import SimulationResult, atomic_write
+
+if TYPE_CHECKING:  # pragma: no cover
+    from .reproduce import Run, Study
+
+__all__ = ["FIGURES", "envelope", "write_figures", "zoom_window"]
+
+#: key -> (file name, what it shows).  Keys are the report's handles.
+FIGURES: dict[str, tuple[str, str]] = {
+    "fig03": ("fig03_joint1_tracking.png", "Figure 3: joint 1 tracking, the three controllers, with enlarged detail"),
+    "fig04": ("fig04_joint2_tracking.png", "Figure 4: joint 2 tracking, the three controllers, with enlarged detail"),
+    "fig05": ("fig05_aditsmc_error.png", "Figure 5: ADITSMC tracking error, (a) joint 1, (b) joint 2"),
+    "fig06": ("fig06_ditsmc_error.png", "Figure 6: DITSMC tracking error, (a) joint 1, (b) joint 2"),
+    "fig07": ("fig07_dsmc_error.png", "Figure 7: DSMC tracking error, (a) joint 1, (b) joint 2"),
+    "fig08": ("fig08_aditsmc_torque.png", "Figure 8: ADITSMC control torque, (a) joint 1, (b) joint 2"),
+    "fig09": ("fig09_ditsmc_torque.png", "Figure 9: DITSMC control torque, (a) joint 1, (b) joint 2"),
+    "fig10": ("fig10_dsmc_torque.png", "Figure 10: DSMC control torque, (a) joint 1, (b) joint 2"),
+    "fig11": ("fig11_complex_joint1.png", "Figure 11: complex reference, joint 1, (a) tracking, (b) error"),
+    "fig12": ("fig12_complex_joint2.png", "Figure 12: complex reference, joint 2, (a) tracking, (b) error"),
+    "literal": ("fig_literal_vs_corrected.png",
+                "Literal formulation beside the corrected one: joint-2 velocity and torque until divergence"),
+}
+#: The intervals the paper enlarges (§4.3): joint 1 in Figure 3, joint 2 in Figure 4, s.
+PAPER_ZOOM = {0: (308.0, 320.0), 1: (240.0, 260.0)}
+COLORS = {"reference": "black", "ADITSMC": "tab:blue", "DITSMC": "tab:orange", "DSMC": "tab:green"}
+HEADLINE_BOUND = 0.004  # rad (kept equal to ditsmc.reproduce.HEADLINE_BOUND; tested)
+DPI = 100
+MAX_POINTS = 2400
+
+
+def envelope(t: np.ndarray, y: np.ndarray, *, max_points: int = MAX_POINTS) -> tuple[np.ndarray, np.ndarray]:
+    """Decimate a series for plotting, keeping each bin's minimum and maximum.
+
+    Parameters
+    ----------
+    t : ndarray, shape (N,)
+        Increasing sample times, s.
+    y : ndarray, shape (N,)
+        Values.
+    max_points : int
+        At most this many points are returned (>= 4).
+
+    Returns
+    -------
+    te, ye : ndarray, shape (M,)
+        ``M <= max_points``; the series itself when ``N <= max_points``.  Otherwise each of
+        ``max_points // 2`` bins contributes its minimum and maximum, in the order they occur,
+        so the drawn line spans every value of the bin.
+    """
+    t = np.asarray(t, dtype=float)
+    y = np.asarray(y, dtype=float)
+    if t.shape != y.shape or t.ndim != 1:
+        raise ValueError(f"t and y must be 1-d arrays of one shape, got {t.shape} and {y.shape}")
+    if not isinstance(max_points, (int, np.integer)) or max_points < 4:
+        raise ValueError(f"max_points must be an integer >= 4, got {max_points!r}")
+    n = t.size
+    if n <= max_points:
+        return t, y
+    bins = max_points // 2
+    edges = np.linspace(0, n, bins + 1).astype(int)
+    starts = edges[:-1]
+    # argmin/argmax per bin via reduceat on the values and a lexsort-free trick: compare
+    # against the bin's extreme and take the first index reaching it.
+    lo = np.minimum.reduceat(y, starts)
+    hi = np.maximum.reduceat(y, starts)
+    bin_of = np.repeat(np.arange(bins), np.diff(edges))
+    idx = np.arange(n)
+    big = n + 1
+    i_lo = np.minimum.reduceat(np.where(y == lo[bin_of], idx, big), starts)
+    i_hi = np.minimum.reduceat(np.where(y == hi[bin_of], idx, big), starts)
+    first = np.minimum(i_lo, i_hi)
+    second = np.maximum(i_lo, i_hi)
+    order = np.empty(2 * bins, dtype=int)
+    order[0::2] = first
+    order[1::2] = second
+    return t[order], y[order]
+
+
+def zoom_window(paper: tuple[float, float], t_end: float) -> tuple[float, float]:
+    """The paper's enlarged interval if the run reaches it, else one of the same length (at
+    most 40 % of the run) at the end of the run.
+
+    Parameters
+    ----------
+    paper : (float, float)
+        The interval the paper enlarges, s.
+    t_end : float
+        The last sample time available, s.
+    """
+    a, b = paper
+    if b <= t_end:
+        return paper
+    length = min(b - a, 0.4 * t_end)
+    return (t_end - length, t_end)
+
+
+# ====================================================================== drawing helpers
+def _mpl() -> Any:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from matplotlib.figure import Figure
+
+    return Figure
+
+
+class _Sheet:
+    """One two-panel figure, reused for every figure of that layout.
+
+    Building axes and their ticks is half of matplotlib's cost for a figure like these;
+    :meth:`clear` removes what a figure drew (lines, patches, texts, legends) and keeps the
+    axes, so the next figure draws on warm objects.
+    """
+
+    def __init__(self) -> None:
+        Figure = _mpl()
+        self.fig = Figure(figsize=(8.0, 6.2), dpi=DPI)
+        self.axes = list(self.fig.subplots(2, 1, squeeze=False)[:, 0])
+        self.fig.subplots_adjust(left=0.12, right=0.97, top=0.9, bottom=0.09, hspace=0.45)
+
+    def clear(self) -> None:
+        for ax in self.axes:
+            for artist in [*ax.lines, *ax.patches, *ax.texts, *ax.collections]:
+                artist.remove()
+            legend = ax.get_legend()
+            if legend is not None:
+                legend.remove()
+            ax.relim()
+            ax.set_autoscale_on(True)
+
+    def save(self, path: Path) -> Path:
+        # Fast zlib level: a third of the encoding time for files about 30 % larger.
+        return atomic_write(path, lambda fh: self.fig.savefig(fh, format="png", dpi=DPI,
+                                                              pil_kwargs={"compress_level": 1}))
+
+
+def _plot(ax: Any, t: np.ndarray, y: np.ndarray, **kw: Any) -> None:
+    te, ye = envelope(t, y)
+    ax.plot(te, ye, **kw)
+
+
+def _panel(ax: Any, letter: str, title: str, xlabel: str, ylabel: str) -> None:
+    # An explicit y skips matplotlib's automatic title placement, which lays out every tick
+    # label to find the axes' top: a third of the drawing time otherwise.
+    ax.set_title(f"({letter}) {title}", fontsize=10, loc="left", y=1.0)
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.grid(True, alpha=0.3)
+
+
+def _legend_on_top(ax: Any, *, ncol: int, frac: float = 0.32) -> None:
+    """Add headroom above the data and put the legend there, clear of the curves."""
+    lo, hi = ax.get_ylim()
+    ax.set_ylim(lo, hi + frac * (hi - lo))
+    ax.legend(fontsize=8, loc="upper center", ncol=ncol)
+
+
+def _window(res: SimulationResult, a: float, b: float) -> slice:
+    i0, i1 = np.searchsorted(res.t, [a, b], side="left")
+    return slice(int(i0), int(min(i1 + 1, len(res.t))))
+
+
+def _status(run: "Run") -> str:
+    return "" if run.ok else f" (diverged at step {run.result.diverged_at})"
+
+
+def _subtitle(study: "Study") -> str:
+    s = study.settings
+    return f"{s.variant} formulation, torque noise {s.noise:g} N·m, seed {s.seed}, {s.horizon:g} s"
+
+
+# ====================================================================== the figures
+def _tracking(study: "Study", joint: int, sheet: _Sheet) -> None:
+    runs = study.table2
+    t_end = min((float(r.result.t[-1]) for r in runs.values() if len(r.result.t)), default=0.0)
+    a, b = zoom_window(PAPER_ZOOM[joint], t_end)
+    longest = max(runs.values(), key=lambda r: len(r.result.t)).result
+    ax = sheet.axes[0]
+    for name, r in runs.items():
+        _plot(ax, r.result.t, r.result.q[:, joint], color=COLORS[name], lw=1.0, label=name + _status(r))
+    _plot(ax, longest.t, longest.q_ref[:, joint], color=COLORS["reference"], lw=1.0, ls="--", label="reference")
+    ax.axvspan(a, b, color="0.85", zorder=0, label=f"enlarged in (b): [{a:.4g}, {b:.4g}] s")
+    _panel(ax, "a", f"Joint {joint + 1} tracking", "time t (s)", f"q{joint + 1} (rad)")
+    _legend_on_top(ax, ncol=3)
+    ax = sheet.axes[1]
+    for name, r in runs.items():
+        w = _window(r.result, a, b)
+        ax.plot(r.result.t[w], r.result.q[w, joint], color=COLORS[name], lw=1.2, label=name)
+    w = _window(longest, a, b)
+    ax.plot(longest.t[w], longest.q_ref[w, joint], color=COLORS["reference"], lw=1.0, ls="--", label="reference")
+    paper = PAPER_ZOOM[joint]
+    note = "" if (a, b) == paper else f" (the paper's [{paper[0]:g}, {paper[1]:g}] s is beyond this run)"
+    _panel(ax, "b", f"Enlarged detail, [{a:.4g}, {b:.4g}] s{note}", "time t (s)", f"q{joint + 1} (rad)")
+    ax.legend(fontsize=8, loc="best", ncol=4)
+    sheet.fig.suptitle(f"Figure {3 + joint}: joint {joint + 1} tracking -- {_subtitle(study)}", fontsize=10)
+
+
+def _per_joint(study: "Study", run: "Run", what: str, number: int, sheet: _Sheet) -> None:
+    res = run.result
+    m = run.metrics
+    for j in range(res.n_joints):
+        ax = sheet.axes[j]
+        if what == "error":
+            y, ylabel = res.e[:, j], f"e{j + 1} (rad)"
+        else:
+            y, ylabel = res.u[:, j], f"u{j + 1} (N·m)"
+        _plot(ax, res.t, y, color=COLORS[run.spec.controller], lw=0.8, label=run.spec.controller + _status(run))
+        note = None
+        if what == "error":
+            lo, hi = ax.get_ylim()
+            label = f"paper's bound ±{HEADLINE_BOUND:g} rad"
+            for sgn in (-1, 1):
+                if lo < sgn * HEADLINE_BOUND < hi:  # only where it is in view: no rescaling
+                    ax.axhline(sgn * HEADLINE_BOUND, color="red", lw=0.8, ls=":", label=label)
+                    label = None
+            if run.ok:
+                note = f"max |e{j + 1}| after {m.transient:g} s: {m.max_abs_error[j]:.3g} rad"
+        ax.legend(fontsize=8, loc="best", title=note, title_fontsize=8)
+        kind = "tracking error" if what == "error" else "control torque"
+        _panel(ax, "ab"[j], f"Joint {j + 1} {kind}", "time t (s)", ylabel)
+    title = "trajectory tracking error" if what == "error" else "control torque"
+    sheet.fig.suptitle(f"Figure {number}: {run.spec.controller} {title} -- {_subtitle(study)}", fontsize=10)
+
+
+def _complex(study: "Study", joint: int, sheet: _Sheet) -> None:
+    run = study.complex
+    res = run.result
+    ax = sheet.axes[0]
+    _plot(ax, res.t, res.q[:, joint], color=COLORS["ADITSMC"], lw=1.0, label="ADITSMC" + _status(run))
+    _plot(ax, res.t, res.q_ref[:, joint], color=COLORS["reference"], lw=1.0, ls="--",
+          label="reference 3 sin(0.035 t) + 2 cos(0.087 t)")
+    _panel(ax, "a", f"Joint {joint + 1} tracking", "time t (s)", f"q{joint + 1} (rad)")
+    _legend_on_top(ax, ncol=2, frac=0.2)
+    ax = sheet.axes[1]
+    _plot(ax, res.t, res.e[:, joint], color=COLORS["ADITSMC"], lw=0.8, label="ADITSMC")
+    note = (f"max |e{joint + 1}| after {run.metrics.transient:g} s: {run.metrics.max_abs_error[joint]:.3g} rad"
+            if run.ok else None)
+    _panel(ax, "b", f"Joint {joint + 1} tracking error", "time t (s)", f"e{joint + 1} (rad)")
+    ax.legend(fontsize=8, loc="best", title=note, title_fontsize=8)
+    sheet.fig.suptitle(f"Figure {11 + joint}: joint {joint + 1}, complex reference -- {_subtitle(study)}",
+                       fontsize=10)
+
+
+def _literal(study: "Study", sheet: _Sheet) -> None:
+    from matplotlib.ticker import FuncFormatter, MaxNLocator, NullLocator
+
+    ax_v, ax_u = sheet.axes
+    steps = [r.result.diverged_at or len(r.result.t) for r in study.literal.values()]
+    k_max = max(steps, default=10) + 5
+    for name, r in study.literal.items():
+        res = r.result
+        k = np.arange(len(res.t))
+        lab = f"{name} literal" + ("" if r.ok else f", diverged at step {res.diverged_at}")
+        ax_v.plot(k[:k_max], res.qd[:k_max, 1], color=COLORS[name], marker="o", ms=3, lw=1.0, label=lab)
+        ax_u.plot(k[:k_max], np.abs(res.u[:k_max, 0]), color=COLORS[name], marker="o", ms=3, lw=1.0, label=lab)
+        if not r.ok and len(res.t):
+            ax_u.plot([k[-1]], [abs(res.u[-1, 0])], color=COLORS[name], marker="x", ms=9, mew=2)
+    for name, r in study.corrected.items():
+        res = r.result
+        n = min(len(res.t), k_max)
+        k = np.arange(n)
+        ax_v.plot(k, res.qd[:n, 1], color=COLORS[name], ls="--", lw=1.0, label=f"{name} corrected")
+        ax_u.plot(k, np.maximum(np.abs(res.u[:n, 0]), 1e-300), color=COLORS[name], ls="--", lw=1.0,
+                  label=f"{name} corrected")
+    ax_v.set_yscale("symlog", linthresh=1e-2)
+    ax_u.set_yscale("log")
+    for ax in (ax_v, ax_u):
+        # Plain labels (mathtext is slow) and no minor ticks: the axes span dozens of decades.
+        ax.yaxis.set_major_formatter(FuncFormatter(lambda v, _pos: f"{v:g}"))
+        ax.yaxis.set_minor_locator(NullLocator())
+        ax.set_xlim(-0.5, k_max)
+        ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+    ax_v.legend(fontsize=7, ncol=2, loc="lower right")
+    ax_u.legend(fontsize=7, ncol=2, loc="center right")
+    _panel(ax_v, "a", "Joint-2 velocity: the (−1)^k mode of the sampling zero at z = −1",
+           "sample k (Ts = 0.01 s)", "qd2 (rad/s, symlog)")
+    _panel(ax_u, "b", "Joint-1 torque magnitude (x: the last torque before the state bound)",
+           "sample k (Ts = 0.01 s)", "|u1| (N·m)")
+    sheet.fig.suptitle("Literal (y = q, as printed) vs corrected formulation, §4.2 reference, torque noise "
+                       f"{study.settings.noise:g} N·m", fontsize=10)
+
+
+def _drawers(study: "Study") -> dict[str, Callable[[_Sheet], None]]:
+    out: dict[str, Callable[[_Sheet], None]] = {
+        "fig03": lambda sh: _tracking(study, 0, sh),
+        "fig04": lambda sh: _tracking(study, 1, sh),
+    }
+    for i, name in enumerate(("ADITSMC", "DITSMC", "DSMC")):
+        out[f"fig{5 + i:02d}"] = lambda sh, n=name, i=i: _per_joint(study, study.table2[n], "error", 5 + i, sh)
+        out[f"fig{8 + i:02d}"] = lambda sh, n=name, i=i: _per_joint(study, study.table2[n], "torque", 8 + i, sh)
+    out["fig11"] = lambda sh: _complex(study, 0, sh)
+    out["fig12"] = lambda sh: _complex(study, 1, sh)
+    if study.literal:
+        out["literal"] = lambda sh: _literal(study, sh)
+    return dict(sorted(out.items(), key=lambda kv: list(FIGURES).index(kv[0])))
+
+
+def _render(study: "Study", out: Path, keys: list[str]) -> list[tuple[str, Path]]:
+    """Draw ``keys`` in order on one reused sheet (the log-scaled literal figure on its own)."""
+    drawers = _drawers(study)
+    sheet: _Sheet | None = None
+    done = []
+    for key in keys:
+        if key == "literal" or sheet is None:
+            sheet = _Sheet()
+        else:
+            sheet.clear()
+        drawers[key](sheet)
+        done.append((key, sheet.save(out / FIGURES[key][0])))
+        if key == "literal":
+            sheet = None  # its log scales must not carry over
+    return done
+
+
+_FORKED: tuple["Study", Path] | None = None
+
+
+def _render_forked(keys: list[str]) -> list[tuple[str, Path]]:
+    assert _FORKED is not None
+    return _render(_FORKED[0], _FORKED[1], keys)
+
+
+def _can_fork() -> bool:
+    import multiprocessing
+    import threading
+
+    return "fork" in multiprocessing.get_all_start_methods() and threading.active_count() == 1
+
+
+def write_figures(study: "Study", out_dir: str | os.PathLike[str], *, jobs: int = 1) -> dict[str, Path]:
+    """Draw every figure of the study into ``out_dir`` (created if needed), atomically.
+
+    Parameters
+    ----------
+    study : ditsmc.reproduce.Study
+    out_dir : path
+    jobs : int
+        Processes to draw in (>= 1).  More than one forks this process (where the platform can
+        and no other thread runs), each child drawing a share; otherwise the figures are drawn
+        here.  The files do not depend on it.
+
+    Returns
+    -------
+    dict of str to Path
+        :data:`FIGURES` key -> written PNG, in :data:`FIGURES` order.  ``"literal"`` only when
+        the study holds literal runs.
+    """
+    global _FORKED
+    if not isinstance(jobs, (int, np.integer)) or isinstance(jobs, bool) or jobs < 1:
+        raise ValueError(f"jobs must be an integer >= 1, got {jobs!r}")
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    keys = list(_drawers(study))
+    _mpl()  # import before forking, so that children inherit it
+    jobs = min(int(jobs), len(keys))
+    if jobs > 1 and _can_fork():
+        import multiprocessing
+
+        # The literal figure is the slowest: give it a share of its own.
+        ordered = ["literal"] + [k for k in keys if k != "literal"] if "literal" in keys else keys
+        shares = [ordered[i::jobs] for i in range(jobs)]
+        _FORKED = (study, out)
+        try:
+            with multiprocessing.get_context("fork").Pool(jobs) as pool:
+                parts = pool.map(_render_forked, shares)
+        finally:
+            _FORKED = None
+        done = dict(pair for part in parts for pair in part)
+    else:
+        done = dict(_render(study, out, keys))
+    return {key: done[key] for key in keys}

@@ -1,0 +1,637 @@
+"""The reproduction report (``report.md``): generated from a :class:`ditsmc.reproduce.Study`.
+
+Every number in the report is computed -- from the study's runs, or by the small analyses here
+(:func:`formulation_facts`: the sampling zero, the terminal term's 2-cycle, the delay
+estimate's condition, the printed M11, the size of a switch) -- never typed in.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from .controllers.base import sig
+from .discretize import discretize
+from .model import TwoLinkArm
+from .paper import PAPER_DURATION, PAPER_TABLE2, PAPER_TORQUE_NOISE_STD, PAPER_TS, make_controller
+from .plant import DEFAULT_SUBSTEPS
+from .references import PaperReference, sample
+
+if TYPE_CHECKING:  # pragma: no cover
+    from .reproduce import Run, Study
+
+__all__ = ["Facts", "formulation_facts", "invariant_zeros", "render", "spectral_radius_delay_loop",
+           "two_cycle_amplitude"]
+
+
+# ====================================================================== analyses
+def invariant_zeros(A: np.ndarray, B: np.ndarray, S: np.ndarray) -> np.ndarray:
+    """Finite invariant zeros of the square system (A, B, S, 0): the z at which the Rosenbrock
+    matrix [[A - z I, B], [S, 0]] loses rank.
+
+    Parameters
+    ----------
+    A : ndarray, shape (nx, nx)
+    B : ndarray, shape (nx, m)
+    S : ndarray, shape (m, nx)
+
+    Returns
+    -------
+    ndarray
+        The finite zeros, sorted by real part (complex dtype).
+    """
+    from scipy.linalg import eigvals
+
+    A, B, S = (np.asarray(a, dtype=float) for a in (A, B, S))
+    nx, m = B.shape
+    if A.shape != (nx, nx) or S.shape != (m, nx):
+        raise ValueError(f"A, B, S must have shapes ({nx}, {nx}), ({nx}, {m}), ({m}, {nx}); "
+                         f"got {A.shape}, {B.shape}, {S.shape}")
+    top = np.block([[A, B], [S, np.zeros((m, m))]])
+    bottom = np.block([[np.eye(nx), np.zeros((nx, m))], [np.zeros((m, nx + m))]])
+    z = eigvals(top, bottom)
+    z = z[np.isfinite(z)]
+    return z[np.argsort(z.real)]
+
+
+def two_cycle_amplitude(lambda1: float, lambda2: float, alpha: float, weight: float = 1.0) -> float:
+    """|e| of the 2-cycle of e(k+1) = e(k) - w (lambda2/lambda1) sig(e(k))^alpha, the terminal
+    term's own limit cycle with Delta s = 0: (w lambda2 / (2 lambda1))^(1/(1 - alpha)) rad.
+
+    Parameters
+    ----------
+    lambda1, lambda2 : float
+        Surface gains (> 0).
+    alpha : float
+        In (0, 1).
+    weight : float
+        The integral's weight w: 1 as printed (eq. 12), Ts when E is scaled by the period.
+    """
+    if not (lambda1 > 0 and lambda2 > 0 and 0 < alpha < 1 and weight > 0):
+        raise ValueError("lambda1, lambda2 and weight must be > 0 and alpha in (0, 1)")
+    return float((weight * lambda2 / (2 * lambda1)) ** (1 / (1 - alpha)))
+
+
+def iterate_terminal_map(lambda1: float, lambda2: float, alpha: float, weight: float = 1.0, *,
+                         e0: float = 0.1, steps: int = 20_000) -> float:
+    """Iterate e(k+1) = e(k) - w (lambda2/lambda1) sig(e(k))^alpha from ``e0`` and return the
+    final |e| (the 2-cycle's amplitude, found numerically, to check the closed form)."""
+    e = np.float64(e0)
+    r = weight * lambda2 / lambda1
+    for _ in range(steps):
+        e = e - r * sig(e, alpha)
+    return float(abs(e))
+
+
+def spectral_radius_delay_loop(arm: TwoLinkArm, q_model: np.ndarray, q_plant: np.ndarray) -> np.ndarray:
+    """rho(I - M(q_model) M(q_plant)^-1) per sample: the one-step delay estimate's loop
+    (eq. 16) is stable only while this stays below 1.
+
+    Parameters
+    ----------
+    arm : TwoLinkArm
+    q_model : ndarray, shape (N, 2) or (2,)
+        Where the controller's model is linearized, rad.
+    q_plant : ndarray, shape (N, 2)
+        The plant's joint angles, rad.
+
+    Returns
+    -------
+    ndarray, shape (N,)
+    """
+    q_plant = np.atleast_2d(np.asarray(q_plant, dtype=float))
+    q_model = np.broadcast_to(np.asarray(q_model, dtype=float), q_plant.shape)
+
+    def mass(q: np.ndarray) -> np.ndarray:
+        c2 = np.cos(q[:, 1])
+        k = 2.0 if arm.m11 == "consistent" else 1.0
+        m12 = arm.q01 + arm.q02 * c2
+        out = np.empty((len(q), 2, 2))
+        out[:, 0, 0] = arm.v + arm.q01 + k * arm.q02 * c2
+        out[:, 0, 1] = out[:, 1, 0] = m12
+        out[:, 1, 1] = arm.q01
+        return out
+
+    loop = np.eye(2) - mass(q_model) @ np.linalg.inv(mass(q_plant))
+    return np.max(np.abs(np.linalg.eigvals(loop)), axis=1)
+
+
+@dataclass(frozen=True)
+class Facts:
+    """Numbers the report quotes about the formulations and the printed equations.
+
+    Attributes
+    ----------
+    zeros_literal, zeros_corrected : ndarray
+        Invariant zeros of y = q and of sigma = c e + e_dot through the ZOH model at q = (0, 0).
+    c : float
+        The corrected sliding error's position weight, 1/s.
+    cycle_literal, cycle_corrected : float
+        Closed-form 2-cycle amplitude of the terminal term, unscaled and Ts-scaled E, rad.
+    cycle_literal_iterated, cycle_corrected_iterated : float
+        The same found by iterating the map.
+    rho_fixed_max_q2 : float
+        max over q2 in [0, 2 pi] of rho(I - M(0, 0) M(q)^-1) (a fixed linearization at (0, 0)).
+    rho_fixed_paper : float
+        The same over the q2 range of §4.2's reference.
+    printed_det_q2_0 : float
+        det M at q2 = 0 with the printed M11 (eq. 58), kg^2 m^4.
+    printed_indefinite_below : float
+        The printed M is indefinite for |q2| below this, rad.
+    skew_residual_consistent, skew_residual_printed : float
+        max |N + N^T| with N = Mdot - 2C at a test state, for the two M11.
+    numpy_power_negative : float
+        What NumPy returns for (-1e-3) ** (17/19) (NaN).
+    ts_over_zeta : float
+        The gain of ADITSMC's J = (Ts/zeta) s (eq. 19 with Table 1).
+    switch_torque : dict of str to float
+        Largest torque step (N*m) one flip of beta sgn(s) causes, by formulation / scaling
+        (||(S B)^-1||_inf times 2 beta at q = (0, 1)).
+    implied_switch_amplitude : float
+        The switching amplitude in s that the paper's IAFV gap DITSMC - ADITSMC implies
+        (flip every sample on both joints, 500 s), in sigma units.
+    beta_ts2 : float
+        beta Ts^2, for comparison.
+    lambda1, lambda2, alpha, beta, zeta : float
+        Table 1's gains as the controllers hold them.
+    """
+
+    zeros_literal: np.ndarray
+    zeros_corrected: np.ndarray
+    c: float
+    cycle_literal: float
+    cycle_corrected: float
+    cycle_literal_iterated: float
+    cycle_corrected_iterated: float
+    rho_fixed_max_q2: float
+    rho_fixed_paper: float
+    printed_det_q2_0: float
+    printed_indefinite_below: float
+    skew_residual_consistent: float
+    skew_residual_printed: float
+    numpy_power_negative: float
+    ts_over_zeta: float
+    switch_torque: dict[str, float]
+    implied_switch_amplitude: float
+    beta_ts2: float
+    lambda1: float
+    lambda2: float
+    alpha: float
+    beta: float
+    zeta: float
+
+
+def _skew_residual(arm: TwoLinkArm) -> float:
+    q, qd = np.array([0.3, 1.0]), np.array([0.7, -0.4])
+    h = 1e-6
+    dM = (arm.mass_matrix(q + [0, h]) - arm.mass_matrix(q - [0, h])) / (2 * h) * qd[1]
+    N = dM - 2 * arm.coriolis_matrix(q, qd)
+    return float(np.max(np.abs(N + N.T)))
+
+
+def formulation_facts() -> Facts:
+    """Compute the :class:`Facts` (cheap: no closed-loop run)."""
+    arm = TwoLinkArm()
+    ts = PAPER_TS
+    model = discretize(arm, ts)
+    lit = make_controller("DITSMC", formulation="literal")
+    cor = make_controller("DITSMC")
+    adi = make_controller("ADITSMC")
+    z_lit = invariant_zeros(model.A, model.B, lit.S)
+    z_cor = invariant_zeros(model.A, model.B, cor.S)
+    l1, l2, a = cor.lambda1, cor.lambda2, cor.alpha
+    q2 = np.linspace(0, 2 * np.pi, 2001)
+    grid = np.stack([np.zeros_like(q2), q2], axis=1)
+    rho_all = spectral_radius_delay_loop(arm, np.zeros(2), grid)
+    _, xr = sample(PaperReference(), ts, int(round(PAPER_DURATION / ts)))
+    rho_paper = spectral_radius_delay_loop(arm, np.zeros(2), xr[:, :2])
+    printed = TwoLinkArm(m11="printed")
+    det0 = float(np.linalg.det(printed.mass_matrix(np.zeros(2))))
+    # det of the printed M: v q01 - q01 q02 c - q02^2 c^2 (c = cos q2) > 0  <=>  c < c*
+    p = printed
+    c_star = (-p.q01 * p.q02 + math.sqrt((p.q01 * p.q02) ** 2 + 4 * p.q02**2 * p.v * p.q01)) / (2 * p.q02**2)
+    with np.errstate(invalid="ignore"):
+        npow = float(np.float64(-1e-3) ** (17 / 19))
+    q_mid = np.array([0.0, 1.0])
+    switch: dict[str, float] = {}
+    m_mid = model.at(q_mid)
+    for label, ctrl, scale in (("literal, as printed", lit, 1.0), ("corrected, as printed", cor, 1.0),
+                               ("corrected, beta Ts^2", cor, ts**2)):
+        inv = np.linalg.inv(ctrl.S @ m_mid.B)
+        switch[label] = float(2 * ctrl.beta * scale * np.max(np.sum(np.abs(inv), axis=1)))
+    # Implied amplitude: IAFV gap = N * sum_ij |(S B(q_r))^-1|_ij * 2 a  (flip every sample, both joints).
+    n = int(round(PAPER_DURATION / ts))
+    sums = np.array([np.sum(np.abs(np.linalg.inv(cor.S @ model.at(q).B))) for q in xr[:: 50, :2]])
+    gap = PAPER_TABLE2["DITSMC"][1] - PAPER_TABLE2["ADITSMC"][1]
+    implied = gap / (n * 2 * float(np.mean(sums)))
+    return Facts(
+        zeros_literal=z_lit, zeros_corrected=z_cor, c=float(cor.c),
+        cycle_literal=two_cycle_amplitude(l1, l2, a, 1.0),
+        cycle_corrected=two_cycle_amplitude(l1, l2, a, ts),
+        cycle_literal_iterated=iterate_terminal_map(l1, l2, a, 1.0),
+        cycle_corrected_iterated=iterate_terminal_map(l1, l2, a, ts),
+        rho_fixed_max_q2=float(rho_all.max()), rho_fixed_paper=float(rho_paper.max()),
+        printed_det_q2_0=det0, printed_indefinite_below=float(math.acos(c_star)),
+        skew_residual_consistent=_skew_residual(arm), skew_residual_printed=_skew_residual(printed),
+        numpy_power_negative=npow, ts_over_zeta=adi.Ts / adi.zeta, switch_torque=switch,
+        implied_switch_amplitude=implied, beta_ts2=cor.beta * ts**2,
+        lambda1=l1, lambda2=l2, alpha=a, beta=cor.beta, zeta=adi.zeta,
+    )
+
+
+# ====================================================================== rendering helpers
+def _g(x: Any, digits: int = 3) -> str:
+    if x is None or (isinstance(x, float) and not math.isfinite(x)):
+        return "-"
+    return f"{x:.{digits - 1}e}"
+
+
+def _s(x: float, digits: int = 3) -> str:
+    return f"{x:.{digits}g}"
+
+
+def _zeros(z: np.ndarray) -> str:
+    return ", ".join(f"{v.real:.4g}" if abs(v.imag) < 1e-9 else f"{v:.4g}" for v in z)
+
+
+def md_cell(text: str) -> str:
+    """``text`` safe inside a Markdown table cell (a literal | would end the cell)."""
+    return str(text).replace("|", "\\|")
+
+
+def _table(head: list[str], rows: list[list[str]], align: str | None = None) -> str:
+    """A Markdown table; every cell is escaped with :func:`md_cell`."""
+    align = align or ("l" + "r" * (len(head) - 1))
+    sep = "|" + "|".join("---:" if a == "r" else "---" for a in align) + "|"
+    line = lambda cells: "| " + " | ".join(md_cell(c) for c in cells) + " |"  # noqa: E731
+    return "\n".join([line(head), sep] + [line(r) for r in rows])
+
+
+def _alternation(res: Any) -> tuple[float, float]:
+    """Fraction of samples at which u1 changes sign, and the geometric-mean growth of |u1|
+    per sample over the run (for the literal runs)."""
+    u = res.u[:, 0]
+    if len(u) < 3:
+        return math.nan, math.nan
+    flips = float(np.mean(np.sign(u[1:]) != np.sign(u[:-1])))
+    a = np.abs(u[1:])
+    growth = float(np.exp(np.mean(np.log(np.maximum(a, 1e-300) / np.maximum(np.abs(u[:-1]), 1e-300)))))
+    return flips, growth
+
+
+# ====================================================================== the report
+def render(study: "Study", figures: Mapping[str, Path]) -> str:
+    """The whole report as Markdown.
+
+    Parameters
+    ----------
+    study : ditsmc.reproduce.Study
+    figures : mapping of str to Path
+        :data:`ditsmc.figures.FIGURES` key -> path of the PNG relative to the report.
+    """
+    from .figures import FIGURES
+    from .reproduce import (
+        TABLE2_ORDER,
+        check_claims,
+        claims_statement,
+        format_table2,
+    )
+
+    facts = formulation_facts()
+    s = study.settings
+    m = study.machine
+    claims = check_claims(study.table2, study.complex)
+    adi = study.table2["ADITSMC"]
+    ctrl = make_controller("ADITSMC")
+    out: list[str] = []
+    w = out.append
+
+    def fig(key: str) -> None:
+        if key in figures:
+            w(f"![{FIGURES[key][1]}]({Path(figures[key]).as_posix()})")
+            w(f"*{FIGURES[key][1]}.*")
+            w("")
+
+    w("# Reproduction of the ADITSMC paper's simulation study (§4)")
+    w("")
+    w("*An Adaptive Discrete Integral Terminal Sliding Mode Control Method for a Two-Joint "
+      "Manipulator*: Table 2, Figures 3-12, and where our implementation agrees with the paper and "
+      "where it does not. Every number below was computed by the run that wrote this file.")
+    w("")
+    w(f"- **Machine:** {m.describe()}")
+    w(f"- **Settings:** {s.describe()}; plant: the nonlinear arm (eq. 57-60) integrated by RK4 with "
+      f"{DEFAULT_SUBSTEPS} substeps per sample, torque held over each sample")
+    w(f"- **Simulations:** {len(_all_runs(study))} runs in {study.elapsed:.1f} s wall time")
+    cmd = "ditsmc reproduce"
+    if s.variant != "corrected":
+        cmd += f" --variant {s.variant}"
+    if s.horizon != PAPER_DURATION:
+        cmd += f" --horizon {s.horizon:g}"
+    if s.seed != 0:
+        cmd += f" --seed {s.seed}"
+    if s.noise != PAPER_TORQUE_NOISE_STD:
+        cmd += f" --noise {s.noise:g}"
+    w(f"- **Command:** `{cmd}`")
+    if not s.is_default:
+        w(f"- **Note:** these are not the default settings (corrected, {PAPER_DURATION:g} s, seed 0, "
+          f"noise {PAPER_TORQUE_NOISE_STD:g} N·m); MSE and IAFV depend on the run length, and the noise "
+          "level was calibrated for the default run only.")
+    w("")
+
+    # ------------------------------------------------------------------ verdict
+    w("## 1. Do the paper's claims hold?")
+    w("")
+    w(claims_statement(claims, s))
+    w("")
+    if all(r.ok for r in study.table2.values()):
+        a, d = study.table2["ADITSMC"].metrics, study.table2["DITSMC"].metrics
+        w(f"How close ADITSMC and DITSMC are: ADITSMC's MSE is {100 * (d.mse - a.mse) / d.mse:.2g} % below "
+          f"DITSMC's and its IAFV {abs(d.iafv - a.iafv):.2g} N·m ({100 * abs(d.iafv - a.iafv) / d.iafv:.2g} %) "
+          f"{'below' if a.iafv < d.iafv else 'above'}; in the paper the gaps are a factor "
+          f"{PAPER_TABLE2['DITSMC'][0] / PAPER_TABLE2['ADITSMC'][0]:.3g} in MSE and "
+          f"{PAPER_TABLE2['DITSMC'][1] / PAPER_TABLE2['ADITSMC'][1]:.3g} in IAFV. With β·Ts² the switching "
+          "term of DITSMC is tiny, and ADITSMC's J(k) = (Ts/ζ)·s is a small linear term, so the two laws "
+          "nearly coincide (section 7).")
+        w("")
+
+    # ------------------------------------------------------------------ table 2
+    w("## 2. Table 2, the paper beside ours")
+    w("")
+    w(format_table2(study, markdown=True))
+    w("")
+    w(f"MSE (eq. 65) and IAFV (eq. 66) exactly as printed, over the whole run of {s.horizon:g} s "
+      f"({int(round(s.horizon / PAPER_TS))} samples); max |e| per joint after the first "
+      f"{s.transient:g} s. Ratio = ours / paper.")
+    if any(not r.ok for r in study.table2.values()):
+        w(" For a diverged run, MSE and IAFV cover the samples before the divergence, and max |e| "
+          "and the ratios are not defined.")
+    w("")
+    c = study.complex
+    if c.ok:
+        w(f"Complex reference (§4.3, Figures 11-12), ADITSMC: MSE {_g(c.metrics.mse)} rad², "
+          f"IAFV {_g(c.metrics.iafv)} N·m, max |e| after {c.metrics.transient:g} s = "
+          f"({', '.join(_s(v) for v in c.metrics.max_abs_error)}) rad (the paper gives no numbers for it).")
+    else:
+        w(f"Complex reference (§4.3), ADITSMC: {c.divergence}.")
+    w("")
+    if adi.ok:
+        w(f"**The noise level.** The paper does not state it. Rule: the torque-noise standard deviation "
+          f"is chosen so that the default ADITSMC's IAFV over {PAPER_DURATION:g} s (seed 0) equals the "
+          f"paper's {PAPER_TABLE2['ADITSMC'][1]:g} N·m (`ditsmc.paper.calibrate_noise()`), giving "
+          f"{PAPER_TORQUE_NOISE_STD:g} N·m; everything else is then compared. In this run (noise "
+          f"{s.noise:g} N·m) ADITSMC's IAFV is {adi.metrics.iafv:.4g} N·m, ratio "
+          f"{adi.metrics.iafv / PAPER_TABLE2['ADITSMC'][1]:.3f} to the paper's: that ratio is the "
+          "calibration, not a result. Section 8 shows how the table moves with the level.")
+        w("")
+
+    # ------------------------------------------------------------------ figures
+    w("## 3. Figures")
+    w("")
+    w("Long series are drawn through a min/max envelope (every local extreme kept), so chatter "
+      "shows as a band. The paper's enlarged intervals are [308, 320] s (joint 1) and "
+      "[240, 260] s (joint 2); a shorter run enlarges a window at its end instead.")
+    w("")
+    for key in ("fig03", "fig04", "fig05", "fig06", "fig07", "fig08", "fig09", "fig10", "fig11", "fig12"):
+        fig(key)
+
+    # ------------------------------------------------------------------ open choices
+    w("## 4. Choices the paper leaves open")
+    w("")
+    beta_none = study.beta_none
+    beta_note = ""
+    if beta_none and all(r.ok for r in beta_none.values()):
+        beta_note = (" With β as printed, DITSMC's IAFV is "
+                     f"{_g(beta_none['DITSMC'].metrics.iafv)} and DSMC's {_g(beta_none['DSMC'].metrics.iafv)} "
+                     "N·m (section 7).")
+    rows = [
+        ["Noise: level and where it enters",
+         "\"white noise disturbances\" (§4.2); the abstract says \"measurement disturbances\"",
+         f"white Gaussian torque d(k) (eq. 1), one draw per sample held over it, σ_d = {s.noise:g} N·m",
+         "eq. 1 puts d on the torque; the level by the calibration rule of section 2"],
+        ["Run length", "not stated",
+         f"{PAPER_DURATION:g} s = two periods of the 250 s reference",
+         "the figures reach t ≥ 320 s; MSE and IAFV depend on the length"],
+        ["Linearization point (eq. 3-6)", "\"at the desired equilibrium point\"",
+         "corrected: re-linearized at q_r(k) every step; literal: once at q = (0, 0)",
+         f"the delay estimate needs ρ(I − M̄ M(q)⁻¹) < 1; a fixed M̄ = M(0, 0) reaches "
+         f"{facts.rho_fixed_max_q2:.3g} over q2 ∈ [0, 2π] (section 6)"],
+        ["Scaling of β (Table 1)", "β = 0.05, units not stated",
+         "corrected: β·Ts² on s (`beta_scaling=\"ts2\"`); literal: as printed",
+         f"eq. 22 and 51 make the band κ + β of order Ts²; the paper's IAFV gap DITSMC − ADITSMC implies "
+         f"a switch of about {_s(facts.implied_switch_amplitude, 2)} in s, near β·Ts² = "
+         f"{_s(facts.beta_ts2, 2)}.{beta_note}"],
+        ["DSMC's sliding variable (eq. 61)", "not stated",
+         "s = σ, the sliding error itself (no integral)", "eq. 61 is the reaching law s(k+1) = s(k) − Q(k) only for s = σ"],
+        ["Initial D̂ and E", "not stated", "D̂(0) = 0, E(−1) = 0",
+         "no measurement exists before k = 0"],
+        ["y_r(k+1)", "not stated", "the analytic reference evaluated at (k+1)Ts",
+         "both references are given in closed form"],
+        ["Initial state", "\"initial positions set at 0 and 1\"", "x(0) = (q_r(0), 0), at rest",
+         "the positions as stated; the velocities are not given"],
+        ["ζ (eq. 19)", "\"of O(Ts²) magnitude\" vs Table 1's 100",
+         f"ζ = {facts.zeta:g} (Table 1)",
+         f"then β̂·sgn(s) = (Ts/ζ)·s = {facts.ts_over_zeta:g}·s, a linear term, not a switch"],
+        ["Transient for max |e|", "\"within [−0.004, 0.004] rad\" read off the figures",
+         f"the first {s.transient:g} s excluded", "the figures show a start-up before the band"],
+        ["Plant integration", "not stated",
+         f"RK4, {DEFAULT_SUBSTEPS} substeps per sample",
+         "tests/test_simulation.py asserts agreement with DOP853 at 1e-12 to better than 1e-9 rad"],
+    ]
+    w(_table(["Choice", "The paper", "Our default", "Why"], rows, "llll"))
+    w("")
+
+    # ------------------------------------------------------------------ typos
+    w("## 5. Typos in the printed equations, and what the code does")
+    w("")
+    rows = [
+        ["eq. 58, M11", "v + q01 + q02 cos q2", "v + q01 + 2 q02 cos q2",
+         f"uses the 2 (`TwoLinkArm(m11=\"printed\")` keeps the printed form). With the 2, "
+         f"max|Ṁ − 2C + (Ṁ − 2C)ᵀ| = {facts.skew_residual_consistent:.1e} at a test state; printed: "
+         f"{facts.skew_residual_printed:.3g}. The printed M has det = {facts.printed_det_q2_0:.3g} at q2 = 0 "
+         f"and is indefinite for |q2| < {facts.printed_indefinite_below:.3f} rad"],
+        ["eq. 2", "f omits G(q)", "eq. 1 and 57 include G",
+         "the plant includes G; the linear model leaves it out and the delay estimate (eq. 16) absorbs it"],
+        ["eq. 3-6", "linearize \"at the desired equilibrium\"",
+         "at q̇ = 0, u = 0 only M(q*) matters: A_l = [[0, I], [0, 0]], B_l = [[0], [M(q*)⁻¹]]",
+         "corrected: q* = q_r(k) each step; literal: q* = (0, 0)"],
+        ["eq. 12", "(e(i))^α", "sig(e)^α = sign(e)·|e|^α",
+         f"uses sig; NumPy's (−1e-3)**(17/19) is {facts.numpy_power_negative}"],
+        ["eq. 15", "− C D(k)", "+ C D(k)", "adds S·D̂(k), as eq. 7 and 16-17 do"],
+        ["eq. 25", "s(k+1) = s(k) − J(k) + F(k)", "s(k+1) = s(k) − λ1 J(k) + λ1 F(k)",
+         "the law is eq. 17/20 as printed; the closed loop then has the factors λ1 (tested)"],
+        ["eq. 19", "β̂_i = (Ts/ζ)|s_i|, ζ of O(Ts²)", f"with ζ = {facts.zeta:g}: {facts.ts_over_zeta:g}·|s_i|",
+         "implemented as printed with Table 1's ζ; J = β̂ sgn(s) is then linear in s"],
+        ["eq. 23 vs 41-42", "s_i(0) − (κ+β)²", "s_i(0)² − (κ+β)²",
+         "not used by the code (a step bound of the proof)"],
+        ["Table 1", "β = 0.05", "units and scaling not stated",
+         "one flip of β·sgn(s) moves the torque by up to "
+         + "; ".join(f"{k}: {_s(v)} N·m" for k, v in facts.switch_torque.items())
+         + " (at q = (0, 1))"],
+        ["§4.2", "\"white noise disturbances\"", "level and where it enters not stated",
+         f"white Gaussian torque noise, σ_d = {s.noise:g} N·m (section 4)"],
+    ]
+    w(_table(["Where", "Printed", "What holds", "What the code does"], rows, "llll"))
+    w("")
+
+    # ------------------------------------------------------------------ literal
+    w("## 6. The literal formulation beside the corrected one")
+    w("")
+    w("The **literal** formulation is the printed scheme: e = y − y_r with y = q (S = C = [I 0], "
+      "eq. 10), E(k) = E(k−1) + sig(e(k))^α (eq. 12), β as printed, one linearization at q = (0, 0). "
+      f"The **corrected** one (default) departs in four named places: σ = c·e + ė with c = {facts.c:g} 1/s "
+      "in place of e (eq. 10, 15); E scaled by Ts (eq. 12); the model re-linearized at q_r(k) every step "
+      "(eq. 3-6); β applied as β·Ts² (Table 1). Everything else (eq. 11, 13-21, 61-62, Table 1's gains) is "
+      "the same code.")
+    w("")
+    if study.literal:
+        w("**What the literal one does when run** (§4.2's reference, torque noise "
+          f"{study.literal['ADITSMC'].spec.noise:g} N·m, seed {study.literal['ADITSMC'].spec.seed}, on the "
+          "nonlinear arm):")
+        w("")
+        rows = []
+        for name in TABLE2_ORDER:
+            r = study.literal[name]
+            res = r.result
+            flips, growth = _alternation(res)
+            cor = study.corrected.get(name)
+            k = len(res.t)
+            cor_u = (float(np.max(np.abs(cor.result.u[:max(k, 1)]))) if cor is not None and len(cor.result.t) else math.nan)
+            rows.append([
+                name,
+                "finished" if r.ok else f"step {res.diverged_at} (t = {res.diverged_at * PAPER_TS:.2f} s)",
+                res.cause or "-",
+                _s(float(np.max(np.abs(res.u)))) if k else "-",
+                f"{100 * flips:.0f} %" if math.isfinite(flips) else "-",
+                _s(growth) if math.isfinite(growth) else "-",
+                _s(cor_u) if math.isfinite(cor_u) else "-",
+            ])
+        w(_table(["Controller", "Diverged at", "Cause", "max |u| before (N·m)",
+                  "u1 changes sign", "growth of |u1| per sample", "corrected: max |u| over the same samples (N·m)"],
+                 rows, "lllrrrr"))
+        w("")
+        w("The partial runs are kept in `runs/` (status `diverged`, the samples before the step).")
+        w("")
+        fig("literal")
+    w("**Why.**")
+    w("")
+    w(f"1. *The sampling zero at z = −1.* With y = q, the zero-order-hold model (eq. 7) has its "
+      f"invariant zeros at z = {_zeros(facts.zeros_literal)} (computed from A, B, C at q = (0, 0); "
+      "they do not depend on M(q)). All three laws pick u(k) so that the position at k+1 lands on a "
+      "target, which cancels these zeros: the velocity obeys v(k+1) = −v(k) + …, an undamped (−1)^k mode "
+      "in velocity and torque (the sign flips in the table and figure). Any model error (the nonlinear "
+      "arm, gravity, noise) feeds this mode and it grows. With σ = c·e + ė the zeros are at "
+      f"z = {_zeros(facts.zeros_corrected)}, i.e. (1 − cTs/2)/(1 + cTs/2) = "
+      f"{(1 - facts.c * PAPER_TS / 2) / (1 + facts.c * PAPER_TS / 2):.4g} for c = {facts.c:g} 1/s, "
+      "inside the unit circle.")
+    w(f"2. *The terminal term's 2-cycle.* With Δs = 0 the literal law gives e(k+1) = e(k) − (λ2/λ1)·sig(e(k))^α, "
+      f"which for α < 1 cannot settle at zero: it settles into a 2-cycle of amplitude "
+      f"(λ2/(2λ1))^(1/(1−α)) = {facts.cycle_literal:.3g} rad for Table 1 (λ1 = {facts.lambda1:g}, "
+      f"λ2 = {facts.lambda2:g}, α = {facts.alpha:.6g}); iterating the map gives {facts.cycle_literal_iterated:.3g} rad. "
+      "That is the size of the DITSMC error band the paper describes (§4.3: \"within [0.005 rad, "
+      "0.015 rad]\"). "
+      f"With the integral scaled by Ts the amplitude is {facts.cycle_corrected:.2g} rad (iterated: "
+      f"{facts.cycle_corrected_iterated:.2g} rad).")
+    w(f"3. *The delay estimate's own condition.* The one-step delay estimate (eq. 16) with a model inertia M̄ "
+      f"is stable only while ρ(I − M̄ M(q)⁻¹) < 1. With the literal M̄ = M(0, 0) this radius reaches "
+      f"{facts.rho_fixed_paper:.3g} on §4.2's reference and {facts.rho_fixed_max_q2:.3g} over all q2 "
+      "(the complex reference sweeps every angle).")
+    if c.ok:
+        rho = spectral_radius_delay_loop(TwoLinkArm(), c.result.q_ref, c.result.q)
+        rho_fixed = spectral_radius_delay_loop(TwoLinkArm(), np.zeros(2), c.result.q)
+        w(f"   Along our complex-reference run, re-linearizing at q_r(k) keeps it at most {rho.max():.2g}; "
+          f"a fixed M(0, 0) along the same trajectory would reach {rho_fixed.max():.3g}.")
+    w("")
+
+    # ------------------------------------------------------------------ beta
+    w("## 7. The scaling of β decides DSMC's and DITSMC's numbers")
+    w("")
+    if beta_none:
+        rows = []
+        for name in ("DITSMC", "DSMC"):
+            for label, r in (("β·Ts² (default)", study.table2[name]), ("β as printed", beta_none[name])):
+                mm = r.metrics
+                rows.append([name, label, _g(mm.mse), _g(mm.iafv),
+                             ", ".join(_s(v) for v in mm.max_abs_error) if r.ok else "-",
+                             _g(PAPER_TABLE2[name][0]), _g(PAPER_TABLE2[name][1]),
+                             "ok" if r.ok else r.divergence])
+        w(_table(["Controller", "β applied", "MSE (rad²)", "IAFV (N·m)",
+                  f"max |e| after {s.transient:g} s (rad)", "paper MSE", "paper IAFV", "status"],
+                 rows, "llrrrrrl"))
+        w("")
+        w(f"ADITSMC has no constant β (eq. 20 holds only J(k)), so it is the same in both. "
+          f"Corrected formulation, noise {s.noise:g} N·m, {s.horizon:g} s.")
+        w("")
+        gap = PAPER_TABLE2["DITSMC"][1] - PAPER_TABLE2["ADITSMC"][1]
+        w(f"**A rough argument for β·Ts².** The paper's DITSMC exceeds its ADITSMC in IAFV by {gap:.4g} N·m. "
+          f"If all of that came from DITSMC's switch flipping sign at every sample on both joints for "
+          f"{PAPER_DURATION:g} s, each flip would move s by about {_s(facts.implied_switch_amplitude, 2)} "
+          f"(through (S B(q_r))⁻¹ of the corrected model, averaged along §4.2's reference): within a factor "
+          f"{facts.implied_switch_amplitude / facts.beta_ts2:.2g} of β·Ts² = {_s(facts.beta_ts2, 2)}, whereas β "
+          f"as printed ({facts.beta:g}) is {facts.beta / facts.implied_switch_amplitude:.2g} times larger and "
+          "gives the 10⁷-level IAFV of the table above. A switch that flips less often would need a larger "
+          "amplitude, so this is an order-of-magnitude estimate, not a fit.")
+    else:
+        w("Not run in this study (it compares corrected-formulation runs; run the default variant).")
+    w("")
+
+    # ------------------------------------------------------------------ noise
+    w("## 8. How Table 2 changes with the (unstated) noise level")
+    w("")
+    if study.noise_sweep:
+        rows = []
+        for level, row in study.noise_sweep.items():
+            cl = {cc.key: cc for cc in check_claims(row, None)}
+
+            def yn(*keys: str) -> str:
+                vals = [cl[k].holds for k in keys]
+                return "-" if None in vals else ("yes" if all(vals) else ("partly" if any(vals) else "no"))
+
+            ok = all(r.ok for r in row.values())
+            rows.append([
+                f"{level:g}" + (" (default)" if level == PAPER_TORQUE_NOISE_STD else ""),
+                *[_g(row[n].metrics.mse) for n in TABLE2_ORDER],
+                *[_g(row[n].metrics.iafv) for n in TABLE2_ORDER],
+                ", ".join(_s(v) for v in row["ADITSMC"].metrics.max_abs_error) if row["ADITSMC"].ok else "-",
+                yn("mse_aditsmc_best", "mse_dsmc_worst") if ok else "-",
+                yn("iafv_aditsmc_best", "iafv_dsmc_worst") if ok else "-",
+                yn("headline_paper") if row["ADITSMC"].ok else "no",
+            ])
+        rows.append(["paper", *[_g(PAPER_TABLE2[n][0]) for n in TABLE2_ORDER],
+                     *[_g(PAPER_TABLE2[n][1]) for n in TABLE2_ORDER], "≤ 0.004", "yes", "yes", "yes"])
+        w(_table(["σ_d (N·m)", "MSE ADITSMC", "MSE DITSMC", "MSE DSMC", "IAFV ADITSMC", "IAFV DITSMC",
+                  "IAFV DSMC", "ADITSMC max |e| (rad)", "MSE order", "IAFV order", "headline §4.2"], rows))
+        w("")
+        w(f"Corrected formulation, §4.2's reference, {s.horizon:g} s, seed {s.seed}. \"MSE/IAFV order\": "
+          "whether ADITSMC is lowest and DSMC highest; \"headline\": ADITSMC's max |e| per joint after "
+          f"{s.transient:g} s ≤ 0.004 rad. Also in `noise_sweep.csv`.")
+    else:
+        w("No noise sweep in this study (`--noise-levels ''`).")
+    w("")
+
+    # ------------------------------------------------------------------ files
+    w("## 9. Files")
+    w("")
+    w("- `table2.csv`: Table 2, ours beside the paper's, one row per controller.")
+    if study.noise_sweep:
+        w("- `noise_sweep.csv`: section 8's numbers.")
+    w("- `runs/*.npz`: the runs of Table 2, the complex reference and the literal formulation "
+      "(`ditsmc.SimulationResult.load`; diverged runs hold the samples before the divergence).")
+    w("- `figures/*.png`: section 3 and 6.")
+    w("")
+    return "\n".join(out)
+
+
+def _all_runs(study: "Study") -> list["Run"]:
+    seen: dict[Any, Any] = {}
+    for r in [*study.table2.values(), study.complex, *study.beta_none.values(), *study.literal.values(),
+              *study.corrected.values()]:
+        seen[r.spec] = r
+    for row in study.noise_sweep.values():
+        for r in row.values():
+            seen[r.spec] = r
+    return list(seen.values())
