@@ -1,0 +1,309 @@
+"""``ditsmc reproduce``: end to end on a short horizon, the literal variant, the report's
+statement of the paper's claims at the default settings (pinned), and the pieces."""
+
+import csv
+import hashlib
+import math
+
+import numpy as np
+import pytest
+
+import ditsmc
+from ditsmc import figures, report
+from ditsmc.cli import main
+from ditsmc.metrics import Metrics
+from ditsmc.paper import PAPER_TABLE2, PAPER_TORQUE_NOISE_STD
+from ditsmc.reproduce import (
+    HEADLINE_BOUND,
+    TABLE2_COLUMNS,
+    Run,
+    RunSpec,
+    check_claims,
+    claims_statement,
+    run_study,
+    simulate_runs,
+)
+
+PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+FIGURE_FILES = sorted(name for name, _ in figures.FIGURES.values())
+REPORT_SECTIONS = [
+    "# Reproduction of the ADITSMC paper's simulation study",
+    "## 1. Do the paper's claims hold?",
+    "## 2. Table 2, the paper beside ours",
+    "## 3. Figures",
+    "## 4. Choices the paper leaves open",
+    "## 5. Typos in the printed equations, and what the code does",
+    "## 6. The literal formulation beside the corrected one",
+    "## 7. The scaling of β decides DSMC's and DITSMC's numbers",
+    "## 8. How Table 2 changes with the (unstated) noise level",
+]
+
+
+def _read_csv(path):
+    with open(path, newline="") as fh:
+        reader = csv.DictReader(fh)
+        return reader.fieldnames, list(reader)
+
+
+def _check_png(path):
+    data = path.read_bytes()
+    assert data[:8] == PNG_SIGNATURE, path
+    assert len(data) > 20_000, (path, len(data))  # a drawn figure, not an empty canvas
+    import matplotlib.image
+
+    img = matplotlib.image.imread(path)
+    assert img.shape[0] >= 500 and img.shape[1] >= 700, img.shape
+    assert np.ptp(img[..., :3]) > 0.5  # not one flat colour
+
+
+# ---------------------------------------------------------------------- end to end
+@pytest.fixture(scope="module")
+def short_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("reproduce") / "paper"
+    return out
+
+
+def test_reproduce_end_to_end_on_a_short_horizon(short_run, capsys):
+    rc = main(["reproduce", "--horizon", "30", "--out", str(short_run)])
+    captured = capsys.readouterr()
+    assert rc == 0, captured.err
+
+    # Terminal: Table 2, the claims, progress with times, the total time.
+    assert "Table 2" in captured.out and "Total time" in captured.out
+    for name in ("ADITSMC", "DITSMC", "DSMC"):
+        assert name in captured.out
+    assert "run  1/" in captured.err and "simulations done" in captured.err and "figures:" in captured.err
+
+    # Table 2 CSV: the right columns, one row per controller, values consistent.
+    cols, rows = _read_csv(short_run / "table2.csv")
+    assert tuple(cols) == TABLE2_COLUMNS
+    assert [r["controller"] for r in rows] == ["ADITSMC", "DITSMC", "DSMC"]
+    for r in rows:
+        assert r["status"] == "ok" and r["diverged_at_step"] == "" and int(r["samples"]) == 3000
+        assert r["formulation"] == "corrected" and r["reference"] == "paper"
+        mse, iafv = float(r["mse"]), float(r["iafv"])
+        assert 0 < mse < 1e-3 and 0 < iafv < 1e5
+        assert (float(r["paper_mse"]), float(r["paper_iafv"])) == PAPER_TABLE2[r["controller"]]
+        assert float(r["mse_ratio"]) == pytest.approx(mse / float(r["paper_mse"]), rel=1e-12)
+        assert float(r["iafv_ratio"]) == pytest.approx(iafv / float(r["paper_iafv"]), rel=1e-12)
+        assert 0 < float(r["max_abs_e1"]) < 0.05 and 0 < float(r["max_abs_e2"]) < 0.05
+
+    # The CSV agrees with the saved run it came from.
+    res = ditsmc.SimulationResult.load(
+        short_run / "runs" / f"paper_ADITSMC_corrected_noise{PAPER_TORQUE_NOISE_STD:g}_30s_seed0.npz")
+    assert res.ok and len(res.t) == 3000
+    assert float(rows[0]["mse"]) == ditsmc.mse(res.e)
+    assert float(rows[0]["iafv"]) == ditsmc.iafv(res.u)
+
+    # Noise sweep: four levels (the default among them) x three controllers.
+    cols, sweep = _read_csv(short_run / "noise_sweep.csv")
+    assert cols == ["noise_std", "controller", "status", "mse", "iafv", "max_abs_e1", "max_abs_e2"]
+    assert sorted({float(r["noise_std"]) for r in sweep}) == [0.0, 0.02, PAPER_TORQUE_NOISE_STD, 0.08]
+    assert len(sweep) == 12
+    at_default = {r["controller"]: r for r in sweep if float(r["noise_std"]) == PAPER_TORQUE_NOISE_STD}
+    assert at_default["ADITSMC"]["iafv"] == rows[0]["iafv"]
+    iafv_by_level = [float(r["iafv"]) for r in sweep if r["controller"] == "ADITSMC"]
+    assert iafv_by_level == sorted(iafv_by_level)  # more noise, more torque variation
+
+    # Figures: every one, real PNGs with content.
+    assert sorted(p.name for p in (short_run / "figures").glob("*.png")) == FIGURE_FILES
+    for p in (short_run / "figures").glob("*.png"):
+        _check_png(p)
+
+    # Report: every section, the table's numbers, the figures it links exist, no leftovers.
+    text = (short_run / "report.md").read_text()
+    for heading in REPORT_SECTIONS:
+        assert heading in text, heading
+    assert f"| ADITSMC | {float(rows[0]['mse']):.2e} |" in text
+    for name in FIGURE_FILES:
+        assert f"(figures/{name})" in text
+    assert "Machine:" in text and "horizon 30 s" in text and "--horizon 30" in text
+    assert "z = -1, -1" in text  # the sampling zero, computed
+    assert not list(short_run.rglob(".*.tmp"))
+
+
+def test_literal_variant_exits_non_zero_and_keeps_what_ran(tmp_path, capsys):
+    out = tmp_path / "literal"
+    rc = main(["reproduce", "--variant", "literal", "--horizon", "5", "--out", str(out),
+               "--noise-levels", ""])
+    captured = capsys.readouterr()
+    assert rc == 1
+    assert "diverged at step" in captured.err and "exit code 1" in captured.err
+    cols, rows = _read_csv(out / "table2.csv")
+    assert tuple(cols) == TABLE2_COLUMNS
+    for r in rows:
+        step = int(r["diverged_at_step"])
+        assert r["status"] == "diverged" and r["formulation"] == "literal"
+        assert 1 <= step < 100 and int(r["samples"]) == step
+        assert math.isfinite(float(r["mse"])) and float(r["iafv"]) > 1e5  # the (-1)^k torque
+        assert r["max_abs_e1"] == "" and r["mse_ratio"] == ""
+        res = ditsmc.SimulationResult.load(
+            out / "runs" / f"paper_{r['controller']}_literal_noise{PAPER_TORQUE_NOISE_STD:g}_5s_seed0.npz")
+        assert res.status == "diverged" and res.diverged_at == step and len(res.t) == step
+    assert sorted(p.name for p in (out / "figures").glob("*.png")) == FIGURE_FILES
+    text = (out / "report.md").read_text()
+    assert "## 6. The literal formulation beside the corrected one" in text
+    assert "cannot be checked" in text and "diverged at step" in text
+    assert not (out / "noise_sweep.csv").exists()
+
+
+@pytest.mark.parametrize("argv, name", [(["--horizon", "-1"], "horizon"), (["--noise", "-0.1"], "noise"),
+                                        (["--jobs", "0"], "jobs"), (["--noise-levels", "0,-1"], "noise_levels")])
+def test_bad_options_exit_2_naming_the_option(tmp_path, capsys, argv, name):
+    rc = main(["reproduce", "--out", str(tmp_path / "x"), *argv])
+    assert rc == 2
+    assert name in capsys.readouterr().err
+    assert not (tmp_path / "x").exists()
+
+
+# ---------------------------------------------------------------------- the pinned statement
+PINNED_STATEMENT = """\
+For our implementation (variant corrected, horizon 500 s, seed 0, torque noise 0.039 N*m, transient 20 s, Ts 0.01 s): the paper's MSE ordering (ADITSMC best, DSMC worst) holds; its IAFV ordering (ADITSMC best, DSMC worst) does not hold; its headline (|e| <= 0.004 rad per joint after the start-up, on both references) holds.
+
+- ADITSMC has the lowest MSE: **holds** -- ADITSMC 3.78e-08 < DITSMC 3.81e-08 < DSMC 1.88e-05 rad².
+- ADITSMC has the lowest IAFV: **does not hold** -- DSMC 5.7403e+03 < ADITSMC 5.8555e+03 < DITSMC 5.8558e+03 N·m.
+- DSMC has the highest MSE: **holds** -- ADITSMC 3.78e-08 < DITSMC 3.81e-08 < DSMC 1.88e-05 rad².
+- DSMC has the highest IAFV: **does not hold** -- DSMC 5.7403e+03 < ADITSMC 5.8555e+03 < DITSMC 5.8558e+03 N·m.
+- ADITSMC keeps |e| <= 0.004 rad per joint after the start-up on §4.2's reference: **holds** -- max |e| after 20 s = (0.000105, 0.000269) rad.
+- ADITSMC keeps |e| <= 0.004 rad per joint after the start-up on the complex reference: **holds** -- max |e| after 20 s = (0.00146, 0.0015) rad."""
+
+
+def test_the_reports_statement_of_the_papers_claims_at_the_default_settings():
+    """Default settings, full length: the MSE ordering holds (barely: ADITSMC 1 % below DITSMC),
+    the IAFV ordering does not (DSMC has the lowest IAFV), the headline holds on both
+    references.  Pinned word for word, so a change that moves any of it fails here."""
+    study = run_study(noise_levels=(), compare_beta=False, compare_formulations=False)
+    assert study.settings.is_default and study.ok
+    claims = {c.key: c.holds for c in check_claims(study.table2, study.complex)}
+    assert claims == {
+        "mse_aditsmc_best": True, "iafv_aditsmc_best": False, "mse_dsmc_worst": True,
+        "iafv_dsmc_worst": False, "headline_paper": True, "headline_complex": True,
+    }
+    statement = claims_statement(check_claims(study.table2, study.complex), study.settings)
+    assert statement == PINNED_STATEMENT
+    # The calibration rule: ADITSMC's IAFV at the default noise is the paper's, to 0.1 %.
+    assert study.table2["ADITSMC"].metrics.iafv == pytest.approx(PAPER_TABLE2["ADITSMC"][1], rel=1e-3)
+
+
+# ---------------------------------------------------------------------- pieces
+def _fake_run(name, mse, iafv, max_e=(1e-4, 1e-4), status="ok"):
+    n = 10
+    res = ditsmc.SimulationResult(
+        t=np.arange(n) * 0.01, x=np.zeros((n, 4)), xr=np.zeros((n, 4)), u=np.zeros((n, 2)),
+        d=np.zeros((n, 2)), status=status, diverged_at=None if status == "ok" else n,
+        cause=None if status == "ok" else "test")
+    m = Metrics(mse=mse, iafv=iafv, max_abs_error=np.array(max_e), rms_error=np.array(max_e), transient=20.0)
+    return Run(spec=RunSpec(controller=name, horizon=0.1), result=res, metrics=m, elapsed=0.0)
+
+
+def test_claims_follow_the_numbers():
+    paper_like = {n: _fake_run(n, *PAPER_TABLE2[n]) for n in PAPER_TABLE2}
+    cl = {c.key: c for c in check_claims(paper_like, _fake_run("ADITSMC", 1e-7, 1e3, (5e-3, 1e-3)))}
+    assert all(cl[k].holds for k in ("mse_aditsmc_best", "iafv_aditsmc_best", "mse_dsmc_worst",
+                                     "iafv_dsmc_worst", "headline_paper"))
+    assert cl["headline_complex"].holds is False  # 5e-3 > 0.004 on joint 1
+    assert cl["mse_aditsmc_best"].evidence == "ADITSMC 2.19e-06 < DITSMC 4.37e-05 < DSMC 7.12e-04 rad²"
+    # A tie is not "best"; the ranking then shows "=".
+    tied = dict(paper_like, DITSMC=_fake_run("DITSMC", 2.19e-6, 1.37e4))
+    c = {c.key: c for c in check_claims(tied)}["mse_aditsmc_best"]
+    assert c.holds is False and " = " in c.evidence
+    assert {c.key: c for c in check_claims(tied)}["headline_complex"].holds is None
+    diverged = dict(paper_like, DSMC=_fake_run("DSMC", 1.0, 1e7, status="diverged"))
+    c = {c.key: c for c in check_claims(diverged)}
+    assert c["mse_dsmc_worst"].holds is None and "DSMC diverged at step 10" in c["mse_dsmc_worst"].evidence
+    with pytest.raises(ValueError, match="table2"):
+        check_claims({"ADITSMC": paper_like["ADITSMC"]})
+
+
+def test_rankings_show_enough_digits_to_see_the_order():
+    runs = {"ADITSMC": _fake_run("ADITSMC", 1.0, 5855.5066), "DITSMC": _fake_run("DITSMC", 2.0, 5855.7691),
+            "DSMC": _fake_run("DSMC", 3.0, 5740.3)}
+    c = {c.key: c for c in check_claims(runs)}["iafv_aditsmc_best"]
+    assert c.evidence == "DSMC 5.7403e+03 < ADITSMC 5.8555e+03 < DITSMC 5.8558e+03 N·m"
+
+
+def test_simulate_runs_is_the_one_seam_and_dedupes():
+    a = RunSpec(controller="ADITSMC", horizon=1.0)
+    b = RunSpec(controller="DSMC", horizon=1.0, beta_scaling="none")
+    seen = []
+    runs = simulate_runs([a, b, a], progress=lambda done, total, r: seen.append((done, total, r.spec)))
+    assert [r.spec for r in runs] == [a, b, a] and runs[0] is runs[2]
+    assert seen == [(1, 2, a), (2, 2, b)]
+    assert runs[1].result.config["controller"]["beta_scaling"] == "none"
+    direct = ditsmc.simulate(ditsmc.paper.make_controller("ADITSMC"), ditsmc.PaperReference(), duration=1.0,
+                             disturbance=ditsmc.Disturbance(torque_noise_std=PAPER_TORQUE_NOISE_STD), seed=0)
+    np.testing.assert_array_equal(runs[0].result.u, direct.u)
+
+
+@pytest.mark.parametrize("kw, name", [
+    ({"controller": "PID"}, "controller"), ({"controller": "DSMC", "reference": "circle"}, "reference"),
+    ({"controller": "DSMC", "noise": -1}, "noise"), ({"controller": "DSMC", "horizon": 0}, "horizon"),
+    ({"controller": "DSMC", "seed": -1}, "seed"), ({"controller": "ADITSMC", "beta_scaling": "none"}, "beta_scaling"),
+    ({"controller": "DSMC", "formulation": "printed"}, "formulation"),
+])
+def test_bad_run_specs_name_themselves(kw, name):
+    with pytest.raises(ValueError, match=name):
+        RunSpec(**kw)
+
+
+def test_run_study_validates_its_arguments():
+    with pytest.raises(ValueError, match="variant"):
+        run_study(variant="printed")
+    with pytest.raises(ValueError, match="horizon"):
+        run_study(horizon=0.005)
+
+
+def test_envelope_keeps_every_bins_extremes():
+    rng = np.random.default_rng(0)
+    t = np.arange(50_000) * 0.01
+    y = np.sin(t / 10) + 1e-3 * (-1.0) ** np.arange(t.size) + 1e-4 * rng.standard_normal(t.size)
+    te, ye = figures.envelope(t, y, max_points=2000)
+    assert te.size == 2000 and np.all(np.diff(te) >= 0)
+    assert ye.max() == y.max() and ye.min() == y.min()
+    edges = np.linspace(0, t.size, 1001).astype(int)
+    for i in (0, 123, 999):
+        seg = y[edges[i]:edges[i + 1]]
+        assert set(ye[2 * i: 2 * i + 2]) == {seg.min(), seg.max()}
+    short_t, short_y = figures.envelope(t[:100], y[:100])
+    np.testing.assert_array_equal(short_y, y[:100])
+    with pytest.raises(ValueError, match="max_points"):
+        figures.envelope(t, y, max_points=2)
+    with pytest.raises(ValueError, match="shape"):
+        figures.envelope(t, y[:10])
+
+
+def test_zoom_windows():
+    assert figures.zoom_window((308.0, 320.0), 499.99) == (308.0, 320.0)
+    assert figures.zoom_window((308.0, 320.0), 29.99) == pytest.approx((0.6 * 29.99, 29.99))  # 40 % of the run
+    assert figures.zoom_window((240.0, 260.0), 10.0) == pytest.approx((6.0, 10.0))
+    assert figures.HEADLINE_BOUND == HEADLINE_BOUND
+
+
+def test_figures_do_not_depend_on_the_number_of_drawing_processes(tmp_path):
+    study = run_study(horizon=3.0, noise_levels=(), compare_beta=False)
+    one = figures.write_figures(study, tmp_path / "one", jobs=1)
+    two = figures.write_figures(study, tmp_path / "two", jobs=2)
+    assert list(one) == list(two) == list(figures.FIGURES)
+    for key in one:
+        assert hashlib.sha256(one[key].read_bytes()).digest() == hashlib.sha256(two[key].read_bytes()).digest()
+
+
+def test_formulation_facts():
+    """The numbers the report's "why" quotes, against the closed forms of the analysis note."""
+    f = report.formulation_facts()
+    np.testing.assert_allclose(f.zeros_literal.real, [-1, -1], atol=1e-9)
+    np.testing.assert_allclose(f.zeros_corrected.real, [(1 - 0.1) / (1 + 0.1)] * 2, atol=1e-9)
+    assert f.cycle_literal == pytest.approx((1.135 / (2 * 0.975)) ** 9.5) and 5.8e-3 < f.cycle_literal < 5.9e-3
+    assert f.cycle_literal_iterated == pytest.approx(f.cycle_literal, rel=1e-6)
+    assert f.cycle_corrected == pytest.approx(f.cycle_corrected_iterated, rel=1e-6) and f.cycle_corrected < 1e-20
+    assert 7.9 < f.rho_fixed_max_q2 < 8.1  # the note: "about 8 at q2 = pi"
+    assert f.printed_det_q2_0 == pytest.approx(13.33 * 8.98 - 8.98 * 8.75 - 8.75**2)
+    assert f.printed_indefinite_below == pytest.approx(0.5764, abs=1e-4)
+    assert f.skew_residual_consistent < 1e-6 < 1 < f.skew_residual_printed
+    assert math.isnan(f.numpy_power_negative)
+    assert f.ts_over_zeta == pytest.approx(1e-4) and f.beta_ts2 == pytest.approx(5e-6)
+    assert 1e-6 < f.implied_switch_amplitude < 1e-4
+
+
+def test_markdown_cells_escape_pipes():
+    assert report.md_cell("|qd2| = 3") == "\\|qd2\\| = 3"
