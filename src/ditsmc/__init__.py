@@ -11,6 +11,7 @@ The package reads as the data flows: model -> discretize -> controllers -> simul
 (100, 2)
 """
 
+from .batch import BatchResult, Scenario, simulate_batch
 from .controllers import ADITSMC, DITSMC, DSMC, Controller, SlidingModeController, StepInternals, sig
 from .discretize import DiscreteModel, discretize, zoh
 from .disturbances import Disturbance
@@ -23,7 +24,7 @@ from .simulation import simulate
 __version__ = "0.1.0"
 
 __all__ = [
-    "ADITSMC", "DITSMC", "DSMC", "Arm", "ComplexReference", "Controller", "DiscreteModel",
+    "ADITSMC", "BatchResult", "DITSMC", "DSMC", "Arm", "Scenario", "simulate_batch", "ComplexReference", "Controller", "DiscreteModel",
     "Disturbance", "FunctionReference", "Metrics", "PaperReference", "SampledReference",
     "SimulationDiverged", "SimulationResult", "SlidingModeController", "StepInternals",
     "TwoLinkArm", "discretize", "evaluate", "iafv", "mse", "sig", "simulate", "zoh",

@@ -143,17 +143,29 @@ class DisturbanceStream:
 
     def draw(self, k0: int, count: int) -> DisturbanceSamples:
         """Samples k0 .. k0 + count - 1; chunks must be drawn in order, without gaps."""
+        d = np.empty((count, self.n))
+        noise = np.empty((count, 2 * self.n))
+        self.draw_into(k0, d, noise)
+        return DisturbanceSamples(d=d, noise=noise)
+
+    def draw_into(self, k0: int, d: np.ndarray, noise: np.ndarray | None) -> None:
+        """Like :meth:`draw`, filling ``d`` (count, n) and ``noise`` (count, 2n) in place;
+        ``noise=None`` skips the measurement noise (only allowed when there is none)."""
+        count = d.shape[0]
         if k0 != self._next:
             raise ValueError(f"chunks must be drawn in order: expected k0={self._next}, got {k0}")
         self._next = k0 + count
-        n = self.n
-        d = np.zeros((count, n))
         if self._torque is not None:
-            d += self._torque.standard_normal((count, n)) * self.torque_sd
+            self._torque.standard_normal(out=d)
+            d *= self.torque_sd
+        else:
+            d[:] = 0.0
         if self.load.any():
             d[max(self.load_start - k0, 0) :] += self.load
         if self._meas is not None:
-            noise = self._meas.standard_normal((count, 2 * n)) * self.meas_sd
-        else:
-            noise = np.zeros((count, 2 * n))
-        return DisturbanceSamples(d=d, noise=noise)
+            if noise is None:
+                raise ValueError("noise buffer required: this stream has measurement noise")
+            self._meas.standard_normal(out=noise)
+            noise *= self.meas_sd
+        elif noise is not None:
+            noise[:] = 0.0

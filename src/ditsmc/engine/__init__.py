@@ -88,16 +88,15 @@ def run_block(
     rec_all = np.zeros((R, n_steps, K.REC_WIDTH)) if record else None
     d_all = np.zeros((R, n_steps, 2)) if record else None
     empty = K.empty3()
+    D_buf = np.empty((R, min(chunk, n_steps), 2))
+    NZ_buf = np.empty((R, min(chunk, n_steps), 4)) if noisy else empty
     for k0 in range(0, n_steps, chunk):
         count = min(chunk, n_steps - k0)
-        D = np.empty((R, count, 2))
-        NZ = np.zeros((R, count, 4)) if noisy else empty
+        D = D_buf[:, :count]
+        NZ = NZ_buf[:, :count] if noisy else empty
         for r, stream in enumerate(streams):
-            draw = stream.draw(k0, count)
-            D[r] = draw.d
-            if noisy:
-                NZ[r] = draw.noise
-        rec = np.zeros((R, count, K.REC_WIDTH)) if record else empty
+            stream.draw_into(k0, D[r], NZ[r] if noisy else None)
+        rec = np.zeros((R, count, K.REC_WIDTH)) if record else empty  # contiguous for the kernel
         K.advance(k0, k0 + count, P, S, status, stop, aux, acc, xr, cqr, D, NZ, Ts, substeps, rec)
         if record:
             rec_all[:, k0:k0 + count] = rec

@@ -32,7 +32,7 @@ _C5 = 2.08757232129817482790e-09
 _C6 = -1.13596475577881948265e-11
 
 
-@njit(inline="always", cache=True, nogil=True)
+@njit(inline="always", cache=True, nogil=True, error_model="numpy")
 def sincos(x: float) -> tuple[float, float]:
     """Return (sin x, cos x) in double precision (see the module docstring for accuracy)."""
     n = math.floor(x * _INV_PIO2 + 0.5)
@@ -45,7 +45,88 @@ def sincos(x: float) -> tuple[float, float]:
     hz = 0.5 * z
     w = 1.0 - hz
     c = w + (((1.0 - w) - hz) + z * pc)
+    # quadrant q = n mod 4: (sin, cos) = (s, c), (c, -s), (-s, -c), (-c, s); written as
+    # selects so that LLVM vectorizes a loop that calls this
     q = int(n) & 3
-    sin_x = s if q == 0 else (c if q == 1 else (-s if q == 2 else -c))
-    cos_x = c if q == 0 else (-s if q == 1 else (-c if q == 2 else s))
+    swap = q & 1
+    a = c if swap else s
+    b = s if swap else c
+    sin_x = -a if (q >> 1) & 1 else a
+    cos_x = -b if ((q + 1) >> 1) & 1 else b
     return sin_x, cos_x
+
+
+# fdlibm e_log.c / e_exp.c
+_LN2_HI = 6.93147180369123816490e-01
+_LN2_LO = 1.90821492927058770002e-10
+_INV_LN2 = 1.44269504088896338700e00
+_LG1 = 6.666666666666735130e-01
+_LG2 = 3.999999999940941908e-01
+_LG3 = 2.857142874366239149e-01
+_LG4 = 2.222219843214978396e-01
+_LG5 = 1.818357216161805012e-01
+_LG6 = 1.531383769920937332e-01
+_LG7 = 1.479819860511658591e-01
+_P1 = 1.66666666666666019037e-01
+_P2 = -2.77777777770155933842e-03
+_P3 = 6.61375632143793436117e-05
+_P4 = -1.65339022054652515390e-06
+_P5 = 4.13813679705723846039e-08
+_SQRT2 = 1.41421356237309504880
+_TINY = 2.2250738585072014e-308  # smallest normal double
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def abs_pow(x, alpha, out, work_f, work_i):
+    """out[i] = |x[i]| ** alpha for 0 < alpha < 1, vectorizable (see :func:`sincos`).
+
+    fdlibm's log and exp kernels with the exponent split by integer operations on the bit
+    pattern (arrays viewed as int64, so the loops stay free of calls).  Relative error about
+    3e-15 against ``numpy.power`` (``tests/test_engine.py``); |x| below the smallest normal
+    double gives 0.
+
+    Parameters
+    ----------
+    x, alpha, out : ndarray (R,) float64
+    work_f : ndarray (R,) float64, scratch
+    work_i : ndarray (R,) int64, scratch -- ``work_f.view(np.int64)``
+    """
+    R = x.shape[0]
+    # 1. |x| = m 2^e with m in [1, 2): exponent and mantissa from the bits
+    for i in range(R):
+        work_f[i] = abs(x[i])
+    for i in range(R):
+        b = work_i[i]
+        out[i] = float(((b >> 52) & 0x7FF) - 1023)
+        work_i[i] = (b & 0x000FFFFFFFFFFFFF) | 0x3FF0000000000000
+    # 2. y = alpha (e ln2 + log m); the exponent n of exp(y) = 2^n exp(r)
+    for i in range(R):
+        m = work_f[i]
+        e = out[i]
+        big = m > _SQRT2
+        m = 0.5 * m if big else m
+        e = e + 1.0 if big else e
+        f = m - 1.0
+        s = f / (2.0 + f)
+        z = s * s
+        w = z * z
+        t1 = w * (_LG2 + w * (_LG4 + w * _LG6))
+        t2 = z * (_LG1 + w * (_LG3 + w * (_LG5 + w * _LG7)))
+        hfsq = 0.5 * f * f
+        log_m = f - (hfsq - s * (hfsq + (t1 + t2)))
+        y = alpha[i] * (e * _LN2_HI + (log_m + e * _LN2_LO))
+        n = math.floor(y * _INV_LN2 + 0.5)
+        hi = y - n * _LN2_HI
+        lo = n * _LN2_LO
+        r = hi - lo
+        rr = r * r
+        c = r - rr * (_P1 + rr * (_P2 + rr * (_P3 + rr * (_P4 + rr * _P5))))
+        out[i] = 1.0 - ((lo - (r * c) / (2.0 - c)) - hi)
+        work_f[i] = n
+    # 3. scale by 2^n through the exponent bits; |x| tiny or zero gives 0
+    for i in range(R):
+        n = int(work_f[i])
+        work_i[i] = (n + 1023) << 52
+    for i in range(R):
+        v = out[i] * work_f[i]
+        out[i] = v if abs(x[i]) >= _TINY else 0.0

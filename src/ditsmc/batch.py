@@ -1,0 +1,255 @@
+"""Batched runs: many scenarios (seeds, gains, noise levels, parameter mismatch) in one call.
+
+Runs are split into blocks that the compiled kernel advances together, on all cores.  A
+scenario's result depends only on the scenario: the same bits alone, in any batch, in any block.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+
+from ._validation import positive_float, vector
+from .controllers.base import SlidingModeController
+from .disturbances import Disturbance
+from .engine import _kernel as K
+from .engine import cause_text, default_workers, map_blocks, pack_params, run_block, unsupported_reason
+from .metrics import Metrics
+from .model import TwoLinkArm
+from .plant import DEFAULT_SUBSTEPS
+from .references import Reference, sample
+from .results import SimulationResult
+from .simulation import DEFAULT_STATE_BOUND
+
+__all__ = ["BatchResult", "Scenario", "simulate_batch"]
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One run of a batch.
+
+    Parameters
+    ----------
+    controller : SlidingModeController
+        A built DSMC, DITSMC or ADITSMC (its settings are read; it is not stepped).
+    plant : TwoLinkArm, optional
+        Default: the controller's model arm (no mismatch).
+    disturbance : Disturbance, optional
+    seed : int
+    x0 : tuple of 4 floats, optional
+        Default ``[q_r(0), 0]``.
+    label : str
+        Free text carried into the results.
+    """
+
+    controller: SlidingModeController
+    plant: TwoLinkArm | None = None
+    disturbance: Disturbance | None = None
+    seed: int = 0
+    x0: tuple[float, ...] | None = None
+    label: str = ""
+
+
+@dataclass(frozen=True)
+class BatchResult:
+    """Per-run metrics of a batch (index i is ``scenarios[i]``).
+
+    Attributes
+    ----------
+    mse, iafv : ndarray (R,)
+        Eq. 65 and 66 over the samples each run kept, rad^2 and N*m.
+    max_abs_error, rms_error : ndarray (R, 2)
+        After ``transient``, rad; NaN for a run that stopped before the transient ended.
+    status : tuple of str
+        ``"ok"`` or ``"diverged"``.
+    diverged_at : ndarray (R,) int
+        Step at which a run stopped, -1 if it did not.
+    cause : tuple of (str or None)
+    n_kept : ndarray (R,) int
+        Samples each run kept.
+    transient : float
+    scenarios : tuple of Scenario
+    results : tuple of SimulationResult, or None
+        Full trajectories when ``keep_trajectories=True``.
+    """
+
+    mse: np.ndarray
+    iafv: np.ndarray
+    max_abs_error: np.ndarray
+    rms_error: np.ndarray
+    status: tuple[str, ...]
+    diverged_at: np.ndarray
+    cause: tuple[str | None, ...]
+    n_kept: np.ndarray
+    transient: float
+    scenarios: tuple[Scenario, ...]
+    results: tuple[SimulationResult, ...] | None = None
+
+    def __len__(self) -> int:
+        return len(self.scenarios)
+
+    def metrics(self, i: int) -> Metrics:
+        """Run i's scores as a :class:`~ditsmc.metrics.Metrics`."""
+        return Metrics(mse=float(self.mse[i]), iafv=float(self.iafv[i]),
+                       max_abs_error=self.max_abs_error[i], rms_error=self.rms_error[i],
+                       transient=self.transient)
+
+    def rows(self) -> list[dict[str, object]]:
+        """One plain dict per run (label, seed, status, metrics) for tables and CSV."""
+        out = []
+        for i, sc in enumerate(self.scenarios):
+            out.append({
+                "label": sc.label, "controller": sc.controller.name, "seed": sc.seed,
+                "status": self.status[i], "diverged_at": int(self.diverged_at[i]),
+                "cause": self.cause[i] or "", **self.metrics(i).as_dict(),
+            })
+        return out
+
+
+def simulate_batch(
+    scenarios: Sequence[Scenario],
+    reference: Reference,
+    *,
+    duration: float = 500.0,
+    transient: float = 20.0,
+    substeps: int = DEFAULT_SUBSTEPS,
+    state_bound: float = DEFAULT_STATE_BOUND,
+    keep_trajectories: bool = False,
+    workers: int | None = None,
+    block_size: int = 256,
+) -> BatchResult:
+    """Run every scenario on the compiled engine and return per-run metrics.
+
+    Parameters
+    ----------
+    scenarios : sequence of Scenario
+        All with the same sampling period.
+    reference : Reference
+        Shared by every run.
+    duration : float
+        s.
+    transient : float
+        s excluded from max |e| and RMS (eq. 65-66 use the whole run).
+    substeps : int
+        RK4 steps per sample.
+    state_bound : float
+        rad and rad/s; a run past it is stopped as diverged, the others go on.
+    keep_trajectories : bool
+        Also return every run as a :class:`SimulationResult` (about 1 MB per 10,000 steps).
+    workers : int, optional
+        Threads; default all cores.
+    block_size : int
+        Runs advanced together by one kernel call.
+
+    Returns
+    -------
+    BatchResult
+
+    Raises
+    ------
+    ValueError
+        Naming the scenario (by index) or argument that cannot be run.
+    """
+    scenarios = tuple(scenarios)
+    if not scenarios:
+        raise ValueError("scenarios must hold at least one Scenario")
+    duration = positive_float("duration", duration)
+    transient = positive_float("transient", transient, allow_zero=True)
+    state_bound = positive_float("state_bound", state_bound)
+    if not isinstance(substeps, (int, np.integer)) or substeps < 1:
+        raise ValueError(f"substeps must be an integer >= 1, got {substeps!r}")
+    if not isinstance(block_size, (int, np.integer)) or block_size < 1:
+        raise ValueError(f"block_size must be an integer >= 1, got {block_size!r}")
+    workers = default_workers() if workers is None else int(workers)
+    if workers < 1:
+        raise ValueError(f"workers must be >= 1, got {workers}")
+    Ts = None
+    for i, sc in enumerate(scenarios):
+        if not isinstance(sc, Scenario):
+            raise ValueError(f"scenarios[{i}] must be a Scenario, got {type(sc).__name__}")
+        if not isinstance(sc.controller, SlidingModeController):
+            raise ValueError(f"scenarios[{i}].controller must be DSMC, DITSMC or ADITSMC")
+        why = unsupported_reason(sc.controller, sc.plant or sc.controller.model.arm)
+        if why:
+            raise ValueError(f"scenarios[{i}]: {why}")
+        if Ts is None:
+            Ts = sc.controller.Ts
+        elif sc.controller.Ts != Ts:
+            raise ValueError(f"scenarios[{i}] has Ts={sc.controller.Ts}, scenarios[0] has Ts={Ts}")
+        if not isinstance(sc.seed, (int, np.integer)) or sc.seed < 0:
+            raise ValueError(f"scenarios[{i}].seed must be a non-negative integer, got {sc.seed!r}")
+    n_steps = int(round(duration / Ts))
+    if n_steps < 1:
+        raise ValueError(f"duration={duration} s is shorter than one sample (Ts={Ts} s)")
+    t_all, xr_all = sample(reference, Ts, n_steps)
+    late = np.flatnonzero(t_all >= transient - 1e-9)  # the samples evaluate() counts as late
+    late_step = int(late[0]) if late.size else n_steps + 1
+
+    params = np.empty((K.N_PARAMS, len(scenarios)))
+    x0 = np.empty((len(scenarios), 4))
+    for i, sc in enumerate(scenarios):
+        plant = sc.plant or sc.controller.model.arm
+        params[:, i] = pack_params(sc.controller, plant, state_bound=state_bound, late_step=late_step)
+        x0[i] = (np.r_[xr_all[0, :2], 0.0, 0.0] if sc.x0 is None else vector(f"scenarios[{i}].x0", sc.x0, 4))
+
+    starts = list(range(0, len(scenarios), block_size))
+
+    def work(a: int):
+        b = min(a + block_size, len(scenarios))
+        streams = [(scenarios[i].disturbance or Disturbance()).stream(n_joints=2, Ts=Ts, seed=int(scenarios[i].seed))
+                   for i in range(a, b)]
+        return run_block(params[:, a:b], x0[a:b], streams, xr_all, n_steps=n_steps, Ts=Ts,
+                         substeps=substeps, record=keep_trajectories)
+
+    outs = map_blocks(work, starts, workers)
+    status = np.concatenate([o.status for o in outs])
+    stop = np.concatenate([o.stop for o in outs])
+    aux = np.concatenate([o.aux for o in outs], axis=1)
+    acc = np.concatenate([o.acc for o in outs], axis=1)
+    last_u = np.concatenate([o.last_u for o in outs])
+    n_kept = np.where(status == K.OK, n_steps, stop)
+    causes = tuple(cause_text(int(c), aux[:, i], last_u[i], state_bound) for i, c in enumerate(status))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        mse = acc[K.M_SE2] / (2.0 * n_kept)
+        nlate = acc[K.M_NLATE]
+        late_ok = nlate > 0
+        max_e = np.where(late_ok[:, None], acc[[K.M_MAX1, K.M_MAX2]].T, np.nan)
+        rms = np.where(late_ok[:, None], np.sqrt(acc[[K.M_LSE1, K.M_LSE2]].T / nlate[:, None]), np.nan)
+    results = None
+    if keep_trajectories:
+        recs = [r for o in outs for r in o.rec]
+        ds = [d for o in outs for d in o.d]
+        results = tuple(
+            _as_result(scenarios[i], recs[i], ds[i], t_all, xr_all, x0[i], int(n_kept[i]), status[i],
+                       causes[i], duration, n_steps, substeps, state_bound, reference)
+            for i in range(len(scenarios))
+        )
+    return BatchResult(
+        mse=mse, iafv=acc[K.M_IAFV].copy(), max_abs_error=max_e, rms_error=rms,
+        status=tuple("ok" if c == K.OK else "diverged" for c in status),
+        diverged_at=np.where(status == K.OK, -1, stop), cause=causes, n_kept=n_kept,
+        transient=transient, scenarios=scenarios, results=results,
+    )
+
+
+def _as_result(sc, rec, d, t_all, xr_all, x0, keep, code, cause, duration, n_steps, substeps, state_bound, reference):
+    from .simulation import _plain
+
+    plant = sc.plant or sc.controller.model.arm
+    dist = sc.disturbance or Disturbance()
+    rec = rec[:keep]
+    return SimulationResult(
+        t=t_all[:keep].copy(), x=rec[:, 0:4].copy(), xr=xr_all[:keep].copy(), u=rec[:, 4:6].copy(),
+        d=d[:keep].copy(),
+        internals={"sigma": rec[:, 6:8].copy(), "s": rec[:, 8:10].copy(), "E": rec[:, 10:12].copy(),
+                   "beta_hat": rec[:, 12:14].copy(), "switching": rec[:, 14:16].copy(),
+                   "D_hat": rec[:, 16:20].copy()},
+        config={"controller": sc.controller.describe(), "plant": _plain(plant), "reference": _plain(reference),
+                "disturbance": dist.describe(), "duration": duration, "n_steps": n_steps,
+                "substeps": substeps, "integrator": "rk4", "engine": "compiled", "state_bound": state_bound,
+                "x0": x0.tolist(), "label": sc.label},
+        seed=int(sc.seed), status="ok" if code == K.OK else "diverged",
+        diverged_at=None if code == K.OK else keep, cause=cause,
+    )

@@ -1,0 +1,188 @@
+"""The compiled engine against the Python reference loop, and batches against single runs."""
+
+import numpy as np
+import pytest
+
+import ditsmc
+from ditsmc import ADITSMC, DITSMC, DSMC, Disturbance, Scenario, simulate, simulate_batch
+from ditsmc.engine._fastmath import abs_pow, sincos
+from ditsmc.paper import PAPER_TORQUE_NOISE_STD
+
+NOISE = Disturbance(torque_noise_std=PAPER_TORQUE_NOISE_STD)
+
+
+def test_sincos_matches_numpy():
+    """fdlibm kernels: absolute error <= 2.3e-16 (about 1 ulp of 1) on [-1e3, 1e3]."""
+    from numba import njit
+
+    @njit
+    def both(x):
+        s = np.empty_like(x)
+        c = np.empty_like(x)
+        for i in range(x.size):
+            s[i], c[i] = sincos(x[i])
+        return s, c
+
+    x = np.r_[np.random.default_rng(1).uniform(-1e3, 1e3, 200_000), np.linspace(-7, 7, 10_001), 0.0, -0.0]
+    s, c = both(x)
+    assert np.abs(s - np.sin(x)).max() <= 2.3e-16
+    assert np.abs(c - np.cos(x)).max() <= 2.3e-16
+
+
+def test_abs_pow_matches_numpy():
+    """|x|^alpha by bit-split log/exp: relative error <= 3e-14 against numpy.power (the error
+    of alpha * log|x| for |log x| up to 30 is 30 ulp); 0 below the smallest normal double."""
+    rng = np.random.default_rng(2)
+    x = np.r_[rng.normal(size=50_000) * 10.0 ** rng.uniform(-12, 3, 50_000), 1.0, 2.0, np.sqrt(2.0), 0.0, -0.0, 1e-310]
+    alpha = np.where(np.arange(x.size) % 2 == 0, 17 / 19, rng.uniform(0.05, 0.99, x.size))
+    out = np.empty_like(x)
+    work = np.empty_like(x)
+    abs_pow(x, alpha, out, work, work.view(np.int64))
+    ref = np.abs(x) ** alpha
+    normal = np.abs(x) >= 2.2250738585072014e-308
+    assert np.max(np.abs(out[normal] - ref[normal]) / ref[normal]) <= 3e-14
+    assert np.all(out[~normal] == 0.0)
+
+
+@pytest.mark.parametrize("law", [DSMC, DITSMC, ADITSMC])
+def test_compiled_equals_python_reference_over_500_s(model, law):
+    """Same trajectory to 1e-12 rad over a full 500 s run with torque noise (measured: 3e-14)."""
+    kw = dict(duration=500.0, disturbance=NOISE, seed=0)
+    a = simulate(law(model), ditsmc.PaperReference(), engine="compiled", **kw)
+    b = simulate(law(model), ditsmc.PaperReference(), engine="python", **kw)
+    assert a.config["engine"] == "compiled" and b.config["engine"] == "python"
+    assert np.abs(a.q - b.q).max() <= 1e-12
+    assert np.abs(a.qd - b.qd).max() <= 1e-10
+    for key in ("sigma", "s", "E", "D_hat"):
+        assert np.abs(a.internals[key] - b.internals[key]).max() <= 1e-10, key
+
+
+def test_compiled_equals_python_on_the_complex_reference(model):
+    kw = dict(duration=500.0, disturbance=Disturbance(torque_noise_std=0.05, velocity_noise_std=1e-5), seed=4)
+    a = simulate(ADITSMC(model), ditsmc.ComplexReference(), engine="compiled", **kw)
+    b = simulate(ADITSMC(model), ditsmc.ComplexReference(), engine="python", **kw)
+    assert np.abs(a.q - b.q).max() <= 1e-12
+
+
+@pytest.mark.parametrize("law", [DSMC, DITSMC, ADITSMC])
+@pytest.mark.parametrize("reference", [ditsmc.PaperReference(), ditsmc.ComplexReference()])
+def test_literal_diverges_at_the_same_step_in_both_engines(model, law, reference):
+    """The literal runs grow by about 10x per step and amplify rounding alike, so they are held
+    to 1e-10 relative (measured: 2e-12) until they stop -- at the same step."""
+    kw = dict(duration=5.0, disturbance=NOISE, seed=0, on_divergence="return")
+    a = simulate(law(model, formulation="literal"), reference, engine="compiled", **kw)
+    b = simulate(law(model, formulation="literal"), reference, engine="python", **kw)
+    assert a.status == b.status == "diverged" and a.diverged_at == b.diverged_at
+    assert np.all(np.abs(a.x - b.x) <= 1e-10 * (1 + np.abs(b.x)))
+
+
+def grid(model, arm):
+    """Varied scenarios: laws, formulations, gains, noise, payloads, one that diverges."""
+    out = []
+    for i in range(24):
+        law = (ADITSMC, DITSMC, DSMC)[i % 3]
+        kw = {"c": 10.0 + i} if i % 4 else {}
+        if i == 5:
+            kw = {"formulation": "literal"}
+        ctrl = law(model, **kw)
+        plant = arm.with_payload(0.5 * (i % 5)) if i % 2 else None
+        dist = Disturbance(torque_noise_std=0.01 * (i % 6), position_noise_std=1e-6 * (i % 3 == 0))
+        out.append(Scenario(ctrl, plant=plant, disturbance=dist, seed=100 + i, label=f"run {i}"))
+    return out
+
+
+def test_one_scenario_of_a_batch_equals_it_run_alone_bit_for_bit(model, arm):
+    scenarios = grid(model, arm)
+    ref = ditsmc.PaperReference()
+    batch = simulate_batch(scenarios, ref, duration=30.0, keep_trajectories=True, block_size=7, workers=2)
+    other = simulate_batch(scenarios[::-1], ref, duration=30.0, block_size=24, workers=1)
+    for i in (0, 5, 11, 23):
+        alone = simulate_batch([scenarios[i]], ref, duration=30.0, keep_trajectories=True)
+        for attr in ("mse", "iafv", "max_abs_error", "rms_error", "diverged_at"):
+            np.testing.assert_array_equal(getattr(batch, attr)[i], getattr(alone, attr)[0])
+            np.testing.assert_array_equal(getattr(batch, attr)[i], getattr(other, attr)[23 - i])
+        np.testing.assert_array_equal(batch.results[i].x, alone.results[0].x)
+        sc = scenarios[i]
+        single = simulate(sc.controller, ref, duration=30.0, plant=sc.plant, disturbance=sc.disturbance,
+                          seed=sc.seed, on_divergence="return")
+        np.testing.assert_array_equal(batch.results[i].x, single.x)
+        np.testing.assert_array_equal(batch.results[i].u, single.u)
+        np.testing.assert_array_equal(batch.results[i].internals["D_hat"], single.internals["D_hat"])
+
+
+def test_batch_metrics_equal_evaluate(model, arm):
+    """Running sums in the kernel against evaluate() on the trajectory: equal to 1e-12 relative
+    (only the order of summation differs)."""
+    scenarios = grid(model, arm)
+    batch = simulate_batch(scenarios, ditsmc.PaperReference(), duration=30.0, keep_trajectories=True)
+    for i, res in enumerate(batch.results):
+        if not res.ok:
+            continue
+        m = ditsmc.evaluate(res, transient=20.0)
+        assert batch.mse[i] == pytest.approx(m.mse, rel=1e-12)
+        assert batch.iafv[i] == pytest.approx(m.iafv, rel=1e-12)
+        np.testing.assert_allclose(batch.max_abs_error[i], m.max_abs_error, rtol=0)
+        np.testing.assert_allclose(batch.rms_error[i], m.rms_error, rtol=1e-12)
+
+
+def test_a_diverged_scenario_is_marked_and_the_others_finish(model, arm):
+    batch = simulate_batch(grid(model, arm), ditsmc.PaperReference(), duration=30.0)
+    assert batch.status[5] == "diverged" and 0 < batch.diverged_at[5] < 100
+    assert "passed the state bound" in batch.cause[5] or "not finite" in batch.cause[5]
+    assert np.isnan(batch.max_abs_error[5]).all()  # stopped before the 20 s transient ended
+    others = [i for i in range(len(batch)) if i != 5]
+    assert all(batch.status[i] == "ok" for i in others)
+    assert np.all(np.isfinite(batch.max_abs_error[others]))
+    integral = [i for i in others if i % 3 != 2]  # DSMC (i % 3 == 2) has no integral: 1e-2 rad
+    assert np.all(batch.max_abs_error[integral] < 1e-3)
+    rows = batch.rows()
+    assert rows[5]["status"] == "diverged" and rows[0]["label"] == "run 0"
+
+
+def test_disturbance_stream_chunks_equal_one_draw():
+    dist = Disturbance(torque_noise_std=(0.1, 0.2), velocity_noise_std=1e-3, load=3.0, load_time=0.37)
+    whole = dist.sample(n_steps=1000, n_joints=2, Ts=0.01, seed=9)
+    stream = dist.stream(n_joints=2, Ts=0.01, seed=9)
+    parts = [stream.draw(k0, min(128, 1000 - k0)) for k0 in range(0, 1000, 128)]
+    np.testing.assert_array_equal(np.concatenate([p.d for p in parts]), whole.d)
+    np.testing.assert_array_equal(np.concatenate([p.noise for p in parts]), whole.noise)
+    with pytest.raises(ValueError, match="in order"):
+        stream.draw(0, 10)
+
+
+def test_engine_selection(model):
+    class ListArm(ditsmc.TwoLinkArm):
+        pass
+
+    res = simulate(ADITSMC(model), ditsmc.PaperReference(), duration=1.0, plant=ListArm())
+    assert res.config["engine"] == "compiled"  # a subclass is still a TwoLinkArm
+
+    class OtherController(ditsmc.Controller):
+        n_joints, Ts = 2, 0.01
+
+        def reset(self):
+            pass
+
+        def step(self, x, xr, xr_next):
+            return np.zeros(2)
+
+    res = simulate(OtherController(), ditsmc.PaperReference(), duration=0.1, plant=ditsmc.TwoLinkArm(),
+                   on_divergence="return")
+    assert res.config["engine"] == "python"
+    with pytest.raises(ValueError, match="engine='compiled' cannot run this"):
+        simulate(OtherController(), ditsmc.PaperReference(), duration=0.1, plant=ditsmc.TwoLinkArm(),
+                 engine="compiled")
+    with pytest.raises(ValueError, match="engine"):
+        simulate(ADITSMC(model), ditsmc.PaperReference(), duration=0.1, engine="fast")
+
+
+def test_bad_batches_name_the_problem(model):
+    with pytest.raises(ValueError, match="at least one"):
+        simulate_batch([], ditsmc.PaperReference())
+    other_ts = ADITSMC(ditsmc.discretize(ditsmc.TwoLinkArm(), 0.005))
+    with pytest.raises(ValueError, match=r"scenarios\[1\] has Ts"):
+        simulate_batch([Scenario(ADITSMC(model)), Scenario(other_ts)], ditsmc.PaperReference(), duration=1.0)
+    with pytest.raises(ValueError, match=r"scenarios\[0\].seed"):
+        simulate_batch([Scenario(ADITSMC(model), seed=-3)], ditsmc.PaperReference(), duration=1.0)
+    with pytest.raises(ValueError, match="block_size"):
+        simulate_batch([Scenario(ADITSMC(model))], ditsmc.PaperReference(), duration=1.0, block_size=0)
