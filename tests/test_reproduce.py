@@ -158,7 +158,7 @@ def test_bad_options_exit_2_naming_the_option(tmp_path, capsys, argv, name):
 
 # ---------------------------------------------------------------------- the pinned statement
 PINNED_STATEMENT = """\
-For our implementation (variant corrected, horizon 500 s, seed 0, torque noise 0.039 N*m, transient 20 s, Ts 0.01 s): the paper's MSE ordering (ADITSMC best, DSMC worst) holds; its IAFV ordering (ADITSMC best, DSMC worst) does not hold; its headline (|e| <= 0.004 rad per joint after the start-up, on both references) holds.
+For our implementation (variant corrected, horizon 500 s, seed 0, torque noise 0.039 N·m, transient 20 s, Ts 0.01 s): the paper's MSE ordering (ADITSMC best, DSMC worst) holds; its IAFV ordering (ADITSMC best, DSMC worst) does not hold; its headline (|e| <= 0.004 rad per joint after the start-up, on both references) holds.
 
 - ADITSMC has the lowest MSE: **holds** -- ADITSMC 3.78e-08 < DITSMC 3.81e-08 < DSMC 1.88e-05 rad².
 - ADITSMC has the lowest IAFV: **does not hold** -- DSMC 5.7403e+03 < ADITSMC 5.8555e+03 < DITSMC 5.8558e+03 N·m.

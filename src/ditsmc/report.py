@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
+from fractions import Fraction
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -364,12 +365,12 @@ def render(study: "Study", figures: Mapping[str, Path]) -> str:
     w("")
     w(format_table2(study, markdown=True))
     w("")
+    diverged_note = (" For a diverged run, MSE and IAFV cover the samples before the divergence, and "
+                     "max |e| and the ratios are not defined."
+                     if any(not r.ok for r in study.table2.values()) else "")
     w(f"MSE (eq. 65) and IAFV (eq. 66) exactly as printed, over the whole run of {s.horizon:g} s "
       f"({int(round(s.horizon / PAPER_TS))} samples); max |e| per joint after the first "
-      f"{s.transient:g} s. Ratio = ours / paper.")
-    if any(not r.ok for r in study.table2.values()):
-        w(" For a diverged run, MSE and IAFV cover the samples before the divergence, and max |e| "
-          "and the ratios are not defined.")
+      f"{s.transient:g} s. Ratio = ours / paper.{diverged_note}")
     w("")
     c = study.complex
     if c.ok:
@@ -531,7 +532,7 @@ def render(study: "Study", figures: Mapping[str, Path]) -> str:
     w(f"2. *The terminal term's 2-cycle.* With Δs = 0 the literal law gives e(k+1) = e(k) − (λ2/λ1)·sig(e(k))^α, "
       f"which for α < 1 cannot settle at zero: it settles into a 2-cycle of amplitude "
       f"(λ2/(2λ1))^(1/(1−α)) = {facts.cycle_literal:.3g} rad for Table 1 (λ1 = {facts.lambda1:g}, "
-      f"λ2 = {facts.lambda2:g}, α = {facts.alpha:.6g}); iterating the map gives {facts.cycle_literal_iterated:.3g} rad. "
+      f"λ2 = {facts.lambda2:g}, α = {Fraction(facts.alpha).limit_denominator(999)}); iterating the map gives {facts.cycle_literal_iterated:.3g} rad. "
       "That is the size of the DITSMC error band the paper describes (§4.3: \"within [0.005 rad, "
       "0.015 rad]\"). "
       f"With the integral scaled by Ts the amplitude is {facts.cycle_corrected:.2g} rad (iterated: "

@@ -323,7 +323,7 @@ class Settings:
 
     def describe(self) -> str:
         return (f"variant {self.variant}, horizon {self.horizon:g} s, seed {self.seed}, "
-                f"torque noise {self.noise:g} N*m, transient {self.transient:g} s, Ts {PAPER_TS:g} s")
+                f"torque noise {self.noise:g} N·m, transient {self.transient:g} s, Ts {PAPER_TS:g} s")
 
 
 @dataclass(frozen=True)
@@ -726,6 +726,8 @@ def write_outputs(
         files.append(atomic_write(out / "noise_sweep.csv",
                                   lambda fh: fh.write(_csv_text(NOISE_SWEEP_COLUMNS, noise_sweep_rows(study))),
                                   mode="w"))
+    else:
+        (out / "noise_sweep.csv").unlink(missing_ok=True)  # a previous run's sweep would mislead
     saved = {id(r): r for r in [*study.main_runs(), *study.literal.values()]}
     for r in saved.values():
         files.append(r.result.save(out / "runs" / f"{r.spec.label}.npz"))
