@@ -186,3 +186,26 @@ def test_bad_batches_name_the_problem(model):
         simulate_batch([Scenario(ADITSMC(model), seed=-3)], ditsmc.PaperReference(), duration=1.0)
     with pytest.raises(ValueError, match="block_size"):
         simulate_batch([Scenario(ADITSMC(model))], ditsmc.PaperReference(), duration=1.0, block_size=0)
+
+
+@pytest.mark.parametrize("law", [DSMC, DITSMC, ADITSMC])
+@pytest.mark.parametrize("formulation", ["corrected", "literal"])
+def test_compiled_contract_step_equals_step_reference(model, law, formulation):
+    """``step()`` (compiled) against ``step_reference()`` (NumPy) on the same measurements:
+    torque to 1e-10 relative (measured 4e-11: (S B)^-1 ~ 1e4 amplifies rounding), internals
+    to 1e-10 absolute."""
+    fast, slow = law(model, formulation=formulation), law(model, formulation=formulation)
+    q, qd = ditsmc.PaperReference()(np.arange(201) * 0.01)
+    xr = np.hstack([q, qd])
+    rng = np.random.default_rng(0)
+    assert fast.last is None
+    for k in range(200):
+        x = xr[k] + rng.normal(size=4) * 1e-3
+        ua, ub = fast.step(x, xr[k], xr[k + 1]), slow.step_reference(x, xr[k], xr[k + 1])
+        assert np.all(np.abs(ua - ub) <= 1e-10 * (1 + np.abs(ub)))
+        for key in ("sigma", "s", "E", "beta_hat", "switching", "D_hat"):
+            np.testing.assert_allclose(getattr(fast.last, key), getattr(slow.last, key), atol=1e-10, rtol=0)
+    assert fast._fast is not None  # the compiled path really ran
+    fast.reset()
+    assert fast.last is None
+    np.testing.assert_array_equal(fast.step(list(xr[0]), xr[0], xr[1]), law(model, formulation=formulation).step(xr[0], xr[0], xr[1]))

@@ -182,10 +182,12 @@ def _run_python(controller, advance, x, xr_all, stream, n_steps, state_bound):
     U = np.empty((n_steps, n))
     rows: dict[str, list[np.ndarray]] = {key: [] for key in INTERNAL_KEYS}
     controller.reset()
+    # the built-in laws' NumPy form, term by term (their step() runs the compiled kernel)
+    step = controller.step_reference if isinstance(controller, SlidingModeController) else controller.step
     stop: tuple[int, str] | None = None
     for k in range(n_steps):
         X[k] = x
-        u = controller.step(x + dist.noise[k], xr_all[k], xr_all[k + 1])
+        u = step(x + dist.noise[k], xr_all[k], xr_all[k + 1])
         last = getattr(controller, "last", None)
         if last is not None:
             for key in INTERNAL_KEYS:

@@ -186,9 +186,29 @@ class SlidingModeController(Controller):
         n = self.n_joints
         self._E = np.zeros(n)  # E(k-1); E(-1) = 0
         self._prev: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
-        self.last: StepInternals | None = None
+        self._last: StepInternals | None = None
+        self._fast: _FastStep | None = None  # built at the first step(), after the subclass's gains
+
+    @property
+    def last(self) -> StepInternals | None:
+        """Internals of the latest :meth:`step` (``None`` before the first)."""
+        if self._fast is not None:
+            return self._fast.internals()
+        return self._last
 
     def step(self, x: np.ndarray, xr: np.ndarray, xr_next: np.ndarray) -> np.ndarray:
+        """See :meth:`Controller.step`.  For the built-in laws on a TwoLinkArm model this runs
+        the compiled kernel of :mod:`ditsmc.engine` (a few microseconds per call);
+        :meth:`step_reference` is the same law in NumPy, term by term."""
+        if self._fast is None and self._prev is None:
+            self._fast = _FastStep.build(self)
+        if self._fast is not None:
+            return self._fast.step(x, xr, xr_next)
+        return self.step_reference(x, xr, xr_next)
+
+    def step_reference(self, x: np.ndarray, xr: np.ndarray, xr_next: np.ndarray) -> np.ndarray:
+        """The law in plain NumPy (eq. 11-21, 61-62): the reference the compiled paths are
+        tested against.  Do not mix it with :meth:`step` between two ``reset()`` calls."""
         n2 = 2 * self.n_joints
         x = _as_state("x", x, n2)
         xr = _as_state("xr", xr, n2)
@@ -205,9 +225,10 @@ class SlidingModeController(Controller):
         u = np.linalg.solve(S @ B, target + S @ xr_next - S @ (A @ x) - S @ D_hat)
         self._E = E
         self._prev = (x, u, A, B)
-        self.last = StepInternals(
+        self._last = StepInternals(
             sigma=sigma, s=s, E=E, beta_hat=beta_hat, switching=switching, D_hat=D_hat
         )
+        self._fast = None  # this episode is now on the reference path
         return u
 
     @abstractmethod
@@ -286,3 +307,47 @@ def _as_state(name: str, value: np.ndarray, size: int) -> np.ndarray:
     if arr.shape != (size,):
         raise ValueError(f"{name} must have shape ({size},) = [q, qd], got shape {arr.shape}")
     return arr
+
+
+class _FastStep:
+    """The compiled ``step`` of a built-in law: its parameter column and memory as arrays."""
+
+    __slots__ = ("P", "S", "W", "O", "work", "Ts", "_kernel")
+
+    @classmethod
+    def build(cls, ctrl: "SlidingModeController") -> "_FastStep | None":
+        from ..engine.pack import pack_params, unsupported_reason
+
+        if unsupported_reason(ctrl, ctrl.model.arm):
+            return None
+        self = cls()
+        from ..engine import _kernel as K
+
+        self._kernel = K
+        self.P = np.ascontiguousarray(pack_params(ctrl, ctrl.model.arm, state_bound=np.inf, late_step=0)[:, None])
+        self.S = np.zeros((K.N_STATE, 1))
+        self.W = np.zeros((K.N_WORK, 1))
+        self.O = np.zeros((K.N_OUT, 1))
+        self.work = np.zeros(1)
+        self.Ts = ctrl.Ts
+        return self
+
+    def step(self, x: np.ndarray, xr: np.ndarray, xr_next: np.ndarray) -> np.ndarray:
+        args = []
+        for name, v in (("x", x), ("xr", xr), ("xr_next", xr_next)):
+            if not (type(v) is np.ndarray and v.dtype == np.float64 and v.shape == (4,) and v.flags.c_contiguous):
+                v = np.ascontiguousarray(_as_state(name, v, 4))
+            args.append(v)
+        return self._kernel.contract_step(args[0], args[1], args[2], self.P, self.S, self.W, self.O,
+                                          self.work, self.Ts)
+
+    def internals(self) -> StepInternals | None:
+        K = self._kernel
+        if self.S[K.S_HASPREV, 0] == 0.0:
+            return None
+        O, W = self.O[:, 0], self.W[:, 0]
+        return StepInternals(
+            sigma=W[K.W_SG:K.W_SG + 2].copy(), s=O[K.O_S:K.O_S + 2].copy(), E=O[K.O_E:K.O_E + 2].copy(),
+            beta_hat=O[K.O_BH:K.O_BH + 2].copy(), switching=O[K.O_J:K.O_J + 2].copy(),
+            D_hat=O[K.O_D:K.O_D + 4].copy(),
+        )

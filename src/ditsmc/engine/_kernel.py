@@ -381,3 +381,30 @@ def advance(k0, k1, P, S, status, stop, aux, M, XR, CQR, D, NZ, Ts, substeps, re
 def empty3() -> np.ndarray:
     """The (0, 0, 0) array that tells :func:`advance` 'no noise' or 'no record'."""
     return np.zeros((0, 0, 0))
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def contract_step(x, xr, xn, P, S, W, O, work_f, Ts):
+    """One ``Controller.step`` for one run: the batch kernel's phases with R = 1.
+
+    ``S[S_X:S_X+4]`` receives the measured state; returns u(k), shape (2,).
+    """
+    for i in range(4):
+        S[S_X + i, 0] = x[i]
+    XR = np.empty((2, 4))
+    for i in range(4):
+        XR[0, i] = xr[i]
+        XR[1, i] = xn[i]
+    empty = np.zeros((0, 0, 0))
+    _sliding_error(0, 0, P, S, XR, empty, False, W)
+    alpha = P[P_ALPHA]
+    work_i = work_f.view(np.int64)
+    abs_pow(W[W_SG], alpha, W[W_PW], work_f, work_i)
+    abs_pow(W[W_SG + 1], alpha, W[W_PW + 1], work_f, work_i)
+    _control_phase(0, P, S, W, O, XR, math.cos(xr[1]), Ts)
+    _remember(S, O)
+    S[S_HASPREV, 0] = 1.0
+    u = np.empty(2)
+    u[0] = O[O_U, 0]
+    u[1] = O[O_U + 1, 0]
+    return u
