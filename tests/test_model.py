@@ -56,7 +56,7 @@ def test_energy_conserved_without_torque(arm):
 
 def test_printed_m11_is_indefinite_near_q2_zero():
     # det M = v q01 - q01 q02 cos q2 - q02^2 cos^2 q2 for the printed M11: -35.4 at q2 = 0,
-    # zero at cos q2 = 0.838 (q2 = 0.578 rad); hand-computed from the paper's values.
+    # zero at cos q2 = 0.838 (q2 = 0.576 rad); hand-computed from the paper's values.
     arm = ditsmc.TwoLinkArm(m11="printed")
     assert np.linalg.det(arm.mass_matrix([0.0, 0.0])) == pytest.approx(-35.44, abs=0.01)
     assert np.linalg.det(arm.mass_matrix([0.0, 0.7])) > 0

@@ -48,7 +48,7 @@ def test_literal_variants_are_reported_as_diverging(model, law):
         simulate(law(model, formulation="literal"), ditsmc.PaperReference(), duration=20.0,
                  disturbance=NOISE, seed=0)
     err = info.value
-    assert 1 <= err.step < 100  # measured: 7 to 16 steps
+    assert 1 <= err.step < 100  # measured: 6 (DITSMC), 12 (ADITSMC), 17 (DSMC) steps
     assert law.__name__ in str(err) and f"step {err.step}" in str(err)
     part = err.result
     assert part.status == "diverged" and part.diverged_at == err.step
@@ -151,3 +151,14 @@ def test_bad_disturbances_name_themselves():
         Disturbance(load_time=float("inf"))
     with pytest.raises(ValueError, match="velocity_noise_std"):
         Disturbance(velocity_noise_std=(0.1, 0.1, 0.1)).sample(n_steps=3, n_joints=2, Ts=0.01, seed=0)
+
+
+def test_saved_files_get_ordinary_permissions(model, tmp_path):
+    """atomic_write's temporary file is private (0600); the final file is 0666 less the umask."""
+    import os
+
+    mask = os.umask(0o022)
+    os.umask(mask)
+    res = simulate(ADITSMC(model), ditsmc.PaperReference(), duration=0.1)
+    path = res.save(tmp_path / "run.npz")
+    assert path.stat().st_mode & 0o777 == 0o666 & ~mask

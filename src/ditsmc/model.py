@@ -66,7 +66,7 @@ class TwoLinkArm:
         ``"consistent"`` (default) uses ``M11 = v + q01 + 2 q02 cos q2``, the only form for which
         ``dM/dt - 2C`` is skew-symmetric with the printed C (eq. 59).  ``"printed"`` uses eq. 58
         as printed, ``v + q01 + q02 cos q2`` -- a typo: with the paper's values that M is not
-        even positive definite for |q2| < 0.578 rad (det M < 0 at q2 = 0), and Mdot - 2C is not
+        even positive definite for |q2| < 0.576 rad (det M < 0 at q2 = 0), and Mdot - 2C is not
         skew-symmetric.  Available to show this, not to simulate with.
     """
 

@@ -745,11 +745,6 @@ def write_outputs(
     files.append(atomic_write(out / "report.md", lambda fh: fh.write(text), mode="w"))
     times["report"] = time.perf_counter() - t0
     say(f"report: {out / 'report.md'} in {times['report']:.2f} s")
-    # atomic_write's temporary files are private (0600); results are for reading: 0666 & ~umask.
-    umask = os.umask(0)
-    os.umask(umask)
-    for path in files:
-        os.chmod(path, 0o666 & ~umask)
     return {"files": files, "figures": figs, "times": times}
 
 

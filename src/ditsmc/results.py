@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import json
 import os
 import tempfile
@@ -14,15 +15,25 @@ import numpy as np
 __all__ = ["SimulationDiverged", "SimulationResult", "atomic_write"]
 
 
+@functools.cache
+def _umask() -> int:
+    mask = os.umask(0)  # the only way to read it; read once per process
+    os.umask(mask)
+    return mask
+
+
 def atomic_write(path: str | os.PathLike[str], write: Any, *, mode: str = "wb") -> Path:
     """Write a file through ``write(fileobj)`` into a temporary file beside ``path``, then
-    ``os.replace`` it: a reader never sees a half-written file, and a crash leaves none."""
+    ``os.replace`` it: a reader never sees a half-written file, and a crash leaves none.
+    The file gets the permissions a plain ``open()`` would give (0666 less the umask), not
+    the temporary file's private 0600."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
         with os.fdopen(fd, mode) as fh:
             write(fh)
+        os.chmod(tmp, 0o666 & ~_umask())
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
