@@ -1,0 +1,519 @@
+"""The design checker (issue 5): its linear algebra against the controllers themselves, its
+verdict against simulation, the terminal 2-cycle, the band, the JSON and the command line.
+
+Divergence in the simulations below means: the simulator stops the run because |q| or |qd|
+passed ``state_bound = 20`` (rad, rad/s).  That is 4x the largest reference angle (5 rad, the
+complex reference) and 70x the largest reference velocity (0.28 rad/s); every design the checker
+calls stable keeps |qd - qd_r| below 2 rad/s, while a locally unstable reference trajectory
+breaks into a (-1)^k torque chatter of 10^4-10^6 N*m with joint velocities of 40-400 rad/s.  With
+the simulator's default bound (1000) some of those runs are not stopped, because the chatter
+moves q into a region where the loop is stable again -- bounded, but not tracking.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import FrozenInstanceError, replace
+from fractions import Fraction
+
+import numpy as np
+import pytest
+
+import ditsmc
+from ditsmc import ADITSMC, DITSMC, DSMC, ComplexReference, Disturbance, PaperReference, TwoLinkArm
+from ditsmc.check import (
+    DesignCheck,
+    check_design,
+    closed_loop_matrix,
+    linear_part_gain,
+    two_cycle_amplitude,
+)
+from ditsmc.cli import main
+from ditsmc.discretize import discretize, zoh
+from ditsmc.paper import PAPER_TORQUE_NOISE_STD
+from ditsmc.references import FunctionReference
+
+ARM = TwoLinkArm()
+TS = 0.01
+BOUND = 20.0  # rad, rad/s: see the module docstring
+NOISE = Disturbance(torque_noise_std=PAPER_TORQUE_NOISE_STD)
+LAWS = {"DSMC": DSMC, "DITSMC": DITSMC, "ADITSMC": ADITSMC}
+
+
+def scaled(s: float) -> TwoLinkArm:
+    """The arm with its whole inertia scaled, M_plant(q) = s M(q) (gravity unchanged).  Scaling
+    only v and q01 by 0.5 is not an arm: v q01 < q02^2 makes M indefinite (TwoLinkArm refuses it),
+    so the 0.5-ish mismatch is taken on all three inertia parameters."""
+    return replace(ARM, v=s * ARM.v, q01=s * ARM.q01, q02=s * ARM.q02)
+
+
+def rest_reference(q) -> FunctionReference:
+    q = np.asarray(q, float)
+    return FunctionReference(lambda t: (np.tile(q, (t.size, 1)), np.zeros((t.size, 2))))
+
+
+# ====================================================================== (a) the linear algebra
+def _linear_plant_run(ctrl, plant, q_star, steps, dx0):
+    """Drive ``ctrl`` with the plant's ZOH model at rest at q* (gravity, Jacobian at u = G(q*))
+    as an affine plant, x(k+1) = x_r + A_p (x - x_r) + B_p (u - G(q*))."""
+    xr = np.r_[q_star, 0.0, 0.0]
+    u_ff = plant.gravity(q_star)
+    A_l, B_l = plant.dynamics_jacobian(xr, u_ff, include_gravity=True)
+    A_p, B_p = zoh(A_l, B_l, TS)
+    ctrl.reset()
+    x, xs, us = xr + dx0, [xr + dx0], []
+    for _ in range(steps):
+        u = ctrl.step(x, xr, xr)
+        us.append(u)
+        x = xr + A_p @ (x - xr) + B_p @ (u - u_ff)
+        xs.append(x)
+    xs, us = np.array(xs), np.array(us)
+    # z(k) = [dx(k), dx(k-1), du(k-1)] for k = 1..steps-1 (k = 0 has D_hat(0) = 0, no memory)
+    z = np.hstack([xs[1:steps] - xr, xs[: steps - 1] - xr, us[: steps - 1] - u_ff])
+    return A_p, B_p, z
+
+
+@pytest.mark.parametrize(
+    "law, formulation, linearization, plant, gains",
+    [
+        (ADITSMC, "corrected", "reference", scaled(1.3), {"lambda2": 1e-12}),
+        (ADITSMC, "literal", "fixed", scaled(1.2), {"lambda2": 1e-12}),  # gamma < 1: decays
+        (ADITSMC, "literal", "fixed", scaled(0.8), {"lambda2": 1e-12}),  # gamma > 1: grows 1e16x
+        (DSMC, "corrected", "fixed", scaled(0.5), {"beta": 1e-14, "beta_scaling": "none"}),
+        (DITSMC, "corrected", "reference", ARM.with_payload(3.0),
+         {"beta": 1e-14, "beta_scaling": "none", "lambda2": 1e-12}),
+    ],
+)
+def test_closed_loop_matrix_predicts_the_controllers_on_the_discrete_linear_plant(
+    law, formulation, linearization, plant, gains
+):
+    """z(k+1) = Phi z(k) reproduces the controllers' own step() on a linear plant that differs from
+    their model, for 60 steps, to 1e-7 of |z(k)|.  The lambda2 and beta terms the linear part
+    leaves out are set to 1e-12 and 1e-14 (they must be > 0), which bounds their share at ~1e-9;
+    the rest is rounding.  This checks the eigenvalue construction of part (a)."""
+    q_star = np.array([0.3, 1.2])
+    model = discretize(ARM, TS, q_op=q_star if linearization == "fixed" else None)
+    ctrl = law(model, formulation=formulation, linearization=linearization, **gains)
+    A_p, B_p, z = _linear_plant_run(ctrl, plant, q_star, 60, np.array([1e-3, -2e-3, 0.01, 0.02]))
+    m = ctrl.model if linearization == "fixed" else ctrl.model.at(q_star)
+    phi = closed_loop_matrix(ctrl.S, A_p, B_p, m.A, m.B, linear_part_gain(ctrl))
+    pred = [z[0]]
+    for _ in range(len(z) - 1):
+        pred.append(phi @ pred[-1])
+    rel = np.abs(np.array(pred) - z).max(axis=1) / np.abs(z).max(axis=1)
+    assert rel.max() < 1e-7
+    # and the spectral radius is the growth rate the run shows
+    growth = (np.abs(z[-1]).max() / np.abs(z[len(z) // 2]).max()) ** (1 / (len(z) - 1 - len(z) // 2))
+    rho = np.abs(np.linalg.eigvals(phi)).max()
+    if rho > 1.01:
+        assert growth == pytest.approx(rho, rel=0.02)
+    else:
+        assert growth < 1.0
+
+
+@pytest.mark.parametrize("formulation", ["corrected", "literal"])
+def test_matched_spectrum_is_sliding_modes_zeros_and_delay_memory(formulation):
+    """Model = plant (the ZOH double integrator of eq. 7 at q*): n modes at G, the n zeros of
+    S (zI - A)^-1 B ((1 - c Ts/2)/(1 + c Ts/2), or the sampling zero -1), and 3n at 0.  The 3n
+    zeros form a Jordan block, whose eigenvalues rounding spreads by ~1e-8; tolerance 1e-6."""
+    model = discretize(ARM, TS, q_op=[0.0, 0.7])
+    ctrl = ADITSMC(model, formulation=formulation, linearization="fixed")
+    G = linear_part_gain(ctrl)
+    assert G == pytest.approx(1 - 0.975 * 0.01 / 100, rel=1e-15)
+    zero = -1.0 if formulation == "literal" else (1 - 20 * TS / 2) / (1 + 20 * TS / 2)
+    ev = np.sort_complex(np.linalg.eigvals(closed_loop_matrix(ctrl.S, model.A, model.B, model.A, model.B, G)))
+    expected = np.sort_complex(np.array([G, G, zero, zero] + [0.0] * 6, dtype=complex))
+    np.testing.assert_allclose(ev, expected, atol=1e-6)
+    assert linear_part_gain(DSMC(model)) == 1.0 and linear_part_gain(DITSMC(model)) == 1.0
+
+
+def test_literal_loop_against_the_inertia_ratio():
+    """gamma = plant input gain / model's = 1/s for M_plant = s M.  With the laws' target gain
+    G ~ 1 the literal loop is unstable for gamma > 1, on the unit circle at gamma = 1 (the sampling
+    zero) and inside for gamma < 1 down to 0.1 at least.  The analysis note's "stable only for
+    about 0.65 < gamma < 1" is the deadbeat target G = 0: its boundary lies between 0.6 and 0.7."""
+    q = [0.0, 1.0]
+    model = discretize(ARM, TS, q_op=q)
+    ctrl = ADITSMC(model, formulation="literal", linearization="fixed")
+    G = linear_part_gain(ctrl)
+
+    def rho(gamma, gain, exclude_sliding):
+        p = discretize(scaled(1 / gamma), TS, q_op=q)
+        ev = np.linalg.eigvals(closed_loop_matrix(ctrl.S, p.A, p.B, model.A, model.B, gain))
+        if exclude_sliding:
+            ev = ev[np.argsort(np.abs(ev - gain))][2:]
+        return np.abs(ev).max()
+
+    assert rho(1.0, G, True) == pytest.approx(1.0, abs=1e-9)
+    for gamma in (1.05, 1.25, 2.0):
+        assert rho(gamma, G, True) > 1.15
+    for gamma in (0.1, 0.5, 0.9, 0.99):
+        assert rho(gamma, G, True) < 0.97
+    assert rho(0.7, 0.0, False) < 1 < rho(0.6, 0.0, False)
+
+
+def test_zero_dynamics_of_the_sliding_variable():
+    """Corrected S = [c I, I]: zero at (1 - c Ts/2)/(1 + c Ts/2), to 1e-3 (the plant's gravity
+    stiffness and Coriolis terms move it by ~1e-4); literal: at -1 and flagged."""
+    for c in (5.0, 20.0, 150.0):
+        chk = check_design(ADITSMC(discretize(ARM, TS), c=c), PaperReference(), duration=50, n_points=51)
+        expected = (1 - c * TS / 2) / (1 + c * TS / 2)
+        assert chk.zero_dynamics.expected == pytest.approx(expected, rel=1e-15)
+        np.testing.assert_allclose(chk.zero_dynamics.zeros_start, expected, atol=1e-3)
+        assert not chk.zero_dynamics.on_or_outside
+    lit = check_design(ADITSMC(discretize(ARM, TS), formulation="literal"), PaperReference(), duration=50, n_points=51)
+    assert lit.zero_dynamics.expected == -1.0
+    np.testing.assert_allclose(lit.zero_dynamics.zeros_start, -1.0, atol=1e-3)
+    assert lit.zero_dynamics.on_or_outside
+    assert any("sampling zero" in r for r in lit.reasons)
+
+
+def test_delay_margin_reaches_8_on_the_complex_reference_with_a_fixed_model():
+    """The analysis note: with Mbar = M(0, 0), rho(I - Mbar M(q)^-1) reaches about 8 at q2 = pi.
+    Exact value 7.9876; the 201 points over 100 s pass q2 = pi within 0.02 rad, where the margin
+    is flat (cos' = 0), so the sampled maximum is within 0.2 % of it."""
+    exact = np.abs(np.linalg.eigvals(
+        np.eye(2) - ARM.mass_matrix([0, 0]) @ np.linalg.inv(ARM.mass_matrix([0, np.pi]))
+    )).max()
+    chk = check_design(ADITSMC(discretize(ARM, TS), linearization="fixed"), ComplexReference(),
+                       duration=100, n_points=201)
+    assert chk.delay_margin.max_inertia == pytest.approx(exact, rel=2e-3)
+    assert chk.delay_margin.max_discrete == pytest.approx(chk.delay_margin.max_inertia, rel=1e-3)
+    assert abs(abs(chk.delay_margin.q_worst[1]) - np.pi) < 0.05
+    assert chk.verdict == "unstable"
+    # re-linearized at q_r(k) the same arm's margin stays near 0 (Coriolis terms only)
+    ok = check_design(ADITSMC(discretize(ARM, TS)), ComplexReference(), duration=100, n_points=201)
+    assert ok.delay_margin.max_inertia < 1e-12 and ok.delay_margin.max_discrete < 0.01
+
+
+# ====================================================================== (i) verdict vs simulation
+# (id, law, formulation, linearization, q_op, gains, reference, plant, horizon s, expected verdict)
+# Horizons: stable designs 100 s (the complex reference passes q2 = pi at 56 s, the paper's covers
+# q2 from 1 to -0.7), 60 s for a design whose instability the checker places at 40.5 s, 70 s for
+# one at 52.5 s, 20 s for designs unstable from the start (they diverge within 3 s).
+GRID = [
+    ("C1", "ADITSMC", "corrected", "reference", None, {}, "paper", "nominal", 100, "stable"),
+    ("C2", "ADITSMC", "corrected", "reference", None, {}, "complex", "nominal", 100, "stable"),
+    ("C3", "DITSMC", "corrected", "reference", None, {}, "complex", "payload 2 kg", 100, "stable"),
+    ("C4", "DSMC", "corrected", "reference", None, {}, "paper", "inertia x1.5", 100, "stable"),
+    ("C5", "ADITSMC", "corrected", "reference", None, {}, "paper", "inertia x0.55", 100, "stable"),
+    ("C6", "ADITSMC", "corrected", "reference", None, {}, "paper", "inertia x0.53", 20, "unstable"),
+    ("C7", "DSMC", "corrected", "reference", None, {}, "complex", "inertia x0.45", 20, "unstable"),
+    ("C8", "DITSMC", "corrected", "reference", None, {}, "paper", "v, q01 x1.5", 100, "stable"),
+    ("C9", "DSMC", "corrected", "reference", None, {}, "complex", "v, q01 x0.85", 70, "unstable"),
+    ("C10", "ADITSMC", "corrected", "fixed", (0.0, 0.0), {}, "complex", "nominal", 20, "unstable"),
+    ("C11", "ADITSMC", "corrected", "fixed", (0.0, 1.5), {}, "complex", "nominal", 20, "unstable"),
+    ("C12", "DITSMC", "corrected", "fixed", (0.0, 1.0), {}, "paper", "nominal", 60, "unstable"),
+    ("C13", "ADITSMC", "corrected", "fixed", (0.0, 0.0), {}, "paper", "nominal", 100, "stable"),
+    ("C14", "DSMC", "corrected", "fixed", (0.0, 0.0), {}, "paper", "payload 2 kg", 100, "stable"),
+    ("G1", "ADITSMC", "corrected", "reference", None, {"c": 5.0, "lambda1": 2.0, "lambda2": 0.5, "zeta": 10.0},
+     "paper", "nominal", 100, "stable"),
+    ("G2", "DITSMC", "corrected", "reference", None, {"c": 100.0, "alpha": "3/5", "beta_scaling": "none"},
+     "complex", "nominal", 100, "stable"),
+    ("G3", "DSMC", "corrected", "reference", None, {"c": 250.0}, "paper", "nominal", 100, "stable"),
+    ("G4", "DITSMC", "corrected", "reference", None, {"lambda2": 200.0}, "paper", "nominal", 100, "stable"),
+    ("G5", "ADITSMC", "corrected", "reference", None, {"zeta": 0.006}, "paper", "nominal", 60, "stable"),
+    ("G6", "ADITSMC", "corrected", "reference", None, {"zeta": 0.004}, "paper", "nominal", 20, "unstable"),
+    ("L1", "ADITSMC", "literal", "fixed", (0.0, 0.0), {}, "paper", "nominal", 20, "unstable"),
+    ("L2", "DITSMC", "literal", "fixed", (0.0, 0.0), {}, "complex", "nominal", 20, "unstable"),
+    ("L3", "DSMC", "literal", "fixed", (0.0, 0.0), {}, "paper", "nominal", 20, "unstable"),
+    ("L4", "DITSMC", "literal", "reference", None, {}, "paper", "inertia x1.5", 20, "unstable"),
+    ("L5", "ADITSMC", "literal", "reference", None, {}, "paper", "payload 2 kg", 20, "unstable"),
+    ("L6", "ADITSMC", "literal", "reference", None, {}, "complex", "inertia x1.2", 20, "unstable"),
+    ("L7", "DSMC", "literal", "reference", None, {}, "paper", "inertia x1.2", 20, "marginal"),
+    ("L8", "DSMC", "literal", "reference", None, {"beta": 1e-4}, "paper", "nominal", 20, "marginal"),
+    ("L9", "DSMC", "literal", "fixed", (0.0, 0.0), {}, "paper", "inertia x1.5", 20, "marginal"),
+]
+PLANTS = {
+    "nominal": ARM,
+    "payload 2 kg": ARM.with_payload(2.0),
+    "inertia x0.45": scaled(0.45),
+    "inertia x0.53": scaled(0.53),
+    "inertia x0.55": scaled(0.55),
+    "inertia x1.2": scaled(1.2),
+    "inertia x1.5": scaled(1.5),
+    "v, q01 x1.5": replace(ARM, v=1.5 * ARM.v, q01=1.5 * ARM.q01),
+    "v, q01 x0.85": replace(ARM, v=0.85 * ARM.v, q01=0.85 * ARM.q01),
+}
+REFERENCES = {"paper": PaperReference(), "complex": ComplexReference()}
+
+
+def _design(law, formulation, linearization, q_op, gains):
+    return LAWS[law](discretize(ARM, TS, q_op=q_op), formulation=formulation,
+                     linearization=linearization, **gains)
+
+
+def test_grid_covers_what_the_issue_asks():
+    ids = {g[0][0] for g in GRID}
+    verdicts = [g[-1] for g in GRID]
+    assert ids == {"C", "G", "L"}  # corrected, gain sets, literal
+    assert verdicts.count("stable") >= 10 and verdicts.count("unstable") >= 10
+    assert {g[3] for g in GRID} == {"reference", "fixed"} and len({g[4] for g in GRID}) == 4
+    assert len({g[7] for g in GRID}) == len(PLANTS)
+
+
+@pytest.mark.parametrize("case", GRID, ids=[g[0] for g in GRID])
+def test_verdict_agrees_with_simulation(case):
+    """Every design called unstable diverges within its horizon, no earlier than the first time
+    the checker sees a mode outside the unit circle (less one checked interval); every design
+    called stable runs its horizon.  The verdicts are pinned, so a checker that called everything
+    marginal would fail here.  Marginal designs make no promise and are not simulated; the
+    checker is run over the same horizon as the simulation, 2 points per second."""
+    cid, law, form, lin, q_op, gains, ref, plant, horizon, expected = case
+    ctrl = _design(law, form, lin, q_op, gains)
+    chk = check_design(ctrl, REFERENCES[ref], plant=PLANTS[plant], disturbance=NOISE,
+                       duration=horizon, n_points=2 * horizon + 1)
+    assert chk.verdict == expected, chk.format()
+    if expected == "marginal":
+        return
+    res = ditsmc.simulate(ctrl, REFERENCES[ref], duration=horizon, plant=PLANTS[plant],
+                          disturbance=NOISE, on_divergence="return", state_bound=BOUND)
+    if expected == "stable":
+        assert res.status == "ok", res.cause
+        assert np.abs(res.qd - res.qd_ref).max() < 2.0
+    else:
+        assert res.status == "diverged"
+        starts = [x.first_outside for x in (chk.closed_loop, chk.cycle.loop) if x is not None]
+        starts = [s for s in starts if s is not None] or [0.0]
+        assert res.diverged_at * TS >= min(starts) - 0.5
+
+
+# ====================================================================== (ii) the 2-cycle
+def _cycle_on_linear_plant(ctrl, steps=3000, last=200):
+    """Constant reference at the model's q*, no noise, plant = the controller's own discrete
+    model x(k+1) = A x + B u (eq. 7): then D_hat(k) = D(k-1) = 0 and sigma(k+1) equals the law's
+    target exactly, so the measured cycle is the law's, not the plant's."""
+    A, B = ctrl.model.A, ctrl.model.B
+    xr = np.r_[ctrl.model.x_op[:2], 0.0, 0.0]
+    x = xr + np.array([0.02, -0.013, 0.0, 0.0])
+    ctrl.reset()
+    e = []
+    for _ in range(steps):
+        u = ctrl.step(x, xr, xr)
+        x = A @ x + B @ u
+        e.append(x[:2] - xr[:2])
+    return np.array(e[-last:])
+
+
+def test_terminal_two_cycle_predicted_matches_measured_literal():
+    """Literal laws (w = 1), Table 1 gains, on the discrete linear plant.
+
+    The pure terminal cycle is a0 = (lambda2/(2 lambda1))^(1/(1-alpha)) = 5.85e-3 rad (the
+    analysis note's 5.8e-3).  DITSMC as printed also switches with beta = 0.05 rad, 8.5x a0: its
+    s then runs the 2-cycle {p, p - lambda1 beta} and sigma settles at +-a with 2a - g a^alpha =
+    beta (module docstring of :mod:`ditsmc.check`), a = 0.0975 rad -- the checker predicts that,
+    and the pure a0 would be 17x off.  With beta -> 0 (1e-9) the same law shows a0: the setting
+    the issue means.  ADITSMC has no constant beta; its J = (Ts/zeta) s decays s, leaving a0.
+    Required: within 5 %; seen: 1e-8 (DITSMC) and 2e-4 (ADITSMC, whose s decays at 1e-4/step)."""
+    cases = [
+        (DITSMC(discretize(ARM, TS, q_op=[0, 1.0]), formulation="literal"), 0.0975),
+        (DITSMC(discretize(ARM, TS, q_op=[0, 1.0]), formulation="literal", beta=1e-9), 5.85e-3),
+        (ADITSMC(discretize(ARM, TS, q_op=[0, 1.0]), formulation="literal"), 5.85e-3),
+    ]
+    a0 = (1.135 / (2 * 0.975)) ** (1 / (1 - 17 / 19))
+    predictions = []
+    for ctrl, rough in cases:
+        chk = check_design(ctrl, rest_reference([0, 1.0]), duration=5, n_points=6)
+        predicted = chk.cycle.amplitude
+        predictions.append(predicted)
+        assert chk.cycle.amplitude_pure == pytest.approx(a0, rel=1e-12)
+        assert predicted == pytest.approx(rough, rel=0.01)
+        e = _cycle_on_linear_plant(ctrl)
+        measured = np.abs(e).mean(axis=0)
+        np.testing.assert_allclose(measured, predicted, rtol=0.05)
+        np.testing.assert_array_less(np.sign(e[1:] * e[:-1]), 0)  # a 2-cycle: the sign alternates
+    assert a0 == pytest.approx(5.85e-3, rel=1e-3)
+    assert predictions[0] > 10 * a0  # with beta = 0.05 the pure formula would not do
+
+
+def test_dsmc_switching_cycle_and_two_cycle_formula():
+    """DSMC: sigma alternates between p and p - beta, so half its peak-to-peak is beta/2 (the
+    checker's amplitude), to rounding.  The formula: beta = 0 gives a0; large beta tends to
+    beta/2 (the terminal term's share shrinks)."""
+    ctrl = DSMC(discretize(ARM, TS, q_op=[0, 1.0]), formulation="literal")
+    chk = check_design(ctrl, rest_reference([0, 1.0]), duration=5, n_points=6)
+    e = _cycle_on_linear_plant(ctrl)
+    np.testing.assert_allclose((e.max(axis=0) - e.min(axis=0)) / 2, chk.cycle.amplitude, rtol=1e-9)
+    assert chk.cycle.amplitude == 0.025
+    assert two_cycle_amplitude(0.975, 1.135, 17 / 19, 1.0) == pytest.approx(5.8497e-3, rel=1e-4)
+    assert two_cycle_amplitude(0.975, 1.135, 17 / 19, 0.01) < 1e-21  # corrected: w = Ts
+    big = two_cycle_amplitude(1.0, 1e-6, 17 / 19, 1.0, beta=1.0)
+    assert big == pytest.approx(0.5, rel=1e-4)
+
+
+# ====================================================================== (c) the band
+@pytest.mark.parametrize("velocity_noise", [0.0, 1e-3])
+def test_kappa_is_the_spread_of_F(velocity_noise):
+    """F(k) = sigma(k+1) - target(k) measured on the discrete linear plant with white torque
+    noise (and velocity noise the controller sees): its per-joint standard deviation, times the
+    0.999 quantile's z = 3.29, matches kappa_noise within 3 % (20000 samples: the standard error
+    of a standard deviation is 0.5 %; the checker's B_p, linearized with gravity, differs from the
+    model's by ~1e-4)."""
+    q = np.array([0.2, 0.8])
+    model = discretize(ARM, TS, q_op=q)
+    ctrl = DSMC(model, linearization="fixed")
+    dist = Disturbance(torque_noise_std=0.05, velocity_noise_std=velocity_noise)
+    chk = check_design(ctrl, rest_reference(q), disturbance=dist, duration=10, n_points=11)
+    rng = np.random.default_rng(7)
+    n_steps = 20000
+    d = rng.standard_normal((n_steps, 2)) * 0.05
+    nv = rng.standard_normal((n_steps, 2)) * velocity_noise
+    xr = np.r_[q, 0.0, 0.0]
+    x = xr.copy()
+    ctrl.reset()
+    sig_true, target = [], []
+    for k in range(n_steps):
+        u = ctrl.step(x + np.r_[0.0, 0.0, nv[k]], xr, xr)
+        last = ctrl.last
+        sig_true.append(ctrl.S @ (x - xr))
+        target.append(ctrl.S @ (x - xr) - last.switching)  # G sigma - beta sgn(s), G = 1
+        x = model.A @ x + model.B @ (u + d[k])
+    sig_true, target = np.array(sig_true), np.array(target)
+    F = sig_true[2:] - target[1:-1]
+    z = 3.2905267314919255
+    assert z * F.std(axis=0).max() == pytest.approx(chk.quasi_sliding.kappa_noise, rel=0.03)
+    assert chk.quasi_sliding.kappa_model < 1e-9  # at rest D_nom is constant
+    assert chk.quasi_sliding.void  # beta Ts^2 = 5e-6 << kappa
+    assert any("beta" in r and "kappa" in r for r in chk.reasons)
+
+
+def test_reaching_steps_bound_the_literal_dsmc():
+    """Literal DSMC, beta = 0.05 rad >> kappa (no noise): s(0) = e(0); eq. 43 with the corrected
+    eq. 42 bounds the steps to enter |s| <= eps = kappa + beta, and the band is never left again
+    (eq. 51-55).  On the discrete linear plant F = 0, so these are exact statements."""
+    q = np.array([0.0, 1.0])
+    ctrl = DSMC(discretize(ARM, TS, q_op=q), formulation="literal")
+    x0 = np.r_[q + [0.31, -0.2], 0.0, 0.0]
+    chk = check_design(ctrl, rest_reference(q), duration=5, n_points=6, x0=x0)
+    qs = chk.quasi_sliding
+    np.testing.assert_allclose(qs.s0, [0.31, -0.2], rtol=1e-14)
+    assert not qs.void and qs.beta == 0.05
+    r_hat = (qs.s0**2 - qs.band**2) / (qs.beta**2 - qs.kappa**2)
+    np.testing.assert_allclose(qs.r_hat, r_hat, rtol=1e-12)
+    assert qs.steps == int(np.floor(r_hat.max())) + 1 == 38  # (0.31^2 - 0.05^2)/0.05^2 = 37.4
+    A, B = ctrl.model.A, ctrl.model.B
+    xr = np.r_[q, 0.0, 0.0]
+    x = x0.copy()
+    ctrl.reset()
+    s = []
+    for _ in range(200):
+        u = ctrl.step(x, xr, xr)
+        s.append(ctrl.last.s)
+        x = A @ x + B @ u
+    inside = np.all(np.abs(np.array(s)) <= qs.band + 1e-12, axis=1)
+    first = int(np.argmax(inside))
+    assert 0 < first <= qs.steps and inside[first:].all()
+
+
+# ====================================================================== output, CLI, errors
+def test_design_check_is_frozen_and_serialises():
+    chk = check_design(ADITSMC(discretize(ARM, TS)), PaperReference(), disturbance=NOISE,
+                       duration=20, n_points=41)
+    assert isinstance(chk, DesignCheck)
+    with pytest.raises(FrozenInstanceError):
+        chk.verdict = "unstable"
+    for profile in (False, True):
+        out = json.loads(json.dumps(chk.as_dict(profile=profile), allow_nan=False))
+        assert out["verdict"] == "stable" and out["reasons"]
+        for key in ("closed_loop", "zero_dynamics", "delay_margin", "quasi_sliding", "two_cycle", "chatter"):
+            assert key in out
+        assert out["design"]["controller"] == "ADITSMC" and out["design"]["formulation"] == "corrected"
+        assert len(out["closed_loop"]["eigenvalues_worst"]) == 10
+        assert ("spectral_radius" in out["closed_loop"]) is profile
+    assert len(chk.as_dict(profile=True)["closed_loop"]["t"]) == 41
+    text = chk.format()
+    for part in ("Verdict: STABLE", "(a)", "(b)", "(c)", "(d)", "zero dynamics", "kappa"):
+        assert part in text
+
+
+def test_resonant_chatter_serialises_as_null():
+    """Literal ADITSMC re-linearized at q_r: model = plant, so the sampling zero -1 is a loop mode
+    and the 2-cycle's (-1)^k input meets it: infinite predicted chatter, JSON null."""
+    chk = check_design(ADITSMC(discretize(ARM, TS), formulation="literal", linearization="reference"),
+                       PaperReference(), duration=20, n_points=21)
+    out = json.loads(json.dumps(chk.as_dict(), allow_nan=False))
+    assert out["verdict"] == "marginal"
+    assert out["chatter"]["resonant"] is True and out["chatter"]["velocity"] == [None, None]
+    assert out["two_cycle"]["amplitude_pure"] == pytest.approx(5.85e-3, rel=1e-3)
+
+
+def test_cli_exit_codes_and_json(capsys):
+    assert main(["check", "--controller", "ADITSMC", "--duration", "20", "--n-points", "21"]) == 0
+    out = capsys.readouterr().out
+    assert "Verdict: STABLE" in out and "exit 0" in out
+    assert main(["check", "--controller", "ADITSMC", "--formulation", "literal", "--json",
+                 "--duration", "20", "--n-points", "21"]) == 1
+    data = json.loads(capsys.readouterr().out)
+    assert data["exit_status"] == 1 and data["setup"] == "paper"
+    (check,) = data["checks"]
+    assert check["verdict"] == "unstable" and check["design"]["formulation"] == "literal"
+    assert main(["check", "--controller", "DSMC", "--formulation", "literal", "--linearization",
+                 "reference", "--payload", "2", "--duration", "60", "--n-points", "121"]) == 3
+    assert "Verdict: MARGINAL" in capsys.readouterr().out
+    # all three by default; a gain only some laws take is applied to those and reported
+    assert main(["check", "--setup", "complex", "--beta", "0.1", "--json", "--duration", "20",
+                 "--n-points", "21"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert [c["design"]["controller"] for c in data["checks"]] == ["ADITSMC", "DITSMC", "DSMC"]
+    assert data["checks"][0]["options_not_applied"] == ["--beta"]
+    assert data["checks"][2]["design"]["beta"] == 0.1
+
+
+def test_cli_help_states_the_exit_status(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["check", "--help"])
+    assert exc.value.code == 0
+    text = capsys.readouterr().out
+    assert "exit status" in text and "1  at least one design is unstable" in text
+
+
+@pytest.mark.parametrize(
+    "argv, option",
+    [
+        (["--lambda1", "-1"], "--lambda1"),
+        (["--alpha", "0.5"], "--alpha"),
+        (["--zeta", "0", "--controller", "ADITSMC"], "--zeta"),
+        (["--zeta", "5", "--controller", "DSMC"], "--zeta"),
+        (["--c", "3", "--formulation", "literal"], "--c"),
+        (["--q-op", "0", "1"], "--q-op"),
+        (["--payload", "-2"], "--payload"),
+        (["--noise", "nan"], "--noise"),
+        (["--duration", "0"], "--duration"),
+        (["--n-points", "1"], "--n-points"),
+        (["--controller", "PID"], "--controller"),
+        (["--setup", "moon"], "--setup"),
+    ],
+)
+def test_cli_bad_input_names_the_argument(capsys, argv, option):
+    with pytest.raises(SystemExit) as exc:
+        main(["check", *argv])
+    assert exc.value.code == 2
+    assert f"argument {option}" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    "kwargs, name",
+    [
+        ({"n_points": 1}, "n_points"),
+        ({"duration": -1.0}, "duration"),
+        ({"tol": 0.0}, "tol"),
+        ({"growth_limit": 1.0}, "growth_limit"),
+        ({"kappa_quantile": 1.5}, "kappa_quantile"),
+        ({"x0": [0.0, 1.0]}, "x0"),
+        ({"plant": "arm"}, "plant"),
+        ({"disturbance": 0.05}, "disturbance"),
+    ],
+)
+def test_check_design_bad_input_names_the_argument(kwargs, name):
+    with pytest.raises(ValueError, match=name):
+        check_design(ADITSMC(discretize(ARM, TS)), PaperReference(), **kwargs)
+
+
+def test_check_design_refuses_what_it_cannot_analyse():
+    with pytest.raises(ValueError, match="controller"):
+        check_design("ADITSMC", PaperReference())
+    three = FunctionReference(lambda t: (np.zeros((t.size, 3)), np.zeros((t.size, 3))), n_joints=3)
+    with pytest.raises(ValueError, match="reference"):
+        check_design(ADITSMC(discretize(ARM, TS)), three)
+    with pytest.raises(ValueError, match="alpha"):
+        two_cycle_amplitude(1.0, 1.0, Fraction(3, 1), 1.0)
