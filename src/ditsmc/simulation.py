@@ -150,9 +150,9 @@ def simulate(
         "x0": x_init.tolist(),
     }
     result = SimulationResult(
-        t=t_all[:keep].copy(),
+        t=t_all[:keep],  # views: every array here was made for this run
         x=X[:keep],
-        xr=xr_all[:keep].copy(),
+        xr=xr_all[:keep],
         u=U[:keep],
         d=D[:keep],
         internals={key: vals[:keep] for key, vals in internals.items()},
@@ -211,7 +211,7 @@ def _run_python(controller, advance, x, xr_all, stream, n_steps, state_bound):
             break
     keep = n_steps if stop is None else stop[0]
     internals = {key: np.asarray(vals[:keep]) for key, vals in rows.items() if vals}
-    return keep, X[:keep].copy(), U[:keep].copy(), dist.d[:keep].copy(), internals, stop
+    return keep, X[:keep], U[:keep], dist.d[:keep], internals, stop
 
 
 def _run_compiled(controller, plant, x, xr_all, stream, n_steps, substeps, state_bound):
@@ -231,7 +231,7 @@ def _run_compiled(controller, plant, x, xr_all, stream, n_steps, substeps, state
         "switching": rec[:, 14:16], "D_hat": rec[:, 16:20],
     }
     controller.reset()  # the controller object was not stepped; leave it as a fresh one
-    return keep, rec[:, 0:4].copy(), rec[:, 4:6].copy(), out.d[0, :keep].copy(), internals, stop
+    return keep, rec[:, 0:4], rec[:, 4:6], out.d[0, :keep], internals, stop
 
 
 def _plain(obj: Any) -> Any:

@@ -85,7 +85,7 @@ def run_block(
     acc = np.zeros((K.N_ACC, R))
     cqr = np.cos(xr[:, 1])
     noisy = any(s.has_measurement_noise for s in streams)
-    rec_all = np.zeros((R, n_steps, K.REC_WIDTH)) if record else None
+    rec_all = np.empty((R, n_steps, K.REC_WIDTH)) if record else None  # every kept row is written
     d_all = np.zeros((R, n_steps, 2)) if record else None
     empty = K.empty3()
     D_buf = np.empty((R, min(chunk, n_steps), 2))
@@ -96,10 +96,16 @@ def run_block(
         NZ = NZ_buf[:, :count] if noisy else empty
         for r, stream in enumerate(streams):
             stream.draw_into(k0, D[r], NZ[r] if noisy else None)
-        rec = np.zeros((R, count, K.REC_WIDTH)) if record else empty  # contiguous for the kernel
+        if not record:
+            rec = empty
+        elif R == 1:
+            rec = rec_all[:, k0:k0 + count]  # contiguous already: the kernel writes in place
+        else:
+            rec = np.zeros((R, count, K.REC_WIDTH))  # the kernel takes contiguous arrays
         K.advance(k0, k0 + count, P, S, status, stop, aux, acc, xr, cqr, D, NZ, Ts, substeps, rec)
         if record:
-            rec_all[:, k0:k0 + count] = rec
+            if R > 1:
+                rec_all[:, k0:k0 + count] = rec
             d_all[:, k0:k0 + count] = D
         if not (status == K.OK).any():
             break

@@ -68,7 +68,7 @@ def _rhs(q1, q2, w1, w2, t1, t2, v, q01, q02, g, g1, g2, k11):
     return w1, w2, (m22 * r1 - m12 * r2) / det, (m11 * r2 - m12 * r1) / det
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(inline="always", cache=True, nogil=True, error_model="numpy")
 def _sliding_error(k, j, P, S, XR, NZ, has_noise, W):
     """Measured state (x + noise) and sigma = S (x - x_r) for every run (eq. 10 / departure 1)."""
     R = S.shape[1]
@@ -96,7 +96,7 @@ def _sliding_error(k, j, P, S, XR, NZ, has_noise, W):
         W[W_SG + 1, r] = cS * (m1 - xr1) + vS * (m3 - xr3)
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(inline="always", cache=True, nogil=True, error_model="numpy")
 def _control_phase(k, P, S, W, O, XR, cq, Ts):
     """u(k) for every run (eq. 11-21, 61-62 in the one form of the module docstring).
 
@@ -194,7 +194,7 @@ def _control_phase(k, P, S, W, O, XR, cq, Ts):
         O[O_XP + 3, r] = ax3 + (b30 * u0 + b31 * u1)
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(inline="always", cache=True, nogil=True, error_model="numpy")
 def _remember(S, O):
     """E(k) and the prediction A x(k) + B u(k) become the controller's memory."""
     R = S.shape[1]
@@ -206,7 +206,7 @@ def _remember(S, O):
             S[S_XP + i, r] = O[O_XP + i, r]
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(inline="always", cache=True, nogil=True, error_model="numpy")
 def _record(j, S, status, W, O, rec):
     """Copy this step's state, torque and internals of the live runs into ``rec[:, j]``."""
     R = S.shape[1]
@@ -224,7 +224,7 @@ def _record(j, S, status, W, O, rec):
             o[8 + i] = O[O_S + i, r]
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(inline="always", cache=True, nogil=True, error_model="numpy")
 def _metrics_phase(k, j, P, S, status, stop, O, TQ, XR, D, M):
     """Check u(k); score sample k; form the held torque u(k) + d(k) for the plant."""
     R = S.shape[1]
@@ -264,7 +264,7 @@ def _metrics_phase(k, j, P, S, status, stop, O, TQ, XR, D, M):
         TQ[1, r] = u1 + D[r, j, 1]
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(inline="always", cache=True, nogil=True, error_model="numpy")
 def _plant_substep(S, TQ, P, h):
     """One RK4 step of eq. 57-60 for every run, torque held.  Branch-free, so LLVM vectorizes
     it across runs; a stopped run sits at the parked state x = 0 with zero torque."""
@@ -296,7 +296,7 @@ def _plant_substep(S, TQ, P, h):
         S[S_X + 3, r] = w2 + h / 6.0 * (k1d + 2.0 * k2d + 2.0 * k3d + k4d)
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(inline="always", cache=True, nogil=True, error_model="numpy")
 def _check_phase(k, P, S, status, stop, aux):
     """Stop runs whose new state x(k+1) is not finite or past the bound; park them at 0."""
     R = S.shape[1]
