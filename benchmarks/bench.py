@@ -28,6 +28,7 @@ from pathlib import Path
 import numpy as np
 
 import ditsmc
+from ditsmc.mjcf import two_link_mjcf
 from ditsmc.paper import PAPER_TORQUE_NOISE_STD, make_controller
 
 HERE = Path(__file__).resolve().parent
@@ -127,29 +128,13 @@ def python_control_plant(n: int) -> None:
         x = plant.dynamics(k * TS, x, u + d[k])
 
 
-MJCF = """
-<mujoco>
-  <compiler angle="radian"/>
-  <option gravity="0 -9.8 0" timestep="0.005" integrator="RK4"/>
-  <worldbody>
-    <body name="link1">
-      <joint name="j1" type="hinge" axis="0 0 1"/>
-      <inertial pos="0.5 0 0" mass="10" diaginertia="0.83 0.83 0.83"/>
-      <body name="link2" pos="1 0 0">
-        <joint name="j2" type="hinge" axis="0 0 1"/>
-        <inertial pos="0.875 0 0" mass="10" diaginertia="1.32375 1.32375 1.32375"/>
-      </body>
-    </body>
-  </worldbody>
-</mujoco>
-"""
 
 
 def mujoco_plant(n: int) -> None:
     """MuJoCo as the plant: mj_step with RK4 at Ts/2 (two physics steps per control step)."""
     import mujoco
 
-    m = mujoco.MjModel.from_xml_string(MJCF)
+    m = mujoco.MjModel.from_xml_string(two_link_mjcf(timestep=TS / 2))
     dat = mujoco.MjData(m)
     ctrl = make_controller("ADITSMC")
     xr, d = reference(n), noise(n)

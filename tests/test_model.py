@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 import ditsmc
+from ditsmc.mjcf import two_link_mjcf
 from ditsmc.plant import _two_link_rhs, make_sample_map
 
 
@@ -95,22 +96,6 @@ def test_bad_parameters_name_the_argument():
         ditsmc.TwoLinkArm.from_links(m1=float("nan"))
 
 
-MJCF = """
-<mujoco>
-  <compiler angle="radian"/>
-  <option gravity="0 -9.8 0" timestep="0.001"/>
-  <worldbody>
-    <body name="link1">
-      <joint name="j1" type="hinge" axis="0 0 1"/>
-      <inertial pos="0.5 0 0" mass="10" diaginertia="0.83 0.83 0.83"/>
-      <body name="link2" pos="1 0 0">
-        <joint name="j2" type="hinge" axis="0 0 1"/>
-        <inertial pos="0.875 0 0" mass="10" diaginertia="1.32375 1.32375 1.32375"/>
-      </body>
-    </body>
-  </worldbody>
-</mujoco>
-"""
 
 
 def _full_inertia(mujoco, m, d, out):
@@ -128,7 +113,7 @@ def test_against_mujoco(arm, rng):
     in double precision; the paper's rounded inertias are exact for this physical arm.
     """
     mujoco = pytest.importorskip("mujoco")
-    m = mujoco.MjModel.from_xml_string(MJCF)
+    m = mujoco.MjModel.from_xml_string(two_link_mjcf())
     d = mujoco.MjData(m)
     for q, qd in zip(*random_states(rng)):
         d.qpos[:] = q

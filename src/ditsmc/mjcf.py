@@ -1,0 +1,54 @@
+"""The paper's arm as a MuJoCo model (MJCF text), for an independent check and as a plant.
+
+MuJoCo is an optional dependency (``pip install 'ditsmc[mujoco]'``); this module only writes
+text and never imports it.
+"""
+
+from __future__ import annotations
+
+from ._validation import positive_float
+
+__all__ = ["two_link_mjcf"]
+
+
+def two_link_mjcf(
+    *,
+    m1: float = 10.0,
+    l1: float = 1.0,
+    lc1: float = 0.5,
+    I1: float = 0.83,
+    m2: float = 10.0,
+    lc2: float = 0.875,
+    I2: float = 1.32375,
+    g: float = 9.8,
+    timestep: float = 0.005,
+    integrator: str = "RK4",
+) -> str:
+    """MJCF of the planar two-link arm of :meth:`ditsmc.TwoLinkArm.from_links`.
+
+    Two hinges about z, links along x, gravity along -y (angles from the horizontal), no
+    contacts, damping or armature: its M(q), C(q, qd) qd + G(q) equal the lumped model's
+    (``tests/test_model.py`` checks 1e-10).  Arguments as in ``from_links``; ``timestep`` (s)
+    and ``integrator`` go to MuJoCo's ``<option>``.
+    """
+    vals = dict(m1=m1, l1=l1, lc1=lc1, I1=I1, m2=m2, lc2=lc2, I2=I2, g=g, timestep=timestep)
+    for name, val in vals.items():
+        positive_float(name, val, allow_zero=name in ("lc1", "lc2"))
+    if integrator not in ("Euler", "RK4", "implicit", "implicitfast"):
+        raise ValueError(f"integrator must be a MuJoCo integrator name, got {integrator!r}")
+    # MuJoCo wants a full 3-D inertia; only the z entry matters for hinges about z.
+    return f"""<mujoco model="ditsmc two-link arm">
+  <compiler angle="radian"/>
+  <option gravity="0 {-g!r} 0" timestep="{timestep!r}" integrator="{integrator}"/>
+  <worldbody>
+    <body name="link1">
+      <joint name="j1" type="hinge" axis="0 0 1"/>
+      <inertial pos="{lc1!r} 0 0" mass="{m1!r}" diaginertia="{I1!r} {I1!r} {I1!r}"/>
+      <body name="link2" pos="{l1!r} 0 0">
+        <joint name="j2" type="hinge" axis="0 0 1"/>
+        <inertial pos="{lc2!r} 0 0" mass="{m2!r}" diaginertia="{I2!r} {I2!r} {I2!r}"/>
+      </body>
+    </body>
+  </worldbody>
+</mujoco>
+"""
