@@ -278,6 +278,30 @@ def test_verdict_agrees_with_simulation(case):
         assert res.diverged_at * TS >= min(starts) - 0.5
 
 
+def test_a_brief_excursion_is_marginal_a_sustained_one_unstable():
+    """Frozen-time eigenvalues predict divergence only where they stay outside long enough.
+    Corrected DITSMC fixed at (0, 1) on a plant 1.5x heavier: a mode leaves the unit circle at
+    58 s; a 60 s horizon sees a growth of only ~800 (marginal, "horizon ends"), 70 s sees 6e18
+    (unstable).  The run diverges at 59.8 s, inside both: the growth limit errs on the side of
+    marginal.  Literal DSMC re-linearized, 2 kg payload: the loop's -1 mode leaves by 1e-3 for
+    ~3 s near q = (-1, 0) (gravity stiffness), a growth of ~2 -- marginal, "returns inside"."""
+    ctrl = DITSMC(discretize(ARM, TS, q_op=(0.0, 1.0)), linearization="fixed")
+    kw = dict(plant=scaled(1.5), disturbance=NOISE)
+    short = check_design(ctrl, PaperReference(), duration=60, n_points=121, **kw)
+    long = check_design(ctrl, PaperReference(), duration=70, n_points=141, **kw)
+    assert short.verdict == "marginal" and long.verdict == "unstable"
+    assert short.closed_loop.first_outside == long.closed_loop.first_outside == 58.0
+    assert np.log(1e2) < short.closed_loop.growth < np.log(1e6) < long.closed_loop.growth
+    assert "horizon ends" in short.reasons[0]
+    res = ditsmc.simulate(ctrl, PaperReference(), duration=70, on_divergence="return", state_bound=BOUND, **kw)
+    assert res.status == "diverged" and 58.0 <= res.diverged_at * TS <= 60.0
+    lit = DSMC(discretize(ARM, TS), formulation="literal", linearization="reference")
+    brief = check_design(lit, PaperReference(), plant=ARM.with_payload(2.0), duration=500)
+    assert brief.verdict == "marginal"
+    assert 1.0 + 1e-3 < brief.closed_loop.max_radius < 1.01 and 0 < brief.closed_loop.growth < np.log(10)
+    assert "returns inside" in brief.reasons[0]
+
+
 # ====================================================================== (ii) the 2-cycle
 def _cycle_on_linear_plant(ctrl, steps=3000, last=200):
     """Constant reference at the model's q*, no noise, plant = the controller's own discrete

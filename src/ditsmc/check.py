@@ -779,7 +779,7 @@ def check_design(
 
     # ---------------------------------------------------------------- (c) band, reaching
     qs = _quasi_sliding(
-        controller, law, plant, disturbance, S, A_c, B_c, B_p, G, reference, Ts, ks, N, x0, qr, qdr,
+        controller, law, plant, disturbance, S, A_c, B_p, G, reference, Ts, ks, N, x0, qr, qdr,
         kappa_quantile,
     )
 
@@ -790,7 +790,7 @@ def check_design(
     )
 
     # ---------------------------------------------------------------- (e) verdict
-    verdict, reasons = _verdict(controller, law, loop, zd, dm, qs, cy, ch, tol, growth_limit)
+    verdict, reasons = _verdict(loop, zd, dm, qs, cy, ch, tol, growth_limit)
     design = dict(controller.describe())
     design["S"] = S.tolist()
     design["S_text"] = _S_text(controller, S)
@@ -892,11 +892,16 @@ def _max_window(logs: np.ndarray) -> tuple[float, int, int]:
 
 
 def _growth(radius: np.ndarray, weights: np.ndarray, t: np.ndarray) -> tuple[float, tuple[float, float]]:
-    logs = weights * np.log(np.maximum(radius, 1e-300))
+    """Largest frozen-time amplification (natural log) over a stretch, and the stretch in s.
+
+    Radii within 1e-9 of 1 (a mode at exactly 1 plus rounding) count as 1."""
+    r = np.where(np.abs(radius - 1.0) <= 1e-9, 1.0, np.maximum(radius, 1e-300))
+    logs = weights * np.log(r)
     g, i, j = _max_window(logs)
     if j < i:
         return 0.0, (float(t[0]), float(t[0]))
-    return float(g), (float(t[i]), float(t[j]))
+    pos = np.nonzero(logs[i : j + 1] > 0)[0]
+    return float(g), (float(t[i + pos[0]]), float(t[i + pos[-1]]))
 
 
 def _loop_report(name, phi, gain, n, t, qr, weights, tol, *, exempt_sliding) -> LoopReport:
@@ -971,7 +976,7 @@ def _margin_report(controller, plant, S, B_p, B_c, qr, t, weights) -> DelayMargi
 
 
 def _quasi_sliding(
-    controller, law, plant, disturbance, S, A_c, B_c, B_p, G, reference, Ts, ks, N, x0, qr, qdr, quantile,
+    controller, law, plant, disturbance, S, A_c, B_p, G, reference, Ts, ks, N, x0, qr, qdr, quantile,
 ) -> QuasiSlidingReport:
     n = S.shape[0]
     z = float(norm.ppf(0.5 + quantile / 2))
@@ -1149,7 +1154,8 @@ def _chatter_report(
     )
 
 
-def _verdict(controller, law, loop, zd, dm, qs, cy, ch, tol, growth_limit):
+def _verdict(loop, zd, dm, qs, cy, ch, tol, growth_limit) -> tuple[str, list[str]]:
+    """The rules of the module docstring, each finding as one sentence."""
     unstable: list[str] = []
     marginal: list[str] = []
     notes: list[str] = []
@@ -1165,8 +1171,7 @@ def _verdict(controller, law, loop, zd, dm, qs, cy, ch, tol, growth_limit):
             unstable.append(f"{_cap(txt)}; a perturbation grows by x{_exp(loop.growth)} over "
                             f"{loop.growth_window[0]:.2f}-{loop.growth_window[1]:.2f} s.")
         else:
-            marginal.append(f"{_cap(txt)}, but only briefly: growth x{_exp(loop.growth)} "
-                            f"(< {growth_limit:g}) before it returns inside.")
+            marginal.append(f"{_cap(txt)}, but {_brief(loop.growth, loop.spectral_radius, tol, growth_limit)}.")
     elif loop.max_critical >= 1 - tol:
         marginal.append(
             f"A closed-loop mode sits on the unit circle (|lambda| = {loop.max_critical:.6g}, within tol = {tol:g}) "
@@ -1205,7 +1210,7 @@ def _verdict(controller, law, loop, zd, dm, qs, cy, ch, tol, growth_limit):
         if dm.growth >= lg:
             unstable.append(txt + ".")
         else:
-            marginal.append(txt + f", but only briefly (growth x{_exp(dm.growth)}).")
+            marginal.append(txt + f", but {_brief(dm.growth, dm.discrete, 0.0, growth_limit)}.")
     elif dm.max_discrete >= 1.0 - 10 * tol:
         marginal.append(f"The delay-estimation margin is close to 1 (max {dm.max_discrete:.4g}).")
     # (d) cycle
@@ -1218,7 +1223,7 @@ def _verdict(controller, law, loop, zd, dm, qs, cy, ch, tol, growth_limit):
             if cl.growth >= lg:
                 unstable.append(_cap(txt) + ".")
             else:
-                marginal.append(_cap(txt) + f", briefly (growth x{_exp(cl.growth)}).")
+                marginal.append(_cap(txt) + f", but {_brief(cl.growth, cl.spectral_radius, tol, growth_limit)}.")
         elif cl.max_radius >= 1 - tol:
             marginal.append(f"About the terminal 2-cycle a mode sits on the unit circle (|lambda| = {cl.max_radius:.6g}).")
     elif cy.law_has_terminal:
@@ -1252,6 +1257,14 @@ def _verdict(controller, law, loop, zd, dm, qs, cy, ch, tol, growth_limit):
     if marginal:
         return "marginal", marginal + notes
     return "stable", notes
+
+
+def _brief(growth: float, radius: np.ndarray, tol: float, limit: float) -> str:
+    """Why a loop outside the unit circle is not called unstable."""
+    amp = f"a perturbation grows only x{_exp(growth)} (< {limit:g})"
+    if radius[-1] > 1 + tol:
+        return amp + " before the horizon ends with the mode still outside (check a longer horizon)"
+    return amp + " before the loop returns inside"
 
 
 # ====================================================================== formatting helpers
