@@ -81,3 +81,13 @@ def test_bad_operating_point_names_it(arm):
         ditsmc.discretize(arm, 0.01, q_op=[1.0, 2.0, 3.0])
     with pytest.raises(ValueError, match="u_op"):
         ditsmc.discretize(arm, 0.01, u_op=[np.nan, 0.0])
+
+
+def test_zoh_of_a_stack_equals_one_at_a_time(arm, rng):
+    mats = [arm.dynamics_jacobian(np.r_[rng.uniform(-3, 3, 2), rng.uniform(-1, 1, 2)], rng.normal(size=2))
+            for _ in range(5)]
+    A, B = zoh(np.stack([a for a, _ in mats]), np.stack([b for _, b in mats]), 0.01)
+    for j, (a, b) in enumerate(mats):
+        Aj, Bj = zoh(a, b, 0.01)
+        np.testing.assert_allclose(A[j], Aj, rtol=0, atol=1e-15)
+        np.testing.assert_allclose(B[j], Bj, rtol=0, atol=1e-15)

@@ -129,3 +129,11 @@ def test_against_mujoco(arm, rng):
         mujoco.mj_forward(m, d)
         np.testing.assert_allclose(d.qacc, arm.forward_dynamics(np.concatenate([q, qd]), tau)[2:], rtol=1e-9, atol=1e-9)
         d.qfrc_applied[:] = 0
+
+
+def test_mass_matrix_of_a_stack_equals_one_at_a_time(arm, rng):
+    q = rng.uniform(-4, 4, size=(7, 3, 2))
+    stack = arm.mass_matrix(q)
+    assert stack.shape == (7, 3, 2, 2)
+    for idx in np.ndindex(7, 3):
+        np.testing.assert_array_equal(stack[idx], arm.mass_matrix(q[idx]))

@@ -102,13 +102,11 @@ from dataclasses import dataclass
 from typing import Any, Sequence
 
 import numpy as np
-from scipy.linalg import expm
-from scipy.optimize import brentq
-from scipy.stats import norm
 
 from ._validation import positive_float, vector
 from .controllers import ADITSMC, DITSMC, DSMC
 from .controllers.base import SlidingModeController
+from .discretize import zoh
 from .disturbances import Disturbance
 from .model import Arm
 from .plant import make_sample_map
@@ -237,6 +235,8 @@ def two_cycle_amplitude(
     hi = max(a0, beta)
     while h(hi) <= 0.0:
         hi *= 2.0
+    from scipy.optimize import brentq  # imported here: scipy.optimize costs 0.4 s to import
+
     return float(brentq(h, a0, hi, xtol=1e-300, rtol=4 * np.finfo(float).eps, maxiter=500))
 
 
@@ -857,15 +857,9 @@ def _feedforward(plant: Arm, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> 
 def _plant_zoh(plant: Arm, q: np.ndarray, qd: np.ndarray, u: np.ndarray, Ts: float):
     """The plant's Jacobian (eq. 3-4, with gravity) at each (x_r, u_ff), sampled by an exact
     ZOH (eq. 7) -- batched augmented matrix exponentials."""
-    m = len(q)
-    n = q.shape[1]
-    aug = np.zeros((m, 3 * n, 3 * n))
-    for j in range(m):
-        A_l, B_l = plant.dynamics_jacobian(np.concatenate([q[j], qd[j]]), u[j], include_gravity=True)
-        aug[j, : 2 * n, : 2 * n] = A_l
-        aug[j, : 2 * n, 2 * n :] = B_l
-    phi = expm(aug * Ts)
-    return phi[:, : 2 * n, : 2 * n], phi[:, : 2 * n, 2 * n :]
+    jac = [plant.dynamics_jacobian(np.concatenate([qj, qdj]), uj, include_gravity=True)
+           for qj, qdj, uj in zip(q, qd, u)]
+    return zoh(np.stack([a for a, _ in jac]), np.stack([b for _, b in jac]), Ts)
 
 
 def _controller_models(controller: SlidingModeController, q: np.ndarray):
@@ -979,7 +973,9 @@ def _quasi_sliding(
     controller, law, plant, disturbance, S, A_c, B_p, G, reference, Ts, ks, N, x0, qr, qdr, quantile,
 ) -> QuasiSlidingReport:
     n = S.shape[0]
-    z = float(norm.ppf(0.5 + quantile / 2))
+    from scipy.special import ndtri  # the standard normal quantile
+
+    z = float(ndtri(0.5 + quantile / 2))
 
     def per_joint(name: str) -> np.ndarray:
         v = np.asarray(getattr(disturbance, name), dtype=float)

@@ -10,10 +10,9 @@ The A_l^-1 (A - I) B formula is avoided on purpose: A_l is singular for this arm
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
-from scipy.linalg import expm
 
 from ._validation import positive_float, vector
 from .model import Arm
@@ -26,25 +25,30 @@ def zoh(A_l: np.ndarray, B_l: np.ndarray, Ts: float) -> tuple[np.ndarray, np.nda
 
     Parameters
     ----------
-    A_l : ndarray, shape (nx, nx)
-    B_l : ndarray, shape (nx, nu)
+    A_l : ndarray, shape (..., nx, nx)
+    B_l : ndarray, shape (..., nx, nu)
+        A stack of systems (leading dimensions) is discretized in one call.
     Ts : float
         Sampling period in s, > 0.
 
     Returns
     -------
-    A : ndarray, shape (nx, nx)
-    B : ndarray, shape (nx, nu)
+    A : ndarray, shape (..., nx, nx)
+    B : ndarray, shape (..., nx, nu)
     """
     Ts = positive_float("Ts", Ts)
-    nx, nu = B_l.shape
-    if A_l.shape != (nx, nx):
-        raise ValueError(f"A_l must have shape ({nx}, {nx}) to match B_l, got {A_l.shape}")
-    aug = np.zeros((nx + nu, nx + nu))
-    aug[:nx, :nx] = A_l
-    aug[:nx, nx:] = B_l
+    A_l = np.asarray(A_l, dtype=float)
+    B_l = np.asarray(B_l, dtype=float)
+    nx, nu = B_l.shape[-2:]
+    if A_l.shape[-2:] != (nx, nx) or A_l.shape[:-2] != B_l.shape[:-2]:
+        raise ValueError(f"A_l must have shape (..., {nx}, {nx}) matching B_l {B_l.shape}, got {A_l.shape}")
+    from scipy.linalg import expm  # imported here: scipy.linalg is 0.2 s of `import ditsmc`
+
+    aug = np.zeros(A_l.shape[:-2] + (nx + nu, nx + nu))
+    aug[..., :nx, :nx] = A_l
+    aug[..., :nx, nx:] = B_l
     phi = expm(aug * Ts)
-    return phi[:nx, :nx], phi[:nx, nx:]
+    return phi[..., :nx, :nx], phi[..., :nx, nx:]
 
 
 def _double_integrator_zoh(minv: np.ndarray, Ts: float) -> tuple[np.ndarray, np.ndarray]:
@@ -102,17 +106,23 @@ class DiscreteModel:
 
         With qd* = 0, u* = 0 and gravity left out (the defaults), A_l is the double integrator
         and only B depends on q, through M(q)^-1; that case takes a closed form equal to the
-        matrix exponential (see ``tests/test_discretize.py``).
+        matrix exponential (see ``tests/test_discretize.py``) and reuses this model's A and C.
         """
-        qd_op = self.x_op[self.n_joints :]
-        return discretize(
-            self.arm,
-            self.Ts,
-            q_op=q,
-            qd_op=qd_op,
-            u_op=self.u_op,
-            include_gravity=self.include_gravity,
-        )
+        n = self.n_joints
+        if self._closed_form:
+            q = vector("q", q, n)
+            minv = np.linalg.inv(self.arm.mass_matrix(q))
+            _, B = _double_integrator_zoh(minv, self.Ts)
+            B_l = np.vstack([np.zeros((n, n)), minv])
+            x_op = np.concatenate([q, self.x_op[n:]])
+            return replace(self, B=B, B_l=B_l, x_op=x_op)
+        return discretize(self.arm, self.Ts, q_op=q, qd_op=self.x_op[n:], u_op=self.u_op,
+                          include_gravity=self.include_gravity)
+
+    @property
+    def _closed_form(self) -> bool:
+        """Whether this operating point is the double-integrator case (qd* = 0, u* = 0, no G)."""
+        return not self.include_gravity and not self.x_op[self.n_joints :].any() and not self.u_op.any()
 
 
 def discretize(
@@ -160,7 +170,7 @@ def discretize(
     qd = np.zeros(n) if qd_op is None else vector("qd_op", qd_op, n)
     u = np.zeros(n) if u_op is None else vector("u_op", u_op, n)
     x = np.concatenate([q, qd])
-    if not include_gravity and not qd.any() and not u.any():
+    if not include_gravity and not qd.any() and not u.any():  # DiscreteModel._closed_form
         minv = np.linalg.inv(arm.mass_matrix(q))
         A_l = np.block([[np.zeros((n, n)), np.eye(n)], [np.zeros((n, 2 * n))]])
         B_l = np.vstack([np.zeros((n, n)), minv])

@@ -180,17 +180,23 @@ class TwoLinkArm:
 
         Parameters
         ----------
-        q : array_like, shape (2,)
-            Joint angles in rad.
+        q : array_like, shape (2,) or (..., 2)
+            Joint angles in rad; a stack of configurations gives a stack of matrices.
 
         Returns
         -------
-        ndarray, shape (2, 2)
+        ndarray, shape (2, 2) or (..., 2, 2)
             Symmetric positive definite, kg*m^2.
         """
-        c2 = np.cos(q[1])
+        q = np.asarray(q, dtype=float)
+        c2 = np.cos(q[..., 1])
         m12 = self.q01 + self.q02 * c2
-        return np.array([[self.v + self.q01 + self._k11 * self.q02 * c2, m12], [m12, self.q01]])
+        out = np.empty(q.shape[:-1] + (2, 2))
+        out[..., 0, 0] = self.v + self.q01 + self._k11 * self.q02 * c2
+        out[..., 0, 1] = m12
+        out[..., 1, 0] = m12
+        out[..., 1, 1] = self.q01
+        return out
 
     def coriolis_matrix(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
         """Coriolis and centrifugal matrix C(q, qd) as printed in eq. 59.

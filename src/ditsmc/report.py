@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from .check import DesignCheck, check_design, two_cycle_amplitude
 from .controllers.base import sig
 from .discretize import discretize
 from .model import TwoLinkArm
@@ -26,8 +27,8 @@ from .references import PaperReference, sample
 if TYPE_CHECKING:  # pragma: no cover
     from .reproduce import Run, Study
 
-__all__ = ["Facts", "formulation_facts", "invariant_zeros", "render", "spectral_radius_delay_loop",
-           "two_cycle_amplitude"]
+__all__ = ["Facts", "design_checks", "formulation_facts", "invariant_zeros", "render",
+           "spectral_radius_delay_loop"]
 
 
 # ====================================================================== analyses
@@ -60,24 +61,6 @@ def invariant_zeros(A: np.ndarray, B: np.ndarray, S: np.ndarray) -> np.ndarray:
     return z[np.argsort(z.real)]
 
 
-def two_cycle_amplitude(lambda1: float, lambda2: float, alpha: float, weight: float = 1.0) -> float:
-    """|e| of the 2-cycle of e(k+1) = e(k) - w (lambda2/lambda1) sig(e(k))^alpha, the terminal
-    term's own limit cycle with Delta s = 0: (w lambda2 / (2 lambda1))^(1/(1 - alpha)) rad.
-
-    Parameters
-    ----------
-    lambda1, lambda2 : float
-        Surface gains (> 0).
-    alpha : float
-        In (0, 1).
-    weight : float
-        The integral's weight w: 1 as printed (eq. 12), Ts when E is scaled by the period.
-    """
-    if not (lambda1 > 0 and lambda2 > 0 and 0 < alpha < 1 and weight > 0):
-        raise ValueError("lambda1, lambda2 and weight must be > 0 and alpha in (0, 1)")
-    return float((weight * lambda2 / (2 * lambda1)) ** (1 / (1 - alpha)))
-
-
 def iterate_terminal_map(lambda1: float, lambda2: float, alpha: float, weight: float = 1.0, *,
                          e0: float = 0.1, steps: int = 20_000) -> float:
     """Iterate e(k+1) = e(k) - w (lambda2/lambda1) sig(e(k))^alpha from ``e0`` and return the
@@ -107,18 +90,7 @@ def spectral_radius_delay_loop(arm: TwoLinkArm, q_model: np.ndarray, q_plant: np
     """
     q_plant = np.atleast_2d(np.asarray(q_plant, dtype=float))
     q_model = np.broadcast_to(np.asarray(q_model, dtype=float), q_plant.shape)
-
-    def mass(q: np.ndarray) -> np.ndarray:
-        c2 = np.cos(q[:, 1])
-        k = 2.0 if arm.m11 == "consistent" else 1.0
-        m12 = arm.q01 + arm.q02 * c2
-        out = np.empty((len(q), 2, 2))
-        out[:, 0, 0] = arm.v + arm.q01 + k * arm.q02 * c2
-        out[:, 0, 1] = out[:, 1, 0] = m12
-        out[:, 1, 1] = arm.q01
-        return out
-
-    loop = np.eye(2) - mass(q_model) @ np.linalg.inv(mass(q_plant))
+    loop = np.eye(2) - arm.mass_matrix(q_model) @ np.linalg.inv(arm.mass_matrix(q_plant))
     return np.max(np.abs(np.linalg.eigvals(loop)), axis=1)
 
 
@@ -243,6 +215,22 @@ def formulation_facts() -> Facts:
         implied_switch_amplitude=implied, beta_ts2=cor.beta * ts**2,
         lambda1=l1, lambda2=l2, alpha=a, beta=cor.beta, zeta=adi.zeta,
     )
+
+
+CHECK_POINTS = 101  # samples of the reference the report's design checks use (``--n-points``)
+
+
+def design_checks(noise: float) -> dict[tuple[str, str], DesignCheck]:
+    """:func:`ditsmc.check.check_design` for the three laws in both formulations on §4.2's
+    reference at torque-noise level ``noise`` (N*m), as ``ditsmc check --n-points 101`` runs it."""
+    from .disturbances import Disturbance
+
+    dist = Disturbance(torque_noise_std=noise)
+    return {
+        (name, form): check_design(make_controller(name, formulation=form), PaperReference(),
+                                   disturbance=dist, n_points=CHECK_POINTS)
+        for form in ("literal", "corrected") for name in ("ADITSMC", "DITSMC", "DSMC")
+    }
 
 
 # ====================================================================== rendering helpers
@@ -546,6 +534,27 @@ def render(study: "Study", figures: Mapping[str, Path]) -> str:
         rho_fixed = spectral_radius_delay_loop(TwoLinkArm(), np.zeros(2), c.result.q)
         w(f"   Along our complex-reference run, re-linearizing at q_r(k) keeps it at most {rho.max():.2g}; "
           f"a fixed M(0, 0) along the same trajectory would reach {rho_fixed.max():.3g}.")
+    w("")
+    checks = design_checks(s.noise)
+    w("**What the design checker predicts before any run** (`ditsmc check`, §4.2's reference, "
+      f"{CHECK_POINTS} points, torque noise {s.noise:g} N·m): the sampled closed loop linearized along "
+      "the reference, the zero dynamics of the sliding variable, the delay estimate's margin and the "
+      "terminal 2-cycle.")
+    w("")
+    rows = []
+    for (name, form), chk in checks.items():
+        d = chk.as_dict()
+        rows.append([name, form, f"**{chk.verdict}**", _g(d["closed_loop"]["max_radius"], 4),
+                     _g(d["delay_margin"]["max_discrete"], 3), _g(d["two_cycle"]["amplitude"], 3)])
+    w(_table(["Controller", "Formulation", "Verdict", "max |λ| of the loop", "delay margin ρ",
+              "2-cycle amplitude"], rows, "lllrrr"))
+    w("")
+    w("Its output for the literal ADITSMC (`ditsmc check --controller ADITSMC --formulation literal "
+      f"--n-points {CHECK_POINTS}`):")
+    w("")
+    w("```text")
+    w(checks[("ADITSMC", "literal")].format().rstrip())
+    w("```")
     w("")
 
     # ------------------------------------------------------------------ beta

@@ -47,7 +47,7 @@ from .paper import (
     setup,
 )
 from .results import SimulationResult, atomic_write
-from .simulation import simulate
+from .batch import Scenario, simulate_batch
 
 __all__ = [
     "Claim",
@@ -186,17 +186,14 @@ class Run:
 ProgressCallback = Callable[[int, int, Run], None]
 
 
-def _simulate_one(spec: RunSpec) -> tuple[SimulationResult, float]:
-    """Build the spec's controller and setup and simulate it (divergence returned, not raised)."""
+def _scenario(spec: RunSpec) -> Scenario:
+    """The spec's controller and disturbance as a batch :class:`~ditsmc.batch.Scenario`."""
     kwargs: dict[str, Any] = {"formulation": spec.formulation}
     if spec.beta_scaling is not None:
         kwargs["beta_scaling"] = spec.beta_scaling
     controller = make_controller(spec.controller, **kwargs)
     su = setup(spec.reference, noise=spec.noise)
-    start = time.perf_counter()
-    result = simulate(controller, su.reference, duration=spec.horizon, disturbance=su.disturbance,
-                      seed=spec.seed, on_divergence="return")
-    return result, time.perf_counter() - start
+    return Scenario(controller, disturbance=su.disturbance, seed=spec.seed, label=spec.label)
 
 
 def simulate_runs(
@@ -207,10 +204,10 @@ def simulate_runs(
 ) -> list[Run]:
     """Simulate every spec: the one place where the reproduction runs a simulation.
 
-    A batched engine replaces this function's body; everything else in the reproduction sees
-    only specs in and :class:`Run` objects out.  Today each spec is one call of
-    :func:`ditsmc.simulate` (which takes the compiled engine where it applies), with
-    ``on_divergence="return"``: a diverged run comes back with its partial result.
+    Everything else in the reproduction sees only specs in and :class:`Run` objects out.  Specs
+    that share a reference and horizon run as one :func:`ditsmc.simulate_batch` on all cores,
+    trajectories kept; each result equals :func:`ditsmc.simulate` of the same spec bit for bit,
+    and a diverged run comes back with its partial result.
 
     Parameters
     ----------
@@ -231,12 +228,19 @@ def simulate_runs(
     for spec in unique:
         if not isinstance(spec, RunSpec):
             raise ValueError(f"specs must hold RunSpec objects, got {type(spec).__name__}")
-    done: dict[RunSpec, Run] = {}
+    groups: dict[tuple[str, float], list[RunSpec]] = {}
     for spec in unique:
-        result, elapsed = _simulate_one(spec)
-        done[spec] = Run(spec=spec, result=result, metrics=_metrics(result, transient), elapsed=elapsed)
-        if progress is not None:
-            progress(len(done), len(unique), done[spec])
+        groups.setdefault((spec.reference, spec.horizon), []).append(spec)
+    done: dict[RunSpec, Run] = {}
+    for (ref, horizon), group in groups.items():
+        start = time.perf_counter()
+        batch = simulate_batch([_scenario(spec) for spec in group], setup(ref).reference,
+                               duration=horizon, transient=transient, keep_trajectories=True)
+        elapsed = (time.perf_counter() - start) / len(group)
+        for spec, result in zip(group, batch.results):
+            done[spec] = Run(spec=spec, result=result, metrics=_metrics(result, transient), elapsed=elapsed)
+            if progress is not None:
+                progress(len(done), len(unique), done[spec])
     return [done[spec] for spec in specs]
 
 
