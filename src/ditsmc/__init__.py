@@ -12,6 +12,7 @@ The package reads as the data flows: model -> discretize -> controllers -> simul
 """
 
 from .batch import BatchResult, Scenario, simulate_batch
+from .check import DesignCheck, check_design
 from .controllers import ADITSMC, DITSMC, DSMC, Controller, SlidingModeController, StepInternals, sig
 from .discretize import DiscreteModel, discretize, zoh
 from .disturbances import Disturbance
@@ -24,7 +25,8 @@ from .simulation import simulate
 __version__ = "0.1.0"
 
 __all__ = [
-    "ADITSMC", "BatchResult", "DITSMC", "DSMC", "Arm", "Scenario", "simulate_batch", "ComplexReference", "Controller", "DiscreteModel",
+    "ADITSMC", "BatchResult", "DITSMC", "DSMC", "Arm", "DesignCheck", "Scenario", "check_design",
+    "simulate_batch", "ComplexReference", "Controller", "DiscreteModel",
     "Disturbance", "FunctionReference", "Metrics", "PaperReference", "SampledReference",
     "SimulationDiverged", "SimulationResult", "SlidingModeController", "StepInternals",
     "TwoLinkArm", "discretize", "evaluate", "iafv", "mse", "sig", "simulate", "zoh",
