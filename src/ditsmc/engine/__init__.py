@@ -92,8 +92,11 @@ def run_block(
     NZ_buf = np.empty((R, min(chunk, n_steps), 4)) if noisy else empty
     for k0 in range(0, n_steps, chunk):
         count = min(chunk, n_steps - k0)
-        D = D_buf[:, :count]
-        NZ = NZ_buf[:, :count] if noisy else empty
+        if count < D_buf.shape[1]:  # the last chunk: fresh C-contiguous buffers, so the kernel
+            D_buf = np.empty((R, count, 2))  # keeps one compiled signature (no second compile)
+            NZ_buf = np.empty((R, count, 4)) if noisy else empty
+        D = D_buf
+        NZ = NZ_buf if noisy else empty
         for r, stream in enumerate(streams):
             stream.draw_into(k0, D[r], NZ[r] if noisy else None)
         if not record:

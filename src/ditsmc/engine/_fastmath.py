@@ -76,7 +76,7 @@ _SQRT2 = 1.41421356237309504880
 _TINY = 2.2250738585072014e-308  # smallest normal double
 
 
-@njit(inline="always", cache=True, nogil=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy")
 def abs_pow(x, alpha, out, work_f, work_i):
     """out[i] = |x[i]| ** alpha for 0 < alpha < 1, vectorizable (see :func:`sincos`).
 

@@ -96,7 +96,7 @@ def _sliding_error(k, j, P, S, XR, NZ, has_noise, W):
         W[W_SG + 1, r] = cS * (m1 - xr1) + vS * (m3 - xr3)
 
 
-@njit(inline="always", cache=True, nogil=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy")
 def _control_phase(k, P, S, W, O, XR, cq, Ts):
     """u(k) for every run (eq. 11-21, 61-62 in the one form of the module docstring).
 
@@ -264,7 +264,7 @@ def _metrics_phase(k, j, P, S, status, stop, O, TQ, XR, D, M):
         TQ[1, r] = u1 + D[r, j, 1]
 
 
-@njit(inline="always", cache=True, nogil=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy")
 def _plant_substep(S, TQ, P, h):
     """One RK4 step of eq. 57-60 for every run, torque held.  Branch-free, so LLVM vectorizes
     it across runs; a stopped run sits at the parked state x = 0 with zero torque."""
