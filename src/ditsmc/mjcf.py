@@ -10,6 +10,8 @@ from ._validation import positive_float
 
 __all__ = ["two_link_mjcf"]
 
+_INTEGRATORS = ("Euler", "RK4", "implicit", "implicitfast")
+
 
 def two_link_mjcf(
     *,
@@ -30,23 +32,41 @@ def two_link_mjcf(
     contacts, damping or armature: its M(q), C(q, qd) qd + G(q) equal the lumped model's
     (``tests/test_model.py`` checks 1e-10).  Arguments as in ``from_links``; ``timestep`` (s)
     and ``integrator`` go to MuJoCo's ``<option>``.
+
+    Returns
+    -------
+    str
+        The MJCF document; every number is written as a plain decimal (the validated float),
+        whatever the argument's type (``np.float64``, ``int``, a numeric string).
+
+    Raises
+    ------
+    ValueError
+        Naming the argument, if a length, mass, inertia, ``g`` or ``timestep`` is not a finite
+        number > 0 (``lc1``, ``lc2`` >= 0), or ``integrator`` is not a MuJoCo integrator name.
     """
     vals = dict(m1=m1, l1=l1, lc1=lc1, I1=I1, m2=m2, lc2=lc2, I2=I2, g=g, timestep=timestep)
-    for name, val in vals.items():
-        positive_float(name, val, allow_zero=name in ("lc1", "lc2"))
-    if integrator not in ("Euler", "RK4", "implicit", "implicitfast"):
-        raise ValueError(f"integrator must be a MuJoCo integrator name, got {integrator!r}")
+    # Write the validated Python floats, never the raw arguments: repr(np.float64(10)) is
+    # "np.float64(10.0)" and repr("10") is "'10'", neither of which MuJoCo can parse.
+    m1, l1, lc1, I1, m2, lc2, I2, g, timestep = (
+        repr(positive_float(name, val, allow_zero=name in ("lc1", "lc2"))) for name, val in vals.items()
+    )
+    if not isinstance(integrator, str) or integrator not in _INTEGRATORS:
+        raise ValueError(
+            f"integrator must be one of {', '.join(map(repr, _INTEGRATORS))}, got {integrator!r}"
+        )
+    minus_g = repr(-float(g))
     # MuJoCo wants a full 3-D inertia; only the z entry matters for hinges about z.
     return f"""<mujoco model="ditsmc two-link arm">
   <compiler angle="radian"/>
-  <option gravity="0 {-g!r} 0" timestep="{timestep!r}" integrator="{integrator}"/>
+  <option gravity="0 {minus_g} 0" timestep="{timestep}" integrator="{integrator}"/>
   <worldbody>
     <body name="link1">
       <joint name="j1" type="hinge" axis="0 0 1"/>
-      <inertial pos="{lc1!r} 0 0" mass="{m1!r}" diaginertia="{I1!r} {I1!r} {I1!r}"/>
-      <body name="link2" pos="{l1!r} 0 0">
+      <inertial pos="{lc1} 0 0" mass="{m1}" diaginertia="{I1} {I1} {I1}"/>
+      <body name="link2" pos="{l1} 0 0">
         <joint name="j2" type="hinge" axis="0 0 1"/>
-        <inertial pos="{lc2!r} 0 0" mass="{m2!r}" diaginertia="{I2!r} {I2!r} {I2!r}"/>
+        <inertial pos="{lc2} 0 0" mass="{m2}" diaginertia="{I2} {I2} {I2}"/>
       </body>
     </body>
   </worldbody>
