@@ -38,3 +38,44 @@ def test_mjcf_bad_argument_is_named(name, value):
         two_link_mjcf(**{name: value})
     with pytest.raises(ValueError, match=r"^integrator must"):
         two_link_mjcf(integrator="rk4")
+
+
+# --------------------------------------------------------------------------- TwoLinkArm
+
+ARM_FIELDS = ("v", "q01", "q02", "g", "g1", "g2", "l1")
+
+
+def test_arm_stores_the_converted_floats():
+    # A numeric string or NumPy scalar is accepted and stored as a float, so the dynamics
+    # work (before: v="13.33" built, then mass_matrix raised TypeError).
+    arm = ditsmc.TwoLinkArm(**{name: str(getattr(ditsmc.TwoLinkArm(), name)) for name in ARM_FIELDS})
+    ref = ditsmc.TwoLinkArm()
+    for name in ARM_FIELDS:
+        assert type(getattr(arm, name)) is float
+        assert getattr(arm, name) == getattr(ref, name)
+    np.testing.assert_array_equal(arm.mass_matrix([0.3, 0.4]), ref.mass_matrix([0.3, 0.4]))
+    assert type(ditsmc.TwoLinkArm(v=np.float64(13.33)).v) is float
+    assert ditsmc.TwoLinkArm(v=np.float64(13.33)) == ref
+
+
+def test_from_links_accepts_what_it_validates():
+    a = ditsmc.TwoLinkArm.from_links(m1="10", l1=np.float64(1.0), m2=np.int64(10))
+    b = ditsmc.TwoLinkArm.from_links()
+    for name in ARM_FIELDS:
+        assert getattr(a, name) == pytest.approx(getattr(b, name), abs=1e-12)
+
+
+@pytest.mark.parametrize("name", ARM_FIELDS)
+@pytest.mark.parametrize("value", ["a", None, float("nan"), float("inf"), [1.0, 2.0]])
+def test_arm_bad_parameter_is_named(name, value):
+    with pytest.raises(ValueError, match=rf"^{name} must"):
+        ditsmc.TwoLinkArm(**{name: value})
+
+
+def test_arm_k11_is_public_and_read_only():
+    assert ditsmc.TwoLinkArm().k11 == 2.0
+    assert ditsmc.TwoLinkArm(m11="printed").k11 == 1.0
+    arm = ditsmc.TwoLinkArm()
+    assert arm._k11 == arm.k11  # the old private name stays an alias
+    with pytest.raises(AttributeError):
+        arm.k11 = 1.0

@@ -68,6 +68,15 @@ class TwoLinkArm:
         as printed, ``v + q01 + q02 cos q2`` -- a typo: with the paper's values that M is not
         even positive definite for |q2| < 0.576 rad (det M < 0 at q2 = 0), and Mdot - 2C is not
         skew-symmetric.  Available to show this, not to simulate with.
+
+    Numbers are stored as Python floats (a numeric string or NumPy scalar is converted).
+
+    Raises
+    ------
+    ValueError
+        Naming the parameter, if one is not a finite real number, ``v``, ``q01`` or ``l1`` is
+        not > 0, ``m11`` is not one of the two forms, or (for ``"consistent"``)
+        ``v q01 <= q02^2``, so that M(q) is not positive definite for every q2.
     """
 
     v: float = 13.33
@@ -81,10 +90,12 @@ class TwoLinkArm:
     n_joints: int = field(default=2, init=False)
 
     def __post_init__(self) -> None:
+        # Store the converted floats (frozen: object.__setattr__), so a numeric string or a
+        # NumPy scalar gives the same arm as the float it stands for.
         for name in ("v", "q01", "l1"):
-            positive_float(name, getattr(self, name))
+            object.__setattr__(self, name, positive_float(name, getattr(self, name)))
         for name in ("q02", "g", "g1", "g2"):
-            finite_float(name, getattr(self, name))
+            object.__setattr__(self, name, finite_float(name, getattr(self, name)))
         one_of("m11", self.m11, ("consistent", "printed"))
         if self.m11 == "printed":
             return  # indefinite near q2 = 0 for the paper's values: kept only to show that
@@ -132,8 +143,10 @@ class TwoLinkArm:
             v = 13.33, q01 = 8.98, q02 = 8.75, g1 = 15, g2 = 8.75.
         """
         vals = dict(m1=m1, l1=l1, lc1=lc1, I1=I1, m2=m2, lc2=lc2, I2=I2, g=g)
-        for name, val in vals.items():
+        m1, l1, lc1, I1, m2, lc2, I2, g = (
             positive_float(name, val, allow_zero=name in ("lc1", "lc2", "I1", "I2"))
+            for name, val in vals.items()
+        )
         return cls(
             v=m1 * lc1**2 + I1 + m2 * l1**2,
             q01=m2 * lc2**2 + I2,
@@ -172,8 +185,14 @@ class TwoLinkArm:
 
     # ------------------------------------------------------------------ dynamics
     @property
-    def _k11(self) -> float:
+    def k11(self) -> float:
+        """Coefficient of ``q02 cos q2`` in M11: 2.0 for ``m11="consistent"``, 1.0 for ``"printed"``."""
         return 2.0 if self.m11 == "consistent" else 1.0
+
+    @property
+    def _k11(self) -> float:
+        """Alias of :attr:`k11`, kept for modules that still use the private name."""
+        return self.k11
 
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
         """Inertia matrix M(q) (eq. 58, with the 2 in M11 unless ``m11="printed"``).
