@@ -79,3 +79,24 @@ def test_arm_k11_is_public_and_read_only():
     assert arm._k11 == arm.k11  # the old private name stays an alias
     with pytest.raises(AttributeError):
         arm.k11 = 1.0
+
+
+# --------------------------------------------------------------------------- discretize
+
+
+@pytest.mark.parametrize("arm", ["arm", None, 2, object()])
+def test_discretize_refuses_what_is_not_an_arm(arm):
+    with pytest.raises(ValueError, match=r"^arm must be an Arm"):
+        ditsmc.discretize(arm, 0.01)
+
+
+@pytest.mark.parametrize("flag", ["no", "False", 0, 1, None, [True]])
+def test_discretize_include_gravity_must_be_a_bool(arm, flag):
+    with pytest.raises(ValueError, match=r"^include_gravity must be True or False"):
+        ditsmc.discretize(arm, 0.01, include_gravity=flag)
+
+
+@pytest.mark.parametrize("flag", [True, False, np.True_, np.False_])
+def test_discretize_include_gravity_accepts_bools(arm, flag):
+    m = ditsmc.discretize(arm, 0.01, include_gravity=flag)
+    assert m.include_gravity is bool(flag)

@@ -68,13 +68,19 @@ class DiscreteModel:
     Attributes
     ----------
     A : ndarray, shape (2n, 2n)
+        State matrix ``e^{A_l Ts}`` of x(k+1) = A x(k) + B u(k) + D(k) (eq. 7).
     B : ndarray, shape (2n, n)
+        Input matrix ``int_0^Ts e^{A_l t} B_l dt``; u in N*m.
     C : ndarray, shape (n, 2n)
         The paper's output matrix ``[I 0]`` (y = q, §2.2).
     Ts : float
         Sampling period in s.
-    A_l, B_l : ndarray
-        The continuous Jacobians (eq. 3-4) that A and B sample.
+    A_l : ndarray, shape (2n, 2n)
+        Continuous state Jacobian df/dx at the operating point (eq. 3), blocks
+        ``[[0, I], [d qdd/dq, d qdd/dqd]]``: the lower-left in 1/s^2, the lower-right in 1/s.
+    B_l : ndarray, shape (2n, n)
+        Continuous input Jacobian df/du (eq. 4): ``[0; M(q*)^-1]``, in 1/(kg*m^2)
+        (rad/s^2 per N*m).  A and B sample this pair with a zero-order hold over ``Ts``.
     x_op : ndarray, shape (2n,)
         Operating state ``[q*, qd*]``.
     u_op : ndarray, shape (n,)
@@ -162,10 +168,23 @@ def discretize(
     Raises
     ------
     ValueError
-        If ``Ts`` is not a finite positive number or an operating point has the wrong shape.
+        Naming the argument: ``arm`` is not an :class:`~ditsmc.model.Arm`, ``Ts`` is not a
+        finite number > 0, an operating point has the wrong shape or is not finite, or
+        ``include_gravity`` is not a bool.
     """
-    Ts = positive_float("Ts", Ts)
+    if not isinstance(arm, Arm):
+        raise ValueError(
+            "arm must be an Arm (n_joints, mass_matrix, dynamics_jacobian, ...; e.g. "
+            f"ditsmc.TwoLinkArm()), got {type(arm).__name__}"
+        )
     n = arm.n_joints
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
+        raise ValueError(f"arm.n_joints must be a positive integer, got {n!r}")
+    n = int(n)
+    Ts = positive_float("Ts", Ts)
+    if not isinstance(include_gravity, (bool, np.bool_)):
+        raise ValueError(f"include_gravity must be True or False, got {include_gravity!r}")
+    include_gravity = bool(include_gravity)
     q = np.zeros(n) if q_op is None else vector("q_op", q_op, n)
     qd = np.zeros(n) if qd_op is None else vector("qd_op", qd_op, n)
     u = np.zeros(n) if u_op is None else vector("u_op", u_op, n)
