@@ -100,3 +100,139 @@ def test_discretize_include_gravity_must_be_a_bool(arm, flag):
 def test_discretize_include_gravity_accepts_bools(arm, flag):
     m = ditsmc.discretize(arm, 0.01, include_gravity=flag)
     assert m.include_gravity is bool(flag)
+
+
+# --------------------------------------------------------------------------- references
+
+from ditsmc.references import (  # noqa: E402
+    ComplexReference,
+    FunctionReference,
+    PaperReference,
+    SampledReference,
+    reference_by_name,
+    sample,
+)
+
+
+def _two_joint(t):
+    return np.stack([np.sin(t), np.cos(t)], axis=-1)
+
+
+@pytest.mark.parametrize("value", ["a", None, float("nan"), float("inf"), [1.0]])
+def test_paper_reference_bad_omega_is_named(value):
+    with pytest.raises(ValueError, match=r"^omega must"):
+        PaperReference(omega=value)
+
+
+@pytest.mark.parametrize("name", ["a", "w1", "b", "w2"])
+@pytest.mark.parametrize("value", ["a", None, float("nan"), float("-inf")])
+def test_complex_reference_bad_parameter_is_named(name, value):
+    with pytest.raises(ValueError, match=rf"^{name} must"):
+        ComplexReference(**{name: value})
+
+
+def test_references_store_floats():
+    assert type(PaperReference(omega="0.1").omega) is float
+    c = ComplexReference(a=np.float32(3), w1="0.035", b=np.int64(2), w2=0.087)
+    assert all(type(getattr(c, k)) is float for k in ("a", "w1", "b", "w2"))
+    np.testing.assert_array_equal(c(np.arange(5.0))[0], ComplexReference()(np.arange(5.0))[0])
+
+
+@pytest.mark.parametrize("n_joints", ["2", 2.0, 0, -1, True, None])
+def test_function_reference_n_joints_must_be_a_positive_int(n_joints):
+    with pytest.raises(ValueError, match=r"^n_joints must be a positive integer"):
+        FunctionReference(_two_joint, n_joints=n_joints)
+
+
+@pytest.mark.parametrize("fn", [None, "sin", 3])
+def test_function_reference_fn_must_be_callable(fn):
+    with pytest.raises(ValueError, match=r"^fn must be callable"):
+        FunctionReference(fn)
+
+
+@pytest.mark.parametrize("h", [0, -1e-6, float("nan"), "a"])
+def test_function_reference_h_must_be_positive(h):
+    # h = 0 used to give qd = 0/0 = NaN silently.
+    with pytest.raises(ValueError, match=r"^h must"):
+        FunctionReference(_two_joint, h=h)
+
+
+def test_function_reference_accepts_numpy_int_joints():
+    r = FunctionReference(_two_joint, n_joints=np.int64(2))
+    assert type(r.n_joints) is int
+    q, qd = r(np.array([0.0, 1.0]))
+    np.testing.assert_allclose(qd, np.stack([np.cos([0.0, 1.0]), -np.sin([0.0, 1.0])], axis=-1), atol=1e-8)
+
+
+class _ThreeJoint:
+    n_joints = 3
+
+    def __call__(self, t):
+        z = np.zeros((np.size(t), 3))
+        return z, z
+
+
+def test_sample_checks_the_shapes_against_n_joints():
+    # Before: a 3-joint reference was sampled for a 2-joint run without complaint.
+    with pytest.raises(ValueError, match=re.escape("reference returns q of shape (6, 3) for a 2-joint controller")):
+        sample(_ThreeJoint(), 0.01, 5, n_joints=2)
+    with pytest.raises(ValueError, match=re.escape("reference returns q of shape (6, 2) for a 3-joint controller")):
+        sample(PaperReference(), 0.01, 5, n_joints=3)
+
+
+def test_sample_checks_qd_against_n_joints():
+    def ref(t):
+        return _two_joint(t), _two_joint(t)[:, :1]
+    with pytest.raises(ValueError, match=re.escape("reference returns qd of shape (6, 1) for a 2-joint controller")):
+        sample(ref, 0.01, 5, n_joints=2)
+
+
+def test_sample_with_n_joints_keeps_good_references():
+    t, xr = sample(PaperReference(), 0.01, 5, n_joints=2)
+    t0, xr0 = sample(PaperReference(), 0.01, 5)
+    assert xr.shape == (6, 4)
+    np.testing.assert_array_equal(xr, xr0)
+    np.testing.assert_array_equal(t, t0)
+
+
+@pytest.mark.parametrize("reference", [None, "paper", 3])
+def test_sample_refuses_what_is_not_a_reference(reference):
+    with pytest.raises(ValueError, match=r"^reference must be a Reference \(callable t -> \(q_r, qd_r\)\)"):
+        sample(reference, 0.01, 5, n_joints=2)
+
+
+@pytest.mark.parametrize("out", [np.zeros((6, 2)), (np.zeros((6, 2)),), "q"])
+def test_sample_refuses_a_reference_that_does_not_return_a_pair(out):
+    with pytest.raises(ValueError, match=r"^reference must return \(q_r, qd_r\)"):
+        sample(lambda t: out, 0.01, 5)
+
+
+def test_sample_without_n_joints_still_checks_q_and_qd_agree():
+    with pytest.raises(ValueError, match=r"^reference returns q of shape \(6, 2\) and qd of shape \(6, 1\)"):
+        sample(lambda t: (_two_joint(t), _two_joint(t)[:, :1]), 0.01, 5)
+
+
+@pytest.mark.parametrize("n_steps", [-1, 2.5, "5", True])
+def test_sample_bad_n_steps_is_named(n_steps):
+    with pytest.raises(ValueError, match=r"^n_steps must"):
+        sample(PaperReference(), 0.01, n_steps)
+
+
+@pytest.mark.parametrize("n_joints", [0, "2", True, 2.0])
+def test_sample_bad_n_joints_is_named(n_joints):
+    with pytest.raises(ValueError, match=r"^n_joints must be a positive integer"):
+        sample(PaperReference(), 0.01, 5, n_joints=n_joints)
+
+
+def test_reference_by_name_refuses_a_non_string():
+    with pytest.raises(ValueError, match=r"^reference must be one of"):
+        reference_by_name(["paper"])
+
+
+def test_sampled_reference_non_numeric_names_the_field():
+    with pytest.raises(ValueError, match=r"^t must"):
+        SampledReference(t=["a", "b"], q=[[0.0], [1.0]])
+    with pytest.raises(ValueError, match=r"^q must"):
+        SampledReference(t=[0.0, 1.0], q=[["a"], ["b"]])
+    with pytest.raises(ValueError, match=r"^qd must"):
+        SampledReference(t=[0.0, 1.0], q=[[0.0], [1.0]], qd=[[None], ["x"]])

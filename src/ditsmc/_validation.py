@@ -33,6 +33,21 @@ def finite_float(name: str, value: Any) -> float:
     return out
 
 
+def positive_int(name: str, value: Any, *, allow_zero: bool = False) -> int:
+    """Return ``value`` as an int > 0 (or >= 0), else raise ValueError naming ``name``.
+
+    Only integer types are accepted (``int``, ``numpy.integer``); ``bool``, floats and strings
+    are refused rather than truncated or parsed.
+    """
+    bound = ">= 0" if allow_zero else "> 0"
+    kind = "non-negative" if allow_zero else "positive"
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
+        raise ValueError(f"{name} must be a {kind} integer, got {value!r}")
+    if value < 0 or (value == 0 and not allow_zero):
+        raise ValueError(f"{name} must be a {kind} integer ({bound}), got {value!r}")
+    return int(value)
+
+
 def vector(name: str, value: Any, size: int) -> np.ndarray:
     """Return ``value`` as a finite float array of shape ``(size,)``.
 
@@ -87,3 +102,10 @@ def one_of(name: str, value: Any, choices: tuple[str, ...]) -> str:
     if value not in choices:
         raise ValueError(f"{name} must be one of {', '.join(map(repr, choices))}; got {value!r}")
     return value
+
+
+def seed_value(name: str, value: Any) -> int:
+    """Return ``value`` as a non-negative int seed (not a bool), else raise ValueError naming ``name``."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0:
+        raise ValueError(f"{name} must be a non-negative integer, got {value!r}")
+    return int(value)

@@ -12,7 +12,7 @@ from typing import Callable, Protocol, runtime_checkable
 
 import numpy as np
 
-from ._validation import finite_float
+from ._validation import finite_float, positive_float, positive_int
 
 __all__ = [
     "ComplexReference",
@@ -42,6 +42,9 @@ class PaperReference:
     name: str = "paper"
     n_joints: int = field(default=2, init=False)
 
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "omega", finite_float("omega", self.omega))
+
     def __call__(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         t = np.asarray(t, dtype=float)
         w = self.omega
@@ -64,6 +67,10 @@ class ComplexReference:
     name: str = "complex"
     n_joints: int = field(default=2, init=False)
 
+    def __post_init__(self) -> None:
+        for name in ("a", "w1", "b", "w2"):
+            object.__setattr__(self, name, finite_float(name, getattr(self, name)))
+
     def __call__(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         t = np.asarray(t, dtype=float)
         q = self.a * np.sin(self.w1 * t) + self.b * np.cos(self.w2 * t)
@@ -81,8 +88,16 @@ class FunctionReference:
     fn : callable
         Maps times (N,) to angles (N, n) in rad [and velocities (N, n) in rad/s].
     n_joints : int
+        Number of joints n, > 0.
     h : float
-        Finite-difference step in s when ``fn`` returns angles only.
+        Finite-difference step in s (> 0) when ``fn`` returns angles only.
+
+    Raises
+    ------
+    ValueError
+        Naming the field, if ``fn`` is not callable, ``n_joints`` is not a positive integer or
+        ``h`` is not a finite number > 0; when called, if ``fn`` does not return real arrays of
+        shape (N, n).
     """
 
     fn: Callable[[np.ndarray], object]
@@ -90,14 +105,29 @@ class FunctionReference:
     h: float = 1e-6
     name: str = "function"
 
+    def __post_init__(self) -> None:
+        if not callable(self.fn):
+            raise ValueError(f"fn must be callable (t -> (q_r, qd_r) or t -> q_r), got {self.fn!r}")
+        object.__setattr__(self, "n_joints", positive_int("n_joints", self.n_joints))
+        object.__setattr__(self, "h", positive_float("h", self.h))
+
     def __call__(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         t = np.atleast_1d(np.asarray(t, dtype=float))
         out = self.fn(t)
         if isinstance(out, tuple):
-            q, qd = (np.asarray(a, dtype=float) for a in out)
+            if len(out) != 2:
+                raise ValueError(f"reference function must return q_r or (q_r, qd_r), got a tuple of {len(out)}")
+            q, qd = (_real_array("reference function's " + k, a) for k, a in zip(("q_r", "qd_r"), out))
         else:
-            q = np.asarray(out, dtype=float)
-            qd = (np.asarray(self.fn(t + self.h), float) - np.asarray(self.fn(t - self.h), float)) / (2 * self.h)
+            q = _real_array("reference function's q_r", out)
+            ahead = _real_array("reference function's q_r", self.fn(t + self.h))
+            behind = _real_array("reference function's q_r", self.fn(t - self.h))
+            if ahead.shape != q.shape or behind.shape != q.shape:
+                raise ValueError(
+                    f"reference function must return q_r of one shape, got {q.shape}, "
+                    f"{ahead.shape} and {behind.shape} for {t.size} times"
+                )
+            qd = (ahead - behind) / (2 * self.h)
         shape = (t.size, self.n_joints)
         if q.shape != shape or qd.shape != shape:
             raise ValueError(
@@ -127,13 +157,13 @@ class SampledReference:
     name: str = "sampled"
 
     def __post_init__(self) -> None:
-        t = np.asarray(self.t, dtype=float)
-        q = np.asarray(self.q, dtype=float)
+        t = _real_array("t", self.t)
+        q = _real_array("q", self.q)
         if t.ndim != 1 or t.size < 2 or np.any(np.diff(t) <= 0):
             raise ValueError("t must be a strictly increasing 1-D array of at least 2 times")
         if q.ndim != 2 or q.shape[0] != t.size:
             raise ValueError(f"q must have shape ({t.size}, n_joints), got {q.shape}")
-        qd = np.gradient(q, t, axis=0) if self.qd is None else np.asarray(self.qd, dtype=float)
+        qd = np.gradient(q, t, axis=0) if self.qd is None else _real_array("qd", self.qd)
         if qd.shape != q.shape:
             raise ValueError(f"qd must have the shape of q {q.shape}, got {qd.shape}")
         if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd)) and np.all(np.isfinite(t))):
@@ -161,24 +191,82 @@ class SampledReference:
 def reference_by_name(name: str) -> Reference:
     """``"paper"`` (§4.2) or ``"complex"`` (§4.3)."""
     table = {"paper": PaperReference, "complex": ComplexReference}
-    if name not in table:
+    if not isinstance(name, str) or name not in table:
         raise ValueError(f"reference must be one of {sorted(table)}, got {name!r}")
     return table[name]()
 
 
-def sample(reference: Reference, Ts: float, n_steps: int) -> tuple[np.ndarray, np.ndarray]:
+def sample(
+    reference: Reference, Ts: float, n_steps: int, *, n_joints: int | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """Sample ``reference`` at k Ts, k = 0..n_steps (one more than the run, for x_r(k+1)).
+
+    Parameters
+    ----------
+    reference : Reference
+        Callable ``t -> (q_r, qd_r)``, vectorized: times of shape (N,) in, two arrays of
+        shape (N, n) out (rad, rad/s).
+    Ts : float
+        Sampling period in s, > 0.
+    n_steps : int
+        Number of samples of the run, >= 0.
+    n_joints : int, optional
+        Joints of the controller the reference is for; when given, q_r and qd_r must have
+        shape (n_steps + 1, n_joints).
 
     Returns
     -------
     t : ndarray, shape (n_steps + 1,)
+        Sample times in s.
     xr : ndarray, shape (n_steps + 1, 2n)
+        ``[q_r, qd_r]`` at each sample, rad and rad/s.
+
+    Raises
+    ------
+    ValueError
+        If ``reference`` is not callable, does not return a pair of real arrays of shape
+        (n_steps + 1, n) -- with n = ``n_joints`` when given -- or is not finite; or if
+        ``Ts``, ``n_steps`` or ``n_joints`` is invalid (each named).
     """
-    Ts = finite_float("Ts", Ts)
+    if not callable(reference):
+        hint = (f"; for a reference by name use ditsmc.references.reference_by_name({reference!r})"
+                if isinstance(reference, str) else "")
+        raise ValueError(
+            "reference must be a Reference (callable t -> (q_r, qd_r)), e.g. "
+            f"ditsmc.PaperReference(); got {type(reference).__name__} {reference!r}{hint}"
+        )
+    Ts = positive_float("Ts", Ts)
+    n_steps = positive_int("n_steps", n_steps, allow_zero=True)
+    if n_joints is not None:
+        n_joints = positive_int("n_joints", n_joints)
     t = np.arange(n_steps + 1) * Ts
-    q, qd = reference(t)
-    xr = np.hstack([np.asarray(q, float), np.asarray(qd, float)])
+    out = reference(t)
+    if not isinstance(out, (tuple, list)) or len(out) != 2:
+        raise ValueError(f"reference must return (q_r, qd_r), got {type(out).__name__}")
+    q, qd = (_real_array(f"reference's {k}", a) for k, a in zip(("q", "qd"), out))
+    N = n_steps + 1
+    if n_joints is not None:
+        for k, arr in (("q", q), ("qd", qd)):
+            if arr.shape != (N, n_joints):
+                raise ValueError(
+                    f"reference returns {k} of shape {arr.shape} for a {n_joints}-joint controller; "
+                    f"expected ({N}, {n_joints}) for {N} sample times"
+                )
+    elif q.ndim != 2 or q.shape[0] != N or qd.shape != q.shape:
+        raise ValueError(
+            f"reference returns q of shape {q.shape} and qd of shape {qd.shape}; expected both "
+            f"({N}, n_joints) for {N} sample times"
+        )
+    xr = np.hstack([q, qd])
     if not np.all(np.isfinite(xr)):
         k = int(np.argmax(~np.all(np.isfinite(xr), axis=1)))
         raise ValueError(f"reference is not finite at t = {t[k]} s (sample {k})")
     return t, xr
+
+
+def _real_array(name: str, value: object) -> np.ndarray:
+    """``value`` as a float array, else a ValueError naming ``name`` (not NumPy's own message)."""
+    try:
+        return np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be an array of real numbers, got {value!r}") from None
