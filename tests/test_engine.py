@@ -11,8 +11,11 @@ from ditsmc.paper import PAPER_TORQUE_NOISE_STD
 NOISE = Disturbance(torque_noise_std=PAPER_TORQUE_NOISE_STD)
 
 
-def test_sincos_matches_numpy():
-    """fdlibm kernels: absolute error <= 2.3e-16 (about 1 ulp of 1) on [-1e3, 1e3]."""
+def test_sincos_matches_libm():
+    """fdlibm kernels against the C library's sin/cos (``math``; NumPy's SIMD sin is not
+    correctly rounded on every CPU): absolute error <= 2.3e-16 (about 1 ulp of 1) on [-1e3, 1e3]."""
+    import math
+
     from numba import njit
 
     @njit
@@ -25,8 +28,8 @@ def test_sincos_matches_numpy():
 
     x = np.r_[np.random.default_rng(1).uniform(-1e3, 1e3, 200_000), np.linspace(-7, 7, 10_001), 0.0, -0.0]
     s, c = both(x)
-    assert np.abs(s - np.sin(x)).max() <= 2.3e-16
-    assert np.abs(c - np.cos(x)).max() <= 2.3e-16
+    assert np.abs(s - np.array([math.sin(v) for v in x])).max() <= 2.3e-16
+    assert np.abs(c - np.array([math.cos(v) for v in x])).max() <= 2.3e-16
 
 
 def test_abs_pow_matches_numpy():
@@ -151,11 +154,11 @@ def test_disturbance_stream_chunks_equal_one_draw():
 
 
 def test_engine_selection(model):
-    class ListArm(ditsmc.TwoLinkArm):
+    class StockArm(ditsmc.TwoLinkArm):  # a subclass that keeps eq. 57-60 as they are
         pass
 
-    res = simulate(ADITSMC(model), ditsmc.PaperReference(), duration=1.0, plant=ListArm())
-    assert res.config["engine"] == "compiled"  # a subclass is still a TwoLinkArm
+    res = simulate(ADITSMC(model), ditsmc.PaperReference(), duration=1.0, plant=StockArm())
+    assert res.config["engine"] == "compiled"
 
     class OtherController(ditsmc.Controller):
         n_joints, Ts = 2, 0.01
@@ -172,8 +175,40 @@ def test_engine_selection(model):
     with pytest.raises(ValueError, match="engine='compiled' cannot run this"):
         simulate(OtherController(), ditsmc.PaperReference(), duration=0.1, plant=ditsmc.TwoLinkArm(),
                  engine="compiled")
-    with pytest.raises(ValueError, match="engine"):
+    with pytest.raises(ValueError, match="^engine must be"):
         simulate(ADITSMC(model), ditsmc.PaperReference(), duration=0.1, engine="fast")
+    # far state bounds would leave the engine's sin/cos accuracy: the Python engine takes them
+    res = simulate(ADITSMC(model), ditsmc.PaperReference(), duration=0.1, state_bound=1e9)
+    assert res.config["engine"] == "python"
+    with pytest.raises(ValueError, match="state_bound above"):
+        simulate(ADITSMC(model), ditsmc.PaperReference(), duration=0.1, state_bound=1e9, engine="compiled")
+
+
+def test_an_arm_that_overrides_its_dynamics_is_simulated_with_them(model):
+    """Both fast paths (compiled kernel, scalar RK4) hard-code eq. 57-60; a subclass that
+    changes the dynamics must get the generic path, which calls its forward_dynamics."""
+
+    class FrictionArm(ditsmc.TwoLinkArm):
+        def forward_dynamics(self, x, tau):
+            return super().forward_dynamics(x, tau - 50.0 * x[2:])
+
+    kw = dict(duration=2.0, disturbance=NOISE, seed=1)
+    plain = simulate(ADITSMC(model), ditsmc.PaperReference(), **kw)
+    friction = simulate(ADITSMC(model), ditsmc.PaperReference(), plant=FrictionArm(), **kw)
+    assert friction.config["engine"] == "python"
+    # the delay estimate absorbs the friction: the torque differs by about 50 N*m*s x qd
+    assert np.abs(friction.u - plain.u).max() > 1e-3
+    with pytest.raises(ValueError, match="overrides its dynamics"):
+        simulate_batch([Scenario(ADITSMC(model), plant=FrictionArm())], ditsmc.PaperReference(), duration=1.0)
+
+
+def test_errors_inside_a_user_arm_are_not_called_divergence(model):
+    class BrokenArm(ditsmc.TwoLinkArm):
+        def forward_dynamics(self, x, tau):
+            raise ValueError("shape bug in the user's arm")
+
+    with pytest.raises(ValueError, match="shape bug"):
+        simulate(ADITSMC(model), ditsmc.PaperReference(), duration=0.1, plant=BrokenArm())
 
 
 def test_bad_batches_name_the_problem(model):
@@ -186,6 +221,16 @@ def test_bad_batches_name_the_problem(model):
         simulate_batch([Scenario(ADITSMC(model), seed=-3)], ditsmc.PaperReference(), duration=1.0)
     with pytest.raises(ValueError, match="block_size"):
         simulate_batch([Scenario(ADITSMC(model))], ditsmc.PaperReference(), duration=1.0, block_size=0)
+    with pytest.raises(ValueError, match="^workers must"):
+        simulate_batch([Scenario(ADITSMC(model))], ditsmc.PaperReference(), duration=1.0, workers="a")
+    with pytest.raises(ValueError, match=r"^scenarios\[1\].disturbance: load must"):
+        simulate_batch([Scenario(ADITSMC(model)), Scenario(ADITSMC(model), disturbance=Disturbance(load=[1, 2, 3]))],
+                       ditsmc.PaperReference(), duration=1.0)
+    with pytest.raises(ValueError, match=r"^scenarios\[0\].disturbance must"):
+        simulate_batch([Scenario(ADITSMC(model), disturbance=0.1)], ditsmc.PaperReference(), duration=1.0)
+    three = ditsmc.FunctionReference(lambda t: np.zeros((t.size, 3)), n_joints=3)
+    with pytest.raises(ValueError, match="3 joints"):
+        simulate_batch([Scenario(ADITSMC(model))], three, duration=1.0)
 
 
 @pytest.mark.parametrize("law", [DSMC, DITSMC, ADITSMC])

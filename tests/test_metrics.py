@@ -33,6 +33,7 @@ def test_max_and_rms_after_transient():
     e1 = np.r_[np.full(100, 5.0), np.full(100, 0.5) * (-1) ** np.arange(100)]
     m = evaluate(_result(e1, np.zeros((200, 2))), transient=1.0)
     assert m.max_abs_error[0] == 0.5 and m.rms_error[0] == pytest.approx(0.5)
+    assert m.status == "ok" and m.n_samples == 200
     assert m.mse == pytest.approx((100 * 25 + 100 * 0.25) / 400)
 
 

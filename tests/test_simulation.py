@@ -12,13 +12,16 @@ NOISE = Disturbance(torque_noise_std=PAPER_TORQUE_NOISE_STD)
 
 @pytest.mark.parametrize("reference", [ditsmc.PaperReference(), ditsmc.ComplexReference()])
 def test_rk4_matches_a_tight_solve_ivp_integration(model, reference):
-    """The default RK4 (2 substeps) closed loop against DOP853 at 1e-12 per sample over 10 s
-    with noise: measured 3e-12 rad; asserted 1e-9 rad (the stated accuracy, with margin)."""
+    """RK4 closed loops against DOP853 at 1e-12 per sample over 10 s with noise.  Measured:
+    2 substeps (default) 3e-12 rad, 1 substep 5e-11 rad; asserted at 3x those (the DOP853
+    reference itself is good to about 1e-12)."""
     kw = dict(duration=10.0, disturbance=NOISE, seed=3)
     tight = simulate(ADITSMC(model), reference, integrator="dop853", **kw)
     rk4 = simulate(ADITSMC(model), reference, **kw)
-    assert np.abs(rk4.q - tight.q).max() < 1e-9
-    assert np.abs(rk4.qd - tight.qd).max() < 1e-7
+    assert np.abs(rk4.q - tight.q).max() < 1e-11
+    assert np.abs(rk4.qd - tight.qd).max() < 3e-10
+    one = simulate(ADITSMC(model), reference, substeps=1, **kw)
+    assert np.abs(one.q - tight.q).max() < 1.5e-10
 
 
 def test_headline_paper_reference(model):
@@ -137,7 +140,9 @@ def test_save_and_load(model, tmp_path):
     "kw, name",
     [({"duration": 0}, "duration"), ({"duration": float("nan")}, "duration"), ({"seed": -1}, "seed"),
      ({"x0": [0, 1]}, "x0"), ({"substeps": 0}, "substeps"), ({"state_bound": -1}, "state_bound"),
-     ({"on_divergence": "ignore"}, "on_divergence"), ({"integrator": "euler"}, "integrator")],
+     ({"on_divergence": "ignore"}, "on_divergence"), ({"integrator": "euler"}, "integrator"),
+     ({"seed": True}, "seed"), ({"plant": "x"}, "plant"), ({"disturbance": 0.1}, "disturbance"),
+     ({"integrator": "dop853", "substeps": 2}, "substeps")],
 )
 def test_bad_simulation_arguments_name_themselves(model, kw, name):
     with pytest.raises(ValueError, match=name):
@@ -162,3 +167,53 @@ def test_saved_files_get_ordinary_permissions(model, tmp_path):
     res = simulate(ADITSMC(model), ditsmc.PaperReference(), duration=0.1)
     path = res.save(tmp_path / "run.npz")
     assert path.stat().st_mode & 0o777 == 0o666 & ~mask
+
+
+def test_a_controller_must_return_n_torques():
+    class Scalar(ditsmc.Controller):
+        n_joints, Ts = 2, 0.01
+
+        def reset(self):
+            pass
+
+        def step(self, x, xr, xr_next):
+            return 1.0
+
+    with pytest.raises(ValueError, match=r"returned shape \(\)"):
+        simulate(Scalar(), ditsmc.PaperReference(), duration=0.1, plant=ditsmc.TwoLinkArm())
+
+
+def test_a_run_that_stops_at_step_0_is_kept_and_named(model, tmp_path):
+    """x0 near the float limit: the first torque is not finite; nothing to score, but saving works."""
+    for engine in ("compiled", "python"):
+        with np.errstate(all="ignore"):
+            res = simulate(ADITSMC(model), ditsmc.PaperReference(), duration=1.0, x0=[1e308, 0, 0, 0],
+                           on_divergence="return", engine=engine, state_bound=1e5)
+        assert res.status == "diverged" and res.diverged_at in (0, 1) and len(res.t) == res.diverged_at
+        assert all(v.shape[0] == len(res.t) and v.ndim == 2 for v in res.internals.values()), engine
+    assert res.diverged_at == 0 and res.cause == "torque u(k) is not finite"
+    with pytest.raises(ValueError, match="no samples to score"):
+        evaluate(res)
+    res.save(tmp_path / "empty.csv")
+    with pytest.raises(ValueError, match="^x0 must be finite"):
+        simulate(ADITSMC(model), ditsmc.PaperReference(), duration=1.0, x0=[np.nan, 0, 0, 0])
+
+
+def test_config_summarises_without_copying(model):
+    """The config holds plain values; a reference built on an object with a lock (not
+    deep-copyable) and a long sampled reference are summarised, not copied."""
+    import threading
+
+    class Source:
+        def __init__(self):
+            self.lock = threading.Lock()
+
+        def ref(self, t):
+            return np.stack([0.1 * np.sin(t), 1 + 0 * t], axis=-1)
+
+    res = simulate(ADITSMC(model), ditsmc.FunctionReference(Source().ref), duration=0.5)
+    assert res.config["reference"]["fn"].endswith("Source.ref")
+    t = np.linspace(0, 2, 2001)
+    sampled = ditsmc.SampledReference(t, np.stack([0 * t, 1 + 0 * t], axis=-1))
+    res = simulate(ADITSMC(model), sampled, duration=1.0)
+    assert res.config["reference"]["t"] == {"array": [2001], "dtype": "float64"}

@@ -11,16 +11,17 @@ from typing import Sequence
 
 import numpy as np
 
-from ._validation import positive_float, vector
+from ._validation import positive_float, seed_value, vector
 from .controllers.base import SlidingModeController
 from .disturbances import Disturbance
 from .engine import _kernel as K
-from .engine import cause_text, default_workers, map_blocks, pack_params, run_block, unsupported_reason
+from .engine import (BlockOutput, cause_text, default_workers, map_blocks, pack_params, run_block,
+                     split_record, unsupported_reason)
 from .metrics import Metrics
 from .model import TwoLinkArm
 from .plant import DEFAULT_SUBSTEPS
 from .references import Reference, sample
-from .results import SimulationResult
+from .results import SimulationResult, run_config
 from .simulation import DEFAULT_STATE_BOUND
 
 __all__ = ["BatchResult", "Scenario", "simulate_batch"]
@@ -94,7 +95,7 @@ class BatchResult:
         """Run i's scores as a :class:`~ditsmc.metrics.Metrics`."""
         return Metrics(mse=float(self.mse[i]), iafv=float(self.iafv[i]),
                        max_abs_error=self.max_abs_error[i], rms_error=self.rms_error[i],
-                       transient=self.transient)
+                       transient=self.transient, status=self.status[i], n_samples=int(self.n_kept[i]))
 
     def rows(self) -> list[dict[str, object]]:
         """One plain dict per run (label, seed, status, metrics) for tables and CSV."""
@@ -162,45 +163,52 @@ def simulate_batch(
         raise ValueError(f"substeps must be an integer >= 1, got {substeps!r}")
     if not isinstance(block_size, (int, np.integer)) or block_size < 1:
         raise ValueError(f"block_size must be an integer >= 1, got {block_size!r}")
-    workers = default_workers() if workers is None else int(workers)
-    if workers < 1:
-        raise ValueError(f"workers must be >= 1, got {workers}")
+    if workers is None:
+        workers = default_workers()
+    elif isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) or workers < 1:
+        raise ValueError(f"workers must be an integer >= 1, got {workers!r}")
+    if getattr(reference, "n_joints", 2) != 2:
+        raise ValueError(f"reference has {reference.n_joints} joints; the batch engine runs two-joint arms")
     Ts = None
     for i, sc in enumerate(scenarios):
         if not isinstance(sc, Scenario):
             raise ValueError(f"scenarios[{i}] must be a Scenario, got {type(sc).__name__}")
         if not isinstance(sc.controller, SlidingModeController):
             raise ValueError(f"scenarios[{i}].controller must be DSMC, DITSMC or ADITSMC")
-        why = unsupported_reason(sc.controller, sc.plant or sc.controller.model.arm)
+        why = unsupported_reason(sc.controller, sc.plant or sc.controller.model.arm, state_bound=state_bound)
         if why:
             raise ValueError(f"scenarios[{i}]: {why}")
         if Ts is None:
             Ts = sc.controller.Ts
         elif sc.controller.Ts != Ts:
             raise ValueError(f"scenarios[{i}] has Ts={sc.controller.Ts}, scenarios[0] has Ts={Ts}")
-        if not isinstance(sc.seed, (int, np.integer)) or sc.seed < 0:
-            raise ValueError(f"scenarios[{i}].seed must be a non-negative integer, got {sc.seed!r}")
+        seed_value(f"scenarios[{i}].seed", sc.seed)
+        if sc.disturbance is not None and not isinstance(sc.disturbance, Disturbance):
+            raise ValueError(f"scenarios[{i}].disturbance must be a Disturbance, got {type(sc.disturbance).__name__}")
     n_steps = int(round(duration / Ts))
     if n_steps < 1:
         raise ValueError(f"duration={duration} s is shorter than one sample (Ts={Ts} s)")
-    t_all, xr_all = sample(reference, Ts, n_steps)
+    t_all, xr_all = sample(reference, Ts, n_steps, n_joints=2)
     late = np.flatnonzero(t_all >= transient - 1e-9)  # the samples evaluate() counts as late
     late_step = int(late[0]) if late.size else n_steps + 1
 
     params = np.empty((K.N_PARAMS, len(scenarios)))
     x0 = np.empty((len(scenarios), 4))
+    streams = []
     for i, sc in enumerate(scenarios):
         plant = sc.plant or sc.controller.model.arm
         params[:, i] = pack_params(sc.controller, plant, state_bound=state_bound, late_step=late_step)
         x0[i] = (np.r_[xr_all[0, :2], 0.0, 0.0] if sc.x0 is None else vector(f"scenarios[{i}].x0", sc.x0, 4))
+        try:  # built here, so that a bad disturbance is named by its scenario
+            streams.append((sc.disturbance or Disturbance()).stream(n_joints=2, Ts=Ts, seed=int(sc.seed)))
+        except ValueError as exc:
+            raise ValueError(f"scenarios[{i}].disturbance: {exc}") from None
 
     starts = list(range(0, len(scenarios), block_size))
 
-    def work(a: int):
+    def work(a: int) -> BlockOutput:
         b = min(a + block_size, len(scenarios))
-        streams = [(scenarios[i].disturbance or Disturbance()).stream(n_joints=2, Ts=Ts, seed=int(scenarios[i].seed))
-                   for i in range(a, b)]
-        return run_block(params[:, a:b], x0[a:b], streams, xr_all, n_steps=n_steps, Ts=Ts,
+        return run_block(params[:, a:b], x0[a:b], streams[a:b], xr_all, n_steps=n_steps, Ts=Ts,
                          substeps=substeps, record=keep_trajectories)
 
     outs = map_blocks(work, starts, workers)
@@ -235,21 +243,16 @@ def simulate_batch(
 
 
 def _as_result(sc, rec, d, t_all, xr_all, x0, keep, code, cause, duration, n_steps, substeps, state_bound, reference):
-    from .simulation import _plain
-
-    plant = sc.plant or sc.controller.model.arm
-    dist = sc.disturbance or Disturbance()
-    rec = rec[:keep]
+    x, u, internals = split_record(rec[:keep])
     return SimulationResult(
-        t=t_all[:keep].copy(), x=rec[:, 0:4].copy(), xr=xr_all[:keep].copy(), u=rec[:, 4:6].copy(),
-        d=d[:keep].copy(),
-        internals={"sigma": rec[:, 6:8].copy(), "s": rec[:, 8:10].copy(), "E": rec[:, 10:12].copy(),
-                   "beta_hat": rec[:, 12:14].copy(), "switching": rec[:, 14:16].copy(),
-                   "D_hat": rec[:, 16:20].copy()},
-        config={"controller": sc.controller.describe(), "plant": _plain(plant), "reference": _plain(reference),
-                "disturbance": dist.describe(), "duration": duration, "n_steps": n_steps,
-                "substeps": substeps, "integrator": "rk4", "engine": "compiled", "state_bound": state_bound,
-                "x0": x0.tolist(), "label": sc.label},
+        t=t_all[:keep].copy(), x=x.copy(), xr=xr_all[:keep].copy(), u=u.copy(), d=d[:keep].copy(),
+        internals={k: v.copy() for k, v in internals.items()},
+        config=run_config(
+            controller=sc.controller, plant=sc.plant or sc.controller.model.arm, reference=reference,
+            disturbance=sc.disturbance or Disturbance(), duration=duration, n_steps=n_steps,
+            substeps=substeps, integrator="rk4", engine="compiled", state_bound=state_bound, x0=x0,
+            label=sc.label,
+        ),
         seed=int(sc.seed), status="ok" if code == K.OK else "diverged",
         diverged_at=None if code == K.OK else keep, cause=cause,
     )

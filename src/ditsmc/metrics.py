@@ -69,6 +69,10 @@ class Metrics:
         RMS of e_i for t >= ``transient``, rad.
     transient : float
         s.
+    status : {"ok", "diverged"}
+        The run's status: a diverged run is scored over the samples it kept.
+    n_samples : int
+        How many samples were scored (T_t of eq. 65-66).
     """
 
     mse: float
@@ -76,6 +80,8 @@ class Metrics:
     max_abs_error: np.ndarray
     rms_error: np.ndarray
     transient: float
+    status: str = "ok"
+    n_samples: int = 0
 
     def as_dict(self) -> dict[str, float]:
         out = {"mse": self.mse, "iafv": self.iafv}
@@ -101,6 +107,9 @@ def evaluate(result: SimulationResult, *, transient: float = 20.0) -> Metrics:
         If the run has no sample after ``transient`` or is not finite.
     """
     transient = positive_float("transient", transient, allow_zero=True)
+    if len(result.t) == 0:
+        raise ValueError(f"result has no samples to score (status {result.status!r}, stopped at step "
+                         f"{result.diverged_at}: {result.cause})")
     e, u = result.e, result.u
     if not (np.all(np.isfinite(e)) and np.all(np.isfinite(u))):
         raise ValueError("result holds non-finite values; metrics are defined only for finite runs")
@@ -114,4 +123,6 @@ def evaluate(result: SimulationResult, *, transient: float = 20.0) -> Metrics:
         max_abs_error=np.max(np.abs(el), axis=0),
         rms_error=np.sqrt(np.mean(el**2, axis=0)),
         transient=transient,
+        status=result.status,
+        n_samples=len(result.t),
     )

@@ -14,7 +14,7 @@ from .controllers.base import SlidingModeController
 from .discretize import discretize
 from .disturbances import Disturbance
 from .model import TwoLinkArm
-from .references import ComplexReference, PaperReference, Reference
+from .references import PaperReference, Reference, reference_by_name
 
 __all__ = [
     "CONTROLLERS",
@@ -69,10 +69,9 @@ class PaperSetup:
 
 def setup(name: Literal["paper", "complex"] = "paper", *, noise: float = PAPER_TORQUE_NOISE_STD) -> PaperSetup:
     """``"paper"``: §4.2's reference (Figures 3-10, Table 2); ``"complex"``: §4.3 (Figures 11-12)."""
-    refs = {"paper": PaperReference, "complex": ComplexReference}
-    if name not in refs:
-        raise ValueError(f"setup must be one of {sorted(refs)}, got {name!r}")
-    return PaperSetup(name=name, reference=refs[name](), disturbance=Disturbance(torque_noise_std=noise))
+    if name not in ("paper", "complex"):
+        raise ValueError(f"setup must be 'paper' or 'complex', got {name!r}")
+    return PaperSetup(name=name, reference=reference_by_name(name), disturbance=Disturbance(torque_noise_std=noise))
 
 
 def calibrate_noise(*, target_iafv: float = PAPER_IAFV_ADITSMC, seed: int = 0, xtol: float = 1e-5) -> float:

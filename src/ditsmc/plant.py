@@ -76,10 +76,18 @@ def make_sample_map(
     if not isinstance(substeps, (int, np.integer)) or substeps < 1:
         raise ValueError(f"substeps must be an integer >= 1, got {substeps!r}")
     h = Ts / substeps
-    if isinstance(plant, TwoLinkArm):
+    from .engine.pack import is_stock_two_link
+
+    if is_stock_two_link(plant):
         f = _two_link_rhs(plant)
 
         def step(x: np.ndarray, tau: np.ndarray) -> np.ndarray:
+            try:
+                return _rk4_floats(x, tau)
+            except (OverflowError, ValueError):  # math.cos(inf): the state left the floats
+                return np.full(4, np.nan)
+
+        def _rk4_floats(x: np.ndarray, tau: np.ndarray) -> np.ndarray:
             q1, q2, w1, w2 = (float(v) for v in x)
             t1, t2 = float(tau[0]), float(tau[1])
             for _ in range(substeps):

@@ -250,7 +250,8 @@ def _metrics(result: SimulationResult, transient: float) -> Metrics:
     if len(result.t) == 0:  # diverged at the very first step: nothing to score
         n = result.u.shape[1]
         nan = np.full(n, np.nan)
-        return Metrics(mse=math.nan, iafv=math.nan, max_abs_error=nan, rms_error=nan, transient=0.0)
+        return Metrics(mse=math.nan, iafv=math.nan, max_abs_error=nan, rms_error=nan, transient=0.0,
+                       status=result.status, n_samples=0)
     return evaluate(result, transient=0.0)
 
 

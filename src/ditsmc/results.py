@@ -6,13 +6,13 @@ import functools
 import json
 import os
 import tempfile
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields, is_dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-__all__ = ["SimulationDiverged", "SimulationResult", "atomic_write"]
+__all__ = ["SimulationDiverged", "SimulationResult", "atomic_write", "plain", "run_config"]
 
 
 @functools.cache
@@ -39,6 +39,49 @@ def atomic_write(path: str | os.PathLike[str], write: Any, *, mode: str = "wb") 
         Path(tmp).unlink(missing_ok=True)
         raise
     return path
+
+
+def plain(obj: Any) -> Any:
+    """A JSON-friendly summary of a run's ingredient: a dataclass as a dict of its fields (read,
+    not deep-copied), arrays as shape and dtype, callables by qualified name."""
+    if is_dataclass(obj) and not isinstance(obj, type):
+        out: dict[str, Any] = {"type": type(obj).__name__}
+        for f in fields(obj):
+            out[f.name] = plain(getattr(obj, f.name))
+        return out
+    if isinstance(obj, np.ndarray):
+        return obj.tolist() if obj.size <= 16 else {"array": list(obj.shape), "dtype": str(obj.dtype)}
+    if isinstance(obj, (np.floating, np.integer)):
+        return obj.item()
+    if isinstance(obj, (list, tuple)):
+        return [plain(v) for v in obj]
+    if isinstance(obj, dict):
+        return {str(k): plain(v) for k, v in obj.items()}
+    if callable(obj):
+        return getattr(obj, "__qualname__", type(obj).__name__)
+    if obj is None or isinstance(obj, (bool, int, float, str)):
+        return obj
+    return type(obj).__name__
+
+
+def run_config(*, controller: Any, plant: Any, reference: Any, disturbance: Any, duration: float,
+               n_steps: int, substeps: int | None, integrator: str, engine: str, state_bound: float,
+               x0: np.ndarray, **extra: Any) -> dict[str, Any]:
+    """The config a :class:`SimulationResult` carries: everything that made the run."""
+    return {
+        "controller": controller.describe() if hasattr(controller, "describe") else type(controller).__name__,
+        "plant": plain(plant),
+        "reference": plain(reference),
+        "disturbance": disturbance.describe(),
+        "duration": duration,
+        "n_steps": n_steps,
+        "substeps": substeps,
+        "integrator": integrator,
+        "engine": engine,
+        "state_bound": state_bound,
+        "x0": np.asarray(x0, dtype=float).tolist(),
+        **extra,
+    }
 
 
 @dataclass(frozen=True)
@@ -98,10 +141,12 @@ class SimulationResult:
 
     @property
     def q_ref(self) -> np.ndarray:
+        """Reference angles q_r, shape (N, n), rad."""
         return self.xr[:, : self.n_joints]
 
     @property
     def qd_ref(self) -> np.ndarray:
+        """Reference velocities qd_r, shape (N, n), rad/s."""
         return self.xr[:, self.n_joints :]
 
     @property
@@ -153,7 +198,7 @@ class SimulationResult:
             names += parts
             blocks.append(arr)
         for key, arr in self.internals.items():
-            arr2 = arr.reshape(arr.shape[0], -1)
+            arr2 = arr.reshape(arr.shape[0], int(np.prod(arr.shape[1:])))
             names += [f"{key}{i + 1}" for i in range(arr2.shape[1])]
             blocks.append(arr2)
         return np.hstack(blocks), names

@@ -6,18 +6,17 @@ and k+1, returns u(k); the plant integrates eq. 1 over [k Ts, (k+1) Ts) with u(k
 
 from __future__ import annotations
 
-from dataclasses import asdict, is_dataclass
 from typing import Any, Literal
 
 import numpy as np
 
-from ._validation import positive_float, vector
+from ._validation import one_of, positive_float, seed_value, vector
 from .controllers.base import Controller, SlidingModeController
 from .disturbances import Disturbance
 from .model import Arm
 from .plant import DEFAULT_SUBSTEPS, make_sample_map
 from .references import Reference, sample
-from .results import SimulationDiverged, SimulationResult
+from .results import SimulationDiverged, SimulationResult, run_config
 
 __all__ = ["simulate", "DEFAULT_STATE_BOUND"]
 
@@ -34,7 +33,7 @@ def simulate(
     x0: np.ndarray | None = None,
     disturbance: Disturbance | None = None,
     seed: int = 0,
-    substeps: int = DEFAULT_SUBSTEPS,
+    substeps: int | None = None,
     integrator: Literal["rk4", "dop853"] = "rk4",
     state_bound: float = DEFAULT_STATE_BOUND,
     on_divergence: Literal["raise", "return"] = "raise",
@@ -60,11 +59,11 @@ def simulate(
         Default: none.
     seed : int
         Seed of every random draw of the run.
-    substeps : int
-        RK4 steps per sample (see :mod:`ditsmc.plant`).
+    substeps : int, optional
+        RK4 steps per sample (default 2, see :mod:`ditsmc.plant`).
     integrator : {"rk4", "dop853"}
         ``"dop853"`` integrates each sample with ``solve_ivp`` at 1e-12 (a slow, tight
-        reference); ``substeps`` is then not used and must be left at its default.
+        reference); ``substeps`` does not apply to it and is refused with it.
     state_bound : float
         A run whose |q| or |qd| passes this (rad, rad/s) is stopped as diverged.
     on_divergence : {"raise", "return"}
@@ -95,37 +94,34 @@ def simulate(
     n_steps = int(round(duration / Ts))
     if n_steps < 1:
         raise ValueError(f"duration={duration} s is shorter than one sample (Ts={Ts} s)")
-    if not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
+    seed = seed_value("seed", seed)
     state_bound = positive_float("state_bound", state_bound)
-    if on_divergence not in ("raise", "return"):
-        raise ValueError(f"on_divergence must be 'raise' or 'return', got {on_divergence!r}")
+    one_of("on_divergence", on_divergence, ("raise", "return"))
+    one_of("engine", engine, ("auto", "compiled", "python"))
     n = controller.n_joints
     if plant is None:
-        plant = controller.model.arm if isinstance(controller, SlidingModeController) else None
-        if plant is None:
+        if not isinstance(controller, SlidingModeController):
             raise ValueError("plant is required for a controller without a model arm")
+        plant = controller.model.arm
+    if not isinstance(plant, Arm):
+        raise ValueError(f"plant must be an Arm (e.g. ditsmc.TwoLinkArm()), got {type(plant).__name__}")
     if plant.n_joints != n:
         raise ValueError(f"plant has {plant.n_joints} joints, the controller {n}")
-    if getattr(reference, "n_joints", n) != n:
-        raise ValueError(f"reference has {reference.n_joints} joints, the controller {n}")
-    if engine not in ("auto", "compiled", "python"):
-        raise ValueError(f"engine must be 'auto', 'compiled' or 'python', got {engine!r}")
     disturbance = Disturbance() if disturbance is None else disturbance
-    if integrator == "dop853" and substeps != DEFAULT_SUBSTEPS:
+    if not isinstance(disturbance, Disturbance):
+        raise ValueError(f"disturbance must be a ditsmc.Disturbance, got {type(disturbance).__name__}")
+    if integrator == "dop853" and substeps is not None:
         raise ValueError("substeps applies only to integrator='rk4'")
-    advance = make_sample_map(plant, Ts, substeps, integrator=integrator)  # validates substeps
-    t_all, xr_all = sample(reference, Ts, n_steps)
-    if x0 is None:
-        x = np.concatenate([xr_all[0, :n], np.zeros(n)])
-    else:
-        x = vector("x0", x0, 2 * n)
+    substeps = DEFAULT_SUBSTEPS if substeps is None else substeps
+    advance = make_sample_map(plant, Ts, substeps, integrator=integrator)  # validates both
+    t_all, xr_all = sample(reference, Ts, n_steps, n_joints=n)
+    x = np.concatenate([xr_all[0, :n], np.zeros(n)]) if x0 is None else vector("x0", x0, 2 * n)
     x_init = x.copy()
-    stream = disturbance.stream(n_joints=n, Ts=Ts, seed=int(seed))
+    stream = disturbance.stream(n_joints=n, Ts=Ts, seed=seed)
 
     from .engine import unsupported_reason
 
-    why_not = unsupported_reason(controller, plant) or (
+    why_not = unsupported_reason(controller, plant, state_bound=state_bound) or (
         "the compiled engine integrates with RK4 only" if integrator != "rk4" else None)
     if engine == "compiled" and why_not:
         raise ValueError(f"engine='compiled' cannot run this: {why_not}")
@@ -136,19 +132,11 @@ def simulate(
         keep, X, U, D, internals, stop = _run_compiled(
             controller, plant, x, xr_all, stream, n_steps, substeps, state_bound)
 
-    config = {
-        "controller": controller.describe() if hasattr(controller, "describe") else type(controller).__name__,
-        "plant": _plain(plant),
-        "reference": _plain(reference),
-        "disturbance": disturbance.describe(),
-        "duration": duration,
-        "n_steps": n_steps,
-        "substeps": substeps,
-        "integrator": integrator,
-        "engine": engine_used,
-        "state_bound": state_bound,
-        "x0": x_init.tolist(),
-    }
+    config = run_config(
+        controller=controller, plant=plant, reference=reference, disturbance=disturbance,
+        duration=duration, n_steps=n_steps, substeps=substeps if integrator == "rk4" else None,
+        integrator=integrator, engine=engine_used, state_bound=state_bound, x0=x_init,
+    )
     result = SimulationResult(
         t=t_all[:keep],  # views: every array here was made for this run
         x=X[:keep],
@@ -157,7 +145,7 @@ def simulate(
         d=D[:keep],
         internals={key: vals[:keep] for key, vals in internals.items()},
         config=config,
-        seed=int(seed),
+        seed=seed,
         status="ok" if stop is None else "diverged",
         diverged_at=None if stop is None else stop[0],
         cause=None if stop is None else stop[1],
@@ -187,7 +175,10 @@ def _run_python(controller, advance, x, xr_all, stream, n_steps, state_bound):
     stop: tuple[int, str] | None = None
     for k in range(n_steps):
         X[k] = x
-        u = step(x + dist.noise[k], xr_all[k], xr_all[k + 1])
+        u = np.asarray(step(x + dist.noise[k], xr_all[k], xr_all[k + 1]), dtype=float)
+        if u.shape != (n,):
+            raise ValueError(f"{type(controller).__name__}.step returned shape {u.shape}; the "
+                             f"contract is a torque of shape ({n},)")
         last = getattr(controller, "last", None)
         if last is not None:
             for key in INTERNAL_KEYS:
@@ -196,11 +187,7 @@ def _run_python(controller, advance, x, xr_all, stream, n_steps, state_bound):
         if not np.all(np.isfinite(u)):
             stop = (k, "torque u(k) is not finite")
             break
-        try:
-            x = advance(x, u + dist.d[k])
-        except (OverflowError, ValueError, ZeroDivisionError) as exc:
-            stop = (k + 1, f"state is not finite after torque {u} N*m ({exc})")
-            break
+        x = advance(x, u + dist.d[k])
         if not np.all(np.isfinite(x)):
             stop = (k + 1, f"state is not finite after torque {u} N*m")
             break
@@ -210,14 +197,18 @@ def _run_python(controller, advance, x, xr_all, stream, n_steps, state_bound):
             stop = (k + 1, f"|{label}| = {abs(x[j]):.3g} passed the state bound {state_bound:g}")
             break
     keep = n_steps if stop is None else stop[0]
-    internals = {key: np.asarray(vals[:keep]) for key, vals in rows.items() if vals}
+    internals = {}
+    for key, vals in rows.items():
+        if vals:
+            width = np.size(vals[0])
+            internals[key] = np.asarray(vals[:keep]).reshape(keep, width)
     return keep, X[:keep], U[:keep], dist.d[:keep], internals, stop
 
 
 def _run_compiled(controller, plant, x, xr_all, stream, n_steps, substeps, state_bound):
     """The compiled engine as a batch of one, every step recorded."""
     from .engine import _kernel as K
-    from .engine import cause_text, pack_params, run_block
+    from .engine import cause_text, pack_params, run_block, split_record
 
     params = pack_params(controller, plant, state_bound=state_bound, late_step=n_steps)[:, None]
     out = run_block(params, x[None, :], [stream], xr_all, n_steps=n_steps, Ts=controller.Ts,
@@ -225,19 +216,6 @@ def _run_compiled(controller, plant, x, xr_all, stream, n_steps, substeps, state
     code = int(out.status[0])
     stop = None if code == K.OK else (int(out.stop[0]), cause_text(code, out.aux[:, 0], out.last_u[0], state_bound))
     keep = n_steps if stop is None else stop[0]
-    rec = out.rec[0, :keep]
-    internals = {
-        "sigma": rec[:, 6:8], "s": rec[:, 8:10], "E": rec[:, 10:12], "beta_hat": rec[:, 12:14],
-        "switching": rec[:, 14:16], "D_hat": rec[:, 16:20],
-    }
+    x_rec, u_rec, internals = split_record(out.rec[0, :keep])
     controller.reset()  # the controller object was not stepped; leave it as a fresh one
-    return keep, rec[:, 0:4], rec[:, 4:6], out.d[0, :keep], internals, stop
-
-
-def _plain(obj: Any) -> Any:
-    """A dataclass as a dict of plain values (for the result's config)."""
-    if is_dataclass(obj):
-        out = {"type": type(obj).__name__}
-        out.update({k: v for k, v in asdict(obj).items() if not callable(v)})
-        return {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in out.items()}
-    return type(obj).__name__
+    return keep, x_rec, u_rec, out.d[0, :keep], internals, stop

@@ -29,8 +29,9 @@ class ADITSMC(IntegralTerminal, SlidingModeController):
     model : DiscreteModel
     lambda1, lambda2 : float
         Table 1: 0.975, 1.135; > 0.
-    alpha : Fraction, tuple or str
-        Ratio of odd integers in (0, 1); Table 1: 17/19.
+    alpha : Fraction, (p, q) tuple, "p/q" str or float
+        Ratio of odd integers in (0, 1); Table 1: 17/19.  A float must equal such a ratio
+        (denominator <= 999) to 1e-12.
     zeta : float
         Table 1: 100; > 0.
     **options

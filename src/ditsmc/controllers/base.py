@@ -40,7 +40,6 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
-from fractions import Fraction
 from typing import Any, Literal
 
 import numpy as np
@@ -259,7 +258,7 @@ class SlidingModeController(Controller):
             "c": self.c,
             "linearization": self.linearization,
             "Ts": self.Ts,
-            "q_op": self.model.x_op[: self.n_joints].tolist(),
+            **({"q_op": self.model.x_op[: self.n_joints].tolist()} if self.linearization == "fixed" else {}),
             **self._gains(),
         }
 
@@ -272,7 +271,13 @@ class SlidingModeController(Controller):
 
 
 class SwitchingGain:
-    """Mixin: the constant switching gain beta of eq. 18 and 62, and its scaling."""
+    """Mixin: the constant switching gain beta of eq. 18 and 62, and its scaling.
+
+    ``beta_scaling="ts2"`` (the corrected default) applies beta Ts^2 to s, so that the
+    quasi-sliding band kappa + beta is O(Ts^2) as eq. 22 and 51 state (with Table 1's 0.05:
+    5e-6 per switch).  ``"none"`` (the literal default) applies beta to s as printed, which
+    moves the torque by hundreds of N*m (corrected) to 1e5 N*m (literal) per switch.
+    """
 
     def _init_beta(self, beta: float, beta_scaling: str | None) -> None:
         self.beta = positive_float("beta", beta)
@@ -316,7 +321,7 @@ class _FastStep:
 
     @classmethod
     def build(cls, ctrl: "SlidingModeController") -> "_FastStep | None":
-        from ..engine.pack import pack_params, unsupported_reason
+        from ..engine.pack import MAX_STATE_BOUND, pack_params, unsupported_reason
 
         if unsupported_reason(ctrl, ctrl.model.arm):
             return None
@@ -324,7 +329,7 @@ class _FastStep:
         from ..engine import _kernel as K
 
         self._kernel = K
-        self.P = np.ascontiguousarray(pack_params(ctrl, ctrl.model.arm, state_bound=np.inf, late_step=0)[:, None])
+        self.P = np.ascontiguousarray(pack_params(ctrl, ctrl.model.arm, state_bound=MAX_STATE_BOUND, late_step=0)[:, None])
         self.S = np.zeros((K.N_STATE, 1))
         self.W = np.zeros((K.N_WORK, 1))
         self.O = np.zeros((K.N_OUT, 1))

@@ -19,7 +19,7 @@ from ..disturbances import Disturbance, DisturbanceStream
 from . import _kernel as K
 from .pack import pack_params, unsupported_reason
 
-__all__ = ["BlockOutput", "run_block", "unsupported_reason", "pack_params", "CHUNK"]
+__all__ = ["BlockOutput", "CHUNK", "pack_params", "run_block", "split_record", "unsupported_reason"]
 
 CHUNK = 2048  # samples per kernel call: bounds the noise and record buffers of a block
 
@@ -70,11 +70,25 @@ def run_block(
     Parameters
     ----------
     params : ndarray (N_PARAMS, R)
+        Columns from :func:`pack_params`.
     x0 : ndarray (R, 4)
+        Initial states, rad and rad/s.
     streams : sequence of R DisturbanceStream
+        Each run's disturbance, drawn chunk by chunk.
     xr : ndarray (n_steps + 1, 4)
         Reference states, shared by the runs.
+    n_steps : int
+    Ts : float
+        Sampling period, s.
+    substeps : int
+        RK4 steps per sample.
+    record : bool
+        Keep every step (``BlockOutput.rec`` and ``.d``); otherwise metrics only.
+    chunk : int
+        Samples per kernel call (bounds the noise and record buffers).
     """
+    if xr.shape != (n_steps + 1, 4):
+        raise ValueError(f"xr must have shape ({n_steps + 1}, 4), got {xr.shape}")
     R = params.shape[1]
     P = np.ascontiguousarray(params)
     S = np.zeros((K.N_STATE, R))
@@ -114,6 +128,13 @@ def run_block(
             break
     return BlockOutput(status=status, stop=stop, aux=aux, acc=acc, last_u=S[K.S_UP:K.S_UP + 2].T.copy(),
                        rec=rec_all, d=d_all)
+
+
+def split_record(rec: np.ndarray) -> tuple[np.ndarray, np.ndarray, dict[str, np.ndarray]]:
+    """Views of one run's record (N, REC_WIDTH): state x (N, 4), torque u (N, 2) and the
+    controller internals (``sigma``, ``s``, ``E``, ``beta_hat``, ``switching``, ``D_hat``)."""
+    cols = {name: rec[:, a:b] for name, (a, b) in K.REC_FIELDS.items()}
+    return cols.pop("x"), cols.pop("u"), cols
 
 
 def cause_text(code: int, aux: np.ndarray, last_u: np.ndarray, state_bound: float) -> str | None:

@@ -48,7 +48,9 @@ W_M, W_SG, W_PW, N_WORK = 0, 4, 6, 8
 O_U, O_S, O_E, O_BH, O_J, O_D, O_XP, N_OUT = 0, 2, 4, 6, 8, 10, 14, 18
 # status codes
 OK, TORQUE_NONFINITE, STATE_NONFINITE, STATE_BOUND = 0, 1, 2, 3
-# recorded channels (per run, per step): x 4, u 2, sigma 2, s 2, E 2, beta_hat 2, switching 2, D_hat 4
+# recorded channels (per run, per step) and their columns in the record
+REC_FIELDS = {"x": (0, 4), "u": (4, 6), "sigma": (6, 8), "s": (8, 10), "E": (10, 12),
+              "beta_hat": (12, 14), "switching": (14, 16), "D_hat": (16, 20)}
 REC_WIDTH = 20
 
 
@@ -267,7 +269,8 @@ def _metrics_phase(k, j, P, S, status, stop, O, TQ, XR, D, M):
 @njit(cache=True, nogil=True, error_model="numpy")
 def _plant_substep(S, TQ, P, h):
     """One RK4 step of eq. 57-60 for every run, torque held.  Branch-free, so LLVM vectorizes
-    it across runs; a stopped run sits at the parked state x = 0 with zero torque."""
+    it across runs; a stopped run is restarted from x = 0 with zero torque each step (it swings
+    under gravity, finite and ignored)."""
     R = S.shape[1]
     for r in range(R):
         q1 = S[S_X, r]

@@ -8,30 +8,43 @@ from .. import controllers as ctl
 from ..model import TwoLinkArm
 from . import _kernel as K
 
-__all__ = ["pack_params", "unsupported_reason"]
+__all__ = ["MAX_STATE_BOUND", "is_stock_two_link", "pack_params", "unsupported_reason"]
 
 
-def unsupported_reason(controller: object, plant: object) -> str | None:
+MAX_STATE_BOUND = 1e5  # rad, rad/s: the engine's sin/cos keeps 1e-16 accuracy below about this
+
+
+def unsupported_reason(controller: object, plant: object, *, state_bound: float = 0.0) -> str | None:
     """Why the compiled engine cannot run this pair (``None`` if it can)."""
     if type(controller) not in (ctl.DSMC, ctl.DITSMC, ctl.ADITSMC):
         return f"the compiled engine runs DSMC, DITSMC and ADITSMC, not {type(controller).__name__}"
-    if not isinstance(plant, TwoLinkArm):
-        return f"the compiled engine integrates TwoLinkArm plants, not {type(plant).__name__}"
+    if not is_stock_two_link(plant):
+        return (f"the compiled engine integrates eq. 57-60 of a TwoLinkArm as it stands, not "
+                f"{type(plant).__name__} (another class, or one that overrides its dynamics)")
     model = controller.model
-    if not isinstance(model.arm, TwoLinkArm):
-        return f"the compiled engine needs a TwoLinkArm model, not {type(model.arm).__name__}"
-    if controller.linearization == "reference":
-        n = model.n_joints
-        if model.include_gravity or model.x_op[n:].any() or model.u_op.any():
-            return ("linearization='reference' with gravity, qd_op or u_op re-linearizes by a matrix "
-                    "exponential each step; the compiled engine supports the closed form only")
+    if not is_stock_two_link(model.arm):
+        return f"the compiled engine needs a TwoLinkArm model with its own dynamics, not {type(model.arm).__name__}"
+    if controller.linearization == "reference" and not model._closed_form:
+        return ("linearization='reference' with gravity, qd_op or u_op re-linearizes by a matrix "
+                "exponential each step; the compiled engine supports the closed form only")
+    if state_bound > MAX_STATE_BOUND:
+        return f"state_bound above {MAX_STATE_BOUND:g}: the engine's sin/cos lose accuracy out there"
     return None
+
+
+def is_stock_two_link(arm: object) -> bool:
+    """A TwoLinkArm (or subclass) whose dynamics are TwoLinkArm's own, so that eq. 57-60 from
+    its parameters is exactly what it computes."""
+    if not isinstance(arm, TwoLinkArm):
+        return False
+    return all(getattr(type(arm), name) is getattr(TwoLinkArm, name)
+               for name in ("mass_matrix", "coriolis_matrix", "gravity", "forward_dynamics"))
 
 
 def pack_params(controller: ctl.SlidingModeController, plant: TwoLinkArm, *, state_bound: float,
                 late_step: int) -> np.ndarray:
     """Column of shape (N_PARAMS,) for :func:`ditsmc.engine._kernel.advance`."""
-    reason = unsupported_reason(controller, plant)
+    reason = unsupported_reason(controller, plant, state_bound=state_bound)
     if reason:
         raise ValueError(reason)
     p = np.zeros(K.N_PARAMS)
@@ -54,7 +67,7 @@ def pack_params(controller: ctl.SlidingModeController, plant: TwoLinkArm, *, sta
     model = controller.model
     p[K.P_LINREF] = 1.0 if controller.linearization == "reference" else 0.0
     arm = model.arm
-    p[K.P_MV], p[K.P_MQ01], p[K.P_MQ02], p[K.P_MK11] = arm.v, arm.q01, arm.q02, arm._k11
+    p[K.P_MV], p[K.P_MQ01], p[K.P_MQ02], p[K.P_MK11] = arm.v, arm.q01, arm.q02, arm.k11
     if controller.linearization == "reference":
         n = model.n_joints
         A = np.block([[np.eye(n), model.Ts * np.eye(n)], [np.zeros((n, n)), np.eye(n)]])
@@ -63,7 +76,7 @@ def pack_params(controller: ctl.SlidingModeController, plant: TwoLinkArm, *, sta
     p[K.P_A:K.P_A + 16] = A.ravel()
     p[K.P_B:K.P_B + 8] = model.B.ravel()
     p[K.P_PV], p[K.P_PQ01], p[K.P_PQ02] = plant.v, plant.q01, plant.q02
-    p[K.P_PG], p[K.P_PG1], p[K.P_PG2], p[K.P_PK11] = plant.g, plant.g1, plant.g2, plant._k11
+    p[K.P_PG], p[K.P_PG1], p[K.P_PG2], p[K.P_PK11] = plant.g, plant.g1, plant.g2, plant.k11
     p[K.P_BOUND] = state_bound
     p[K.P_LATE] = late_step
     return p
