@@ -236,3 +236,89 @@ def test_sampled_reference_non_numeric_names_the_field():
         SampledReference(t=[0.0, 1.0], q=[["a"], ["b"]])
     with pytest.raises(ValueError, match=r"^qd must"):
         SampledReference(t=[0.0, 1.0], q=[[0.0], [1.0]], qd=[[None], ["x"]])
+
+
+# --------------------------------------------------------------------------- Disturbance
+
+from ditsmc import Disturbance  # noqa: E402
+
+NOISE_FIELDS = ("torque_noise_std", "position_noise_std", "velocity_noise_std")
+
+
+@pytest.mark.parametrize("name", NOISE_FIELDS + ("load",))
+@pytest.mark.parametrize("value", ["a", None, [1.0, "a"], [[1.0], [1.0, 2.0]], [[1.0, 2.0]], ()])
+def test_disturbance_bad_field_is_named(name, value):
+    # Before: NumPy's "could not convert string to float: 'a'", without the field's name.
+    with pytest.raises(ValueError, match=rf"^{name} must"):
+        Disturbance(**{name: value})
+
+
+@pytest.mark.parametrize("name", NOISE_FIELDS)
+def test_disturbance_negative_or_nan_noise_is_named(name):
+    for value in (-0.1, float("nan"), (0.1, -0.1)):
+        with pytest.raises(ValueError, match=rf"^{name} must be finite and >= 0"):
+            Disturbance(**{name: value})
+
+
+def test_disturbance_infinite_load_is_named():
+    with pytest.raises(ValueError, match=r"^load must be finite"):
+        Disturbance(load=(1.0, float("inf")))
+
+
+@pytest.mark.parametrize("value", ["a", -1.0, float("nan")])
+def test_disturbance_bad_load_time_is_named(value):
+    with pytest.raises(ValueError, match=r"^load_time must"):
+        Disturbance(load_time=value)
+
+
+def test_disturbance_keeps_its_fields_and_stores_load_time_as_float():
+    d = Disturbance(torque_noise_std=0.1, load=(5.0, -1.0), load_time="0.5")
+    assert d.load == (5.0, -1.0) and d.torque_noise_std == 0.1
+    assert type(d.load_time) is float and d.load_time == 0.5
+    assert d == Disturbance(torque_noise_std=0.1, load=(5.0, -1.0), load_time=0.5)
+    assert hash(d) == hash(Disturbance(torque_noise_std=0.1, load=(5.0, -1.0), load_time=0.5))
+    # load_time="0.5" used to pass __post_init__ and then raise TypeError in stream().
+    s = Disturbance(load=(5.0, -1.0), load_time="0.5").sample(n_steps=100, n_joints=2, Ts=0.01, seed=0)
+    np.testing.assert_array_equal(s.d[:50], 0.0)
+    np.testing.assert_array_equal(s.d[50:], np.tile([5.0, -1.0], (50, 1)))
+
+
+def test_disturbance_per_joint_length_is_checked_against_n_joints():
+    with pytest.raises(ValueError, match=re.escape("load must be a scalar or have shape (2,), got shape (3,)")):
+        Disturbance(load=[1, 2, 3]).stream(n_joints=2, Ts=0.01, seed=0)
+    with pytest.raises(ValueError, match=re.escape("torque_noise_std must be a scalar or have shape (2,)")):
+        Disturbance(torque_noise_std=(0.1, 0.1, 0.1)).stream(n_joints=2, Ts=0.01, seed=0)
+    Disturbance(load=[1, 2, 3]).stream(n_joints=3, Ts=0.01, seed=0)  # fine for 3 joints
+
+
+@pytest.mark.parametrize("seed", [True, False, -1, 1.5, "3", None])
+def test_disturbance_stream_bad_seed_is_named(seed):
+    # bool is an int subclass: seed=True used to be taken as seed 1.
+    with pytest.raises(ValueError, match=r"^seed must be a non-negative integer"):
+        Disturbance().stream(n_joints=2, Ts=0.01, seed=seed)
+    with pytest.raises(ValueError, match=r"^seed must be a non-negative integer"):
+        Disturbance().sample(n_steps=3, n_joints=2, Ts=0.01, seed=seed)
+
+
+def test_disturbance_stream_accepts_numpy_int_seed():
+    a = Disturbance(torque_noise_std=0.1).sample(n_steps=5, n_joints=2, Ts=0.01, seed=np.int64(4))
+    b = Disturbance(torque_noise_std=0.1).sample(n_steps=5, n_joints=2, Ts=0.01, seed=4)
+    np.testing.assert_array_equal(a.d, b.d)
+
+
+@pytest.mark.parametrize("Ts", [0.0, -0.01, float("nan"), "a"])
+def test_disturbance_stream_bad_Ts_is_named(Ts):
+    with pytest.raises(ValueError, match=r"^Ts must"):
+        Disturbance(load=1.0, load_time=0.5).stream(n_joints=2, Ts=Ts, seed=0)
+
+
+@pytest.mark.parametrize("n_joints", [0, "2", True, 2.0])
+def test_disturbance_stream_bad_n_joints_is_named(n_joints):
+    with pytest.raises(ValueError, match=r"^n_joints must be a positive integer"):
+        Disturbance().stream(n_joints=n_joints, Ts=0.01, seed=0)
+
+
+@pytest.mark.parametrize("n_steps", [-1, 2.5, "3"])
+def test_disturbance_sample_bad_n_steps_is_named(n_steps):
+    with pytest.raises(ValueError, match=r"^n_steps must"):
+        Disturbance().sample(n_steps=n_steps, n_joints=2, Ts=0.01, seed=0)

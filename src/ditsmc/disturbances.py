@@ -15,21 +15,40 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._validation import positive_float
+from ._validation import positive_float, positive_int, seed_value
 
 __all__ = ["Disturbance", "DisturbanceSamples", "DisturbanceStream"]
 
 
+def _per_joint(name: str, value: object, n: int | None, *, nonneg: bool) -> np.ndarray:
+    """``value`` as a finite float array of shape (n,) (a scalar applies to every joint).
+
+    With ``n=None`` (when the number of joints is not known yet) any scalar or non-empty 1-D
+    value passes and is returned as given; the length is checked once ``n`` is known.
+    Every failure is a ValueError naming ``name``.
+    """
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a real number or one real number per joint, got {value!r}") from None
+    if n is None:
+        if arr.ndim > 1 or arr.size == 0:
+            raise ValueError(f"{name} must be a scalar or have shape (n_joints,), got shape {arr.shape}")
+    else:
+        if arr.ndim == 0:
+            arr = np.full(n, float(arr))
+        if arr.shape != (n,):
+            raise ValueError(f"{name} must be a scalar or have shape ({n},), got shape {arr.shape}")
+    if nonneg and (not np.all(np.isfinite(arr)) or np.any(arr < 0)):
+        raise ValueError(f"{name} must be finite and >= 0, got {arr}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} must be finite, got {arr}")
+    return arr
+
+
 def _nonneg(name: str, value: object, n: int) -> np.ndarray:
     """``value`` as a finite, non-negative array of shape (n,) (a scalar applies to every joint)."""
-    arr = np.asarray(value, dtype=float)
-    if arr.ndim == 0:
-        arr = np.full(n, float(arr))
-    if arr.shape != (n,):
-        raise ValueError(f"{name} must be a scalar or have shape ({n},), got shape {arr.shape}")
-    if not np.all(np.isfinite(arr)) or np.any(arr < 0):
-        raise ValueError(f"{name} must be finite and >= 0, got {arr}")
-    return arr
+    return _per_joint(name, value, n, nonneg=True)
 
 
 @dataclass(frozen=True)
@@ -64,7 +83,15 @@ class Disturbance:
     load : float or array_like (n,)
         Constant torque added to d from ``load_time`` on, N*m (a step load; 0 s = constant).
     load_time : float
-        When the load starts, s.
+        When the load starts, s (>= 0; stored as a float).
+
+    Raises
+    ------
+    ValueError
+        Naming the field, if a value is not a real number (or a non-empty 1-D sequence of
+        them), a noise level is negative or NaN, the load is not finite or ``load_time`` is
+        not a finite number >= 0.  The per-joint length is checked against ``n_joints`` by
+        :meth:`sample` and :meth:`stream`.
     """
 
     torque_noise_std: float | tuple[float, ...] = 0.0
@@ -74,12 +101,10 @@ class Disturbance:
     load_time: float = 0.0
 
     def __post_init__(self) -> None:
-        positive_float("load_time", self.load_time, allow_zero=True)
+        object.__setattr__(self, "load_time", positive_float("load_time", self.load_time, allow_zero=True))
         for name in ("torque_noise_std", "position_noise_std", "velocity_noise_std"):
-            value = getattr(self, name)
-            _nonneg(name, value, max(np.size(value), 1))  # shape vs n_joints is checked in sample()
-        if not np.all(np.isfinite(np.asarray(self.load, dtype=float))):
-            raise ValueError(f"load must be finite, got {self.load}")
+            _per_joint(name, getattr(self, name), None, nonneg=True)  # vs n_joints: in stream()
+        _per_joint("load", self.load, None, nonneg=False)
 
     def sample(self, *, n_steps: int, n_joints: int, Ts: float, seed: int) -> DisturbanceSamples:
         """Draw the disturbance of one run of ``n_steps`` samples.
@@ -87,12 +112,25 @@ class Disturbance:
         Parameters
         ----------
         n_steps : int
+            Number of samples, >= 0.
         n_joints : int
+            Number of joints n, > 0; per-joint values must have length n.
         Ts : float
-            Sampling period in s (for the load's start).
+            Sampling period in s, > 0 (for the load's start).
         seed : int
-            Entropy for ``numpy.random.SeedSequence``.
+            Entropy for ``numpy.random.SeedSequence``: an int >= 0 (not a bool).
+
+        Returns
+        -------
+        DisturbanceSamples
+            ``d`` of shape (n_steps, n) in N*m, ``noise`` of shape (n_steps, 2n).
+
+        Raises
+        ------
+        ValueError
+            Naming the argument or field that is invalid.
         """
+        n_steps = positive_int("n_steps", n_steps, allow_zero=True)
         return self.stream(n_joints=n_joints, Ts=Ts, seed=seed).draw(0, n_steps)
 
     def stream(self, *, n_joints: int, Ts: float, seed: int) -> "DisturbanceStream":
@@ -117,21 +155,17 @@ class DisturbanceStream:
     :meth:`Disturbance.sample` bit for bit (NumPy's generators fill arrays sequentially)."""
 
     def __init__(self, dist: Disturbance, *, n_joints: int, Ts: float, seed: int) -> None:
-        n = n_joints
-        if not isinstance(seed, (int, np.integer)) or seed < 0:
-            raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
-        torque_ss, meas_ss = np.random.SeedSequence(int(seed)).spawn(2)
+        n = positive_int("n_joints", n_joints)
+        Ts = positive_float("Ts", Ts)
+        seed = seed_value("seed", seed)  # refuses bool, an int subclass
+        torque_ss, meas_ss = np.random.SeedSequence(seed).spawn(2)
         self.n = n
         self.torque_sd = _nonneg("torque_noise_std", dist.torque_noise_std, n)
         self.meas_sd = np.concatenate([
             _nonneg("position_noise_std", dist.position_noise_std, n),
             _nonneg("velocity_noise_std", dist.velocity_noise_std, n),
         ])
-        load = np.asarray(dist.load, dtype=float)
-        load = np.full(n, float(load)) if load.ndim == 0 else load
-        if load.shape != (n,):
-            raise ValueError(f"load must be a scalar or have shape ({n},), got shape {load.shape}")
-        self.load = load
+        self.load = _per_joint("load", dist.load, n, nonneg=False)
         self.load_start = int(np.ceil(dist.load_time / Ts - 1e-9))
         self._torque = np.random.default_rng(torque_ss) if self.torque_sd.any() else None
         self._meas = np.random.default_rng(meas_ss) if self.meas_sd.any() else None
@@ -143,6 +177,7 @@ class DisturbanceStream:
 
     def draw(self, k0: int, count: int) -> DisturbanceSamples:
         """Samples k0 .. k0 + count - 1; chunks must be drawn in order, without gaps."""
+        count = positive_int("count", count, allow_zero=True)
         d = np.empty((count, self.n))
         noise = np.empty((count, 2 * self.n))
         self.draw_into(k0, d, noise)
