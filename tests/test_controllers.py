@@ -1,5 +1,6 @@
 """Controllers (eq. 10-21, 61-62): hand-computed steps, the corrected eq. 25, option checks."""
 
+import re
 from fractions import Fraction
 
 import numpy as np
@@ -28,19 +29,24 @@ def test_alpha_accepts_odd_ratios(model, alpha):
 
 @pytest.mark.parametrize("alpha", [0.5, (2, 3), "4/5", 1.2, 0, 1, -1 / 3, float("nan"), 0.123456789])
 def test_alpha_rejects_the_rest(model, alpha):
-    with pytest.raises(ValueError, match="alpha"):
+    # "alpha must be a ratio ...", "alpha must lie in (0, 1) ...", or "alpha=0.123456789 is not ..."
+    with pytest.raises(ValueError, match=r"^alpha( must (be a ratio of odd integers|lie in \(0, 1\))|=\S+ is not a ratio)"):
         ADITSMC(model, alpha=alpha)
 
 
 @pytest.mark.parametrize(
-    "law, kw",
-    [(DITSMC, {"lambda1": 0}), (ADITSMC, {"lambda2": -1}), (ADITSMC, {"zeta": 0}),
-     (DSMC, {"beta": 0}), (DITSMC, {"beta": float("nan")}), (ADITSMC, {"c": -2}),
-     (DSMC, {"formulation": "other"}), (DITSMC, {"linearization": "sometimes"}),
-     (DSMC, {"beta_scaling": "ts"})],
+    "law, kw, what",
+    [(DITSMC, {"lambda1": 0}, "be > 0"), (ADITSMC, {"lambda2": -1}, "be > 0"),
+     (ADITSMC, {"zeta": 0}, "be > 0"), (DSMC, {"beta": 0}, "be > 0"),
+     (DITSMC, {"beta": float("nan")}, "be finite"), (ADITSMC, {"c": -2}, "be > 0"),
+     (DSMC, {"formulation": "other"}, "be one of 'corrected', 'literal'"),
+     (DITSMC, {"linearization": "sometimes"}, "be one of 'reference', 'fixed'"),
+     (DSMC, {"beta_scaling": "ts"}, "be one of 'ts2', 'none'")],
 )
-def test_bad_gains_name_the_argument(model, law, kw):
-    with pytest.raises(ValueError, match=next(iter(kw))):
+def test_bad_gains_name_the_argument(model, law, kw, what):
+    # Anchored: one-letter names such as "c" would otherwise match almost any message.
+    (name,) = kw
+    with pytest.raises(ValueError, match="^" + re.escape(f"{name} must {what}")):
         law(model, **kw)
 
 
@@ -50,7 +56,7 @@ def test_options_a_law_does_not_use_are_refused(model):
         DSMC(model, lambda1=1.0)
     with pytest.raises(TypeError):
         ADITSMC(model, beta=0.05)
-    with pytest.raises(ValueError, match="c applies only"):
+    with pytest.raises(ValueError, match=r"^c applies only to formulation='corrected'"):
         DITSMC(model, formulation="literal", c=10.0)
 
 
@@ -60,17 +66,17 @@ def test_singular_input_matrix_is_refused(arm):
         A=m.A, B=np.zeros_like(m.B), C=m.C, Ts=m.Ts, A_l=m.A_l, B_l=np.zeros_like(m.B_l),
         x_op=m.x_op, u_op=m.u_op, arm=arm,
     )
-    with pytest.raises(ValueError, match="model: S B"):
+    with pytest.raises(ValueError, match=r"^model: S B \(.*\) is singular"):
         DSMC(singular, linearization="fixed")
 
 
 def test_wrong_shapes_name_the_argument(model):
     c = ADITSMC(model)
-    with pytest.raises(ValueError, match="xr_next"):
+    with pytest.raises(ValueError, match=r"^xr_next must have shape \(4,\)"):
         c.step(np.zeros(4), np.zeros(4), np.zeros(3))
-    with pytest.raises(ValueError, match="x must"):
+    with pytest.raises(ValueError, match=r"^x must have shape \(4,\)"):
         c.step(np.zeros(2), np.zeros(4), np.zeros(4))
-    with pytest.raises(ValueError, match="DiscreteModel"):
+    with pytest.raises(ValueError, match=r"^model must be a DiscreteModel"):
         ADITSMC("model")
 
 

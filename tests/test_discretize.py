@@ -72,14 +72,14 @@ def test_at_relinearizes(arm):
 
 @pytest.mark.parametrize("Ts", [0.0, -0.01, float("nan"), float("inf"), "x"])
 def test_bad_sampling_period_names_Ts(arm, Ts):
-    with pytest.raises(ValueError, match="Ts"):
+    with pytest.raises(ValueError, match=r"^Ts must be (> 0|finite|a real number)"):
         ditsmc.discretize(arm, Ts)
 
 
 def test_bad_operating_point_names_it(arm):
-    with pytest.raises(ValueError, match="q_op"):
+    with pytest.raises(ValueError, match=r"^q_op must have shape \(2,\)"):
         ditsmc.discretize(arm, 0.01, q_op=[1.0, 2.0, 3.0])
-    with pytest.raises(ValueError, match="u_op"):
+    with pytest.raises(ValueError, match=r"^u_op must be finite"):
         ditsmc.discretize(arm, 0.01, u_op=[np.nan, 0.0])
 
 

@@ -86,13 +86,13 @@ def test_payload_adds_a_point_mass():
 
 
 def test_bad_parameters_name_the_argument():
-    with pytest.raises(ValueError, match="v"):
+    with pytest.raises(ValueError, match=r"^v must be > 0"):
         ditsmc.TwoLinkArm(v=-1)
-    with pytest.raises(ValueError, match="m11"):
+    with pytest.raises(ValueError, match=r"^m11 must be one of 'consistent', 'printed'"):
         ditsmc.TwoLinkArm(m11="other")
-    with pytest.raises(ValueError, match="positive definite"):
+    with pytest.raises(ValueError, match=r"^v=13\.33, q01=8\.98, q02=20\.0 give a mass matrix that is not positive definite"):
         ditsmc.TwoLinkArm(q02=20.0)
-    with pytest.raises(ValueError, match="m1"):
+    with pytest.raises(ValueError, match=r"^m1 must be finite"):
         ditsmc.TwoLinkArm.from_links(m1=float("nan"))
 
 
