@@ -322,3 +322,20 @@ def test_disturbance_stream_bad_n_joints_is_named(n_joints):
 def test_disturbance_sample_bad_n_steps_is_named(n_steps):
     with pytest.raises(ValueError, match=r"^n_steps must"):
         Disturbance().sample(n_steps=n_steps, n_joints=2, Ts=0.01, seed=0)
+
+
+# --------------------------------------------------------------------------- zoh
+
+from ditsmc.discretize import zoh  # noqa: E402
+
+
+@pytest.mark.parametrize(
+    "A_l, B_l, name",
+    [("a", np.zeros((2, 1)), "A_l"), (np.zeros((2, 2)), [["x"], [1.0]], "B_l"),
+     (np.zeros((2, 2)), np.zeros(2), "B_l"), (np.full((2, 2), np.nan), np.zeros((2, 1)), "A_l"),
+     (np.zeros((2, 2)), np.array([[np.inf], [0.0]]), "B_l"), (np.zeros((3, 3)), np.zeros((2, 1)), "A_l")],
+)
+def test_zoh_bad_matrix_is_named(A_l, B_l, name):
+    # Before: NumPy's "could not convert", "not enough values to unpack", or silent NaN.
+    with pytest.raises(ValueError, match=rf"^{name} must"):
+        zoh(A_l, B_l, 0.01)

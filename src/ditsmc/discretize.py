@@ -35,10 +35,15 @@ def zoh(A_l: np.ndarray, B_l: np.ndarray, Ts: float) -> tuple[np.ndarray, np.nda
     -------
     A : ndarray, shape (..., nx, nx)
     B : ndarray, shape (..., nx, nu)
+
+    Raises
+    ------
+    ValueError
+        Naming ``Ts``, ``A_l`` or ``B_l``: not a finite number > 0, not finite real arrays of
+        at least 2 dimensions, or shapes that do not match.
     """
     Ts = positive_float("Ts", Ts)
-    A_l = np.asarray(A_l, dtype=float)
-    B_l = np.asarray(B_l, dtype=float)
+    A_l, B_l = (_finite_matrix(name, m) for name, m in (("A_l", A_l), ("B_l", B_l)))
     nx, nu = B_l.shape[-2:]
     if A_l.shape[-2:] != (nx, nx) or A_l.shape[:-2] != B_l.shape[:-2]:
         raise ValueError(f"A_l must have shape (..., {nx}, {nx}) matching B_l {B_l.shape}, got {A_l.shape}")
@@ -49,6 +54,19 @@ def zoh(A_l: np.ndarray, B_l: np.ndarray, Ts: float) -> tuple[np.ndarray, np.nda
     aug[..., :nx, nx:] = B_l
     phi = expm(aug * Ts)
     return phi[..., :nx, :nx], phi[..., :nx, nx:]
+
+
+def _finite_matrix(name: str, value: object) -> np.ndarray:
+    """``value`` as a finite float array with at least 2 dimensions, else ValueError naming ``name``."""
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a matrix (or stack of matrices) of real numbers, got {value!r}") from None
+    if arr.ndim < 2:
+        raise ValueError(f"{name} must have at least 2 dimensions (..., rows, cols), got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} must be finite")
+    return arr
 
 
 def _double_integrator_zoh(minv: np.ndarray, Ts: float) -> tuple[np.ndarray, np.ndarray]:
