@@ -119,6 +119,11 @@ def test_reproduce_end_to_end_on_a_short_horizon(short_run, capsys):
         assert f"(figures/{name})" in text
     assert "Machine:" in text and "horizon 30 s" in text and "--horizon 30" in text
     assert "z = -1, -1" in text  # the sampling zero, computed
+    # The literal scheme's explanation quotes the design checker (issue 5): its verdicts and
+    # its full output for the literal ADITSMC, which agree with what the runs did.
+    assert "What the design checker predicts" in text
+    assert "| ADITSMC | literal | **unstable** |" in text and "| ADITSMC | corrected | **stable** |" in text
+    assert "Verdict: UNSTABLE" in text and "zero dynamics of sigma" in text
     assert not list(short_run.rglob(".*.tmp"))
 
 
