@@ -7,31 +7,28 @@ text and never imports it.
 from __future__ import annotations
 
 from ._validation import positive_float
+from .model import LinkData
 
 __all__ = ["two_link_mjcf"]
 
 _INTEGRATORS = ("Euler", "RK4", "implicit", "implicitfast")
 
 
-def two_link_mjcf(
-    *,
-    m1: float = 10.0,
-    l1: float = 1.0,
-    lc1: float = 0.5,
-    I1: float = 0.83,
-    m2: float = 10.0,
-    lc2: float = 0.875,
-    I2: float = 1.32375,
-    g: float = 9.8,
-    timestep: float = 0.005,
-    integrator: str = "RK4",
-) -> str:
+def two_link_mjcf(*, timestep: float = 0.005, integrator: str = "RK4", **links: float) -> str:
     """MJCF of the planar two-link arm of :meth:`ditsmc.TwoLinkArm.from_links`.
 
     Two hinges about z, links along x, gravity along -y (angles from the horizontal), no
     contacts, damping or armature: its M(q), C(q, qd) qd + G(q) equal the lumped model's
-    (``tests/test_model.py`` checks 1e-10).  Arguments as in ``from_links``; ``timestep`` (s)
-    and ``integrator`` go to MuJoCo's ``<option>``.
+    (``tests/test_model.py`` checks 1e-10).
+
+    Parameters
+    ----------
+    timestep : float
+        MuJoCo's physics step, s (> 0).
+    integrator : {"Euler", "RK4", "implicit", "implicitfast"}
+    **links : float
+        Fields of :class:`ditsmc.model.LinkData` (``m1, l1, lc1, I1, m2, lc2, I2, g``); MuJoCo
+        also needs I1, I2 > 0.
 
     Returns
     -------
@@ -42,15 +39,17 @@ def two_link_mjcf(
     Raises
     ------
     ValueError
-        Naming the argument, if a length, mass, inertia, ``g`` or ``timestep`` is not a finite
-        number > 0 (``lc1``, ``lc2`` >= 0), or ``integrator`` is not a MuJoCo integrator name.
+        Naming the argument, if a link value is out of range (see ``LinkData``), ``I1`` or
+        ``I2`` is 0, ``timestep`` is not a finite number > 0, or ``integrator`` is unknown.
     """
-    vals = dict(m1=m1, l1=l1, lc1=lc1, I1=I1, m2=m2, lc2=lc2, I2=I2, g=g, timestep=timestep)
+    k = LinkData(**links)
+    for name in ("I1", "I2"):
+        positive_float(name, getattr(k, name))  # MuJoCo refuses a zero inertia
     # Write the validated Python floats, never the raw arguments: repr(np.float64(10)) is
     # "np.float64(10.0)" and repr("10") is "'10'", neither of which MuJoCo can parse.
-    m1, l1, lc1, I1, m2, lc2, I2, g, timestep = (
-        repr(positive_float(name, val, allow_zero=name in ("lc1", "lc2"))) for name, val in vals.items()
-    )
+    timestep = repr(positive_float("timestep", timestep))
+    m1, l1, lc1, I1, m2, lc2, I2 = (repr(v) for v in (k.m1, k.l1, k.lc1, k.I1, k.m2, k.lc2, k.I2))
+    g = k.g
     if not isinstance(integrator, str) or integrator not in _INTEGRATORS:
         raise ValueError(
             f"integrator must be one of {', '.join(map(repr, _INTEGRATORS))}, got {integrator!r}"

@@ -6,14 +6,14 @@ an n-joint arm (URDF, MuJoCo) can stand in for :class:`TwoLinkArm` later without
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field, fields, replace
 from typing import Literal, Protocol, runtime_checkable
 
 import numpy as np
 
 from ._validation import finite_float, one_of, positive_float, vector
 
-__all__ = ["Arm", "TwoLinkArm"]
+__all__ = ["Arm", "LinkData", "TwoLinkArm", "is_stock_two_link"]
 
 
 @runtime_checkable
@@ -36,6 +36,40 @@ class Arm(Protocol):
     def dynamics_jacobian(
         self, x: np.ndarray, tau: np.ndarray, *, include_gravity: bool = True
     ) -> tuple[np.ndarray, np.ndarray]: ...  # (2n, 2n), (2n, n)
+
+
+@dataclass(frozen=True)
+class LinkData:
+    """Physical data of the planar two-link arm (defaults: the arm that has exactly the paper's
+    lumped parameters, with the 2 in M11 -- see the analysis note).
+
+    Parameters
+    ----------
+    m1, m2 : float
+        Link masses in kg (> 0).
+    l1 : float
+        Length of link 1 in m, joint 1 to joint 2 (> 0).
+    lc1, lc2 : float
+        Distance from each link's joint to its centre of mass, in m (>= 0).
+    I1, I2 : float
+        Inertia of each link about its centre of mass, axis normal to the plane, kg*m^2 (>= 0).
+    g : float
+        Gravity in m/s^2 (> 0), along -y; angles are measured from the horizontal x axis.
+    """
+
+    m1: float = 10.0
+    l1: float = 1.0
+    lc1: float = 0.5
+    I1: float = 0.83
+    m2: float = 10.0
+    lc2: float = 0.875
+    I2: float = 1.32375
+    g: float = 9.8
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            value = positive_float(f.name, getattr(self, f.name), allow_zero=f.name in ("lc1", "lc2", "I1", "I2"))
+            object.__setattr__(self, f.name, value)
 
 
 @dataclass(frozen=True)
@@ -108,32 +142,14 @@ class TwoLinkArm:
 
     # ------------------------------------------------------------------ constructors
     @classmethod
-    def from_links(
-        cls,
-        *,
-        m1: float = 10.0,
-        l1: float = 1.0,
-        lc1: float = 0.5,
-        I1: float = 0.83,
-        m2: float = 10.0,
-        lc2: float = 0.875,
-        I2: float = 1.32375,
-        g: float = 9.8,
-    ) -> "TwoLinkArm":
+    def from_links(cls, **links: float) -> "TwoLinkArm":
         """Build the lumped parameters from physical link data.
 
         Parameters
         ----------
-        m1, m2 : float
-            Link masses in kg.
-        l1 : float
-            Length of link 1 in m (joint 1 to joint 2).
-        lc1, lc2 : float
-            Distance from each link's joint to its centre of mass, in m.
-        I1, I2 : float
-            Inertia of each link about its centre of mass (axis normal to the plane), kg*m^2.
-        g : float
-            Gravity in m/s^2, along -y; angles are measured from the horizontal x axis.
+        **links : float
+            Fields of :class:`LinkData` (``m1, l1, lc1, I1, m2, lc2, I2, g``); the defaults
+            are the physical arm whose lumped parameters are exactly the paper's.
 
         Returns
         -------
@@ -142,19 +158,15 @@ class TwoLinkArm:
             ``g1 = m1 lc1 + m2 l1``, ``g2 = m2 lc2``.  The defaults give exactly the paper's
             v = 13.33, q01 = 8.98, q02 = 8.75, g1 = 15, g2 = 8.75.
         """
-        vals = dict(m1=m1, l1=l1, lc1=lc1, I1=I1, m2=m2, lc2=lc2, I2=I2, g=g)
-        m1, l1, lc1, I1, m2, lc2, I2, g = (
-            positive_float(name, val, allow_zero=name in ("lc1", "lc2", "I1", "I2"))
-            for name, val in vals.items()
-        )
+        k = LinkData(**links)
         return cls(
-            v=m1 * lc1**2 + I1 + m2 * l1**2,
-            q01=m2 * lc2**2 + I2,
-            q02=m2 * l1 * lc2,
-            g=g,
-            g1=m1 * lc1 + m2 * l1,
-            g2=m2 * lc2,
-            l1=l1,
+            v=k.m1 * k.lc1**2 + k.I1 + k.m2 * k.l1**2,
+            q01=k.m2 * k.lc2**2 + k.I2,
+            q02=k.m2 * k.l1 * k.lc2,
+            g=k.g,
+            g1=k.m1 * k.lc1 + k.m2 * k.l1,
+            g2=k.m2 * k.lc2,
+            l1=k.l1,
         )
 
     def with_payload(self, mass: float, *, distance: float = 0.875) -> "TwoLinkArm":
@@ -318,3 +330,12 @@ class TwoLinkArm:
         A_l[2:, 2:] = -minv @ dcqd_dqd
         B_l = np.vstack([np.zeros((2, 2)), minv])
         return A_l, B_l
+
+
+def is_stock_two_link(arm: object) -> bool:
+    """A TwoLinkArm (or subclass) whose dynamics are TwoLinkArm's own, so that eq. 57-60 from
+    its parameters is exactly what it computes."""
+    if not isinstance(arm, TwoLinkArm):
+        return False
+    return all(getattr(type(arm), name) is getattr(TwoLinkArm, name)
+               for name in ("mass_matrix", "coriolis_matrix", "gravity", "forward_dynamics"))

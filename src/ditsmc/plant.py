@@ -14,7 +14,7 @@ from typing import Callable
 
 import numpy as np
 
-from .model import Arm, TwoLinkArm
+from .model import Arm, TwoLinkArm, is_stock_two_link
 
 __all__ = ["DEFAULT_SUBSTEPS", "make_sample_map"]
 
@@ -76,8 +76,6 @@ def make_sample_map(
     if not isinstance(substeps, (int, np.integer)) or substeps < 1:
         raise ValueError(f"substeps must be an integer >= 1, got {substeps!r}")
     h = Ts / substeps
-    from .engine.pack import is_stock_two_link
-
     if is_stock_two_link(plant):
         f = _two_link_rhs(plant)
 

@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 
 from .. import controllers as ctl
-from ..model import TwoLinkArm
+from ..model import TwoLinkArm, is_stock_two_link
 from . import _kernel as K
 
-__all__ = ["MAX_STATE_BOUND", "is_stock_two_link", "pack_params", "unsupported_reason"]
+__all__ = ["MAX_STATE_BOUND", "pack_params", "unsupported_reason"]
 
 
 MAX_STATE_BOUND = 1e5  # rad, rad/s: the engine's sin/cos keeps 1e-16 accuracy below about this
@@ -30,15 +30,6 @@ def unsupported_reason(controller: object, plant: object, *, state_bound: float 
     if state_bound > MAX_STATE_BOUND:
         return f"state_bound above {MAX_STATE_BOUND:g}: the engine's sin/cos lose accuracy out there"
     return None
-
-
-def is_stock_two_link(arm: object) -> bool:
-    """A TwoLinkArm (or subclass) whose dynamics are TwoLinkArm's own, so that eq. 57-60 from
-    its parameters is exactly what it computes."""
-    if not isinstance(arm, TwoLinkArm):
-        return False
-    return all(getattr(type(arm), name) is getattr(TwoLinkArm, name)
-               for name in ("mass_matrix", "coriolis_matrix", "gravity", "forward_dynamics"))
 
 
 def pack_params(controller: ctl.SlidingModeController, plant: TwoLinkArm, *, state_bound: float,
