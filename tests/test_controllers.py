@@ -194,3 +194,13 @@ def test_contract_drives_from_any_loop(model, law):
             x = x + 1e-3 * arm.forward_dynamics(x, u)
     q, _ = ref(np.array([3.0]))
     assert np.abs(x[:2] - q[0]).max() < 0.01
+
+
+def test_a_model_with_another_output_is_refused(model):
+    """The laws are built for y = q (C = [I 0], §2.2); a model that says otherwise is not
+    silently treated as if it did."""
+    import dataclasses
+
+    other = dataclasses.replace(model, C=np.hstack([np.zeros((2, 2)), np.eye(2)]))
+    with pytest.raises(ValueError, match=r"^model.C must be \[I 0\]"):
+        DITSMC(other)

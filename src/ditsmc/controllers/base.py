@@ -177,6 +177,8 @@ class SlidingModeController(Controller):
         eye = np.eye(n)
         # Literal: S = C = [I 0] (eq. 10, y = q); corrected: S = [c I, I].
         self.S = np.hstack([eye, np.zeros((n, n))]) if literal else np.hstack([self.c * eye, eye])
+        if not np.array_equal(model.C, np.hstack([eye, np.zeros((n, n))])):
+            raise ValueError("model.C must be [I 0]: the laws are written for the output y = q (§2.2)")
         self._check_invertible(model)
         self.reset()
 
