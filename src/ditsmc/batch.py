@@ -11,7 +11,7 @@ from typing import Sequence
 
 import numpy as np
 
-from ._validation import positive_float, seed_value, vector
+from ._validation import positive_float, positive_int, seed_value, vector
 from .controllers.base import SlidingModeController
 from .disturbances import Disturbance
 from .engine import _kernel as K
@@ -159,10 +159,8 @@ def simulate_batch(
     duration = positive_float("duration", duration)
     transient = positive_float("transient", transient, allow_zero=True)
     state_bound = positive_float("state_bound", state_bound)
-    if not isinstance(substeps, (int, np.integer)) or substeps < 1:
-        raise ValueError(f"substeps must be an integer >= 1, got {substeps!r}")
-    if not isinstance(block_size, (int, np.integer)) or block_size < 1:
-        raise ValueError(f"block_size must be an integer >= 1, got {block_size!r}")
+    substeps = positive_int("substeps", substeps)
+    block_size = positive_int("block_size", block_size)
     if workers is None:
         workers = default_workers()
     elif isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) or workers < 1:

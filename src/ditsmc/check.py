@@ -108,7 +108,7 @@ from .controllers import ADITSMC, DITSMC, DSMC
 from .controllers.base import SlidingModeController
 from .discretize import zoh
 from .disturbances import Disturbance
-from .model import Arm
+from .model import Arm, is_stock_two_link
 from .plant import make_sample_map
 from .references import Reference
 
@@ -922,17 +922,34 @@ def _loop_report(name, phi, gain, n, t, qr, weights, tol, *, exempt_sliding) -> 
     )
 
 
-def _zero_report(controller, S, A_p, B_p, t, tol) -> ZeroDynamicsReport:
-    """Invariant zeros of (A_p, B_p, S): with S B_p invertible, sigma = 0 forces u = -(S B_p)^-1
-    S A_p x and x(k+1) = (I - B_p (S B_p)^-1 S) A_p x, a map of ker S into itself; its
-    eigenvalues on ker S are the zeros."""
-    n, n2 = S.shape
+def sliding_zeros(S: np.ndarray, A: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """Invariant zeros of the sliding variable sigma = S x through x(k+1) = A x + B u (eq. 7).
+
+    With S B invertible, sigma = 0 forces u = -(S B)^-1 S A x and x(k+1) = (I - B (S B)^-1 S)
+    A x, a map of ker S into itself; its eigenvalues on ker S are the zeros.
+
+    Parameters
+    ----------
+    S : ndarray, shape (n, 2n)
+    A : ndarray, shape (..., 2n, 2n)
+    B : ndarray, shape (..., 2n, n)
+        A stack of models (leading dimensions) gives a stack of zeros.
+
+    Returns
+    -------
+    ndarray, shape (..., n), complex
+    """
+    n = S.shape[0]
     _, _, vt = np.linalg.svd(S)
     Nk = vt[n:].T  # orthonormal basis of ker S, (2n, n)
-    SB = S @ B_p
-    Z = A_p - B_p @ np.linalg.solve(SB, S @ A_p)
-    Zr = Nk.T @ Z @ Nk
-    zeros = np.linalg.eigvals(Zr)
+    Z = A - B @ np.linalg.solve(S @ B, S @ A)
+    return np.linalg.eigvals(Nk.T @ Z @ Nk)
+
+
+def _zero_report(controller, S, A_p, B_p, t, tol) -> ZeroDynamicsReport:
+    """The zeros of sigma (:func:`sliding_zeros`) along the reference, the worst flagged."""
+    n, n2 = S.shape
+    zeros = sliding_zeros(S, A_p, B_p)
     mod = np.abs(zeros).max(axis=1)
     j = int(np.argmax(mod))
     expected = None
@@ -948,6 +965,38 @@ def _zero_report(controller, S, A_p, B_p, t, tol) -> ZeroDynamicsReport:
     )
 
 
+def delay_loop_radius(model_arm: Arm, q_model: np.ndarray, plant: Arm, q_plant: np.ndarray) -> np.ndarray:
+    """rho(I - M_model(q_model) M_plant(q_plant)^-1) per sample: the one-step delay estimate's
+    loop (eq. 16) is stable only while this stays below 1.
+
+    Parameters
+    ----------
+    model_arm, plant : Arm
+        The controller's model and the simulated arm (the same arm for no mismatch).
+    q_model : ndarray, shape (N, n) or (n,)
+        Where the model is linearized, rad.
+    q_plant : ndarray, shape (N, n)
+        The plant's joint angles, rad.
+
+    Returns
+    -------
+    ndarray, shape (N,)
+    """
+    q_plant = np.atleast_2d(np.asarray(q_plant, dtype=float))
+    q_model = np.broadcast_to(np.asarray(q_model, dtype=float), q_plant.shape)
+    n = q_plant.shape[1]
+    loop = np.eye(n) - _mass_stack(model_arm, q_model) @ np.linalg.inv(_mass_stack(plant, q_plant))
+    return np.max(np.abs(np.linalg.eigvals(loop)), axis=1)
+
+
+def _mass_stack(arm: Arm, q: np.ndarray) -> np.ndarray:
+    """M(q) for each row of q: in one call for TwoLinkArm's own mass_matrix (it takes stacks),
+    one configuration at a time for any other arm (the Arm protocol takes one)."""
+    if is_stock_two_link(arm):
+        return arm.mass_matrix(q)
+    return np.stack([arm.mass_matrix(qj) for qj in q])
+
+
 def _margin_report(controller, plant, S, B_p, B_c, qr, t, weights) -> DelayMarginReport:
     n = S.shape[0]
     P = np.linalg.solve(S @ B_c, S @ B_p)
@@ -957,10 +1006,7 @@ def _margin_report(controller, plant, S, B_p, B_c, qr, t, weights) -> DelayMargi
         q_bar = np.broadcast_to(controller.model.x_op[:n], qr.shape)
     else:
         q_bar = qr
-    inertia = np.array([
-        np.abs(np.linalg.eigvals(np.eye(n) - model_arm.mass_matrix(qb) @ np.linalg.inv(plant.mass_matrix(q)))).max()
-        for qb, q in zip(q_bar, qr)
-    ])
+    inertia = delay_loop_radius(model_arm, q_bar, plant, qr)
     j = int(np.argmax(disc))
     growth, _ = _growth(disc, weights, t)
     return DelayMarginReport(

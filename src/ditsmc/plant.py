@@ -14,6 +14,7 @@ from typing import Callable
 
 import numpy as np
 
+from ._validation import positive_int
 from .model import Arm, TwoLinkArm, is_stock_two_link
 
 __all__ = ["DEFAULT_SUBSTEPS", "make_sample_map"]
@@ -73,8 +74,7 @@ def make_sample_map(
         return _dop853_map(plant, Ts)
     if integrator != "rk4":
         raise ValueError(f"integrator must be 'rk4' or 'dop853', got {integrator!r}")
-    if not isinstance(substeps, (int, np.integer)) or substeps < 1:
-        raise ValueError(f"substeps must be an integer >= 1, got {substeps!r}")
+    substeps = positive_int("substeps", substeps)
     h = Ts / substeps
     if is_stock_two_link(plant):
         f = _two_link_rhs(plant)

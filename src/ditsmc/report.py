@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .check import DesignCheck, check_design, two_cycle_amplitude
+from .check import DesignCheck, check_design, delay_loop_radius, sliding_zeros, two_cycle_amplitude
 from .controllers.base import sig
 from .discretize import discretize
 from .model import TwoLinkArm
@@ -27,40 +27,10 @@ from .references import PaperReference, sample
 if TYPE_CHECKING:  # pragma: no cover
     from .reproduce import Run, Study
 
-__all__ = ["Facts", "design_checks", "formulation_facts", "invariant_zeros", "render",
-           "spectral_radius_delay_loop"]
+__all__ = ["Facts", "design_checks", "formulation_facts", "render"]
 
 
 # ====================================================================== analyses
-def invariant_zeros(A: np.ndarray, B: np.ndarray, S: np.ndarray) -> np.ndarray:
-    """Finite invariant zeros of the square system (A, B, S, 0): the z at which the Rosenbrock
-    matrix [[A - z I, B], [S, 0]] loses rank.
-
-    Parameters
-    ----------
-    A : ndarray, shape (nx, nx)
-    B : ndarray, shape (nx, m)
-    S : ndarray, shape (m, nx)
-
-    Returns
-    -------
-    ndarray
-        The finite zeros, sorted by real part (complex dtype).
-    """
-    from scipy.linalg import eigvals
-
-    A, B, S = (np.asarray(a, dtype=float) for a in (A, B, S))
-    nx, m = B.shape
-    if A.shape != (nx, nx) or S.shape != (m, nx):
-        raise ValueError(f"A, B, S must have shapes ({nx}, {nx}), ({nx}, {m}), ({m}, {nx}); "
-                         f"got {A.shape}, {B.shape}, {S.shape}")
-    top = np.block([[A, B], [S, np.zeros((m, m))]])
-    bottom = np.block([[np.eye(nx), np.zeros((nx, m))], [np.zeros((m, nx + m))]])
-    z = eigvals(top, bottom)
-    z = z[np.isfinite(z)]
-    return z[np.argsort(z.real)]
-
-
 def iterate_terminal_map(lambda1: float, lambda2: float, alpha: float, weight: float = 1.0, *,
                          e0: float = 0.1, steps: int = 20_000) -> float:
     """Iterate e(k+1) = e(k) - w (lambda2/lambda1) sig(e(k))^alpha from ``e0`` and return the
@@ -70,28 +40,6 @@ def iterate_terminal_map(lambda1: float, lambda2: float, alpha: float, weight: f
     for _ in range(steps):
         e = e - r * sig(e, alpha)
     return float(abs(e))
-
-
-def spectral_radius_delay_loop(arm: TwoLinkArm, q_model: np.ndarray, q_plant: np.ndarray) -> np.ndarray:
-    """rho(I - M(q_model) M(q_plant)^-1) per sample: the one-step delay estimate's loop
-    (eq. 16) is stable only while this stays below 1.
-
-    Parameters
-    ----------
-    arm : TwoLinkArm
-    q_model : ndarray, shape (N, 2) or (2,)
-        Where the controller's model is linearized, rad.
-    q_plant : ndarray, shape (N, 2)
-        The plant's joint angles, rad.
-
-    Returns
-    -------
-    ndarray, shape (N,)
-    """
-    q_plant = np.atleast_2d(np.asarray(q_plant, dtype=float))
-    q_model = np.broadcast_to(np.asarray(q_model, dtype=float), q_plant.shape)
-    loop = np.eye(2) - arm.mass_matrix(q_model) @ np.linalg.inv(arm.mass_matrix(q_plant))
-    return np.max(np.abs(np.linalg.eigvals(loop)), axis=1)
 
 
 @dataclass(frozen=True)
@@ -175,14 +123,14 @@ def formulation_facts() -> Facts:
     lit = make_controller("DITSMC", formulation="literal")
     cor = make_controller("DITSMC")
     adi = make_controller("ADITSMC")
-    z_lit = invariant_zeros(model.A, model.B, lit.S)
-    z_cor = invariant_zeros(model.A, model.B, cor.S)
+    z_lit = sliding_zeros(lit.S, model.A, model.B)
+    z_cor = sliding_zeros(cor.S, model.A, model.B)
     l1, l2, a = cor.lambda1, cor.lambda2, cor.alpha
     q2 = np.linspace(0, 2 * np.pi, 2001)
     grid = np.stack([np.zeros_like(q2), q2], axis=1)
-    rho_all = spectral_radius_delay_loop(arm, np.zeros(2), grid)
+    rho_all = delay_loop_radius(arm, np.zeros(2), arm, grid)
     _, xr = sample(PaperReference(), ts, int(round(PAPER_DURATION / ts)))
-    rho_paper = spectral_radius_delay_loop(arm, np.zeros(2), xr[:, :2])
+    rho_paper = delay_loop_radius(arm, np.zeros(2), arm, xr[:, :2])
     printed = TwoLinkArm(m11="printed")
     det0 = float(np.linalg.det(printed.mass_matrix(np.zeros(2))))
     # det of the printed M: v q01 - q01 q02 c - q02^2 c^2 (c = cos q2) > 0  <=>  c < c*
@@ -530,8 +478,8 @@ def render(study: "Study", figures: Mapping[str, Path]) -> str:
       f"{facts.rho_fixed_paper:.3g} on §4.2's reference and {facts.rho_fixed_max_q2:.3g} over all q2 "
       "(the complex reference sweeps every angle).")
     if c.ok:
-        rho = spectral_radius_delay_loop(TwoLinkArm(), c.result.q_ref, c.result.q)
-        rho_fixed = spectral_radius_delay_loop(TwoLinkArm(), np.zeros(2), c.result.q)
+        rho = delay_loop_radius(TwoLinkArm(), c.result.q_ref, TwoLinkArm(), c.result.q)
+        rho_fixed = delay_loop_radius(TwoLinkArm(), np.zeros(2), TwoLinkArm(), c.result.q)
         w(f"   Along our complex-reference run, re-linearizing at q_r(k) keeps it at most {rho.max():.2g}; "
           f"a fixed M(0, 0) along the same trajectory would reach {rho_fixed.max():.3g}.")
     w("")

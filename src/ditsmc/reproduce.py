@@ -35,7 +35,7 @@ from typing import Any, Literal
 
 import numpy as np
 
-from ._validation import one_of, positive_float
+from ._validation import one_of, positive_float, seed_value
 from .metrics import Metrics, evaluate
 from .paper import (
     CONTROLLERS,
@@ -126,8 +126,7 @@ class RunSpec:
         one_of("formulation", self.formulation, ("corrected", "literal"))
         object.__setattr__(self, "noise", positive_float("noise", self.noise, allow_zero=True))
         object.__setattr__(self, "horizon", positive_float("horizon", self.horizon))
-        if not isinstance(self.seed, (int, np.integer)) or isinstance(self.seed, bool) or self.seed < 0:
-            raise ValueError(f"seed must be a non-negative integer, got {self.seed!r}")
+        seed_value("seed", self.seed)
         if self.beta_scaling is not None:
             one_of("beta_scaling", self.beta_scaling, ("ts2", "none"))
             if self.controller == "ADITSMC":
