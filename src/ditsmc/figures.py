@@ -23,6 +23,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from .results import SimulationResult, atomic_write
+from .study import HEADLINE_BOUND, Run, Study
 
 if TYPE_CHECKING:  # pragma: no cover
     from .reproduce import Run, Study
@@ -47,7 +48,6 @@ FIGURES: dict[str, tuple[str, str]] = {
 #: The intervals the paper enlarges (§4.3): joint 1 in Figure 3, joint 2 in Figure 4, s.
 PAPER_ZOOM = {0: (308.0, 320.0), 1: (240.0, 260.0)}
 COLORS = {"reference": "black", "ADITSMC": "tab:blue", "DITSMC": "tab:orange", "DSMC": "tab:green"}
-HEADLINE_BOUND = 0.004  # rad (kept equal to ditsmc.reproduce.HEADLINE_BOUND; tested)
 DPI = 100
 MAX_POINTS = 2400
 

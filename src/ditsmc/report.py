@@ -12,7 +12,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from fractions import Fraction
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
@@ -23,9 +23,7 @@ from .model import TwoLinkArm
 from .paper import PAPER_DURATION, PAPER_TABLE2, PAPER_TORQUE_NOISE_STD, PAPER_TS, make_controller
 from .plant import DEFAULT_SUBSTEPS
 from .references import PaperReference, sample
-
-if TYPE_CHECKING:  # pragma: no cover
-    from .reproduce import Run, Study
+from .study import TABLE2_ORDER, Run, Study, check_claims, claims_statement, format_table2, md_cell
 
 __all__ = ["Facts", "design_checks", "formulation_facts", "render"]
 
@@ -196,11 +194,6 @@ def _zeros(z: np.ndarray) -> str:
     return ", ".join(f"{v.real:.4g}" if abs(v.imag) < 1e-9 else f"{v:.4g}" for v in z)
 
 
-def md_cell(text: str) -> str:
-    """``text`` safe inside a Markdown table cell (a literal | would end the cell)."""
-    return str(text).replace("|", "\\|")
-
-
 def _table(head: list[str], rows: list[list[str]], align: str | None = None) -> str:
     """A Markdown table; every cell is escaped with :func:`md_cell`."""
     align = align or ("l" + "r" * (len(head) - 1))
@@ -232,19 +225,12 @@ def render(study: "Study", figures: Mapping[str, Path]) -> str:
         :data:`ditsmc.figures.FIGURES` key -> path of the PNG relative to the report.
     """
     from .figures import FIGURES
-    from .reproduce import (
-        TABLE2_ORDER,
-        check_claims,
-        claims_statement,
-        format_table2,
-    )
 
     facts = formulation_facts()
     s = study.settings
     m = study.machine
     claims = check_claims(study.table2, study.complex)
     adi = study.table2["ADITSMC"]
-    ctrl = make_controller("ADITSMC")
     out: list[str] = []
     w = out.append
 
