@@ -18,6 +18,7 @@ from .discretize import DiscreteModel, discretize, zoh
 from .disturbances import Disturbance
 from .metrics import Metrics, evaluate, iafv, mse
 from .model import Arm, TwoLinkArm
+from .mujoco_plant import MujocoPlant
 from .references import ComplexReference, FunctionReference, PaperReference, SampledReference
 from .results import SimulationDiverged, SimulationResult
 from .simulation import simulate
@@ -27,7 +28,7 @@ __version__ = "0.1.0"
 __all__ = [
     "ADITSMC", "BatchResult", "DITSMC", "DSMC", "Arm", "DesignCheck", "Scenario", "check_design",
     "simulate_batch", "ComplexReference", "Controller", "DiscreteModel",
-    "Disturbance", "FunctionReference", "Metrics", "PaperReference", "SampledReference",
+    "Disturbance", "FunctionReference", "Metrics", "MujocoPlant", "PaperReference", "SampledReference",
     "SimulationDiverged", "SimulationResult", "SlidingModeController", "StepInternals",
     "TwoLinkArm", "discretize", "evaluate", "iafv", "mse", "sig", "simulate", "zoh",
 ]

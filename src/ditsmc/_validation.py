@@ -109,3 +109,37 @@ def seed_value(name: str, value: Any) -> int:
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0:
         raise ValueError(f"{name} must be a non-negative integer, got {value!r}")
     return int(value)
+
+
+def gain(name: str, value: Any, n: int) -> float | np.ndarray:
+    """A controller gain: a scalar (returned as a float > 0) or one value per joint (returned as
+    a float array of shape ``(n,)``, every entry finite and > 0).
+
+    A scalar stays a Python float, so a scalar-gain controller computes exactly what it did
+    before per-joint gains existed.
+
+    Raises
+    ------
+    ValueError
+        Naming ``name``: not a real number or sequence of them, the wrong length (saying the
+        number of joints), or an entry that is not finite and > 0.
+    """
+    if np.ndim(value) == 0:
+        return positive_float(name, value)
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a real number or one real number per joint, got {value!r}") from None
+    if arr.shape != (n,):
+        raise ValueError(
+            f"{name} must be a scalar or have one value per joint, shape ({n},); got shape {arr.shape}"
+        )
+    if not np.all(np.isfinite(arr)) or np.any(arr <= 0):
+        raise ValueError(f"{name} must be finite and > 0 on every joint, got {arr}")
+    arr.setflags(write=False)
+    return arr
+
+
+def plain_gain(value: float | np.ndarray) -> float | list[float]:
+    """A gain as a plain value for describe(): the float, or the per-joint list."""
+    return value.tolist() if isinstance(value, np.ndarray) else value

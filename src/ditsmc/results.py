@@ -106,6 +106,9 @@ class SimulationResult:
     config : dict
         Everything that made the run (controller, plant, reference, disturbance, horizon).
     seed : int
+    saturation : ndarray, shape (n,), or None
+        Fraction of the samples whose torque the controller clipped to its model arm's torque
+        limits, per joint; ``None`` when the controller applies no limits.
     status : {"ok", "diverged"}
     diverged_at : int or None
         The step at which the run stopped.
@@ -121,6 +124,7 @@ class SimulationResult:
     internals: dict[str, np.ndarray] = field(default_factory=dict)
     config: dict[str, Any] = field(default_factory=dict)
     seed: int = 0
+    saturation: np.ndarray | None = None
     status: str = "ok"
     diverged_at: int | None = None
     cause: str | None = None
@@ -170,12 +174,15 @@ class SimulationResult:
         path = Path(path)
         meta = json.dumps(
             {"config": self.config, "seed": self.seed, "status": self.status,
-             "diverged_at": self.diverged_at, "cause": self.cause},
+             "diverged_at": self.diverged_at, "cause": self.cause,
+             "saturation": None if self.saturation is None else np.asarray(self.saturation).tolist()},
             default=str,
         )
         if path.suffix == ".npz":
             arrays = {"t": self.t, "x": self.x, "xr": self.xr, "u": self.u, "d": self.d}
             arrays.update({f"internals__{k}": v for k, v in self.internals.items()})
+            if self.saturation is not None:
+                arrays["saturation"] = self.saturation
             return atomic_write(path, lambda fh: np.savez(fh, meta=np.array(meta), **arrays))
         if path.suffix == ".csv":
             cols, header = self._columns()
@@ -211,7 +218,8 @@ class SimulationResult:
             internals = {k.split("__", 1)[1]: z[k] for k in z.files if k.startswith("internals__")}
             return cls(
                 t=z["t"], x=z["x"], xr=z["xr"], u=z["u"], d=z["d"], internals=internals,
-                config=meta["config"], seed=meta["seed"], status=meta["status"],
+                config=meta["config"], seed=meta["seed"],
+                saturation=z["saturation"] if "saturation" in z.files else None, status=meta["status"],
                 diverged_at=meta["diverged_at"], cause=meta["cause"],
             )
 

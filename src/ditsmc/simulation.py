@@ -14,6 +14,7 @@ from ._validation import one_of, positive_float, seed_value, vector
 from .controllers.base import Controller, SlidingModeController
 from .disturbances import Disturbance
 from .model import Arm
+from .mujoco_plant import MujocoPlant
 from .plant import DEFAULT_SUBSTEPS, make_sample_map
 from .references import Reference, sample
 from .results import SimulationDiverged, SimulationResult, run_config
@@ -29,7 +30,7 @@ def simulate(
     reference: Reference,
     *,
     duration: float = 500.0,
-    plant: Arm | None = None,
+    plant: Arm | MujocoPlant | None = None,
     x0: np.ndarray | None = None,
     disturbance: Disturbance | None = None,
     seed: int = 0,
@@ -50,8 +51,11 @@ def simulate(
     duration : float
         Run length in s; the run has N = round(duration / Ts) samples.  Default 500 s (two
         periods of the paper's reference; the paper does not state its length).
-    plant : Arm, optional
-        The simulated arm.  Default: the controller's own model arm (no mismatch).
+    plant : Arm or MujocoPlant, optional
+        The simulated arm.  Default: the controller's own model arm (no mismatch).  A
+        :class:`~ditsmc.mujoco_plant.MujocoPlant` integrates with MuJoCo at its own timestep
+        (Ts must be a multiple of it) in the Python engine; ``substeps`` and ``integrator``
+        do not apply to it and are refused with it.
     x0 : array_like, shape (2n,), optional
         Initial state.  Default ``[q_r(0), 0]``: at the reference's start, at rest (§4.2:
         "initial positions set at 0 and 1").
@@ -78,6 +82,8 @@ def simulate(
     Returns
     -------
     SimulationResult
+        With ``saturation`` (fraction of samples whose torque was clipped, per joint) when
+        the controller applies torque limits.
 
     Raises
     ------
@@ -103,8 +109,9 @@ def simulate(
         if not isinstance(controller, SlidingModeController):
             raise ValueError("plant is required for a controller without a model arm")
         plant = controller.model.arm
-    if not isinstance(plant, Arm):
-        raise ValueError(f"plant must be an Arm (e.g. ditsmc.TwoLinkArm()), got {type(plant).__name__}")
+    mujoco_plant = isinstance(plant, MujocoPlant)
+    if not (mujoco_plant or isinstance(plant, Arm)):
+        raise ValueError(f"plant must be an Arm (e.g. ditsmc.TwoLinkArm()) or a MujocoPlant, got {type(plant).__name__}")
     if plant.n_joints != n:
         raise ValueError(f"plant has {plant.n_joints} joints, the controller {n}")
     disturbance = Disturbance() if disturbance is None else disturbance
@@ -112,8 +119,18 @@ def simulate(
         raise ValueError(f"disturbance must be a ditsmc.Disturbance, got {type(disturbance).__name__}")
     if integrator == "dop853" and substeps is not None:
         raise ValueError("substeps applies only to integrator='rk4'")
-    substeps = DEFAULT_SUBSTEPS if substeps is None else substeps
-    advance = make_sample_map(plant, Ts, substeps, integrator=integrator)  # validates both
+    if mujoco_plant:
+        if substeps is not None or integrator != "rk4":
+            raise ValueError("substeps and integrator do not apply to a MujocoPlant: MuJoCo integrates "
+                             "with its own integrator and timestep (MujocoPlant(integrator=, timestep=))")
+        substeps = plant.substeps(Ts)  # refuses a Ts that is not a multiple of the timestep
+        advance = plant.sample_map(Ts)
+    else:
+        substeps = DEFAULT_SUBSTEPS if substeps is None else substeps
+        arm_map = make_sample_map(plant, Ts, substeps, integrator=integrator)  # validates both
+
+        def advance(x: np.ndarray, u: np.ndarray, d: np.ndarray) -> np.ndarray:
+            return arm_map(x, u + d)
     t_all, xr_all = sample(reference, Ts, n_steps, n_joints=n)
     x = np.concatenate([xr_all[0, :n], np.zeros(n)]) if x0 is None else vector("x0", x0, 2 * n)
     x_init = x.copy()
@@ -126,16 +143,18 @@ def simulate(
     if engine == "compiled" and why_not:
         raise ValueError(f"engine='compiled' cannot run this: {why_not}")
     engine_used = "python" if (engine == "python" or why_not) else "compiled"
+    saturation = None
     if engine_used == "python":
-        keep, X, U, D, internals, stop = _run_python(controller, advance, x, xr_all, stream, n_steps, state_bound)
+        keep, X, U, D, internals, stop, saturation = _run_python(
+            controller, advance, x, xr_all, stream, n_steps, state_bound)
     else:
         keep, X, U, D, internals, stop = _run_compiled(
             controller, plant, x, xr_all, stream, n_steps, substeps, state_bound)
 
     config = run_config(
-        controller=controller, plant=plant, reference=reference, disturbance=disturbance,
+        controller=controller, plant=plant.describe() if mujoco_plant else plant, reference=reference, disturbance=disturbance,
         duration=duration, n_steps=n_steps, substeps=substeps if integrator == "rk4" else None,
-        integrator=integrator, engine=engine_used, state_bound=state_bound, x0=x_init,
+        integrator=f"mujoco {plant.integrator}" if mujoco_plant else integrator, engine=engine_used, state_bound=state_bound, x0=x_init,
     )
     result = SimulationResult(
         t=t_all[:keep],  # views: every array here was made for this run
@@ -146,6 +165,7 @@ def simulate(
         internals={key: vals[:keep] for key, vals in internals.items()},
         config=config,
         seed=seed,
+        saturation=saturation,
         status="ok" if stop is None else "diverged",
         diverged_at=None if stop is None else stop[0],
         cause=None if stop is None else stop[1],
@@ -163,12 +183,15 @@ def simulate(
 
 
 def _run_python(controller, advance, x, xr_all, stream, n_steps, state_bound):
-    """The reference engine: the controller's own ``step`` and the plant map, one sample at a time."""
+    """The reference engine: the controller's own ``step`` and the plant map, one sample at a time.
+    Also returns the fraction of samples whose torque the controller clipped, per joint (None
+    when it reports no clipping)."""
     n = controller.n_joints
     dist = stream.draw(0, n_steps)
     X = np.empty((n_steps, 2 * n))
     U = np.empty((n_steps, n))
     rows: dict[str, list[np.ndarray]] = {key: [] for key in INTERNAL_KEYS}
+    clipped: list[np.ndarray] = []
     controller.reset()
     # the built-in laws' NumPy form, term by term (their step() runs the compiled kernel)
     step = controller.step_reference if isinstance(controller, SlidingModeController) else controller.step
@@ -183,11 +206,13 @@ def _run_python(controller, advance, x, xr_all, stream, n_steps, state_bound):
         if last is not None:
             for key in INTERNAL_KEYS:
                 rows[key].append(getattr(last, key))
+            if getattr(last, "saturated", None) is not None:
+                clipped.append(last.saturated)
         U[k] = u
         if not np.all(np.isfinite(u)):
             stop = (k, "torque u(k) is not finite")
             break
-        x = advance(x, u + dist.d[k])
+        x = advance(x, u, dist.d[k])
         if not np.all(np.isfinite(x)):
             stop = (k + 1, f"state is not finite after torque {u} N*m")
             break
@@ -202,7 +227,8 @@ def _run_python(controller, advance, x, xr_all, stream, n_steps, state_bound):
         if vals:
             width = np.size(vals[0])
             internals[key] = np.asarray(vals[:keep]).reshape(keep, width)
-    return keep, X[:keep], U[:keep], dist.d[:keep], internals, stop
+    saturation = np.asarray(clipped[:keep], dtype=float).mean(axis=0) if clipped and keep else None
+    return keep, X[:keep], U[:keep], dist.d[:keep], internals, stop, saturation
 
 
 def _run_compiled(controller, plant, x, xr_all, stream, n_steps, substeps, state_bound):

@@ -7,11 +7,15 @@ from typing import Any
 
 import numpy as np
 
-from .._validation import positive_float
+from .._validation import gain, plain_gain
 from ..discretize import DiscreteModel
+from ..model import TwoLinkArm
 from .base import IntegralTerminal, SlidingModeController
 
-__all__ = ["ADITSMC"]
+__all__ = ["ADITSMC", "DEFAULT_ZETA"]
+
+#: zeta for arms other than the paper's (start-up and recovery measured in tests/test_recovery.py).
+DEFAULT_ZETA = 0.1
 
 
 class ADITSMC(IntegralTerminal, SlidingModeController):
@@ -32,10 +36,17 @@ class ADITSMC(IntegralTerminal, SlidingModeController):
     alpha : Fraction, (p, q) tuple, "p/q" str or float
         Ratio of odd integers in (0, 1); Table 1: 17/19.  A float must equal such a ratio
         (denominator <= 999) to 1e-12.
-    zeta : float
-        Table 1: 100; > 0.
+    zeta : float or array_like (n,), optional
+        > 0.  Default: Table 1's 100 for a :class:`~ditsmc.model.TwoLinkArm` model (the
+        paper's study), :data:`DEFAULT_ZETA` for any other arm.  With zeta = 100 the reaching
+        term (Ts/zeta) s moves s by 1e-4 of itself per sample, so s barely leaves a start-up
+        offset; zeta = 0.1 removes 10 % per sample (chosen by measurement: see the README's
+        "Your own arm").
+    lambda1, lambda2 : float or array_like (n,)
+        May be per joint, like ``c``.
     **options
-        ``formulation``, ``c``, ``linearization``.
+        ``formulation``, ``c``, ``linearization``, ``saturate``, ``d_hat0`` (see
+        :class:`~ditsmc.controllers.base.SlidingModeController`).
     """
 
     name = "ADITSMC"
@@ -47,12 +58,14 @@ class ADITSMC(IntegralTerminal, SlidingModeController):
         lambda1: float = 0.975,
         lambda2: float = 1.135,
         alpha: Any = Fraction(17, 19),
-        zeta: float = 100.0,
+        zeta: float | np.ndarray | None = None,
         **options: Any,
     ) -> None:
         super().__init__(model, **options)
         self._init_surface(lambda1, lambda2, alpha)
-        self.zeta = positive_float("zeta", zeta)
+        if zeta is None:
+            zeta = 100.0 if isinstance(model.arm, TwoLinkArm) else DEFAULT_ZETA
+        self.zeta = gain("zeta", zeta, self.n_joints)
 
     def _target(self, sigma: np.ndarray) -> tuple[np.ndarray, ...]:
         s, E, equivalent = self._surface(sigma)
@@ -62,6 +75,6 @@ class ADITSMC(IntegralTerminal, SlidingModeController):
 
     def _gains(self) -> dict[str, Any]:
         return {
-            "lambda1": self.lambda1, "lambda2": self.lambda2, "alpha": str(self.alpha_ratio),
-            "zeta": self.zeta,
+            "lambda1": plain_gain(self.lambda1), "lambda2": plain_gain(self.lambda2),
+            "alpha": str(self.alpha_ratio), "zeta": plain_gain(self.zeta),
         }

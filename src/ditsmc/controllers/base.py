@@ -44,8 +44,9 @@ from typing import Any, Literal
 
 import numpy as np
 
-from .._validation import odd_ratio, one_of, positive_float
+from .._validation import gain, odd_ratio, one_of, plain_gain, positive_float
 from ..discretize import DiscreteModel
+from ..model import TwoLinkArm
 
 __all__ = ["Controller", "IntegralTerminal", "SlidingModeController", "StepInternals", "SwitchingGain", "sig"]
 
@@ -79,6 +80,9 @@ class StepInternals:
         The switching term subtracted from the target: J(k) (eq. 21) or beta sgn(s) (eq. 18, 62).
     D_hat : ndarray, shape (2n,)
         Delay estimate D_hat(k) = D(k-1) (eq. 16).
+    saturated : ndarray of bool, shape (n,), or None
+        Which joints' torque was clipped to the model arm's torque limits this step; ``None``
+        when the controller applies no limits.
     """
 
     sigma: np.ndarray
@@ -87,6 +91,7 @@ class StepInternals:
     beta_hat: np.ndarray
     switching: np.ndarray
     D_hat: np.ndarray
+    saturated: np.ndarray | None = None
 
 
 class Controller(ABC):
@@ -127,6 +132,9 @@ class SlidingModeController(Controller):
     """Shared machinery of DSMC, DITSMC and ADITSMC (see the module docstring).
 
     Subclasses take the gains their law uses (keyword-only) and implement :meth:`_target`.
+    The laws work on any :class:`~ditsmc.model.Arm` with n joints: every gain is a scalar or
+    one value per joint (shape ``(n,)``), S = [diag(c), I], and the re-linearization uses the
+    model arm's M(q_r(k)).
 
     Parameters
     ----------
@@ -134,17 +142,49 @@ class SlidingModeController(Controller):
         From :func:`ditsmc.discretize`; its arm is the controller's model of the plant.
     formulation : {"corrected", "literal"}
         See the module docstring.  Default ``"corrected"``.
-    c : float, optional
+    c : float or array_like (n,), optional
         Position weight of the corrected sliding error sigma = c e + e_dot, in 1/s (default 20).
         Not accepted with ``formulation="literal"``, which has no such weight.
     linearization : {"reference", "fixed"}, optional
         ``"reference"`` re-linearizes at q_r(k) every step; ``"fixed"`` uses ``model`` as given.
         Default: ``"reference"`` for corrected, ``"fixed"`` for literal.
+    saturate : bool
+        When the model arm has ``torque_limits`` (shape (n,), N*m), clip u(k) to them with
+        anti-windup (below).  Default ``True``; ``False`` returns the law's torque unclipped.
+        Without limits on the model arm this option changes nothing.
+    d_hat0 : {"zero", "gravity"}, optional
+        The delay estimate at the first sample, before any measurement of D exists.
+        ``"zero"``: D_hat(0) = 0, as the paper implies (eq. 16 needs x(-1)).  ``"gravity"``:
+        D_hat(0) = -B(q_r(0)) G(q(0)), the model arm's gravity over one sample at the first
+        measured angles -- the part of D that dominates at rest, so the first torque holds the
+        arm up instead of letting it drop.  Default: ``"zero"`` for a :class:`TwoLinkArm`
+        model (the paper's study), ``"gravity"`` for any other arm (see README, "Your own arm").
+        Needs a model linearized without gravity (``include_gravity=False``, the default).
+
+    Notes
+    -----
+    Torque limits and anti-windup.  With limits L, the torque applied is
+    u(k) = clip(u_law(k), -L, L), and two quantities use it instead of u_law:
+
+    * the delay estimate: D(k) = x(k+1) - A x(k) - B u(k) (eq. 16) uses the applied u(k), so
+      the clipped part is not mistaken for a disturbance;
+    * the discrete integral (eq. 12) is wound back to the value for which the applied torque
+      *is* the law's torque: eq. 17/20 set S B u = target(E(k)) + S x_r(k+1) - S A x(k) -
+      S D_hat(k) with target linear in E(k) of slope -lambda2/lambda1, so
+
+          E(k) <- E(k) - (lambda1 / lambda2) S B (u(k) - u_law(k))          (per joint)
+
+      after which the sliding variable follows its reaching law s(k+1) = s(k) - lambda1 J(k)
+      (eq. 13, 25) even while the torque is clipped, instead of E integrating an error the
+      arm cannot remove (wind-up).  DSMC (eq. 61) has no integral; only D uses u(k).
+
+    A step that does not clip computes exactly what it computes without limits.
 
     Raises
     ------
     ValueError
-        Naming the argument, for a value out of range, an unknown option, or a singular S B.
+        Naming the argument, for a value out of range, a per-joint gain of the wrong length,
+        an unknown option, torque limits of the wrong shape, or a singular S B.
     """
 
     name: str = "SMC"
@@ -154,8 +194,10 @@ class SlidingModeController(Controller):
         model: DiscreteModel,
         *,
         formulation: Formulation = "corrected",
-        c: float | None = None,
+        c: float | np.ndarray | None = None,
         linearization: Literal["reference", "fixed"] | None = None,
+        saturate: bool = True,
+        d_hat0: Literal["zero", "gravity"] | None = None,
     ) -> None:
         if not isinstance(model, DiscreteModel):
             raise ValueError(
@@ -164,18 +206,27 @@ class SlidingModeController(Controller):
         self.model = model
         self.formulation = one_of("formulation", formulation, ("corrected", "literal"))
         literal = self.formulation == "literal"
+        self.n_joints = n = model.n_joints
         if c is not None and literal:
             raise ValueError(
                 "c applies only to formulation='corrected' (the literal sliding error is e = q - q_r)"
             )
-        self.c = None if literal else positive_float("c", 20.0 if c is None else c)
+        self.c = None if literal else gain("c", 20.0 if c is None else c, n)
         self.linearization = one_of(
             "linearization", linearization or ("fixed" if literal else "reference"), ("reference", "fixed")
         )
-        self.n_joints = n = model.n_joints
+        if not isinstance(saturate, (bool, np.bool_)):
+            raise ValueError(f"saturate must be True or False, got {saturate!r}")
+        self.saturate = bool(saturate)
+        self.torque_limits = _torque_limits(model.arm, n) if self.saturate else None
+        paper_arm = isinstance(model.arm, TwoLinkArm)
+        self.d_hat0 = one_of("d_hat0", d_hat0 or ("zero" if paper_arm else "gravity"), ("zero", "gravity"))
+        if self.d_hat0 == "gravity" and model.include_gravity:
+            raise ValueError("d_hat0='gravity' needs a model linearized without gravity "
+                             "(include_gravity=False): with it, G is not part of D")
         self.Ts = model.Ts
         eye = np.eye(n)
-        # Literal: S = C = [I 0] (eq. 10, y = q); corrected: S = [c I, I].
+        # Literal: S = C = [I 0] (eq. 10, y = q); corrected: S = [diag(c), I].
         self.S = np.hstack([eye, np.zeros((n, n))]) if literal else np.hstack([self.c * eye, eye])
         if not np.array_equal(model.C, np.hstack([eye, np.zeros((n, n))])):
             raise ValueError("model.C must be [I 0]: the laws are written for the output y = q (§2.2)")
@@ -198,9 +249,10 @@ class SlidingModeController(Controller):
         return self._last
 
     def step(self, x: np.ndarray, xr: np.ndarray, xr_next: np.ndarray) -> np.ndarray:
-        """See :meth:`Controller.step`.  For the built-in laws on a TwoLinkArm model this runs
-        the compiled kernel of :mod:`ditsmc.engine` (a few microseconds per call);
-        :meth:`step_reference` is the same law in NumPy, term by term."""
+        """See :meth:`Controller.step`.  For the built-in laws on a TwoLinkArm model (scalar
+        gains, no torque limits, D_hat(0) = 0) this runs the compiled kernel of
+        :mod:`ditsmc.engine` (a few microseconds per call); otherwise -- any other arm, n != 2
+        -- it runs :meth:`step_reference`, the same law in NumPy, term by term."""
         if self._fast is None and self._prev is None:
             self._fast = _FastStep.build(self)
         if self._fast is not None:
@@ -210,27 +262,45 @@ class SlidingModeController(Controller):
     def step_reference(self, x: np.ndarray, xr: np.ndarray, xr_next: np.ndarray) -> np.ndarray:
         """The law in plain NumPy (eq. 11-21, 61-62): the reference the compiled paths are
         tested against.  Do not mix it with :meth:`step` between two ``reset()`` calls."""
-        n2 = 2 * self.n_joints
+        n = self.n_joints
+        n2 = 2 * n
         x = _as_state("x", x, n2)
         xr = _as_state("xr", xr, n2)
         xr_next = _as_state("xr_next", xr_next, n2)
         A, B = self._model_at(xr)
-        if self._prev is None:
-            D_hat = np.zeros(n2)  # no measurement before k = 0: D_hat(0) = 0
-        else:
+        if self._prev is not None:
             x_prev, u_prev, A_prev, B_prev = self._prev
             D_hat = x - A_prev @ x_prev - B_prev @ u_prev  # eq. 16, with the model used at k-1
+        elif self.d_hat0 == "gravity":
+            D_hat = -B @ self.model.arm.gravity(x[:n])  # G over one sample, held (ZOH)
+        else:
+            D_hat = np.zeros(n2)  # no measurement before k = 0: D_hat(0) = 0
         S = self.S
         sigma = S @ (x - xr)
         target, s, E, beta_hat, switching = self._target(sigma)
-        u = np.linalg.solve(S @ B, target + S @ xr_next - S @ (A @ x) - S @ D_hat)
+        SB = S @ B
+        u = np.linalg.solve(SB, target + S @ xr_next - S @ (A @ x) - S @ D_hat)
+        saturated = None
+        if self.torque_limits is not None:
+            lim = self.torque_limits
+            applied = np.clip(u, -lim, lim)
+            saturated = applied != u
+            if saturated.any():
+                E = self._wind_back(E, SB @ (applied - u))  # anti-windup (class docstring)
+                u = applied
         self._E = E
-        self._prev = (x, u, A, B)
+        self._prev = (x, u, A, B)  # the applied torque: D(k) of eq. 16 is measured against it
         self._last = StepInternals(
-            sigma=sigma, s=s, E=E, beta_hat=beta_hat, switching=switching, D_hat=D_hat
+            sigma=sigma, s=s, E=E, beta_hat=beta_hat, switching=switching, D_hat=D_hat,
+            saturated=saturated,
         )
         self._fast = None  # this episode is now on the reference path
         return u
+
+    def _wind_back(self, E: np.ndarray, shortfall: np.ndarray) -> np.ndarray:
+        """E(k) consistent with the applied torque, given ``shortfall`` = S B (u - u_law) (the
+        class docstring's rule).  Laws without an integral (DSMC) keep E."""
+        return E
 
     @abstractmethod
     def _target(self, sigma: np.ndarray) -> tuple[np.ndarray, ...]:
@@ -257,8 +327,11 @@ class SlidingModeController(Controller):
         return {
             "controller": self.name,
             "formulation": self.formulation,
-            "c": self.c,
+            "c": None if self.c is None else plain_gain(self.c),
             "linearization": self.linearization,
+            "saturate": self.saturate,
+            "torque_limits": None if self.torque_limits is None else self.torque_limits.tolist(),
+            "d_hat0": self.d_hat0,
             "Ts": self.Ts,
             **({"q_op": self.model.x_op[: self.n_joints].tolist()} if self.linearization == "fixed" else {}),
             **self._gains(),
@@ -281,8 +354,8 @@ class SwitchingGain:
     moves the torque by hundreds of N*m (corrected) to 1e5 N*m (literal) per switch.
     """
 
-    def _init_beta(self, beta: float, beta_scaling: str | None) -> None:
-        self.beta = positive_float("beta", beta)
+    def _init_beta(self, beta: float | np.ndarray, beta_scaling: str | None) -> None:
+        self.beta = gain("beta", beta, self.n_joints)
         default = "none" if self.formulation == "literal" else "ts2"
         self.beta_scaling = one_of("beta_scaling", beta_scaling or default, ("ts2", "none"))
         # ts2: the switch moves s by beta Ts^2, so that the band kappa + beta is O(Ts^2) (eq. 22, 51).
@@ -293,9 +366,9 @@ class IntegralTerminal:
     """Mixin: the discrete integral terminal surface s(k) = lambda1 sigma(k) + lambda2 E(k-1)
     (eq. 11) with E(k) = E(k-1) + w sig(sigma(k))^alpha (eq. 12)."""
 
-    def _init_surface(self, lambda1: float, lambda2: float, alpha: Any) -> None:
-        self.lambda1 = positive_float("lambda1", lambda1)
-        self.lambda2 = positive_float("lambda2", lambda2)
+    def _init_surface(self, lambda1: float | np.ndarray, lambda2: float | np.ndarray, alpha: Any) -> None:
+        self.lambda1 = gain("lambda1", lambda1, self.n_joints)
+        self.lambda2 = gain("lambda2", lambda2, self.n_joints)
         self.alpha_ratio = odd_ratio("alpha", alpha)
         self.alpha = float(self.alpha_ratio)
         # Literal: w = 1 as printed (eq. 12); corrected: w = Ts (departure 2).
@@ -307,6 +380,29 @@ class IntegralTerminal:
         s = self.lambda1 * sigma + self.lambda2 * self._E
         E = self._E + self.integral_weight * sig(sigma, self.alpha)
         return s, E, (s - self.lambda2 * E) / self.lambda1
+
+    def _wind_back(self, E: np.ndarray, shortfall: np.ndarray) -> np.ndarray:
+        """Anti-windup of eq. 12: the target (s - lambda2 E) / lambda1 - J falls by
+        (lambda2 / lambda1) per unit of E, so E - (lambda1 / lambda2) * shortfall is the integral
+        for which the applied torque is the law's (see SlidingModeController)."""
+        return E - (self.lambda1 / self.lambda2) * shortfall
+
+
+def _torque_limits(arm: object, n: int) -> np.ndarray | None:
+    """The model arm's ``torque_limits`` as a read-only array (n,) of finite values > 0, or
+    ``None`` when it has none."""
+    limits = getattr(arm, "torque_limits", None)
+    if limits is None:
+        return None
+    try:
+        arr = np.array(limits, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"model.arm.torque_limits must be {n} real numbers (N*m), got {limits!r}") from None
+    if arr.shape != (n,) or not np.all(np.isfinite(arr)) or np.any(arr <= 0):
+        raise ValueError(f"model.arm.torque_limits must have shape ({n},) with finite entries > 0 "
+                         f"(N*m), got {arr!r}")
+    arr.setflags(write=False)
+    return arr
 
 
 def _as_state(name: str, value: np.ndarray, size: int) -> np.ndarray:

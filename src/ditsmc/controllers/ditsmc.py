@@ -7,6 +7,7 @@ from typing import Any
 
 import numpy as np
 
+from .._validation import plain_gain
 from ..discretize import DiscreteModel
 from .base import IntegralTerminal, SlidingModeController, SwitchingGain
 
@@ -31,11 +32,11 @@ class DITSMC(IntegralTerminal, SwitchingGain, SlidingModeController):
     alpha : Fraction, (p, q) tuple, "p/q" str or float
         Ratio of odd integers in (0, 1); Table 1: 17/19.  A float must equal such a ratio
         (denominator <= 999) to 1e-12.
-    beta : float
-        Switching gain (Table 1: 0.05), > 0.
+    beta : float or array_like (n,)
+        Switching gain (Table 1: 0.05), > 0; like every gain, scalar or per joint.
     beta_scaling : {"ts2", "none"}, optional
     **options
-        ``formulation``, ``c``, ``linearization``.
+        ``formulation``, ``c``, ``linearization``, ``saturate``, ``d_hat0``.
     """
 
     name = "DITSMC"
@@ -62,6 +63,6 @@ class DITSMC(IntegralTerminal, SwitchingGain, SlidingModeController):
 
     def _gains(self) -> dict[str, Any]:
         return {
-            "lambda1": self.lambda1, "lambda2": self.lambda2, "alpha": str(self.alpha_ratio),
-            "beta": self.beta, "beta_scaling": self.beta_scaling,
+            "lambda1": plain_gain(self.lambda1), "lambda2": plain_gain(self.lambda2),
+            "alpha": str(self.alpha_ratio), "beta": plain_gain(self.beta), "beta_scaling": self.beta_scaling,
         }

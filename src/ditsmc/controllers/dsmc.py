@@ -6,6 +6,7 @@ from typing import Any
 
 import numpy as np
 
+from .._validation import plain_gain
 from ..discretize import DiscreteModel
 from .base import SlidingModeController, SwitchingGain
 
@@ -23,8 +24,8 @@ class DSMC(SwitchingGain, SlidingModeController):
     Parameters
     ----------
     model : DiscreteModel
-    beta : float
-        Switching gain (Table 1: 0.05), > 0.
+    beta : float or array_like (n,)
+        Switching gain (Table 1: 0.05), > 0, scalar or per joint.
     beta_scaling : {"ts2", "none"}, optional
         See :class:`~ditsmc.controllers.base.SwitchingGain`.
     **options
@@ -52,4 +53,4 @@ class DSMC(SwitchingGain, SlidingModeController):
         return s - Q, s, np.zeros_like(s), gain, Q
 
     def _gains(self) -> dict[str, Any]:
-        return {"beta": self.beta, "beta_scaling": self.beta_scaling}
+        return {"beta": plain_gain(self.beta), "beta_scaling": self.beta_scaling}

@@ -27,6 +27,13 @@ def unsupported_reason(controller: object, plant: object, *, state_bound: float 
     if controller.linearization == "reference" and not model._closed_form:
         return ("linearization='reference' with gravity, qd_op or u_op re-linearizes by a matrix "
                 "exponential each step; the compiled engine supports the closed form only")
+    gains = [getattr(controller, name, None) for name in ("c", "lambda1", "lambda2", "beta", "zeta")]
+    if any(isinstance(g, np.ndarray) for g in gains):
+        return "the compiled engine takes scalar gains; per-joint gains run in the Python engine"
+    if getattr(controller, "torque_limits", None) is not None:
+        return "the compiled engine has no torque limits; a model arm with torque_limits runs in the Python engine"
+    if getattr(controller, "d_hat0", "zero") != "zero":
+        return f"the compiled engine starts from D_hat(0) = 0, not d_hat0={controller.d_hat0!r}"
     if state_bound > MAX_STATE_BOUND:
         return f"state_bound above {MAX_STATE_BOUND:g}: the engine's sin/cos lose accuracy out there"
     return None
