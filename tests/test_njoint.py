@@ -1,0 +1,206 @@
+"""Controllers on any Arm with n joints: per-joint gains, torque limits with anti-windup,
+D_hat(0), shapes and errors (issue 9 §3)."""
+
+from dataclasses import dataclass
+from fractions import Fraction
+
+import numpy as np
+import pytest
+
+import ditsmc
+from ditsmc import ADITSMC, DITSMC, DSMC, FunctionReference, simulate
+
+
+@dataclass(frozen=True)
+class ConstantInertiaArm:
+    """M q'' + G(q) = tau with a constant SPD M and G_i = g_i sin(q_i): a small n-joint Arm
+    whose dynamics are exact closed forms (C = 0)."""
+
+    M: np.ndarray
+    g: np.ndarray
+    torque_limits: np.ndarray | None = None
+
+    @property
+    def n_joints(self) -> int:
+        return len(self.g)
+
+    def mass_matrix(self, q):
+        return np.array(self.M, float)
+
+    def coriolis_matrix(self, q, qd):
+        return np.zeros((self.n_joints, self.n_joints))
+
+    def gravity(self, q):
+        return self.g * np.sin(q)
+
+    def forward_dynamics(self, x, tau):
+        n = self.n_joints
+        return np.concatenate([x[n:], np.linalg.solve(self.M, tau - self.gravity(x[:n]))])
+
+    def dynamics_jacobian(self, x, tau, *, include_gravity=True):
+        n = self.n_joints
+        minv = np.linalg.inv(self.M)
+        A = np.zeros((2 * n, 2 * n))
+        A[:n, n:] = np.eye(n)
+        if include_gravity:
+            A[n:, :n] = -minv @ np.diag(self.g * np.cos(x[:n]))
+        return A, np.vstack([np.zeros((n, n)), minv])
+
+
+def diag_arm(inertias, g, limits=None):
+    return ConstantInertiaArm(np.diag(inertias), np.asarray(g, float),
+                              None if limits is None else np.asarray(limits, float))
+
+
+def sines(n, amp=0.3):
+    w = np.linspace(0.2, 0.6, n)
+    return FunctionReference(lambda t: (amp * np.sin(w * t[:, None]), amp * w * np.cos(w * t[:, None])), n_joints=n)
+
+
+@pytest.mark.parametrize("law, gains", [
+    (ADITSMC, dict(c=[10.0, 20.0, 30.0], lambda1=[0.9, 1.0, 0.975], lambda2=[1.2, 1.0, 1.135], zeta=[0.1, 1.0, 100.0])),
+    (DITSMC, dict(c=[10.0, 20.0, 30.0], lambda1=[0.9, 1.0, 0.975], lambda2=[1.2, 1.0, 1.135], beta=[0.05, 0.1, 0.5])),
+    (DSMC, dict(c=[10.0, 20.0, 30.0], beta=[0.05, 0.1, 0.5])),
+])
+def test_per_joint_gains_on_a_decoupled_arm_equal_one_joint_runs(law, gains):
+    """Invariant: on a diagonal-M arm the joints do not interact, so a 3-joint run with gains
+    per joint equals three 1-joint runs with joint i's scalar gains -- bit for bit up to
+    rounding (1e-12 rad), which catches any gain applied to the wrong joint."""
+    inertias, g = [2.0, 1.0, 0.5], [5.0, 3.0, 1.0]
+    ref = sines(3)
+    kw = dict(duration=5.0, disturbance=ditsmc.Disturbance(load=[0.5, -0.3, 0.2], load_time=1.0), seed=1,
+              x0=np.array([0.1, -0.2, 0.3, 0.0, 0.0, 0.0]))
+    full = simulate(law(ditsmc.discretize(diag_arm(inertias, g), 0.01), **gains), ref, **kw)
+    assert full.ok and full.u.shape == (500, 3) and full.x.shape == (500, 6)
+    for i in range(3):
+        one = law(ditsmc.discretize(diag_arm([inertias[i]], [g[i]]), 0.01), **{k: v[i] for k, v in gains.items()})
+        w = np.linspace(0.2, 0.6, 3)[i]
+        ref_i = FunctionReference(lambda t, w=w: (0.3 * np.sin(w * t[:, None]), 0.3 * w * np.cos(w * t[:, None])),
+                                  n_joints=1)
+        noise = ditsmc.Disturbance(load=[0.5, -0.3, 0.2][i], load_time=1.0)
+        r = simulate(one, ref_i, duration=5.0, disturbance=noise, seed=1, x0=kw["x0"][[i, i + 3]])
+        assert np.abs(r.q[:, 0] - full.q[:, i]).max() < 1e-12, i
+
+
+def test_per_joint_gains_equal_to_the_scalars_match_the_compiled_path(model):
+    """Per-joint gains run the NumPy law; equal per-joint values give the compiled scalar run
+    (to the engines' 1e-10 rad agreement)."""
+    ref = ditsmc.PaperReference()
+    fast = simulate(ADITSMC(model), ref, duration=20.0, seed=2)
+    per = ADITSMC(model, c=[20.0, 20.0], lambda1=[0.975, 0.975], zeta=[100.0, 100.0])
+    slow = simulate(per, ref, duration=20.0, seed=2)
+    assert fast.config["engine"] == "compiled" and slow.config["engine"] == "python"
+    assert np.abs(fast.q - slow.q).max() < 1e-10
+
+
+def test_step_shapes_for_n_joints():
+    arm = diag_arm([1.0, 2.0, 3.0, 4.0, 5.0], [1.0] * 5)
+    ctrl = ADITSMC(ditsmc.discretize(arm, 0.01))
+    u = ctrl.step(np.zeros(10), np.full(10, 0.1), np.full(10, 0.1))
+    assert u.shape == (5,) and np.all(np.isfinite(u))
+    assert ctrl.S.shape == (5, 10)
+    with pytest.raises(ValueError, match=r"^x must have shape \(10,\)"):
+        ctrl.step(np.zeros(4), np.zeros(10), np.zeros(10))
+
+
+def test_wrong_length_gains_and_reference_name_what_is_wrong():
+    model = ditsmc.discretize(diag_arm([1.0, 2.0, 3.0], [1.0] * 3), 0.01)
+    with pytest.raises(ValueError, match=r"^lambda1 must be a scalar or have one value per joint, shape \(3,\); got shape \(2,\)"):
+        ADITSMC(model, lambda1=[1.0, 1.0])
+    with pytest.raises(ValueError, match=r"^c must be a scalar or have one value per joint, shape \(3,\); got shape \(4,\)"):
+        DSMC(model, c=[1.0, 2.0, 3.0, 4.0])
+    with pytest.raises(ValueError, match=r"^zeta must be finite and > 0 on every joint"):
+        ADITSMC(model, zeta=[1.0, 0.0, 1.0])
+    with pytest.raises(ValueError, match=r"^beta must be finite and > 0 on every joint"):
+        DITSMC(model, beta=[1.0, np.nan, 1.0])
+    with pytest.raises(ValueError, match=r"^reference returns q of shape \(101, 2\) for a 3-joint controller"):
+        simulate(ADITSMC(model), sines(2), duration=1.0)
+    bad = ConstantInertiaArm(np.eye(3), np.ones(3), torque_limits=np.array([1.0, 2.0]))
+    with pytest.raises(ValueError, match=r"^model.arm.torque_limits must have shape \(3,\)"):
+        ADITSMC(ditsmc.discretize(bad, 0.01))
+    ADITSMC(ditsmc.discretize(bad, 0.01), saturate=False)  # limits not used: not checked
+    with pytest.raises(ValueError, match=r"^saturate must be True or False"):
+        ADITSMC(model, saturate="yes")
+    with pytest.raises(ValueError, match=r"^d_hat0 must be one of 'zero', 'gravity'"):
+        ADITSMC(model, d_hat0="model")
+
+
+def test_anti_windup_hand_computed_case():
+    """One joint, M = 2 kg m^2, no gravity, limit 1 N*m, Ts = 0.1 s, c = 1, lambda1 = 1,
+    lambda2 = 0.5, alpha = 1/3, zeta = 1, started at rest at q = 0 with q_r = 1 held.
+
+    By hand: B = [Ts^2/2, Ts]/M = [0.0025, 0.05], S B = 0.0525, sigma = -1, s = -1,
+    E = Ts sig(-1)^(1/3) = -0.1, J = (Ts/zeta) s = -0.1, target = (s - lambda2 E)/lambda1 - J
+    = -0.85, u_law = (target + S x_r(1) - S A x - S D_hat) / S B = 0.15 / 0.0525 = 2.857...
+    Clipped: u = 1; E <- E - (lambda1/lambda2) S B (u - u_law) = -0.1 + 2 * 0.0975 = 0.095.
+    On the model itself as the plant, x(1) = A x(0) + B u = [0.0025, 0.05]: the delay
+    estimate (eq. 16 with the applied u) is 0, and s(1) = sigma(1) + lambda2 E = -0.9475 +
+    0.0475 = -0.9 = s(0) - lambda1 J(0), the reaching law, although the torque was clipped."""
+    arm = diag_arm([2.0], [0.0], limits=[1.0])
+    ctrl = ADITSMC(ditsmc.discretize(arm, 0.1), c=1.0, lambda1=1.0, lambda2=0.5,
+                   alpha=Fraction(1, 3), zeta=1.0, d_hat0="zero")
+    x0, xr = np.zeros(2), np.array([1.0, 0.0])
+    u0 = ctrl.step(x0, xr, xr)
+    assert u0.tolist() == [1.0]
+    assert ctrl.last.saturated.tolist() == [True]
+    assert ctrl.last.E[0] == pytest.approx(0.095, abs=1e-15)
+    x1 = ctrl.model.A @ x0 + ctrl.model.B @ u0
+    np.testing.assert_allclose(x1, [0.0025, 0.05], atol=1e-17)
+    ctrl.step(x1, xr, xr)
+    assert np.abs(ctrl.last.D_hat).max() < 1e-16
+    assert ctrl.last.s[0] == pytest.approx(-0.9, abs=1e-14)
+    assert ctrl.last.saturated.tolist() == [True]  # u_law(1) = 0.1341 / 0.0525 = 2.55: still clipped
+    # Without the limit the same law commands 2.857 N*m and keeps E = -0.1.
+    free = ADITSMC(ditsmc.discretize(arm, 0.1), c=1.0, lambda1=1.0, lambda2=0.5, alpha=Fraction(1, 3),
+                   zeta=1.0, d_hat0="zero", saturate=False)
+    assert free.step(x0, xr, xr)[0] == pytest.approx(0.15 / 0.0525, rel=1e-14)
+    assert free.last.E[0] == pytest.approx(-0.1, abs=1e-16) and free.last.saturated is None
+
+
+def test_dsmc_clips_and_measures_D_against_the_applied_torque():
+    arm = diag_arm([2.0], [0.0], limits=[1.0])
+    ctrl = DSMC(ditsmc.discretize(arm, 0.1), c=1.0, d_hat0="zero")
+    x0, xr, xr_next = np.zeros(2), np.zeros(2), np.array([0.0, 1.0])
+    u0 = ctrl.step(x0, xr, xr_next)  # u_law = (S x_r(1) - Q) / S B = 19.05: clipped
+    assert u0.tolist() == [1.0]
+    ctrl.step(ctrl.model.A @ x0 + ctrl.model.B @ u0, xr_next, xr_next)
+    assert np.abs(ctrl.last.D_hat).max() < 1e-16
+
+
+def test_d_hat0_gravity_is_the_model_gravity_over_one_sample():
+    """D_hat(0) = -B(q_r(0)) G(q(0)): started at rest where the law wants to stay, the first
+    torque is then exactly G(q(0)) (hand: the law's u = (S B)^-1 (-S D_hat) = G)."""
+    arm = ConstantInertiaArm(np.array([[2.0, 0.3], [0.3, 1.0]]), np.array([40.0, 10.0]))
+    model = ditsmc.discretize(arm, 0.01)
+    q0 = np.array([0.4, -0.7])
+    x = np.concatenate([q0, np.zeros(2)])
+    assert ADITSMC(model).d_hat0 == "gravity"  # default for arms other than the paper's
+    u = ADITSMC(model).step(x, x, x)
+    np.testing.assert_allclose(u, arm.gravity(q0), rtol=1e-12)
+    assert np.abs(ADITSMC(model, d_hat0="zero").step(x, x, x)).max() < 1e-12
+    with pytest.raises(ValueError, match=r"^d_hat0='gravity' needs a model linearized without gravity"):
+        ADITSMC(ditsmc.discretize(arm, 0.01, include_gravity=True), linearization="fixed")
+
+
+def test_paper_arm_keeps_table_1_and_the_compiled_path(model):
+    ctrl = ADITSMC(model)
+    assert (ctrl.zeta, ctrl.d_hat0, ctrl.torque_limits) == (100.0, "zero", None)
+    assert ditsmc.simulate(ctrl, ditsmc.PaperReference(), duration=1.0).config["engine"] == "compiled"
+    other = ADITSMC(ditsmc.discretize(diag_arm([1.0, 1.0], [1.0, 1.0]), 0.01))
+    assert other.zeta == ditsmc.controllers.aditsmc.DEFAULT_ZETA
+
+
+def test_simulate_records_saturation_per_joint():
+    """Far from the reference with 1 N*m on joint 1 and 100 N*m on joint 2, joint 1 clips for a
+    while and joint 2 never; the recorded fractions equal a recount from the torques."""
+    arm = diag_arm([1.0, 1.0], [0.0, 0.0], limits=[1.0, 100.0])
+    ref = FunctionReference(lambda t: (np.tile([1.0, 0.5], (t.size, 1)), np.zeros((t.size, 2))), n_joints=2)
+    res = simulate(ADITSMC(ditsmc.discretize(arm, 0.01)), ref, duration=5.0, x0=np.zeros(4))
+    assert res.saturation.shape == (2,)
+    clipped = np.isclose(np.abs(res.u), arm.torque_limits, rtol=0, atol=0)
+    np.testing.assert_allclose(res.saturation, clipped.mean(axis=0), atol=0)
+    assert res.saturation[0] > 0.05 and res.saturation[1] == 0.0
+    assert np.abs(res.u).max(axis=0).tolist() <= [1.0, 100.0]
+    assert res.config["controller"]["torque_limits"] == [1.0, 100.0]
+    unlimited = simulate(ADITSMC(ditsmc.discretize(arm, 0.01), saturate=False), ref, duration=1.0, x0=np.zeros(4))
+    assert unlimited.saturation is None and np.abs(unlimited.u[:, 0]).max() > 1.0
