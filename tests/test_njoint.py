@@ -126,35 +126,40 @@ def test_wrong_length_gains_and_reference_name_what_is_wrong():
 
 
 def test_anti_windup_hand_computed_case():
-    """One joint, M = 2 kg m^2, no gravity, limit 1 N*m, Ts = 0.1 s, c = 1, lambda1 = 1,
-    lambda2 = 0.5, alpha = 1/3, zeta = 1, started at rest at q = 0 with q_r = 1 held.
+    """Two decoupled joints, M = diag(2, 2) kg m^2, no gravity, limits 1 and 10 N*m, Ts = 0.1 s,
+    c = 1, lambda1 = 1, lambda2 = 0.5, alpha = 1/3, zeta = 1, started at rest at q = 0 with
+    q_r = (1, 1) held.
 
-    By hand: B = [Ts^2/2, Ts]/M = [0.0025, 0.05], S B = 0.0525, sigma = -1, s = -1,
+    By hand, per joint: B = [Ts^2/2, Ts]/M = [0.0025, 0.05], S B = 0.0525, sigma = -1, s = -1,
     E = Ts sig(-1)^(1/3) = -0.1, J = (Ts/zeta) s = -0.1, target = (s - lambda2 E)/lambda1 - J
-    = -0.85, u_law = (target + S x_r(1) - S A x - S D_hat) / S B = 0.15 / 0.0525 = 2.857...
-    Clipped: u = 1; E <- E - (lambda1/lambda2) S B (u - u_law) = -0.1 + 2 * 0.0975 = 0.095.
-    On the model itself as the plant, x(1) = A x(0) + B u = [0.0025, 0.05]: the delay
-    estimate (eq. 16 with the applied u) is 0, and s(1) = sigma(1) + lambda2 E = -0.9475 +
-    0.0475 = -0.9 = s(0) - lambda1 J(0), the reaching law, although the torque was clipped."""
-    arm = diag_arm([2.0], [0.0], limits=[1.0])
+    = -0.85, u_law = (target + S x_r(1) - S A x - S D_hat) / S B = 0.15 / 0.0525 = 2.857 N*m.
+    Joint 1 clips to 1 N*m, so its integral does not move: E_1(0) = E_1(-1) = 0; joint 2 does
+    not clip and integrates: E_2(0) = -0.1.  On the model itself as the plant, x(1) = A x(0) +
+    B u(0): the delay estimate of eq. 16, measured against the applied torque, is 0 (against
+    u_law it would be B (1 - 2.857) on joint 1)."""
+    arm = diag_arm([2.0, 2.0], [0.0, 0.0], limits=[1.0, 10.0])
     ctrl = ADITSMC(ditsmc.discretize(arm, 0.1), c=1.0, lambda1=1.0, lambda2=0.5,
-                   alpha=Fraction(1, 3), zeta=1.0, d_hat0="zero")
-    x0, xr = np.zeros(2), np.array([1.0, 0.0])
+                   alpha=Fraction(1, 3), zeta=1.0, d_hat0="zero", startup_time=0.0)
+    x0, xr = np.zeros(4), np.array([1.0, 1.0, 0.0, 0.0])
     u0 = ctrl.step(x0, xr, xr)
-    assert u0.tolist() == [1.0]
-    assert ctrl.last.saturated.tolist() == [True]
-    assert ctrl.last.E[0] == pytest.approx(0.095, abs=1e-15)
+    assert u0[0] == 1.0 and u0[1] == pytest.approx(0.15 / 0.0525, rel=1e-13)
+    assert ctrl.last.saturated.tolist() == [True, False]
+    assert ctrl.last.E[0] == 0.0 and ctrl.last.E[1] == pytest.approx(-0.1, abs=1e-16)
     x1 = ctrl.model.A @ x0 + ctrl.model.B @ u0
-    np.testing.assert_allclose(x1, [0.0025, 0.05], atol=1e-17)
+    np.testing.assert_allclose(x1[[0, 2]], [0.0025, 0.05], atol=1e-17)
     ctrl.step(x1, xr, xr)
     assert np.abs(ctrl.last.D_hat).max() < 1e-16
-    assert ctrl.last.s[0] == pytest.approx(-0.9, abs=1e-14)
-    assert ctrl.last.saturated.tolist() == [True]  # u_law(1) = 0.1341 / 0.0525 = 2.55: still clipped
-    # Without the limit the same law commands 2.857 N*m and keeps E = -0.1.
+    # s(1) = lambda1 sigma(1) + lambda2 E(0): joint 1 with its frozen integral (sigma(1) =
+    # 0.0025 + 0.05 - 1 = -0.9475), joint 2 with E = -0.1 after its full step.
+    assert ctrl.last.s[0] == pytest.approx(-0.9475, abs=1e-14)
+    sigma2 = ctrl.S[1] @ (x1 - xr)
+    assert ctrl.last.s[1] == pytest.approx(sigma2 + 0.5 * -0.1, abs=1e-14)
+    # Without the limits the law commands 2.857 N*m on both and integrates both.
     free = ADITSMC(ditsmc.discretize(arm, 0.1), c=1.0, lambda1=1.0, lambda2=0.5, alpha=Fraction(1, 3),
-                   zeta=1.0, d_hat0="zero", saturate=False)
-    assert free.step(x0, xr, xr)[0] == pytest.approx(0.15 / 0.0525, rel=1e-14)
-    assert free.last.E[0] == pytest.approx(-0.1, abs=1e-16) and free.last.saturated is None
+                   zeta=1.0, d_hat0="zero", saturate=False, startup_time=0.0)
+    np.testing.assert_allclose(free.step(x0, xr, xr), 0.15 / 0.0525, rtol=1e-13)
+    np.testing.assert_allclose(free.last.E, -0.1, atol=1e-16)
+    assert free.last.saturated is None
 
 
 def test_dsmc_clips_and_measures_D_against_the_applied_torque():
@@ -195,12 +200,12 @@ def test_simulate_records_saturation_per_joint():
     while and joint 2 never; the recorded fractions equal a recount from the torques."""
     arm = diag_arm([1.0, 1.0], [0.0, 0.0], limits=[1.0, 100.0])
     ref = FunctionReference(lambda t: (np.tile([1.0, 0.5], (t.size, 1)), np.zeros((t.size, 2))), n_joints=2)
-    res = simulate(ADITSMC(ditsmc.discretize(arm, 0.01)), ref, duration=5.0, x0=np.zeros(4))
+    res = simulate(ADITSMC(ditsmc.discretize(arm, 0.01), startup_time=0.0), ref, duration=5.0, x0=np.zeros(4))
     assert res.saturation.shape == (2,)
     clipped = np.isclose(np.abs(res.u), arm.torque_limits, rtol=0, atol=0)
     np.testing.assert_allclose(res.saturation, clipped.mean(axis=0), atol=0)
     assert res.saturation[0] > 0.05 and res.saturation[1] == 0.0
     assert np.abs(res.u).max(axis=0).tolist() <= [1.0, 100.0]
     assert res.config["controller"]["torque_limits"] == [1.0, 100.0]
-    unlimited = simulate(ADITSMC(ditsmc.discretize(arm, 0.01), saturate=False), ref, duration=1.0, x0=np.zeros(4))
+    unlimited = simulate(ADITSMC(ditsmc.discretize(arm, 0.01), saturate=False, startup_time=0.0), ref, duration=1.0, x0=np.zeros(4))
     assert unlimited.saturation is None and np.abs(unlimited.u[:, 0]).max() > 1.0

@@ -52,6 +52,9 @@ __all__ = ["Controller", "IntegralTerminal", "SlidingModeController", "StepInter
 
 Formulation = Literal["corrected", "literal"]
 
+#: Start-up fade, s, for arms other than the paper's (measured: README "Your own arm").
+DEFAULT_STARTUP_TIME = 3.0
+
 
 def sig(x: np.ndarray, alpha: float) -> np.ndarray:
     """sig(x)^alpha = sign(x) |x|^alpha: the real odd root the paper's (e)^alpha means (eq. 12).
@@ -160,23 +163,35 @@ class SlidingModeController(Controller):
         arm up instead of letting it drop.  Default: ``"zero"`` for a :class:`TwoLinkArm`
         model (the paper's study), ``"gravity"`` for any other arm (see README, "Your own arm").
         Needs a model linearized without gravity (``include_gravity=False``, the default).
+    startup_time : float, optional
+        Start-up from an offset, in s (>= 0; 0 switches it off).  Started away from the
+        reference, the sliding error sigma = c e + e_dot asks for a velocity of c |e| at once
+        (47 rad/s for 2.4 rad at c = 20): far beyond any torque limit.  With ``startup_time``
+        T > 0 the controller tracks x_r(k) + [p(t), p'(t)] instead, where the offset p starts
+        at the first measurement's q(0) - q_r(0) (slope qd(0) - qd_r(0)) and fades to 0 at t = T
+        along a quintic (p, p', p'' continuous; zero p', p'' at T); from T on, x_r itself.
+        Started on the reference, p = 0 and nothing changes.  Default: 0 for a
+        :class:`TwoLinkArm` model (the paper starts on the reference), :data:`DEFAULT_STARTUP_TIME`
+        for any other arm.
 
     Notes
     -----
     Torque limits and anti-windup.  With limits L, the torque applied is
-    u(k) = clip(u_law(k), -L, L), and two quantities use it instead of u_law:
+    u(k) = clip(u_law(k), -L, L) with u_law the torque of eq. 17-18, 20 or 61, and two
+    quantities use it instead of u_law:
 
     * the delay estimate: D(k) = x(k+1) - A x(k) - B u(k) (eq. 16) uses the applied u(k), so
       the clipped part is not mistaken for a disturbance;
-    * the discrete integral (eq. 12) is wound back to the value for which the applied torque
-      *is* the law's torque: eq. 17/20 set S B u = target(E(k)) + S x_r(k+1) - S A x(k) -
-      S D_hat(k) with target linear in E(k) of slope -lambda2/lambda1, so
+    * the discrete integral (eq. 12) integrates only on joints whose torque was applied as the
+      law computed it: where u_i(k) was clipped, E_i(k) = E_i(k-1) (conditional integration),
+      so E does not integrate an error the arm cannot remove (wind-up).  DSMC (eq. 61) has
+      no integral; only D uses u(k).
 
-          E(k) <- E(k) - (lambda1 / lambda2) S B (u(k) - u_law(k))          (per joint)
-
-      after which the sliding variable follows its reaching law s(k+1) = s(k) - lambda1 J(k)
-      (eq. 13, 25) even while the torque is clipped, instead of E integrating an error the
-      arm cannot remove (wind-up).  DSMC (eq. 61) has no integral; only D uses u(k).
+    Measured on the Panda started at rest at q = 0 with the fade off (``startup_time=0``),
+    zeta = 0.1, MuJoCo plant: with this rule max |e| over 9-10 s is 1.3e-3 rad; with E left
+    to integrate, 2.7 rad; with E wound back through S B to the value that makes the applied
+    torque the law's (back-calculation), 2.8 rad -- clipping one joint of a coupled arm
+    moves the others, and back-calculation feeds that into every joint's integral.
 
     A step that does not clip computes exactly what it computes without limits.
 
@@ -198,6 +213,7 @@ class SlidingModeController(Controller):
         linearization: Literal["reference", "fixed"] | None = None,
         saturate: bool = True,
         d_hat0: Literal["zero", "gravity"] | None = None,
+        startup_time: float | None = None,
     ) -> None:
         if not isinstance(model, DiscreteModel):
             raise ValueError(
@@ -224,6 +240,9 @@ class SlidingModeController(Controller):
         if self.d_hat0 == "gravity" and model.include_gravity:
             raise ValueError("d_hat0='gravity' needs a model linearized without gravity "
                              "(include_gravity=False): with it, G is not part of D")
+        self.startup_time = positive_float(
+            "startup_time", (0.0 if paper_arm else DEFAULT_STARTUP_TIME) if startup_time is None else startup_time,
+            allow_zero=True)
         self.Ts = model.Ts
         eye = np.eye(n)
         # Literal: S = C = [I 0] (eq. 10, y = q); corrected: S = [diag(c), I].
@@ -240,6 +259,8 @@ class SlidingModeController(Controller):
         self._prev: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
         self._last: StepInternals | None = None
         self._fast: _FastStep | None = None  # built at the first step(), after the subclass's gains
+        self._k = 0  # samples stepped since reset (for the start-up fade)
+        self._offset: np.ndarray | None = None  # x(0) - x_r(0) when startup_time > 0
 
     @property
     def last(self) -> StepInternals | None:
@@ -267,6 +288,8 @@ class SlidingModeController(Controller):
         x = _as_state("x", x, n2)
         xr = _as_state("xr", xr, n2)
         xr_next = _as_state("xr_next", xr_next, n2)
+        if self.startup_time > 0:
+            xr, xr_next = self._faded(x, xr, xr_next)
         A, B = self._model_at(xr)
         if self._prev is not None:
             x_prev, u_prev, A_prev, B_prev = self._prev
@@ -286,7 +309,7 @@ class SlidingModeController(Controller):
             applied = np.clip(u, -lim, lim)
             saturated = applied != u
             if saturated.any():
-                E = self._wind_back(E, SB @ (applied - u))  # anti-windup (class docstring)
+                E = np.where(saturated, self._E, E)  # anti-windup: no integration where clipped
                 u = applied
         self._E = E
         self._prev = (x, u, A, B)  # the applied torque: D(k) of eq. 16 is measured against it
@@ -295,12 +318,56 @@ class SlidingModeController(Controller):
             saturated=saturated,
         )
         self._fast = None  # this episode is now on the reference path
+        self._k += 1
         return u
 
-    def _wind_back(self, E: np.ndarray, shortfall: np.ndarray) -> np.ndarray:
-        """E(k) consistent with the applied torque, given ``shortfall`` = S B (u - u_law) (the
-        class docstring's rule).  Laws without an integral (DSMC) keep E."""
-        return E
+    def _faded(self, x: np.ndarray, xr: np.ndarray, xr_next: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The start-up reference x_r + [p, p'] at samples k and k+1 (see ``startup_time``)."""
+        if self._offset is None:
+            self._offset = x - xr
+        n = self.n_joints
+        T = self.startup_time
+        dq, dqd = self._offset[:n], self._offset[n:]
+
+        def shifted(k: int, ref: np.ndarray) -> np.ndarray:
+            tau = k * self.Ts / T
+            if tau >= 1.0:
+                return ref
+            # Quintic Hermite basis: h0(0) = 1, h1'(0) = 1, all other values, slopes and
+            # curvatures at 0 and 1 zero.
+            h0 = 1 - tau**3 * (10 - 15 * tau + 6 * tau**2)
+            h0d = -30 * tau**2 * (1 - tau) ** 2
+            h1 = tau - tau**3 * (6 - 8 * tau + 3 * tau**2)
+            h1d = 1 - tau**2 * (18 - 32 * tau + 15 * tau**2)
+            p = h0 * dq + T * h1 * dqd
+            pd = h0d / T * dq + h1d * dqd
+            return ref + np.concatenate([p, pd])
+
+        return shifted(self._k, xr), shifted(self._k + 1, xr_next)
+
+    def _faded(self, x: np.ndarray, xr: np.ndarray, xr_next: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The start-up reference x_r + [p, p'] at samples k and k+1 (see ``startup_time``)."""
+        if self._offset is None:
+            self._offset = x - xr
+        n = self.n_joints
+        T = self.startup_time
+        dq, dqd = self._offset[:n], self._offset[n:]
+
+        def shifted(k: int, ref: np.ndarray) -> np.ndarray:
+            tau = k * self.Ts / T
+            if tau >= 1.0:
+                return ref
+            # Quintic Hermite basis: h0(0) = 1, h1'(0) = 1, all other values, slopes and
+            # curvatures at 0 and 1 zero.
+            h0 = 1 - tau**3 * (10 - 15 * tau + 6 * tau**2)
+            h0d = -30 * tau**2 * (1 - tau) ** 2
+            h1 = tau - tau**3 * (6 - 8 * tau + 3 * tau**2)
+            h1d = 1 - tau**2 * (18 - 32 * tau + 15 * tau**2)
+            p = h0 * dq + T * h1 * dqd
+            pd = h0d / T * dq + h1d * dqd
+            return ref + np.concatenate([p, pd])
+
+        return shifted(self._k, xr), shifted(self._k + 1, xr_next)
 
     @abstractmethod
     def _target(self, sigma: np.ndarray) -> tuple[np.ndarray, ...]:
@@ -332,6 +399,7 @@ class SlidingModeController(Controller):
             "saturate": self.saturate,
             "torque_limits": None if self.torque_limits is None else self.torque_limits.tolist(),
             "d_hat0": self.d_hat0,
+            "startup_time": self.startup_time,
             "Ts": self.Ts,
             **({"q_op": self.model.x_op[: self.n_joints].tolist()} if self.linearization == "fixed" else {}),
             **self._gains(),
@@ -380,12 +448,6 @@ class IntegralTerminal:
         s = self.lambda1 * sigma + self.lambda2 * self._E
         E = self._E + self.integral_weight * sig(sigma, self.alpha)
         return s, E, (s - self.lambda2 * E) / self.lambda1
-
-    def _wind_back(self, E: np.ndarray, shortfall: np.ndarray) -> np.ndarray:
-        """Anti-windup of eq. 12: the target (s - lambda2 E) / lambda1 - J falls by
-        (lambda2 / lambda1) per unit of E, so E - (lambda1 / lambda2) * shortfall is the integral
-        for which the applied torque is the law's (see SlidingModeController)."""
-        return E - (self.lambda1 / self.lambda2) * shortfall
 
 
 def _torque_limits(arm: object, n: int) -> np.ndarray | None:

@@ -34,6 +34,8 @@ def unsupported_reason(controller: object, plant: object, *, state_bound: float 
         return "the compiled engine has no torque limits; a model arm with torque_limits runs in the Python engine"
     if getattr(controller, "d_hat0", "zero") != "zero":
         return f"the compiled engine starts from D_hat(0) = 0, not d_hat0={controller.d_hat0!r}"
+    if getattr(controller, "startup_time", 0.0) > 0:
+        return "the compiled engine has no start-up fade (startup_time > 0)"
     if state_bound > MAX_STATE_BOUND:
         return f"state_bound above {MAX_STATE_BOUND:g}: the engine's sin/cos lose accuracy out there"
     return None
