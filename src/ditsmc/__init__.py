@@ -24,10 +24,25 @@ from .simulation import simulate
 
 __version__ = "0.1.0"
 
+# Arms from files need pinocchio (about 0.2 s to import): loaded on first use, so the paper's
+# study and the CLI do not pay for it.
+_LAZY = {"load_arm": "ditsmc.arms", "RigidBodyArm": "ditsmc.arms", "robots": None}
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        import importlib
+
+        module = importlib.import_module(_LAZY[name] or f"ditsmc.{name}")
+        value = module if _LAZY[name] is None else getattr(module, name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'ditsmc' has no attribute {name!r}")
+
 __all__ = [
     "ADITSMC", "BatchResult", "DITSMC", "DSMC", "Arm", "DesignCheck", "Scenario", "check_design",
     "simulate_batch", "ComplexReference", "Controller", "DiscreteModel",
     "Disturbance", "FunctionReference", "Metrics", "PaperReference", "SampledReference",
     "SimulationDiverged", "SimulationResult", "SlidingModeController", "StepInternals",
-    "TwoLinkArm", "discretize", "evaluate", "iafv", "mse", "sig", "simulate", "zoh",
+    "RigidBodyArm", "TwoLinkArm", "discretize", "load_arm", "robots", "evaluate", "iafv", "mse", "sig", "simulate", "zoh",
 ]

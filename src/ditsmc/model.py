@@ -18,12 +18,33 @@ __all__ = ["Arm", "LinkData", "TwoLinkArm", "is_stock_two_link"]
 
 @runtime_checkable
 class Arm(Protocol):
-    """What the rest of the package needs of a rigid arm with ``n_joints`` revolute joints.
+    """What the rest of the package needs of a rigid arm with ``n_joints`` joints.
 
-    All angles in rad, velocities in rad/s, torques in N*m.  ``x`` is ``[q, qd]``, shape ``(2n,)``.
+    All angles in rad, velocities in rad/s, torques in N*m (m, m/s and N for a prismatic
+    joint).  ``x`` is ``[q, qd]``, shape ``(2n,)``.  Satisfied by :class:`TwoLinkArm` and by
+    :class:`ditsmc.arms.RigidBodyArm` (``ditsmc.load_arm``, ``ditsmc.robots.load``).
+
+    Attributes
+    ----------
+    n_joints : int
+    joint_names : tuple of str, length n
+    torque_limits : ndarray, shape (n,), or None
+        Symmetric actuator limits |tau_i| <= limit_i in N*m (``inf`` for a joint without one);
+        None when the arm has none.
+    position_limits : ndarray, shape (n, 2), or None
+        ``[lower, upper]`` per joint (``±inf`` where unlimited); None when the arm has none.
+    damping, friction, armature : ndarray, shape (n,)
+        Viscous damping (N*m*s/rad), dry friction (N*m) and rotor inertia (kg*m^2) that
+        ``forward_dynamics`` includes (armature also ``mass_matrix``); zeros when there are none.
     """
 
     n_joints: int
+    joint_names: tuple[str, ...]
+    torque_limits: np.ndarray | None
+    position_limits: np.ndarray | None
+    damping: np.ndarray
+    friction: np.ndarray
+    armature: np.ndarray
 
     def mass_matrix(self, q: np.ndarray) -> np.ndarray: ...  # (n, n)
 
@@ -194,6 +215,37 @@ class TwoLinkArm:
             g1=self.g1 + m * self.l1,
             g2=self.g2 + m * r,
         )
+
+    # ------------------------------------------------------------------ Arm data
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        """``("j1", "j2")``, as in :func:`ditsmc.mjcf.two_link_mjcf` and ``robots.load("paper")``."""
+        return ("j1", "j2")
+
+    @property
+    def torque_limits(self) -> None:
+        """None: the paper's arm has no actuator limits."""
+        return None
+
+    @property
+    def position_limits(self) -> None:
+        """None: the paper's joints are unlimited."""
+        return None
+
+    @property
+    def damping(self) -> np.ndarray:
+        """Zeros: eq. 57 has no joint damping."""
+        return np.zeros(2)
+
+    @property
+    def friction(self) -> np.ndarray:
+        """Zeros: eq. 57 has no joint friction."""
+        return np.zeros(2)
+
+    @property
+    def armature(self) -> np.ndarray:
+        """Zeros: no rotor inertia beyond the lumped parameters."""
+        return np.zeros(2)
 
     # ------------------------------------------------------------------ dynamics
     @property
