@@ -187,11 +187,11 @@ class SlidingModeController(Controller):
       so E does not integrate an error the arm cannot remove (wind-up).  DSMC (eq. 61) has
       no integral; only D uses u(k).
 
-    Measured on the Panda started at rest at q = 0 with the fade off (``startup_time=0``),
-    zeta = 0.1, MuJoCo plant: with this rule max |e| over 9-10 s is 1.3e-3 rad; with E left
-    to integrate, 2.7 rad; with E wound back through S B to the value that makes the applied
-    torque the law's (back-calculation), 2.8 rad -- clipping one joint of a coupled arm
-    moves the others, and back-calculation feeds that into every joint's integral.
+    On the Panda started at rest at q = 0 with the fade off (``startup_time=0``), zeta = 0.1,
+    this rule recovers to 1.5e-3 rad within 10 s (``tests/test_arm_control.py``); winding E
+    back through S B instead (back-calculation, tried during development) did not recover:
+    clipping one joint of a coupled arm moves the others, and back-calculation feeds that
+    into every joint's integral.
 
     A step that does not clip computes exactly what it computes without limits.
 
