@@ -24,6 +24,18 @@ class ConstantInertiaArm:
     def n_joints(self) -> int:
         return len(self.g)
 
+    @property
+    def joint_names(self):
+        return tuple(f"j{i + 1}" for i in range(self.n_joints))
+
+    position_limits = None
+
+    @property
+    def damping(self):
+        return np.zeros(self.n_joints)
+
+    friction = armature = damping
+
     def mass_matrix(self, q):
         return np.array(self.M, float)
 
@@ -118,6 +130,13 @@ def test_wrong_length_gains_and_reference_name_what_is_wrong():
     bad = ConstantInertiaArm(np.eye(3), np.ones(3), torque_limits=np.array([1.0, 2.0]))
     with pytest.raises(ValueError, match=r"^model.arm.torque_limits must have shape \(3,\)"):
         ADITSMC(ditsmc.discretize(bad, 0.01))
+    nan = ConstantInertiaArm(np.eye(3), np.ones(3), torque_limits=np.array([1.0, np.nan, 1.0]))
+    with pytest.raises(ValueError, match=r"^model.arm.torque_limits must have shape \(3,\) with entries > 0"):
+        ADITSMC(ditsmc.discretize(nan, 0.01))
+    some = ConstantInertiaArm(np.eye(3), np.ones(3), torque_limits=np.array([1.0, np.inf, 2.0]))
+    assert ADITSMC(ditsmc.discretize(some, 0.01)).torque_limits.tolist() == [1.0, np.inf, 2.0]
+    none = ConstantInertiaArm(np.eye(3), np.ones(3), torque_limits=np.full(3, np.inf))
+    assert ADITSMC(ditsmc.discretize(none, 0.01)).torque_limits is None
     ADITSMC(ditsmc.discretize(bad, 0.01), saturate=False)  # limits not used: not checked
     with pytest.raises(ValueError, match=r"^saturate must be True or False"):
         ADITSMC(model, saturate="yes")

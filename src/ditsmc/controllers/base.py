@@ -451,8 +451,8 @@ class IntegralTerminal:
 
 
 def _torque_limits(arm: object, n: int) -> np.ndarray | None:
-    """The model arm's ``torque_limits`` as a read-only array (n,) of finite values > 0, or
-    ``None`` when it has none."""
+    """The model arm's ``torque_limits`` as a read-only array (n,) of values > 0 (``inf`` for a
+    joint without a limit), or ``None`` when it has none."""
     limits = getattr(arm, "torque_limits", None)
     if limits is None:
         return None
@@ -460,9 +460,11 @@ def _torque_limits(arm: object, n: int) -> np.ndarray | None:
         arr = np.array(limits, dtype=float)
     except (TypeError, ValueError):
         raise ValueError(f"model.arm.torque_limits must be {n} real numbers (N*m), got {limits!r}") from None
-    if arr.shape != (n,) or not np.all(np.isfinite(arr)) or np.any(arr <= 0):
-        raise ValueError(f"model.arm.torque_limits must have shape ({n},) with finite entries > 0 "
-                         f"(N*m), got {arr!r}")
+    if arr.shape != (n,) or np.any(np.isnan(arr)) or np.any(arr <= 0):
+        raise ValueError(f"model.arm.torque_limits must have shape ({n},) with entries > 0 "
+                         f"(N*m; inf for no limit), got {arr!r}")
+    if np.all(np.isinf(arr)):
+        return None
     arr.setflags(write=False)
     return arr
 
