@@ -1,0 +1,240 @@
+"""The check itself: :func:`check_design` runs parts (a)-(e) and returns a :class:`DesignCheck`."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from .._validation import positive_float, vector
+from ..controllers.base import SlidingModeController
+from ..disturbances import Disturbance
+from ..model import Arm
+from ..references import Reference
+from .closed_loop import LoopReport, _loop_report, closed_loop_matrix, linear_part_gain
+from .delay_margin import DelayMarginReport, _margin_report
+from .output import (
+    _arm_dict,
+    _disturbance_text,
+    _plant_text,
+    _S_text,
+    check_as_dict,
+    format_check,
+)
+from .quasi_sliding import QuasiSlidingReport, _quasi_sliding
+from .sampling import (
+    _controller_models,
+    _feedforward,
+    _law,
+    _plant_zoh,
+    _reference_derivatives,
+    _step_weights,
+)
+from .sliding_zeros import ZeroDynamicsReport, _zero_report
+from .two_cycle import ChatterReport, CycleReport, _chatter_report, _cycle_report
+from .verdict import VERDICTS, _verdict
+
+
+@dataclass(frozen=True)
+class DesignCheck:
+    """What :func:`check_design` found.
+
+    Attributes
+    ----------
+    verdict : {"stable", "marginal", "unstable"}
+        See the module docstring for the rules.
+    reasons : list of str
+        Why, one sentence each: the reasons for an unstable verdict first, then those for
+        marginal, then remarks (sliding modes, void bound, chatter).
+    design : dict
+        The controller's settings (``describe()``), its S, integral weight and beta_eff.
+    settings : dict
+        Plant, reference, disturbance, horizon, points and tolerances of the check.
+    closed_loop : LoopReport
+        Part (a), the linear part.
+    zero_dynamics : ZeroDynamicsReport
+        Part (a), zeros of the sliding variable.
+    delay_margin : DelayMarginReport
+        Part (b).
+    quasi_sliding : QuasiSlidingReport
+        Part (c).
+    cycle : CycleReport
+        Part (d), the 2-cycle and the loop about it.
+    chatter : ChatterReport
+        Part (d), the chatter the cycle forces.
+    """
+
+    verdict: str
+    reasons: list[str]
+    design: dict[str, Any]
+    settings: dict[str, Any]
+    closed_loop: LoopReport
+    zero_dynamics: ZeroDynamicsReport
+    delay_margin: DelayMarginReport
+    quasi_sliding: QuasiSlidingReport
+    cycle: CycleReport
+    chatter: ChatterReport
+
+    def __post_init__(self) -> None:
+        if self.verdict not in VERDICTS:
+            raise ValueError(f"verdict must be one of {VERDICTS}, got {self.verdict!r}")
+
+    def as_dict(self, *, profile: bool = False) -> dict[str, Any]:
+        """Plain, JSON-serialisable values (complex numbers as ``[re, im]``).
+
+        Parameters
+        ----------
+        profile : bool
+            Also include the per-time arrays (t, spectral radii, margins).
+        """
+        return check_as_dict(self, profile=profile)
+
+    def format(self) -> str:
+        """The report as terminal text."""
+        return format_check(self)
+
+
+def check_design(
+    controller: SlidingModeController,
+    reference: Reference,
+    *,
+    plant: Arm | None = None,
+    disturbance: Disturbance | None = None,
+    duration: float = 500.0,
+    n_points: int = 501,
+    x0: np.ndarray | None = None,
+    tol: float = 1e-3,
+    growth_limit: float = 1e6,
+    kappa_quantile: float = 0.999,
+) -> DesignCheck:
+    """Predict whether ``controller`` stays internally stable on ``plant`` along ``reference``.
+
+    Parameters
+    ----------
+    controller : DSMC, DITSMC or ADITSMC
+        Any built design (any gains, formulation, S, model, linearization).
+    reference : Reference
+        Sampled at k Ts like :func:`ditsmc.simulate` does, k = 0..round(duration/Ts).
+    plant : Arm, optional
+        The arm being controlled (default: the controller's model arm, no mismatch).  Its ZOH
+        model at x_r(k), with gravity, Coriolis terms and the feed-forward torque, is the plant
+        of the linear analysis.
+    disturbance : Disturbance, optional
+        Sets kappa (part (c)); no effect on the eigenvalues.
+    duration : float
+        Horizon in s (default 500, as :func:`ditsmc.simulate`).
+    n_points : int
+        Reference points checked, evenly spaced over the horizon (>= 2).
+    x0 : array_like, shape (2n,), optional
+        Initial state for s(0) (default [q_r(0), 0], as the simulator).
+    tol : float
+        A mode with | |lambda| - 1 | <= tol is "on the unit circle" (default 1e-3 per sample: an
+        e-folding time of 1/tol samples, 10 s at Ts = 10 ms).
+    growth_limit : float
+        A loop is called unstable when its frozen-time amplification over some stretch of the
+        horizon exceeds this factor (default 1e6: from noise level to divergence); briefer
+        excursions outside the unit circle make the design marginal.
+    kappa_quantile : float
+        Two-sided Gaussian quantile for kappa_noise (default 0.999).
+
+    Returns
+    -------
+    DesignCheck
+
+    Raises
+    ------
+    ValueError
+        Naming the argument: a controller that is not DSMC, DITSMC or ADITSMC, a reference or
+        plant with the wrong number of joints, bad numbers.
+    """
+    law = _law(controller)
+    n = controller.n_joints
+    Ts = controller.Ts
+    if plant is None:
+        plant = controller.model.arm
+    if not isinstance(plant, Arm):
+        raise ValueError(f"plant must be an Arm (e.g. TwoLinkArm), got {type(plant).__name__}")
+    if plant.n_joints != n:
+        raise ValueError(f"plant has {plant.n_joints} joints, the controller {n}")
+    if not callable(reference) or getattr(reference, "n_joints", None) != n:
+        raise ValueError(f"reference must be a Reference with n_joints = {n}, got {reference!r}")
+    disturbance = Disturbance() if disturbance is None else disturbance
+    if not isinstance(disturbance, Disturbance):
+        raise ValueError(f"disturbance must be a Disturbance, got {type(disturbance).__name__}")
+    duration = positive_float("duration", duration)
+    N = int(round(duration / Ts))
+    if N < 1:
+        raise ValueError(f"duration={duration} s is shorter than one sample (Ts={Ts} s)")
+    if isinstance(n_points, bool) or not isinstance(n_points, (int, np.integer)) or n_points < 2:
+        raise ValueError(f"n_points must be an integer >= 2, got {n_points!r}")
+    tol = positive_float("tol", tol)
+    if tol >= 0.5:
+        raise ValueError(f"tol must be < 0.5, got {tol}")
+    growth_limit = positive_float("growth_limit", growth_limit)
+    if growth_limit <= 1:
+        raise ValueError(f"growth_limit must be > 1, got {growth_limit}")
+    kappa_quantile = positive_float("kappa_quantile", kappa_quantile)
+    if not 0 < kappa_quantile < 1:
+        raise ValueError(f"kappa_quantile must lie in (0, 1), got {kappa_quantile}")
+
+    # ---------------------------------------------------------------- the reference, sampled
+    ks = np.unique(np.round(np.linspace(0, N, int(n_points))).astype(int))
+    t = ks * Ts
+    weights = _step_weights(ks)
+    qr, qdr, qddr = _reference_derivatives(reference, Ts, ks, N)
+    if x0 is None:
+        x0 = np.concatenate([qr[0], np.zeros(n)])
+    else:
+        x0 = vector("x0", x0, 2 * n)
+
+    # ---------------------------------------------------------------- models
+    S = np.asarray(controller.S, dtype=float)
+    u_ff = np.stack([_feedforward(plant, qr[j], qdr[j], qddr[j]) for j in range(len(ks))])
+    A_p, B_p = _plant_zoh(plant, qr, qdr, u_ff, Ts)
+    A_c, B_c = _controller_models(controller, qr)
+    G = linear_part_gain(controller)
+
+    # ---------------------------------------------------------------- (a) linear part
+    phi = closed_loop_matrix(S, A_p, B_p, A_c, B_c, G)
+    loop = _loop_report("linear part", phi, G, n, t, qr, weights, tol, exempt_sliding=True)
+    zd = _zero_report(controller, S, A_p, B_p, t, tol)
+
+    # ---------------------------------------------------------------- (b) delay margin
+    dm = _margin_report(controller, plant, S, B_p, B_c, qr, t, weights)
+
+    # ---------------------------------------------------------------- (c) band, reaching
+    qs = _quasi_sliding(
+        controller, law, plant, disturbance, S, A_c, B_p, G, reference, Ts, ks, N, x0, qr, qdr,
+        kappa_quantile,
+    )
+
+    # ---------------------------------------------------------------- (d) 2-cycle, chatter
+    cy = _cycle_report(controller, law, qs, S, A_p, B_p, A_c, B_c, n, t, qr, weights, tol)
+    ch = _chatter_report(
+        controller, law, cy, G, phi, S, plant, B_p, A_c, B_c, qr, qdr, u_ff, t, weights, tol, n, Ts,
+    )
+
+    # ---------------------------------------------------------------- (e) verdict
+    verdict, reasons = _verdict(loop, zd, dm, qs, cy, ch, tol, growth_limit)
+    design = dict(controller.describe())
+    design["S"] = S.tolist()
+    design["S_text"] = _S_text(controller, S)
+    design["integral_weight"] = getattr(controller, "integral_weight", None)
+    design["beta_eff"] = getattr(controller, "beta_eff", None)
+    settings = {
+        "plant": _arm_dict(plant),
+        "plant_text": _plant_text(plant, controller.model.arm),
+        "reference": getattr(reference, "name", type(reference).__name__),
+        "disturbance": disturbance.describe(),
+        "disturbance_text": _disturbance_text(disturbance),
+        "duration": duration,
+        "n_points": int(len(ks)),
+        "tol": tol,
+        "growth_limit": growth_limit,
+        "x0": x0.tolist(),
+    }
+    return DesignCheck(
+        verdict=verdict, reasons=reasons, design=design, settings=settings, closed_loop=loop,
+        zero_dynamics=zd, delay_margin=dm, quasi_sliding=qs, cycle=cy, chatter=ch,
+    )

@@ -1,0 +1,175 @@
+"""Part (c): the quasi-sliding band eps = kappa + beta (eq. 22, 51) and the reaching-step bound
+of eq. 23/43 (eq. 42 corrected to s_i(0)^2), kappa estimated from the disturbance."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..plant import make_sample_map
+from .sampling import _controller_models, _feedforward
+
+
+@dataclass(frozen=True)
+class QuasiSlidingReport:
+    """Quasi-sliding band and reaching steps of Theorem 1 (eq. 22-23, 42-43), part (c).
+
+    kappa bounds |F_i(k)| = |(S [D(k) - D_hat(k)])_i| (eq. 26, 29), estimated as
+
+        kappa = kappa_noise + kappa_model + kappa_load,
+
+    kappa_noise = z_q * max_i,k std(F_i) for the white torque noise d (F = S B_p (d(k) - d(k-1)))
+    and the measurement noise n (F = -S (A_c + (1 - G) I) n(k) + S A_c n(k-1)), z_q the two-sided
+    Gaussian quantile ``quantile``; kappa_model = max_k |S (D_nom(k) - D_nom(k-1))| for the
+    deterministic model error along the reference, D_nom(k) = x_plant(k+1) - A_c x_r(k) - B_c
+    u_ff(k + 1/2) (u_ff = M q_r'' + C q_r' + G of the plant, x_plant(k+1) the plant's RK4 step from
+    x_r(k)); kappa_load = max_i |(S B_p L)_i| for a step load L (it enters F once).
+
+    All values are in sliding-error units (rad literal, rad/s corrected); the reaching bound uses
+    s = lambda1 sigma + lambda2 E(k-1), for which the corrected eq. 25 reads s(k+1) = s(k) -
+    lambda1 beta sgn(s(k)) + lambda1 F(k), so s-units are lambda1 times sigma-units.
+
+    Attributes
+    ----------
+    kappa, kappa_noise, kappa_model, kappa_load : float
+    quantile : float
+    beta : float or None
+        The switching gain in sigma-units (``beta_eff``); None for ADITSMC (beta_hat = (Ts/zeta)|s|).
+    band : float
+        eps = kappa + beta (eq. 22), sigma-units; ADITSMC: zeta kappa / (lambda1 Ts) -- the |sigma|
+        below which beta_hat = (Ts/zeta)|s| no longer exceeds kappa.
+    s0 : ndarray, shape (n,)
+        s(0) = lambda1 sigma(0) (E(-1) = 0), s-units.
+    r_hat : ndarray, shape (n,)
+        Corrected eq. 42: (s_i(0)^2 - (kappa_s + beta_s)^2) / (beta_s^2 - kappa_s^2); NaN if void.
+    steps : int or None
+        Eq. 43: max_i floor(r_hat_i) + 1, at least 0; None if void.
+    void : bool
+        beta <= kappa: eq. 32's kappa - beta < 0 fails and the bound says nothing.
+    note : str
+    """
+
+    kappa: float
+    kappa_noise: float
+    kappa_model: float
+    kappa_load: float
+    quantile: float
+    beta: float | None
+    band: float
+    s0: np.ndarray
+    r_hat: np.ndarray
+    steps: int | None
+    void: bool
+    note: str
+
+
+
+def _quasi_sliding(
+    controller, law, plant, disturbance, S, A_c, B_p, G, reference, Ts, ks, N, x0, qr, qdr, quantile,
+) -> QuasiSlidingReport:
+    n = S.shape[0]
+    from scipy.special import ndtri  # the standard normal quantile
+
+    z = float(ndtri(0.5 + quantile / 2))
+
+    def per_joint(name: str) -> np.ndarray:
+        v = np.asarray(getattr(disturbance, name), dtype=float)
+        return np.full(n, float(v)) if v.ndim == 0 else v
+
+    sd_d = per_joint("torque_noise_std")
+    sd_n = np.concatenate([per_joint("position_noise_std"), per_joint("velocity_noise_std")])
+    SBp = S @ B_p  # (N, n, n)
+    var = 2.0 * np.einsum("kij,j->ki", SBp**2, sd_d**2)
+    if sd_n.any():
+        SA = S @ A_c
+        M1 = SA + (1.0 - G) * S  # S (A_c + (1 - G) I)
+        var = var + np.einsum("kij,j->ki", M1**2, sd_n**2) + np.einsum("kij,j->ki", SA**2, sd_n**2)
+    kappa_noise = z * float(np.sqrt(var).max())
+
+    # deterministic model error along the reference
+    kappa_model = _kappa_model(controller, plant, S, reference, Ts, ks, N)
+
+    load = np.asarray(disturbance.load, dtype=float)
+    load = np.full(n, float(load)) if load.ndim == 0 else load
+    kappa_load = float(np.abs(SBp @ load).max()) if load.any() else 0.0
+    kappa = kappa_noise + kappa_model + kappa_load
+
+    lam1 = getattr(controller, "lambda1", 1.0)
+    sigma0 = S @ (x0 - np.concatenate([qr[0], qdr[0]]))
+    s0 = lam1 * sigma0
+    if law == "ADITSMC":
+        rate = lam1 * Ts / controller.zeta
+        contraction = abs(1.0 - rate)  # s(k+1) = (1 - lambda1 Ts/zeta) s(k) + lambda1 F(k)
+        band = controller.zeta * kappa / (lam1 * Ts)
+        band_s = lam1 * band
+        if contraction < 1.0:
+            above = np.abs(s0) > band_s
+            ratio = np.where(above, np.abs(s0) / max(band_s, 1e-300), 1.0)
+            r_hat = np.log(ratio) / -np.log(contraction) if contraction > 0 else np.where(above, 1.0, 0.0)
+            steps = int(np.ceil(r_hat.max()))
+            how = f"the reaching is geometric, |s| shrinking by |1 - lambda1 Ts/zeta| = {contraction:.6g} per step, not eq. 43"
+        else:
+            r_hat = np.full(n, np.nan)
+            steps = None
+            how = (f"|1 - lambda1 Ts/zeta| = {contraction:.4g} >= 1: the J term overshoots and s grows; "
+                   "there is no reaching")
+        note = (
+            f"ADITSMC's beta_hat = (Ts/zeta)|s| exceeds kappa only while |sigma| > zeta kappa/(lambda1 Ts) "
+            f"= {band:.3g}; Theorem 1's beta > kappa (eq. 56) cannot hold down to a band of O(Ts^2), "
+            f"and {how}."
+        )
+        return QuasiSlidingReport(
+            kappa=kappa, kappa_noise=kappa_noise, kappa_model=kappa_model, kappa_load=kappa_load,
+            quantile=quantile, beta=None, band=band, s0=s0, r_hat=r_hat, steps=steps, void=steps is None,
+            note=note,
+        )
+    beta = float(controller.beta_eff)
+    band = kappa + beta
+    void = beta <= kappa
+    if void:
+        r_hat = np.full(n, np.nan)
+        steps = None
+        note = (
+            f"beta = {beta:.3g} <= kappa = {kappa:.3g}: eq. 32 (kappa - beta < 0) fails, so Theorem 1 "
+            "gives neither the band nor the step count; the switching term is weaker than the "
+            "disturbance it is meant to dominate."
+        )
+    else:
+        ks_, bs_ = lam1 * kappa, lam1 * beta
+        r_hat = (s0**2 - (ks_ + bs_) ** 2) / (bs_**2 - ks_**2)
+        steps = max(int(np.floor(r_hat.max())) + 1, 0)
+        note = "s(0) already lies in the band." if steps == 0 else (
+            "Eq. 42 as corrected: (s_i(0)^2 - (kappa+beta)^2)/(beta^2 - kappa^2)."
+        )
+    return QuasiSlidingReport(
+        kappa=kappa, kappa_noise=kappa_noise, kappa_model=kappa_model, kappa_load=kappa_load,
+        quantile=quantile, beta=beta, band=band, s0=s0, r_hat=r_hat, steps=steps, void=void,
+        note=note,
+    )
+
+
+def _kappa_model(controller, plant, S, reference, Ts, ks, N) -> float:
+    """max_k |S (D_nom(k) - D_nom(k-1))| along the reference (see :class:`QuasiSlidingReport`)."""
+    n = S.shape[0]
+    kk = np.clip(ks, 1, N - 1) if N >= 2 else np.zeros_like(ks)
+    if N < 2:
+        return 0.0
+    step = make_sample_map(plant, Ts)
+    idx = np.unique(np.concatenate([kk - 1, kk, kk + 1]))
+    q, qd = (np.asarray(a, float) for a in reference(idx * Ts))
+    pos = {k: i for i, k in enumerate(idx)}
+
+    def d_nom(k: int) -> np.ndarray:
+        i, i1 = pos[k], pos[k + 1]
+        xr, xr1 = np.concatenate([q[i], qd[i]]), np.concatenate([q[i1], qd[i1]])
+        qm, qdm = 0.5 * (q[i] + q[i1]), 0.5 * (qd[i] + qd[i1])
+        u = _feedforward(plant, qm, qdm, (qd[i1] - qd[i]) / Ts)
+        A, B = _controller_models(controller, q[i][None, :])
+        return step(xr, u) - A[0] @ xr - B[0] @ u
+
+    worst = 0.0
+    for k in np.unique(kk):
+        F = S @ (d_nom(int(k)) - d_nom(int(k) - 1))
+        worst = max(worst, float(np.abs(F).max()))
+    return worst

@@ -1,0 +1,78 @@
+"""The reference sampled as the simulator samples it, and the plant's and the controller's models
+along it: the inputs every part of the check linearizes."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from ..controllers import ADITSMC, DITSMC, DSMC
+from ..controllers.base import SlidingModeController
+from ..discretize import zoh
+from ..model import Arm
+from ..references import Reference
+
+
+def _law(controller: Any) -> str:
+    for cls in (ADITSMC, DITSMC, DSMC):
+        if isinstance(controller, cls):
+            return cls.__name__
+    raise ValueError(
+        "controller must be a DSMC, DITSMC or ADITSMC instance (the laws whose linear part the "
+        f"checker knows), got {type(controller).__name__}"
+    )
+
+
+def _step_weights(ks: np.ndarray) -> np.ndarray:
+    """Samples each checked point stands for (half the gap to each neighbour)."""
+    if len(ks) == 1:
+        return np.ones(1)
+    edges = np.concatenate([[ks[0]], 0.5 * (ks[1:] + ks[:-1]), [ks[-1]]])
+    w = np.diff(edges)
+    return np.maximum(w, 1.0)
+
+
+def _reference_derivatives(reference: Reference, Ts: float, ks: np.ndarray, N: int):
+    """q_r, qd_r at k Ts and qdd_r by central differences of qd_r over k +- 1 (one-sided at the
+    ends), all at sample times within [0, N Ts] as the simulator samples them."""
+    lo = np.maximum(ks - 1, 0)
+    hi = np.minimum(ks + 1, N)
+    q, qd = (np.asarray(a, float) for a in reference(ks * Ts))
+    _, qd_hi = reference(hi * Ts)
+    _, qd_lo = reference(lo * Ts)
+    qdd = (np.asarray(qd_hi, float) - np.asarray(qd_lo, float)) / ((hi - lo)[:, None] * Ts)
+    if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd)) and np.all(np.isfinite(qdd))):
+        raise ValueError("reference is not finite on the horizon")
+    return q, qd, qdd
+
+
+def _feedforward(plant: Arm, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
+    """u_ff = M(q) qdd + C(q, qd) qd + G(q): the torque that moves the plant along the reference
+    (eq. 1 with d = 0), N*m."""
+    return plant.mass_matrix(q) @ qdd + plant.coriolis_matrix(q, qd) @ qd + plant.gravity(q)
+
+
+def _plant_zoh(plant: Arm, q: np.ndarray, qd: np.ndarray, u: np.ndarray, Ts: float):
+    """The plant's Jacobian (eq. 3-4, with gravity) at each (x_r, u_ff), sampled by an exact
+    ZOH (eq. 7) -- batched augmented matrix exponentials."""
+    jac = [plant.dynamics_jacobian(np.concatenate([qj, qdj]), uj, include_gravity=True)
+           for qj, qdj, uj in zip(q, qd, u)]
+    return zoh(np.stack([a for a, _ in jac]), np.stack([b for _, b in jac]), Ts)
+
+
+def _controller_models(controller: SlidingModeController, q: np.ndarray):
+    """The A, B the controller uses at each reference point (its ``_model_at`` rule)."""
+    if controller.linearization == "fixed":
+        A, B = controller.model.A, controller.model.B
+        return np.broadcast_to(A, (len(q),) + A.shape), np.broadcast_to(B, (len(q),) + B.shape)
+    models = [controller.model.at(qj) for qj in q]
+    return np.stack([m.A for m in models]), np.stack([m.B for m in models])
+
+
+
+
+def _sort_eigs(ev: np.ndarray) -> np.ndarray:
+    """Eigenvalues by decreasing modulus, then imaginary part."""
+    ev = np.asarray(ev)
+    return ev[np.lexsort((ev.imag, -np.abs(ev)))]

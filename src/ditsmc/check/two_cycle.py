@@ -1,0 +1,197 @@
+"""Part (d): the terminal term's discrete 2-cycle, the loop linearized about it, and the
+(-1)^k chatter it forces in velocity and torque (derivation in :mod:`ditsmc.check`)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .._validation import positive_float
+from .closed_loop import LoopReport, _loop_report, closed_loop_matrix, linear_part_gain
+from .sampling import _plant_zoh
+
+
+def two_cycle_amplitude(
+    lambda1: float, lambda2: float, alpha: float, weight: float, beta: float = 0.0
+) -> float:
+    """Amplitude a of the terminal term's symmetric discrete 2-cycle sigma = +-a.
+
+    Parameters
+    ----------
+    lambda1, lambda2 : float
+        Surface gains of eq. 11 (> 0).
+    alpha : float
+        Terminal exponent of eq. 12, in (0, 1).
+    weight : float
+        Integral weight w of E(k) = E(k-1) + w sig(sigma)^alpha (1 literal, Ts corrected).
+    beta : float
+        Switching gain in sliding-error units (``beta_eff``); 0 for the pure terminal cycle.
+
+    Returns
+    -------
+    float
+        In the sliding error's units (rad literal).  beta = 0: a0 = (lambda2 w /
+        (2 lambda1))^(1/(1-alpha)) (from 2a = g a^alpha, g = lambda2 w / lambda1); beta > 0: the
+        root a > a0 of 2a - g a^alpha = beta (derivation in the module docstring).
+    """
+    lambda1 = positive_float("lambda1", lambda1)
+    lambda2 = positive_float("lambda2", lambda2)
+    alpha = positive_float("alpha", alpha)
+    if not alpha < 1:
+        raise ValueError(f"alpha must lie in (0, 1), got {alpha}")
+    weight = positive_float("weight", weight)
+    beta = positive_float("beta", beta, allow_zero=True)
+    g = lambda2 * weight / lambda1
+    a0 = (g / 2.0) ** (1.0 / (1.0 - alpha))
+    if beta == 0.0:
+        return a0
+
+    def h(a: float) -> float:
+        return 2.0 * a - g * a**alpha - beta
+
+    hi = max(a0, beta)
+    while h(hi) <= 0.0:
+        hi *= 2.0
+    from scipy.optimize import (
+        brentq,  # imported here: scipy.optimize costs 0.4 s to import
+    )
+
+    return float(brentq(h, a0, hi, xtol=1e-300, rtol=4 * np.finfo(float).eps, maxiter=500))
+
+
+
+@dataclass(frozen=True)
+class CycleReport:
+    """The terminal term's discrete 2-cycle (part (d)).
+
+    Attributes
+    ----------
+    law_has_terminal : bool
+        DITSMC and ADITSMC; False for DSMC.
+    amplitude_pure : float or None
+        a0 = (lambda2 w / (2 lambda1))^(1/(1-alpha)), sigma-units.
+    amplitude : float
+        The amplitude the law settles to: with DITSMC's switching the root of 2a - g a^alpha =
+        beta; ADITSMC a0 (its J term decays s geometrically, so Delta s -> 0); DSMC the switching
+        2-cycle's half peak-to-peak beta/2 (sigma alternates between p and p - beta).
+    weight : float
+        Integral weight w.
+    gain_at_cycle : float or None
+        Incremental target gain G_c on the cycle.
+    above_band : bool
+        Whether the cycle is larger than kappa (the disturbance keeps sigma away from a smaller one).
+    loop : LoopReport or None
+        The loop linearized about the cycle (when ``above_band``).
+    """
+
+    law_has_terminal: bool
+    amplitude_pure: float | None
+    amplitude: float
+    weight: float
+    gain_at_cycle: float | None
+    above_band: bool
+    loop: LoopReport | None
+
+
+@dataclass(frozen=True)
+class ChatterReport:
+    """The (-1)^k chatter the reaching law forces in the linear part (part (d)).
+
+    Attributes
+    ----------
+    input_amplitude : float
+        Amplitude of the (-1)^k target input, sigma-units: (1 + G) a for the terminal cycle,
+        beta for DSMC's switching.
+    velocity : ndarray, shape (n,)
+        Largest predicted joint-velocity chatter along the reference, rad/s (inf: resonance).
+    torque : ndarray, shape (n,)
+        Largest predicted torque chatter, N*m (inf: resonance).
+    t_worst : float
+        s.
+    resonant : bool
+        A closed-loop mode within tol of z = -1 (the response grows without bound).
+    robust : bool or None
+        Whether the linear part stays inside the unit circle with the plant linearized at the
+        chattering velocity qd_r +- velocity (all sign patterns); None when the chatter is
+        negligible or unbounded.
+    """
+
+    input_amplitude: float
+    velocity: np.ndarray
+    torque: np.ndarray
+    t_worst: float
+    resonant: bool
+    robust: bool | None
+
+
+
+def _cycle_report(controller, law, qs, S, A_p, B_p, A_c, B_c, n, t, qr, weights, tol) -> CycleReport:
+    if law == "DSMC":
+        return CycleReport(
+            law_has_terminal=False, amplitude_pure=None, amplitude=0.5 * float(controller.beta_eff),
+            weight=0.0, gain_at_cycle=None, above_band=False, loop=None,
+        )
+    lam1, lam2, alpha, w = controller.lambda1, controller.lambda2, controller.alpha, controller.integral_weight
+    g = lam2 * w / lam1
+    a0 = two_cycle_amplitude(lam1, lam2, alpha, w)
+    G = linear_part_gain(controller)
+    if law == "DITSMC":
+        beta = float(controller.beta_eff)
+        a = two_cycle_amplitude(lam1, lam2, alpha, w, beta)
+    else:
+        a = a0
+    gc = G - alpha * g * a ** (alpha - 1.0)
+    above = a > qs.kappa
+    loop = None
+    if above:
+        phi_c = closed_loop_matrix(S, A_p, B_p, A_c, B_c, gc)
+        loop = _loop_report("2-cycle", phi_c, gc, n, t, qr, weights, tol, exempt_sliding=False)
+    return CycleReport(
+        law_has_terminal=True, amplitude_pure=a0, amplitude=a, weight=w, gain_at_cycle=float(gc),
+        above_band=bool(above), loop=loop,
+    )
+
+
+def _chatter_report(
+    controller, law, cy, G, phi, S, plant, B_p, A_c, B_c, qr, qdr, u_ff, t, weights, tol, n, Ts,
+) -> ChatterReport:
+    """Response of the linear part at z = -1 to the reaching law's (-1)^k target input."""
+    if law == "DSMC":
+        w_in = float(controller.beta_eff)
+    else:
+        w_in = (1.0 + G) * cy.amplitude
+    m = len(t)
+    n2 = 2 * n
+    K = np.linalg.inv(S @ B_c)
+    gam = np.zeros((m, 5 * n, n))
+    gam[:, :n2, :] = B_p @ K
+    gam[:, 2 * n2 :, :] = K
+    lhs = -np.eye(5 * n) - phi
+    ev = np.linalg.eigvals(phi)
+    near = np.abs(ev + 1.0).min(axis=1)
+    resonant = bool((near <= tol).any())
+    with np.errstate(all="ignore"):
+        cond = np.linalg.cond(lhs)
+        X = np.linalg.solve(lhs, gam)  # (m, 5n, n): response per unit input on each joint
+    X = np.where(np.isfinite(cond)[:, None, None] & (cond < 1e14)[:, None, None], X, np.inf)
+    vel = np.abs(X[:, n:n2, :]).sum(axis=2) * w_in  # (m, n)
+    tq = np.abs(X[:, 2 * n2 :, :]).sum(axis=2) * w_in
+    j = int(np.argmax(vel.max(axis=1)))
+    v_max = vel.max(axis=0)
+    robust: bool | None = None
+    if np.all(np.isfinite(v_max)) and v_max.max() > 0.0 and not resonant:
+        robust = True
+        signs = np.array(np.meshgrid(*[[-1.0, 1.0]] * n)).reshape(n, -1).T
+        for sg in signs:
+            qd_pert = qdr + sg * vel
+            A_q, B_q = _plant_zoh(plant, qr, qd_pert, u_ff, Ts)
+            phi_q = closed_loop_matrix(S, A_q, B_q, A_c, B_c, G)
+            rep = _loop_report("chatter", phi_q, G, n, t, qr, weights, tol, exempt_sliding=True)
+            if rep.max_radius > 1 + tol:
+                robust = False
+                break
+    return ChatterReport(
+        input_amplitude=float(w_in), velocity=v_max, torque=tq.max(axis=0), t_worst=float(t[j]),
+        resonant=resonant, robust=robust,
+    )

@@ -1,0 +1,124 @@
+"""Part (e): the verdict and its reasons in words (rules in :mod:`ditsmc.check`)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .output import _cap, _eigs, _exp, _vec
+
+VERDICTS = ("stable", "marginal", "unstable")
+
+
+def _verdict(loop, zd, dm, qs, cy, ch, tol, growth_limit) -> tuple[str, list[str]]:
+    """The rules of the module docstring, each finding as one sentence."""
+    unstable: list[str] = []
+    marginal: list[str] = []
+    notes: list[str] = []
+    lg = math.log(growth_limit)
+    # (a) linear part
+    if loop.max_radius > 1 + tol:
+        txt = (
+            f"the sampled closed loop (linear part) has a mode outside the unit circle, |lambda| = "
+            f"{loop.max_radius:.4g} at t = {loop.t_worst:.2f} s (q_r = {_vec(loop.q_worst)} rad), "
+            f"first at t = {loop.first_outside:.2f} s"
+        )
+        if loop.growth >= lg:
+            unstable.append(f"{_cap(txt)}; a perturbation grows by x{_exp(loop.growth)} over "
+                            f"{loop.growth_window[0]:.2f}-{loop.growth_window[1]:.2f} s.")
+        else:
+            marginal.append(f"{_cap(txt)}, but {_brief(loop.growth, loop.spectral_radius, tol, growth_limit)}.")
+    elif loop.max_critical >= 1 - tol:
+        marginal.append(
+            f"A closed-loop mode sits on the unit circle (|lambda| = {loop.max_critical:.6g}, within tol = {tol:g}) "
+            f"at t = {loop.t_worst:.2f} s: eigenvalues {_eigs(loop.eigenvalues_worst)}."
+        )
+    else:
+        notes.append(
+            f"The linear part is inside the unit circle along the whole reference (max |lambda| = "
+            f"{loop.max_critical:.4g} with the sliding-variable modes at G = {loop.gain:.6g} excepted)."
+        )
+    if abs(loop.gain - 1.0) <= tol:
+        notes.append(
+            f"The {len(loop.sliding_modes_worst)} sliding-variable modes sit at z = {loop.gain:.6g}: the "
+            "equivalent control holds s (Delta s = 0, eq. 13), and s converges only through the "
+            "reaching law (parts (c), (d))."
+        )
+    # zero dynamics
+    if zd.on_or_outside:
+        if zd.expected == -1.0:
+            marginal.append(
+                f"The sliding variable e = q - q_r has the ZOH sampling zero at -1 (|z| up to "
+                f"{zd.max_modulus:.6g}): the one-step-ahead law cancels it, which leaves an undamped "
+                "(-1)^k mode in velocity and torque that sigma does not see; sigma -> 0 does not make "
+                "x -> x_r, and any inertia mismatch moves that mode."
+            )
+        else:
+            marginal.append(
+                f"The sliding variable's zero dynamics has a zero with |z| = {zd.max_modulus:.6g}, on or "
+                "outside the unit circle: sigma -> 0 does not make x -> x_r."
+            )
+    # (b) delay margin
+    if dm.max_discrete >= 1.0:
+        txt = (f"The delay estimate's loop is unstable where rho(I - (S B_model)^-1 S B_plant) = "
+               f"{dm.max_discrete:.4g} >= 1 (t = {dm.t_worst:.2f} s, q_r = {_vec(dm.q_worst)} rad; "
+               f"inertia form {dm.max_inertia:.4g})")
+        if dm.growth >= lg:
+            unstable.append(txt + ".")
+        else:
+            marginal.append(txt + f", but {_brief(dm.growth, dm.discrete, 0.0, growth_limit)}.")
+    elif dm.max_discrete >= 1.0 - 10 * tol:
+        marginal.append(f"The delay-estimation margin is close to 1 (max {dm.max_discrete:.4g}).")
+    # (d) cycle
+    if cy.loop is not None:
+        cl = cy.loop
+        if cl.max_radius > 1 + tol:
+            txt = (f"about the terminal term's 2-cycle (+-{cy.amplitude:.3g}, incremental gain "
+                   f"G_c = {cy.gain_at_cycle:.3g}) the loop has |lambda| = {cl.max_radius:.4g} at "
+                   f"t = {cl.t_worst:.2f} s: the cycle is not a stable operating point and the chatter grows")
+            if cl.growth >= lg:
+                unstable.append(_cap(txt) + ".")
+            else:
+                marginal.append(_cap(txt) + f", but {_brief(cl.growth, cl.spectral_radius, tol, growth_limit)}.")
+        elif cl.max_radius >= 1 - tol:
+            marginal.append(f"About the terminal 2-cycle a mode sits on the unit circle (|lambda| = {cl.max_radius:.6g}).")
+    elif cy.law_has_terminal:
+        notes.append(
+            f"The terminal 2-cycle (+-{cy.amplitude:.3g}) lies inside the disturbance band (kappa = "
+            f"{qs.kappa:.3g}), so it is not reached."
+        )
+    # chatter
+    if ch.resonant or not np.all(np.isfinite(ch.velocity)):
+        marginal.append(
+            f"The reaching law's (-1)^k chatter (input {ch.input_amplitude:.3g}) meets a closed-loop mode "
+            "at z = -1: the linear part's response to it is unbounded, so the chatter is limited only by "
+            "effects the linear analysis leaves out."
+        )
+    elif ch.robust is False:
+        marginal.append(
+            f"The predicted chatter ({_vec(ch.velocity, '.3g')} rad/s, {_vec(ch.torque, '.3g')} N*m) moves "
+            "the plant's linearization enough to destabilize the loop: the linear prediction does not "
+            "hold at that amplitude."
+        )
+    if np.all(np.isfinite(ch.torque)) and ch.torque.max() > 1.0:
+        notes.append(
+            f"The reaching law keeps a (-1)^k chatter of about {_vec(ch.velocity, '.3g')} rad/s in velocity "
+            f"and {_vec(ch.torque, '.3g')} N*m in torque (predicted, part (d))."
+        )
+    # (c) band
+    if qs.void:
+        notes.append(qs.note)
+    if unstable:
+        return "unstable", unstable + marginal + notes
+    if marginal:
+        return "marginal", marginal + notes
+    return "stable", notes
+
+
+def _brief(growth: float, radius: np.ndarray, tol: float, limit: float) -> str:
+    """Why a loop outside the unit circle is not called unstable."""
+    amp = f"a perturbation grows only x{_exp(growth)} (< {limit:g})"
+    if radius[-1] > 1 + tol:
+        return amp + " before the horizon ends with the mode still outside (check a longer horizon)"
+    return amp + " before the loop returns inside"
