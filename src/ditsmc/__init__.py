@@ -13,12 +13,25 @@ The package reads as the data flows: model -> discretize -> controllers -> simul
 
 from .batch import BatchResult, Scenario, simulate_batch
 from .check import DesignCheck, check_design
-from .controllers import ADITSMC, DITSMC, DSMC, Controller, SlidingModeController, StepInternals, sig
+from .controllers import (
+    ADITSMC,
+    DITSMC,
+    DSMC,
+    Controller,
+    SlidingModeController,
+    StepInternals,
+    sig,
+)
 from .discretize import DiscreteModel, discretize, zoh
 from .disturbances import Disturbance
 from .metrics import Metrics, evaluate, iafv, mse
 from .model import Arm, TwoLinkArm
-from .references import ComplexReference, FunctionReference, PaperReference, SampledReference
+from .references import (
+    ComplexReference,
+    FunctionReference,
+    PaperReference,
+    SampledReference,
+)
 from .results import SimulationDiverged, SimulationResult
 from .simulation import simulate
 
@@ -40,9 +53,36 @@ def __getattr__(name: str):
     raise AttributeError(f"module 'ditsmc' has no attribute {name!r}")
 
 __all__ = [
-    "ADITSMC", "BatchResult", "DITSMC", "DSMC", "Arm", "DesignCheck", "Scenario", "check_design",
-    "simulate_batch", "ComplexReference", "Controller", "DiscreteModel",
-    "Disturbance", "FunctionReference", "Metrics", "PaperReference", "SampledReference",
-    "SimulationDiverged", "SimulationResult", "SlidingModeController", "StepInternals",
-    "RigidBodyArm", "TwoLinkArm", "discretize", "load_arm", "robots", "evaluate", "iafv", "mse", "sig", "simulate", "zoh",
+    "ADITSMC",
+    "DITSMC",
+    "DSMC",
+    "Arm",
+    "BatchResult",
+    "ComplexReference",
+    "Controller",
+    "DesignCheck",
+    "DiscreteModel",
+    "Disturbance",
+    "FunctionReference",
+    "Metrics",
+    "PaperReference",
+    "RigidBodyArm",
+    "SampledReference",
+    "Scenario",
+    "SimulationDiverged",
+    "SimulationResult",
+    "SlidingModeController",
+    "StepInternals",
+    "TwoLinkArm",
+    "check_design",
+    "discretize",
+    "evaluate",
+    "iafv",
+    "load_arm",
+    "mse",
+    "robots",
+    "sig",
+    "simulate",
+    "simulate_batch",
+    "zoh",
 ]

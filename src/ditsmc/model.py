@@ -163,7 +163,7 @@ class TwoLinkArm:
 
     # ------------------------------------------------------------------ constructors
     @classmethod
-    def from_links(cls, **links: float) -> "TwoLinkArm":
+    def from_links(cls, **links: float) -> TwoLinkArm:
         """Build the lumped parameters from physical link data.
 
         Parameters
@@ -190,7 +190,7 @@ class TwoLinkArm:
             l1=k.l1,
         )
 
-    def with_payload(self, mass: float, *, distance: float = 0.875) -> "TwoLinkArm":
+    def with_payload(self, mass: float, *, distance: float = 0.875) -> TwoLinkArm:
         """Return this arm with a point mass added on link 2.
 
         Parameters

@@ -102,6 +102,7 @@ def _urdf_joints(p: Path, root: ET.Element) -> tuple[list[JointData], np.ndarray
     import pinocchio as pin
 
     child_link: dict[str, str] = {}
+    axes: dict[str, np.ndarray] = {}
     limits: dict[str, tuple[float, float]] = {}
     movable = 0
     for j in root.iter("joint"):
@@ -117,6 +118,8 @@ def _urdf_joints(p: Path, root: ET.Element) -> tuple[list[JointData], np.ndarray
                              "model would treat as independent; remove it or make it fixed")
         child = j.find("child")
         child_link[name] = child.get("link") if child is not None else "?"
+        axis_el = j.find("axis")
+        axes[name] = _axis(p, axis_el.get("xyz", "1 0 0") if axis_el is not None else "1 0 0", name)
         if kind == "fixed":
             continue
         movable += 1
@@ -146,7 +149,7 @@ def _urdf_joints(p: Path, root: ET.Element) -> tuple[list[JointData], np.ndarray
     out: list[JointData] = []
     for i in range(1, model.njoints):
         jm, name = model.joints[i], model.names[i]
-        kind, axis = _pin_joint_kind(p, jm, name)
+        kind, axis = _pin_joint_kind(p, jm, name, axes[name])
         inertia = model.inertias[i]
         lo, hi = limits.get(name, (-np.inf, np.inf))
         effort = float(model.effortLimit[jm.idx_v])
@@ -196,16 +199,28 @@ def _check_urdf_inertial(p: Path, link: ET.Element) -> None:
                          f"(eigenvalues {np.array2string(eig, precision=4)})")
 
 
-def _pin_joint_kind(p: Path, jm, name: str) -> tuple[str, np.ndarray]:
+def _axis(p: Path, text: str, joint: str | None) -> np.ndarray:
+    try:
+        axis = np.array([float(v) for v in text.split()])
+    except ValueError:
+        axis = np.zeros(0)
+    if axis.shape != (3,) or not np.all(np.isfinite(axis)) or np.linalg.norm(axis) == 0:
+        raise ValueError(f"{p}: {_el('joint', joint)}: <axis xyz={text!r}> must be 3 numbers, not all zero")
+    return axis / np.linalg.norm(axis)
+
+
+def _pin_joint_kind(p: Path, jm, name: str, xml_axis: np.ndarray) -> tuple[str, np.ndarray]:
+    """The joint's kind and unit axis; pinocchio uses the URDF axis (normalised) for its
+    unaligned joints, whose Python bindings do not all expose it."""
     short = jm.shortname()
     aligned = {"X": (1.0, 0.0, 0.0), "Y": (0.0, 1.0, 0.0), "Z": (0.0, 0.0, 1.0)}
     for prefix, kind in (("JointModelRUB", "revolute"), ("JointModelR", "revolute"), ("JointModelP", "prismatic")):
         if short.startswith(prefix) and short[len(prefix):] in aligned:
             return kind, np.array(aligned[short[len(prefix):]])
     if short in ("JointModelRevoluteUnaligned", "JointModelRevoluteUnboundedUnaligned"):
-        return "revolute", np.array(jm.extract().axis, dtype=float)
+        return "revolute", xml_axis
     if short == "JointModelPrismaticUnaligned":
-        return "prismatic", np.array(jm.extract().axis, dtype=float)
+        return "prismatic", xml_axis
     raise ValueError(f"{p}: {_el('joint', name)} became pinocchio's {short}; ditsmc loads {_SUPPORTED}")
 
 
@@ -218,7 +233,8 @@ def _mjcf_joints(p: Path) -> tuple[list[JointData], np.ndarray]:
     try:
         m = mujoco.MjModel.from_xml_path(str(p))
     except ValueError as exc:
-        raise ValueError(f"{p}: MuJoCo cannot compile this MJCF: {str(exc).strip()}") from None
+        text = "; ".join(line.strip() for line in str(exc).strip().removeprefix("Error:").splitlines() if line.strip())
+        raise ValueError(f"{p}: MuJoCo cannot compile this MJCF: {text}") from None
 
     def nm(obj, i: int) -> str | None:
         return mujoco.mj_id2name(m, obj, i)
@@ -288,7 +304,8 @@ def _mjcf_joints(p: Path) -> tuple[list[JointData], np.ndarray]:
         axis /= np.linalg.norm(axis)
         pos = np.array(m.jnt_pos[j], dtype=float)
         ref = float(m.qpos0[m.jnt_qposadr[j]])
-        # MuJoCo's body pose is the one at q = ref: body = T * Tr(pos) * Motion(q - ref) * Tr(-pos).
+        # q is MuJoCo's qpos; the file's pose is the one at q = ref (qpos0):
+        # body = T * Tr(pos) * Motion(q - ref) * Tr(-pos).
         offset = _rotation(axis, -ref) if kind == "revolute" else _translation(-ref * axis)
         placement = T @ _translation(pos) @ offset
         body_in_joint = _translation(-pos)
@@ -299,8 +316,7 @@ def _mjcf_joints(p: Path) -> tuple[list[JointData], np.ndarray]:
         out.append(JointData(
             name=nm(OBJ.mjOBJ_JOINT, j) or f"joint{j}", link=nm(OBJ.mjOBJ_BODY, b) or f"body{b}",
             parent=pj, type=kind, axis=axis, placement=placement, mass=mass, com=com, inertia=inertia,
-            lower=float(lo) - ref if np.isfinite(lo) else -np.inf,
-            upper=float(hi) - ref if np.isfinite(hi) else np.inf,
+            lower=float(lo), upper=float(hi),
             effort=float(effort[j]), damping=float(m.dof_damping[dof]),
             friction=float(m.dof_frictionloss[dof]), armature=float(m.dof_armature[dof]),
         ))

@@ -10,7 +10,7 @@ import math
 from ..arms.writer import Body, ChainSpec, JointSpec
 from ..model import LinkData
 
-__all__ = ["SPECS", "paper_spec", "panda_spec", "planar3_spec"]
+__all__ = ["SPECS", "panda_spec", "paper_spec", "planar3_spec"]
 
 
 def paper_spec(**links: float) -> ChainSpec:
