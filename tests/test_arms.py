@@ -413,11 +413,11 @@ BAD_MJCF = {
                  "<equality name='e'>: equality constraints"),
     "stiffness": ('<worldbody>' + MJ_BODY.format(name="a", joint="j1", attrs='axis="0 0 1" stiffness="5"')
                   + "</body></worldbody>", "<joint name='j1'> has stiffness=5"),
-    "two joints in a body": ('<worldbody><body name="a"><joint name="j1" axis="0 0 1"/><joint name="j2" axis="0 1 0"/>'
-                             '<geom size="0.1"/></body></worldbody>', "<body name='a'> has 2 joints"),
+    "two joints in a body": (('<worldbody><body name="a"><joint name="j1" axis="0 0 1"/><joint name="j2" axis="0 1 0"/>'
+                              '<geom size="0.1"/></body></worldbody>'), "<body name='a'> has 2 joints"),
     "zero mass": ('<worldbody><body name="a"><joint name="j1" axis="0 0 1"/></body></worldbody>',
-                  "MuJoCo cannot compile this MJCF: mass and inertia of moving bodies must be larger than "
-                  "mjMINVAL; Element name 'a'"),
+                  ("MuJoCo cannot compile this MJCF: mass and inertia of moving bodies must be larger than "
+                   "mjMINVAL; Element name 'a'")),
     "site actuator": ('<worldbody>' + MJ_BODY.format(name="a", joint="j1", attrs='axis="0 0 1"')
                       + '<site name="s"/></body></worldbody><actuator><motor name="m" site="s" gear="1 0 0 0 0 0"/></actuator>',
                       "<actuator name='m'> does not act on a single joint"),

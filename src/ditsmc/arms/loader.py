@@ -141,7 +141,7 @@ def _urdf_joints(p: Path, root: ET.Element) -> tuple[list[JointData], np.ndarray
         raise ValueError(f"{p}: no movable joint (type revolute, continuous or prismatic)")
     try:
         model = pin.buildModelFromUrdf(str(p))
-    except Exception as exc:  # pinocchio raises ValueError/RuntimeError with urdfdom's text
+    except Exception as exc:  # noqa: BLE001 -- pinocchio raises ValueError/RuntimeError with urdfdom's text
         raise ValueError(f"{p}: pinocchio cannot read this URDF: {exc}") from None
     if model.njoints - 1 != movable:
         raise ValueError(f"{p}: pinocchio found {model.njoints - 1} movable joints where the file "

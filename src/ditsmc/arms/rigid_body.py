@@ -256,8 +256,12 @@ class RigidBodyArm:
         return vector("q", q, self.n_joints)
 
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
-        """Inertia matrix M(q) including armature (pinocchio ``crba``, whose upper triangle is
-        mirrored), shape (n, n), or (..., n, n) for a stack of configurations (..., n)."""
+        """Inertia matrix M(q) including armature (pinocchio ``crba``), shape (n, n), or
+        (..., n, n) for a stack of configurations (..., n).
+
+        pinocchio 3 fills only the upper triangle, 4 returns the full matrix; mirroring the
+        upper triangle is right for both and makes M exactly symmetric.
+        """
         q = np.asarray(q, dtype=float)
         if q.ndim > 1:
             flat = q.reshape(-1, q.shape[-1])
