@@ -118,10 +118,10 @@ def _urdf_joints(p: Path, root: ET.Element) -> tuple[list[JointData], np.ndarray
                              "model would treat as independent; remove it or make it fixed")
         child = j.find("child")
         child_link[name] = child.get("link") if child is not None else "?"
-        axis_el = j.find("axis")
-        axes[name] = _axis(p, axis_el.get("xyz", "1 0 0") if axis_el is not None else "1 0 0", name)
         if kind == "fixed":
             continue
+        axis_el = j.find("axis")
+        axes[name] = _axis(p, axis_el.get("xyz", "1 0 0") if axis_el is not None else "1 0 0", name)
         movable += 1
         lim = j.find("limit")
         if kind in ("revolute", "prismatic"):

@@ -10,6 +10,7 @@ rebuilt as revolute joints without limits, not as pinocchio's cos/sin pair), so 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Literal
 
@@ -117,6 +118,16 @@ def _limits_or_none(arr: np.ndarray) -> np.ndarray | None:
     return arr
 
 
+def _vec(name: str, value, size: int) -> np.ndarray:
+    """``vector(name, value, size)`` with a fast path for a finite float64 array of the right
+    shape (the controllers' hot loop): its sum is finite unless an entry is NaN or inf (or the
+    sum overflows, which falls back to the full check)."""
+    if type(value) is np.ndarray and value.dtype == np.float64 and value.shape == (size,) \
+            and math.isfinite(value.sum()):
+        return value
+    return vector(name, value, size)
+
+
 def _readonly(arr) -> np.ndarray:
     out = np.array(arr, dtype=float)
     out.flags.writeable = False
@@ -181,6 +192,9 @@ class RigidBodyArm:
         self._damping = _readonly([jd.damping for jd in joints])
         self._friction = _readonly([jd.friction for jd in joints])
         self._armature = _readonly([jd.armature for jd in joints])
+        self._has_damping = bool(np.any(self._damping))
+        self._has_friction = bool(np.any(self._friction))
+        self._lower = np.tril_indices(n, -1)
         self._torque_limits = _limits_or_none(np.array([jd.effort for jd in joints], dtype=float))
         pos = np.array([[jd.lower, jd.upper] for jd in joints], dtype=float)
         self._position_limits = _limits_or_none(pos)
@@ -253,7 +267,7 @@ class RigidBodyArm:
 
     # ------------------------------------------------------------------ dynamics
     def _q(self, q) -> np.ndarray:
-        return vector("q", q, self.n_joints)
+        return _vec("q", q, self.n_joints)
 
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
         """Inertia matrix M(q) including armature (pinocchio ``crba``), shape (n, n), or
@@ -266,14 +280,14 @@ class RigidBodyArm:
         if q.ndim > 1:
             flat = q.reshape(-1, q.shape[-1])
             return np.stack([self.mass_matrix(qi) for qi in flat]).reshape(q.shape[:-1] + (self.n_joints,) * 2)
-        M = pin.crba(self._model, self._data, self._q(q))
-        upper = np.triu(M)
-        return upper + np.triu(upper, 1).T
+        M = np.array(pin.crba(self._model, self._data, self._q(q)))
+        M[self._lower] = M.T[self._lower]
+        return M
 
     def coriolis_matrix(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
         """Coriolis and centrifugal matrix C(q, qd) (pinocchio ``computeCoriolisMatrix``, the
         Christoffel form: dM/dt - 2C is skew-symmetric), shape (n, n)."""
-        qd = vector("qd", qd, self.n_joints)
+        qd = _vec("qd", qd, self.n_joints)
         return np.array(pin.computeCoriolisMatrix(self._model, self._data, self._q(q), qd))
 
     def gravity(self, q: np.ndarray) -> np.ndarray:
@@ -282,7 +296,7 @@ class RigidBodyArm:
 
     def passive_torque(self, qd: np.ndarray) -> np.ndarray:
         """Joint damping and dry friction, ``-b qd - f sign(qd)``, shape (n,), N*m."""
-        qd = vector("qd", qd, self.n_joints)
+        qd = _vec("qd", qd, self.n_joints)
         return -self._damping * qd - self._friction * np.sign(qd)
 
     def energy(self, x: np.ndarray) -> float:
@@ -306,11 +320,17 @@ class RigidBodyArm:
         ndarray, shape (2n,)
         """
         n = self.n_joints
-        x = vector("x", x, 2 * n)
-        tau = vector("tau", tau, n)
+        x = _vec("x", x, 2 * n)
+        tau = _vec("tau", tau, n)
         q, qd = x[:n], x[n:]
-        qdd = pin.aba(self._model, self._data, q, qd, tau + self.passive_torque(qd))
-        return np.concatenate([qd, qdd])
+        if self._has_damping:
+            tau = tau - self._damping * qd
+        if self._has_friction:
+            tau = tau - self._friction * np.sign(qd)
+        out = np.empty(2 * n)
+        out[:n] = qd
+        out[n:] = pin.aba(self._model, self._data, q, qd, tau)
+        return out
 
     def dynamics_jacobian(
         self, x: np.ndarray, tau: np.ndarray, *, include_gravity: bool = True
@@ -339,8 +359,8 @@ class RigidBodyArm:
         if not isinstance(include_gravity, bool):
             raise ValueError(f"include_gravity must be a bool, got {include_gravity!r}")
         n = self.n_joints
-        x = vector("x", x, 2 * n)
-        tau = vector("tau", tau, n)
+        x = _vec("x", x, 2 * n)
+        tau = _vec("tau", tau, n)
         q, qd = x[:n], x[n:]
         model, data = (self._model, self._data) if include_gravity else (self._model0, self._data0)
         dq, dv, minv = pin.computeABADerivatives(model, data, q, qd, tau + self.passive_torque(qd))
