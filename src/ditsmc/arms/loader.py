@@ -32,7 +32,9 @@ def load_arm(path: str | os.PathLike, *, gravity=None) -> RigidBodyArm:
     Parameters
     ----------
     path : str or path-like
-        The file. ``.urdf`` is read as URDF, ``.xml``/``.mjcf`` as MJCF.
+        The file: URDF when its root element is ``<robot>``, MJCF when ``<mujoco>`` (whatever
+        the suffix). In an MJCF file q is MuJoCo's ``qpos`` (a joint's ``ref`` is its value at
+        the pose the file draws).
     gravity : 3 floats or None
         Gravity in the base frame, m/s^2. None: what the file states -- MJCF
         ``<option gravity>`` (MuJoCo's default (0, 0, -9.81)); URDF, which has no field for
