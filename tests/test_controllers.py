@@ -204,3 +204,134 @@ def test_a_model_with_another_output_is_refused(model):
     other = dataclasses.replace(model, C=np.hstack([np.zeros((2, 2)), np.eye(2)]))
     with pytest.raises(ValueError, match=r"^model.C must be \[I 0\]"):
         DITSMC(other)
+
+
+# --------------------------------------------------------------------------- refused steps
+# step() is the interface for a real arm: a bad measurement must be refused with the argument
+# named, and must leave no trace (before: a NaN torque, and every later torque NaN until reset).
+
+BAD_STATES = {
+    "nan": np.array([np.nan, 1.0, 0.0, 0.0]),
+    "inf": np.array([0.0, np.inf, 0.0, 0.0]),
+    "-inf": np.array([0.0, 1.0, -np.inf, 0.0]),
+    "1e308 angle": np.array([1e308, 1.0, 0.0, 0.0]),  # literal: survives the law, poisons D_hat
+    "1e308 velocity": np.array([0.0, 1.0, 0.0, -1e308]),
+    "complex": np.array([0.0, 1.0, 0.0, 0.0], dtype=complex),
+    "bool array": np.array([False, True, False, False]),
+    "bool in list": [0.0, True, 0.0, 0.0],
+    "strings": np.array(["0", "1", "0", "0"]),
+    "string list": ["0", "1", "0", "0"],
+    "objects": np.array([0.0, 1.0, 0.0, 0.0], dtype=object),
+    "None": None,
+    "short": np.zeros(3),
+    "column": np.zeros((4, 1)),
+    "scalar": 0.0,
+}
+ARGS = ("x", "xr", "xr_next")
+
+
+def _measurements(n=8, seed=3):
+    q, qd = ditsmc.PaperReference()(np.arange(n + 1) * 0.01)
+    xr = np.hstack([q, qd])
+    x = xr[:-1] + np.random.default_rng(seed).normal(size=(n, 4)) * 1e-3
+    return [(x[k], xr[k], xr[k + 1]) for k in range(n)]
+
+
+def _assert_same_step(a, b, u_a, u_b):
+    np.testing.assert_array_equal(u_a, u_b)
+    for key in ("sigma", "s", "E", "beta_hat", "switching", "D_hat"):
+        np.testing.assert_array_equal(getattr(a.last, key), getattr(b.last, key))
+
+
+@pytest.mark.parametrize("method", ["step", "step_reference"])
+@pytest.mark.parametrize("formulation", ["corrected", "literal"])
+@pytest.mark.parametrize("law", LAWS)
+def test_a_refused_step_leaves_the_controller_as_it_was(model, law, formulation, method):
+    """Oracle: a twin controller that never saw the refused calls.  Every bad value in every
+    argument is refused with a ValueError naming that argument, at the first call (empty
+    memory) and mid-episode; the next good call returns, bit for bit, the twin's torque and
+    internals."""
+    probed, twin = law(model, formulation=formulation), law(model, formulation=formulation)
+    for k, good in enumerate(_measurements()):
+        if k in (0, 1, 4):
+            for i, name in enumerate(ARGS):
+                for bad in BAD_STATES.values():
+                    args = list(good)
+                    args[i] = bad
+                    with pytest.raises(ValueError, match=rf"^{name} (must|=)"):
+                        getattr(probed, method)(*args)
+        _assert_same_step(probed, twin, getattr(probed, method)(*good), getattr(twin, method)(*good))
+    if method == "step":
+        assert probed._fast is not None  # the compiled path was the one probed
+
+
+@pytest.mark.parametrize("method", ["step", "step_reference"])
+@pytest.mark.parametrize("law", LAWS)
+def test_a_step_whose_law_overflows_is_refused_and_rolled_back(arm, law, method):
+    """Finite measurements within the limit that make the law's arithmetic overflow.  With
+    Ts = 1e-157 s, (S B)^-1 = M / Ts ~ 1e158: x_r = -1e150, x_r(k+1) = +1e150 give a right-hand
+    side of 4e151 and an infinite torque (at Ts = 1e-155 it is still a finite 5e307).  Refused naming xr (the largest entry), then the episode goes
+    on exactly as the twin's."""
+    tiny = ditsmc.discretize(arm, 1e-157)
+    probed, twin = law(tiny), law(tiny)
+    huge = np.full(4, 1e150)
+    for k, good in enumerate(_measurements(4)):
+        if k in (0, 2):
+            with pytest.raises(ValueError, match=r"^xr = \[.*\] makes the control law overflow"):
+                getattr(probed, method)(good[0], -huge, huge)
+        _assert_same_step(probed, twin, getattr(probed, method)(*good), getattr(twin, method)(*good))
+
+
+@pytest.mark.parametrize("method", ["step", "step_reference"])
+def test_a_law_that_overflows_on_moderate_measurements_says_so(arm, method):
+    """Literal DITSMC at Ts = 1e-150 s: (S B)^-1 = 2 M / Ts^2 ~ 1e301, so a 1e10 rad error
+    (no entry near the overflow range, so no argument to blame) gives an infinite torque: the
+    call is refused with the three arguments shown, not answered with a NaN, and nothing is kept."""
+    ctrl = DITSMC(ditsmc.discretize(arm, 1e-150), formulation="literal")
+    x, xr = np.array([1e10, 1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0, 0.0])
+    with pytest.raises(ValueError, match=r"^x, xr, xr_next give a non-finite torque or internal state \(x = "):
+        getattr(ctrl, method)(x, xr, xr)
+    assert ctrl.last is None
+
+
+def test_a_huge_measurement_is_refused_before_it_reaches_the_memory(model):
+    """1e308 in the literal law's angle gives a finite torque (e and S A x cancel) but a
+    prediction of 1e308 that makes every later step overflow: refused at the limit instead."""
+    from ditsmc.controllers._compiled import MEASUREMENT_LIMIT
+
+    ctrl = DITSMC(model, formulation="literal")
+    xr = np.array([0.0, 1.0, 0.0, 0.0])
+    ctrl.step(np.array([MEASUREMENT_LIMIT, 1.0, 0.0, 0.0]), xr, xr)  # at the limit: accepted
+    ctrl.reset()
+    with pytest.raises(ValueError, match=r"^x must have entries of magnitude <= 1e\+150"):
+        ctrl.step(np.array([1e308, 1.0, 0.0, 0.0]), xr, xr)
+    assert ctrl.last is None
+
+
+def test_step_accepts_integer_and_list_measurements(model):
+    ctrl, twin = ADITSMC(model), ADITSMC(model)
+    np.testing.assert_array_equal(ctrl.step([0, 1, 0, 0], (0, 1, 0, 0), np.array([0, 1, 0, 0])),
+                                  twin.step(np.array([0.0, 1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0, 0.0]),
+                                            np.array([0.0, 1.0, 0.0, 0.0])))
+
+
+def test_controllers_do_not_import_the_stages_above_them():
+    """The data flows model -> discretize -> controllers -> engine/simulation: no module of
+    ``ditsmc.controllers`` imports the engine or a later stage, not even inside a function
+    (the circle controllers/base.py -> engine/pack.py -> controllers/__init__.py, issue 8)."""
+    import ast
+    import pathlib
+
+    allowed = {"ditsmc._validation", "ditsmc._fastmath", "ditsmc.model", "ditsmc.discretize"}
+    root = pathlib.Path(ditsmc.__file__).parent / "controllers"
+    for path in root.glob("*.py"):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ImportFrom) and node.level:
+                base = "ditsmc.controllers" if node.level == 1 else "ditsmc"
+                target = f"{base}.{node.module}" if node.module else base
+                names = [target] if node.module else [f"{base}.{a.name}" for a in node.names]
+                for t in names:
+                    assert t in allowed or t.startswith("ditsmc.controllers"), f"{path.name} imports {t}"
+            elif isinstance(node, (ast.Import, ast.ImportFrom)):
+                mods = [a.name for a in node.names] if isinstance(node, ast.Import) else [node.module]
+                assert not any(m.startswith("ditsmc") for m in mods), f"{path.name} imports {mods}"

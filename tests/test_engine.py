@@ -5,7 +5,7 @@ import pytest
 
 import ditsmc
 from ditsmc import ADITSMC, DITSMC, DSMC, Disturbance, Scenario, simulate, simulate_batch
-from ditsmc.engine._fastmath import abs_pow, sincos
+from ditsmc._fastmath import abs_pow, sincos
 from ditsmc.paper import PAPER_TORQUE_NOISE_STD
 
 NOISE = Disturbance(torque_noise_std=PAPER_TORQUE_NOISE_STD)

@@ -2,18 +2,44 @@
 
 from __future__ import annotations
 
+import math
 from fractions import Fraction
 from typing import Any
 
 import numpy as np
 
 
-def positive_float(name: str, value: Any, *, allow_zero: bool = False) -> float:
-    """Return ``value`` as a finite float > 0 (or >= 0), else raise ValueError naming ``name``."""
+class NonFiniteResult(ValueError):
+    """Finite arguments whose result is not finite (the arithmetic overflowed).
+
+    A ValueError like every refusal of bad input; its own class so that a loop which treats
+    an overflowing plant as a diverged run (:mod:`ditsmc.plant`) can tell it from a bug.
+    """
+
+
+def _real(name: str, value: Any) -> float:
+    """``value`` as a float; bools, complex numbers and non-numbers refused, naming ``name``.
+
+    A numeric string ("0.01") is read as the number it spells (documented on TwoLinkArm);
+    ``True`` is not 1.0 here, unlike ``float(True)``.
+    """
+    kind = getattr(getattr(value, "dtype", None), "kind", None)
+    if isinstance(value, bool) or kind == "b":
+        raise ValueError(f"{name} must be a real number, not a bool (got {value!r})")
+    if kind == "c" or isinstance(value, complex):
+        raise ValueError(f"{name} must be a real number, got the complex {value!r}")
     try:
-        out = float(value)
-    except (TypeError, ValueError):
+        return float(value)
+    except (TypeError, ValueError, OverflowError):
         raise ValueError(f"{name} must be a real number, got {value!r}") from None
+
+
+def positive_float(name: str, value: Any, *, allow_zero: bool = False) -> float:
+    """Return ``value`` as a finite float > 0 (or >= 0), else raise ValueError naming ``name``.
+
+    Bools and complex numbers are refused (``True`` is not a 1 s sampling period).
+    """
+    out = _real(name, value)
     if not np.isfinite(out):
         raise ValueError(f"{name} must be finite, got {out!r}")
     if out < 0 or (out == 0 and not allow_zero):
@@ -23,14 +49,20 @@ def positive_float(name: str, value: Any, *, allow_zero: bool = False) -> float:
 
 
 def finite_float(name: str, value: Any) -> float:
-    """Return ``value`` as a finite float, else raise ValueError naming ``name``."""
-    try:
-        out = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a real number, got {value!r}") from None
+    """Return ``value`` as a finite float, else raise ValueError naming ``name`` (bools and
+    complex numbers refused)."""
+    out = _real(name, value)
     if not np.isfinite(out):
         raise ValueError(f"{name} must be finite, got {out!r}")
     return out
+
+
+def flag(name: str, value: Any) -> bool:
+    """Return ``value`` as a bool if it is one (``bool`` or ``numpy.bool_``), else raise
+    ValueError naming ``name``: ``"no"``, 0 and 1 are not read as truth values."""
+    if not isinstance(value, (bool, np.bool_)):
+        raise ValueError(f"{name} must be True or False, got {value!r}")
+    return bool(value)
 
 
 def positive_int(name: str, value: Any, *, allow_zero: bool = False) -> int:
@@ -48,21 +80,59 @@ def positive_int(name: str, value: Any, *, allow_zero: bool = False) -> int:
     return int(value)
 
 
+def _holds_bool(value: Any) -> bool:
+    """Whether a (nested) list or tuple holds a bool, which ``np.asarray`` would turn into 1.0."""
+    if isinstance(value, (bool, np.bool_)):
+        return True
+    if isinstance(value, np.ndarray):
+        return value.dtype.kind == "b"
+    if isinstance(value, (list, tuple)):
+        types = set(map(type, value))
+        if types <= {float, int}:  # the common flat case, at C speed
+            return False
+        return any(_holds_bool(v) for v in value)
+    return False
+
+
+def real_array(name: str, value: Any) -> np.ndarray:
+    """Return ``value`` as a float64 array of real numbers (any shape), else raise ValueError
+    naming ``name``.
+
+    Integer and float arrays (and lists of them) are accepted; bools, complex numbers, strings
+    and other objects are refused rather than converted (``np.asarray(..., dtype=float)``
+    reads True as 1.0 and "1.5" as 1.5).  Finiteness is not checked here.
+    """
+    arr = None
+    if isinstance(value, np.ndarray):
+        arr = value
+    elif not isinstance(value, (str, bytes)):
+        try:
+            arr = np.asarray(value)
+        except (TypeError, ValueError):  # ragged nesting
+            pass
+    kind = None if arr is None else arr.dtype.kind
+    if kind in ("i", "u", "f") and arr is not value and _holds_bool(value):
+        kind = "b"  # np.asarray([1.0, True]) is a float array
+    if kind not in ("i", "u", "f"):
+        what = {"b": "bools", "c": "complex numbers", "U": "strings", "S": "strings"}.get(kind, "not real numbers")
+        raise ValueError(f"{name} must be an array of real numbers, got {what}: {value!r}")
+    return arr.astype(np.float64, copy=False)
+
+
 def vector(name: str, value: Any, size: int) -> np.ndarray:
     """Return ``value`` as a finite float array of shape ``(size,)``.
 
     Raises
     ------
     ValueError
-        Naming ``name`` when the shape is wrong or an entry is NaN or infinite.
+        Naming ``name`` when an entry is not a real number (bools, complex numbers and strings
+        are refused, see :func:`real_array`), the shape is wrong or an entry is NaN or infinite.
     """
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be an array of {size} real numbers, got {value!r}") from None
+    arr = value if type(value) is np.ndarray and value.dtype == np.float64 else real_array(name, value)
     if arr.shape != (size,):
         raise ValueError(f"{name} must have shape ({size},), got shape {arr.shape}")
-    if not np.all(np.isfinite(arr)):
+    # a short vector is checked faster as Python floats than by np.isfinite (step() runs this)
+    if not (all(map(math.isfinite, arr.tolist())) if size <= 16 else np.isfinite(arr).all()):
         raise ValueError(f"{name} must be finite, got {arr}")
     return arr
 
@@ -74,6 +144,8 @@ def odd_ratio(name: str, value: Any) -> Fraction:
     (to 1e-12) such a ratio with denominator <= 999.  The real odd root of a negative
     base is defined only for such ratios, which is why the paper (after eq. 12) asks for one.
     """
+    if _holds_bool(value):
+        raise ValueError(f"{name} must be a ratio of odd integers p/q, not a bool (got {value!r})")
     try:
         if isinstance(value, tuple):
             p, q = value
@@ -83,11 +155,13 @@ def odd_ratio(name: str, value: Any) -> Fraction:
         elif isinstance(value, (Fraction, str, int)):
             frac = Fraction(value)
         else:
-            fv = float(value)
+            fv = _real(name, value)
+            if not np.isfinite(fv):
+                raise ValueError(f"{name} must be a ratio of odd integers p/q in (0, 1), got {fv!r}")
             frac = Fraction(fv).limit_denominator(999)
             if abs(float(frac) - fv) > 1e-12:
                 raise ValueError(f"{name}={value!r} is not a ratio of small odd integers")
-    except (TypeError, ValueError, ZeroDivisionError) as exc:
+    except (TypeError, ValueError, ZeroDivisionError, OverflowError) as exc:
         msg = str(exc) if str(exc).startswith(name) else f"{name} must be a ratio of odd integers p/q, got {value!r}"
         raise ValueError(msg) from None
     if not 0 < frac < 1:

@@ -60,6 +60,11 @@ class ADITSMC(IntegralTerminal, SlidingModeController):
         J = beta_hat * np.sign(s)  # eq. 21
         return equivalent - J, s, E, beta_hat, J
 
+    def _compiled_form(self) -> dict[str, float]:
+        """Coefficients of the compiled form (:mod:`._compiled`): J = (Ts / zeta) s (eq. 19, 21), no beta."""
+        return {"l1": self.lambda1, "l2": self.lambda2, "alpha": self.alpha, "w": self.integral_weight,
+                "kz": self.Ts / self.zeta, "beta": 0.0}
+
     def _gains(self) -> dict[str, Any]:
         return {
             "lambda1": self.lambda1, "lambda2": self.lambda2, "alpha": str(self.alpha_ratio),

@@ -44,8 +44,17 @@ from typing import Any, Literal
 
 import numpy as np
 
-from .._validation import odd_ratio, one_of, positive_float
+from .._validation import (
+    NonFiniteResult,
+    odd_ratio,
+    one_of,
+    positive_float,
+    real_array,
+    vector,
+)
 from ..discretize import DiscreteModel
+from . import _compiled
+from ._compiled import MEASUREMENT_LIMIT
 
 __all__ = ["Controller", "IntegralTerminal", "SlidingModeController", "StepInternals", "SwitchingGain", "sig"]
 
@@ -120,6 +129,14 @@ class Controller(ABC):
         -------
         ndarray, shape (n,)
             Torque u(k) in N*m, to be held over [k Ts, (k+1) Ts).
+
+        Raises
+        ------
+        ValueError
+            Naming the argument, when one is not a finite real array of shape (2n,) (NaN, inf,
+            bools, complex numbers and strings are refused), or when finite measurements make
+            the law's arithmetic overflow (a non-finite torque).  A refused call changes
+            nothing: the next call returns what it would have returned without it.
         """
 
 
@@ -199,7 +216,7 @@ class SlidingModeController(Controller):
 
     def step(self, x: np.ndarray, xr: np.ndarray, xr_next: np.ndarray) -> np.ndarray:
         """See :meth:`Controller.step`.  For the built-in laws on a TwoLinkArm model this runs
-        the compiled kernel of :mod:`ditsmc.engine` (a few microseconds per call);
+        the compiled law of :mod:`ditsmc.controllers._compiled` (a few microseconds per call);
         :meth:`step_reference` is the same law in NumPy, term by term."""
         if self._fast is None and self._prev is None:
             self._fast = _FastStep.build(self)
@@ -209,21 +226,34 @@ class SlidingModeController(Controller):
 
     def step_reference(self, x: np.ndarray, xr: np.ndarray, xr_next: np.ndarray) -> np.ndarray:
         """The law in plain NumPy (eq. 11-21, 61-62): the reference the compiled paths are
-        tested against.  Do not mix it with :meth:`step` between two ``reset()`` calls."""
+        tested against.  Do not mix it with :meth:`step` between two ``reset()`` calls.
+        Refuses what :meth:`step` refuses, with the controller untouched."""
         n2 = 2 * self.n_joints
-        x = _as_state("x", x, n2)
-        xr = _as_state("xr", xr, n2)
-        xr_next = _as_state("xr_next", xr_next, n2)
-        A, B = self._model_at(xr)
-        if self._prev is None:
-            D_hat = np.zeros(n2)  # no measurement before k = 0: D_hat(0) = 0
-        else:
-            x_prev, u_prev, A_prev, B_prev = self._prev
-            D_hat = x - A_prev @ x_prev - B_prev @ u_prev  # eq. 16, with the model used at k-1
-        S = self.S
-        sigma = S @ (x - xr)
-        target, s, E, beta_hat, switching = self._target(sigma)
-        u = np.linalg.solve(S @ B, target + S @ xr_next - S @ (A @ x) - S @ D_hat)
+        x = _measurement("x", x, n2)
+        xr = _measurement("xr", xr, n2)
+        xr_next = _measurement("xr_next", xr_next, n2)
+        # Everything is computed into locals and kept only once all of it is finite, so that
+        # a refused call leaves no trace (the next call's D_hat reads the kept prediction).
+        with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+            try:
+                A, B = self._model_at(xr)
+            except ValueError as exc:  # xr passed its checks: the model cannot be formed there
+                raise _law_overflow(x, xr, xr_next, f"the model cannot be linearized at xr ({exc})") from None
+            if self._prev is None:
+                D_hat = np.zeros(n2)  # no measurement before k = 0: D_hat(0) = 0
+            else:
+                x_prev, u_prev, A_prev, B_prev = self._prev
+                D_hat = x - A_prev @ x_prev - B_prev @ u_prev  # eq. 16, with the model used at k-1
+            S = self.S
+            sigma = S @ (x - xr)
+            target, s, E, beta_hat, switching = self._target(sigma)
+            try:
+                u = np.linalg.solve(S @ B, target + S @ xr_next - S @ (A @ x) - S @ D_hat)
+            except np.linalg.LinAlgError:  # S B singular in floating point at this xr
+                raise _law_overflow(x, xr, xr_next, "a singular S B (the law needs its inverse)") from None
+            prediction = A @ x + B @ u  # what the next call's D_hat subtracts
+        if not np.isfinite(np.concatenate((u, prediction, sigma, s, E, beta_hat, switching, D_hat))).all():
+            raise _law_overflow(x, xr, xr_next)
         self._E = E
         self._prev = (x, u, A, B)
         self._last = StepInternals(
@@ -309,52 +339,76 @@ class IntegralTerminal:
         return s, E, (s - self.lambda2 * E) / self.lambda1
 
 
-def _as_state(name: str, value: np.ndarray, size: int) -> np.ndarray:
-    arr = np.asarray(value, dtype=float)
-    if arr.shape != (size,):
-        raise ValueError(f"{name} must have shape ({size},) = [q, qd], got shape {arr.shape}")
+def _measurement(name: str, value: Any, size: int) -> np.ndarray:
+    """A measurement for :meth:`Controller.step`: a finite real array of shape (size,) with no
+    entry beyond ``MEASUREMENT_LIMIT`` in magnitude; else ValueError naming ``name``."""
+    arr = vector(name, value, size)
+    if max(map(abs, arr.tolist())) > MEASUREMENT_LIMIT:
+        raise ValueError(
+            f"{name} must have entries of magnitude <= {MEASUREMENT_LIMIT:g} (the law's products "
+            f"would overflow), got {arr}"
+        )
     return arr
 
 
-class _FastStep:
-    """The compiled ``step`` of a built-in law: its parameter column and memory as arrays."""
+def _law_overflow(x: np.ndarray, xr: np.ndarray, xr_next: np.ndarray, why: str = "") -> NonFiniteResult:
+    """The refusal of finite measurements that make the law's arithmetic overflow, naming the
+    argument that holds the largest entry when that entry is big enough to be the cause."""
+    args = {"x": x, "xr": xr, "xr_next": xr_next}
+    name, arr = max(args.items(), key=lambda kv: float(np.max(np.abs(kv[1]))))
+    why = why or "a non-finite torque or internal state"
+    tail = "step refused, the controller's state is unchanged"
+    if np.max(np.abs(arr)) > 1e100:
+        return NonFiniteResult(f"{name} = {arr} makes the control law overflow ({why}): {tail}")
+    return NonFiniteResult(f"x, xr, xr_next give {why} (x = {x}, xr = {xr}, xr_next = {xr_next}): {tail}")
 
-    __slots__ = ("P", "S", "W", "O", "work", "Ts", "_kernel")
+
+class _FastStep:
+    """The compiled ``step`` of a built-in law (:mod:`._compiled`): its parameter column and
+    memory as arrays."""
+
+    __slots__ = ("P", "S", "W", "O", "work", "Ts")
 
     @classmethod
     def build(cls, ctrl: "SlidingModeController") -> "_FastStep | None":
-        from ..engine.pack import MAX_STATE_BOUND, pack_params, unsupported_reason
-
-        if unsupported_reason(ctrl, ctrl.model.arm):
+        if _compiled.unsupported_reason(ctrl):
             return None
         self = cls()
-        from ..engine import _kernel as K
-
-        self._kernel = K
-        self.P = np.ascontiguousarray(pack_params(ctrl, ctrl.model.arm, state_bound=MAX_STATE_BOUND, late_step=0)[:, None])
-        self.S = np.zeros((K.N_STATE, 1))
-        self.W = np.zeros((K.N_WORK, 1))
-        self.O = np.zeros((K.N_OUT, 1))
+        self.P = np.ascontiguousarray(_compiled.law_params(ctrl)[:, None])
+        self.S = np.zeros((_compiled.N_STATE, 1))
+        self.W = np.zeros((_compiled.N_WORK, 1))
+        self.O = np.zeros((_compiled.N_OUT, 1))
         self.work = np.zeros(1)
         self.Ts = ctrl.Ts
         return self
 
     def step(self, x: np.ndarray, xr: np.ndarray, xr_next: np.ndarray) -> np.ndarray:
+        # Fast path: float64 (4,) arrays go straight to the kernel, which checks the entries
+        # and refuses (state untouched) in compiled code; anything else is checked here first.
         args = []
         for name, v in (("x", x), ("xr", xr), ("xr_next", xr_next)):
-            if not (type(v) is np.ndarray and v.dtype == np.float64 and v.shape == (4,) and v.flags.c_contiguous):
-                v = np.ascontiguousarray(_as_state(name, v, 4))
+            if not (type(v) is np.ndarray and v.dtype == np.float64 and v.flags.c_contiguous):
+                v = np.ascontiguousarray(real_array(name, v))
+            if v.shape != (4,):
+                raise ValueError(f"{name} must have shape (4,), got shape {v.shape}")
             args.append(v)
-        return self._kernel.contract_step(args[0], args[1], args[2], self.P, self.S, self.W, self.O,
+        code, u = _compiled.contract_step(args[0], args[1], args[2], self.P, self.S, self.W, self.O,
                                           self.work, self.Ts)
+        if code:
+            if code == _compiled.STEP_OVERFLOW:
+                raise _law_overflow(*args)
+            name = ("x", "xr", "xr_next")[code - 1]
+            _measurement(name, args[code - 1], 4)  # raises the message for the refused entry
+            raise AssertionError(f"contract_step refused {name} = {args[code - 1]}")  # pragma: no cover
+        return u
 
     def internals(self) -> StepInternals | None:
-        K = self._kernel
-        if self.S[K.S_HASPREV, 0] == 0.0:
+        C = _compiled
+        if self.S[C.S_HASPREV, 0] == 0.0:
             return None
         O, W = self.O[:, 0], self.W[:, 0]
         return StepInternals(
-            sigma=W[K.W_SG:K.W_SG + 2].copy(), s=O[K.O_S:K.O_S + 2].copy(), E=O[K.O_E:K.O_E + 2].copy(),
-            beta_hat=O[K.O_BH:K.O_BH + 2].copy(), switching=O[K.O_J:K.O_J + 2].copy(),
-            D_hat=O[K.O_D:K.O_D + 4].copy(),
+            sigma=W[C.W_SG:C.W_SG + 2].copy(), s=O[C.O_S:C.O_S + 2].copy(), E=O[C.O_E:C.O_E + 2].copy(),
+            beta_hat=O[C.O_BH:C.O_BH + 2].copy(), switching=O[C.O_J:C.O_J + 2].copy(),
+            D_hat=O[C.O_D:C.O_D + 4].copy(),
         )

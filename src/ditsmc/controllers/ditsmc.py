@@ -60,6 +60,11 @@ class DITSMC(IntegralTerminal, SwitchingGain, SlidingModeController):
         sw = self.beta_eff * np.sign(s)  # eq. 18, in sliding-variable units
         return equivalent - sw, s, E, np.full_like(s, self.beta_eff), sw
 
+    def _compiled_form(self) -> dict[str, float]:
+        """Coefficients of the compiled form (:mod:`._compiled`): eq. 11-12 and the switch of eq. 18."""
+        return {"l1": self.lambda1, "l2": self.lambda2, "alpha": self.alpha, "w": self.integral_weight,
+                "kz": 0.0, "beta": self.beta_eff}
+
     def _gains(self) -> dict[str, Any]:
         return {
             "lambda1": self.lambda1, "lambda2": self.lambda2, "alpha": str(self.alpha_ratio),

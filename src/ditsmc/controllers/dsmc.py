@@ -51,5 +51,9 @@ class DSMC(SwitchingGain, SlidingModeController):
         gain = np.full_like(s, self.beta_eff)
         return s - Q, s, np.zeros_like(s), gain, Q
 
+    def _compiled_form(self) -> dict[str, float]:
+        """Coefficients of the compiled form (:mod:`._compiled`): no integral, s = sigma."""
+        return {"l1": 1.0, "l2": 0.0, "alpha": 1.0, "w": 0.0, "kz": 0.0, "beta": self.beta_eff}
+
     def _gains(self) -> dict[str, Any]:
         return {"beta": self.beta, "beta_scaling": self.beta_scaling}

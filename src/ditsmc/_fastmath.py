@@ -1,4 +1,5 @@
-"""sin and cos in plain arithmetic, so that a compiled loop over runs can vectorize them.
+"""sin, cos and |x|^alpha in plain arithmetic, so that a compiled loop over runs can vectorize them
+(used by the compiled laws in :mod:`ditsmc.controllers._compiled` and the engine's plant).
 
 LLVM does not vectorize calls to libm's sin/cos (and numba's SVML path is not available in
 every build), so the engine uses the fdlibm kernels: Cody-Waite reduction by pi/2 with a
