@@ -228,3 +228,18 @@ def test_simulate_records_saturation_per_joint():
     assert res.config["controller"]["torque_limits"] == [1.0, 100.0]
     unlimited = simulate(ADITSMC(ditsmc.discretize(arm, 0.01), saturate=False, startup_time=0.0), ref, duration=1.0, x0=np.zeros(4))
     assert unlimited.saturation is None and np.abs(unlimited.u[:, 0]).max() > 1.0
+
+
+def test_a_refused_step_leaves_the_start_up_state_untouched():
+    """The inputs contract (a refused call leaves no trace) covers the start-up fade's offset
+    and sample count and D_hat(0) from gravity: after a refused first call, the run equals a
+    fresh controller's, bit for bit."""
+    arm = ConstantInertiaArm(np.array([[2.0, 0.3], [0.3, 1.0]]), np.array([40.0, 10.0]), np.array([50.0, 20.0]))
+    model = ditsmc.discretize(arm, 0.01)
+    xs = [np.array([0.1 * k, -0.05 * k, 0.2, 0.1]) for k in range(5)]
+    xr = np.array([1.0, -1.0, 0.0, 0.0])
+    fresh, used = ADITSMC(model, startup_time=1.0), ADITSMC(model, startup_time=1.0)
+    with pytest.raises(ValueError):
+        used.step(np.array([np.nan, 0.0, 0.0, 0.0]), xr, xr)
+    for x in xs:
+        np.testing.assert_array_equal(used.step(x, xr, xr), fresh.step(x, xr, xr))
