@@ -6,6 +6,8 @@ import argparse
 import json
 from typing import Sequence
 
+import numpy as np
+
 from ..disturbances import Disturbance
 from .design import DesignCheck, check_design
 
@@ -27,7 +29,10 @@ exit status:
   2  bad arguments
 
 The plant is the paper's arm (eq. 57-60), with --payload KG added on link 2 as a mismatch the
-controller does not know.  --q-op applies with --linearization fixed (the literal formulation's
+controller does not know.  With --arm NAME_OR_PATH (a shipped arm: paper, planar3, panda; or a
+URDF/MJCF file) the model and the plant are that arm, the reference is q_c + 0.3 sin(w_i t) on
+every joint (q_c the middle of the joint's position limits, 0 where it has none; w_i spread over
+0.2-0.6 rad/s), and the laws take their defaults for arms other than the paper's.  --q-op applies with --linearization fixed (the literal formulation's
 default); the corrected formulation re-linearizes at q_r(k) unless told otherwise.
 """
 
@@ -38,8 +43,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
     parser.formatter_class = argparse.RawDescriptionHelpFormatter
     parser.epilog = _EPILOG
-    parser.add_argument("--setup", choices=("paper", "complex"), default="paper",
+    parser.add_argument("--setup", choices=("paper", "complex"), default=None,
                         help="reference: §4.2's sin/cos ('paper', default) or §4.3's 3 sin + 2 cos ('complex')")
+    parser.add_argument("--arm", metavar="NAME_OR_PATH", default=None,
+                        help="check on this arm instead of the paper's: a shipped arm "
+                             "(ditsmc.robots.names()) or a URDF/MJCF file")
     parser.add_argument("--controller", nargs="+", choices=tuple(CONTROLLERS), default=None,
                         metavar="{ADITSMC,DITSMC,DSMC}", help="laws to check (default: all three)")
     parser.add_argument("--formulation", choices=("corrected", "literal"), default="corrected",
@@ -55,10 +63,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--linearization", choices=("reference", "fixed"),
                         help="re-linearize at q_r(k) each step, or keep the model at --q-op "
                              "(default: reference for corrected, fixed for literal)")
-    parser.add_argument("--q-op", dest="q_op", nargs=2, type=float, metavar=("Q1", "Q2"),
-                        help="linearization point in rad for --linearization fixed (default 0 0)")
-    parser.add_argument("--payload", type=float, default=0.0, metavar="KG",
-                        help="point mass on link 2 of the plant only (model mismatch), kg (default 0)")
+    parser.add_argument("--q-op", dest="q_op", nargs="+", type=float, metavar="Q",
+                        help="linearization point in rad for --linearization fixed, one angle per "
+                             "joint (default all 0)")
+    parser.add_argument("--payload", type=float, default=None, metavar="KG",
+                        help="point mass on link 2 of the paper's arm, plant only (model mismatch), kg (default 0)")
     parser.add_argument("--noise", type=float, default=PAPER_TORQUE_NOISE_STD, metavar="NM",
                         help=f"white torque-noise std, N*m, for kappa (default {PAPER_TORQUE_NOISE_STD}, the calibrated level)")
     parser.add_argument("--duration", type=float, default=500.0, metavar="S", help="horizon, s (default 500)")
@@ -94,19 +103,38 @@ def run(args: argparse.Namespace) -> int:
     linearization = args.linearization or ("fixed" if args.formulation == "literal" else "reference")
     if args.q_op is not None and linearization != "fixed":
         return fail("q_op", "applies only with --linearization fixed (the model is re-linearized at q_r(k))")
-    try:
-        plant = TwoLinkArm().with_payload(args.payload)
-    except ValueError as exc:
-        return fail("payload", str(exc))
+    arm_spec = getattr(args, "arm", None)
+    if arm_spec is None:
+        setup = args.setup or "paper"
+        model_arm = TwoLinkArm()
+        try:
+            plant = TwoLinkArm().with_payload(args.payload or 0.0)
+        except ValueError as exc:
+            return fail("payload", str(exc))
+        reference = reference_by_name(setup)
+    else:
+        if args.setup is not None:
+            return fail("setup", "applies to the paper's arm; with --arm the reference is q_c + 0.3 sin(w_i t) "
+                                 "on every joint (see --help)")
+        if args.payload is not None:
+            return fail("payload", "applies to the paper's arm (a point mass on its link 2), not to --arm")
+        try:
+            model_arm = _load_arm(arm_spec)
+        except (ValueError, ImportError) as exc:
+            return fail("arm", str(exc))
+        plant = model_arm
+        setup = f"arm {arm_spec}"
+        reference = arm_reference(model_arm)
+    if args.q_op is not None and len(args.q_op) != model_arm.n_joints:
+        return fail("q_op", f"needs one angle per joint: {model_arm.n_joints}, got {len(args.q_op)}")
     try:
         disturbance = Disturbance(torque_noise_std=args.noise)
     except ValueError as exc:
         return fail("noise", str(exc))
     try:
-        model = discretize(TwoLinkArm(), PAPER_TS, q_op=args.q_op)
+        model = discretize(model_arm, PAPER_TS, q_op=args.q_op)
     except ValueError as exc:
         return fail("q_op", str(exc))
-    reference = reference_by_name(args.setup)
     checks: list[DesignCheck] = []
     skipped: dict[str, list[str]] = {}
     for name in names:
@@ -131,7 +159,7 @@ def run(args: argparse.Namespace) -> int:
     )
     if args.json:
         payload = {
-            "setup": args.setup,
+            "setup": setup,
             "exit_status": status,
             "checks": [
                 {**c.as_dict(), "options_not_applied": skipped[n]} for n, c in zip(names, checks)
@@ -146,6 +174,33 @@ def run(args: argparse.Namespace) -> int:
             print()
         print("summary: " + ", ".join(f"{n} {v}" for n, v in zip(names, verdicts)) + f" -> exit {status}")
     return status
+
+
+def _load_arm(spec: str):
+    """A shipped arm by name, else a URDF/MJCF file by path."""
+    from .. import robots
+    from ..arms.loader import load_arm
+
+    return robots.load(spec) if spec in robots.names() else load_arm(spec)
+
+
+def arm_reference(arm) -> "FunctionReference":
+    """The reference ``ditsmc check --arm`` checks along: q_c + 0.3 sin(w_i t), q_c the middle of
+    each joint's position limits (0 where unlimited), w_i = 0.2 ... 0.6 rad/s over the joints."""
+    from ..references import FunctionReference
+
+    n = arm.n_joints
+    centre = np.zeros(n)
+    limits = getattr(arm, "position_limits", None)
+    if limits is not None:
+        lim = np.asarray(limits, float)
+        finite = np.all(np.isfinite(lim), axis=1)
+        centre[finite] = lim[finite].mean(axis=1)
+    w = np.linspace(0.2, 0.6, n) if n > 1 else np.array([0.4])
+    return FunctionReference(
+        lambda t: (centre + 0.3 * np.sin(w * t[:, None]), 0.3 * w * np.cos(w * t[:, None])),
+        n_joints=n, name="q_c + 0.3 sin(w_i t)",
+    )
 
 
 def _option_in(message: str, options: Sequence[str], default: str) -> str:
