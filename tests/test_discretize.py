@@ -91,3 +91,42 @@ def test_zoh_of_a_stack_equals_one_at_a_time(arm, rng):
         Aj, Bj = zoh(a, b, 0.01)
         np.testing.assert_allclose(A[j], Aj, rtol=0, atol=1e-15)
         np.testing.assert_allclose(B[j], Bj, rtol=0, atol=1e-15)
+
+
+@pytest.mark.parametrize("Ts", [True, False, 1 + 0j])
+def test_Ts_refuses_bools_and_complex_numbers(arm, Ts):
+    # before: discretize(arm, Ts=True) was a 1 s period
+    with pytest.raises(ValueError, match=r"^Ts must be a real number"):
+        ditsmc.discretize(arm, Ts)
+
+
+@pytest.mark.parametrize("A_l, B_l, Ts, name", [
+    ([[800.0]], [[1.0]], 1.0, "A_l"),  # e^800 > 1.8e308
+    ([[1.0]], [[1.0]], 1e300, "Ts"),
+    ([[0.0]], [[1e308]], 10.0, "B_l"),  # B = 1e308 * 10
+])
+def test_zoh_refuses_input_whose_exponential_overflows(A_l, B_l, Ts, name):
+    """Oracle: e^{a Ts} and int_0^Ts e^{a t} b dt in closed form exceed the largest double.
+    Before: a NaN/inf A and B returned silently."""
+    with pytest.raises(ValueError, match=rf"^{name} = .* makes the zero-order hold overflow"):
+        zoh(np.array(A_l), np.array(B_l), Ts)
+    A, B = zoh(np.array([[700.0]]), np.array([[1.0]]), 1.0)  # e^700 = 1.0e304 still fits
+    np.testing.assert_allclose(A, [[np.exp(700.0)]], rtol=1e-12)
+    np.testing.assert_allclose(B, [[np.expm1(700.0) / 700.0]], rtol=1e-12)
+
+
+@pytest.mark.parametrize("kw, name", [({"qd_op": [1e200, 0.0]}, "qd_op"), ({"q_op": [0.0, 1.0], "u_op": [0.0, 1e308], "include_gravity": True}, "u_op")])
+def test_discretize_names_the_operating_point_that_overflows(arm, kw, name):
+    with pytest.raises(ValueError, match=rf"^{name} = .* makes the linearization overflow"):
+        ditsmc.discretize(arm, 0.01, **kw)
+
+
+def test_discretize_refuses_a_period_whose_hold_overflows(arm):
+    # closed form: Ts^2 / 2 M^-1 overflows (Python's float ** raised OverflowError before)
+    with pytest.raises(ValueError, match=r"^Ts = 1e\+300 makes the linearization overflow"):
+        ditsmc.discretize(arm, 1e300)
+
+
+def test_at_refuses_a_wrong_shape(model):
+    with pytest.raises(ValueError, match=r"^q must have shape \(2,\)"):
+        model.at(np.zeros(3))

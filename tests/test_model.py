@@ -98,6 +98,58 @@ def test_bad_parameters_name_the_argument():
 
 
 
+@pytest.mark.parametrize("call, message", [
+    (lambda a: a.mass_matrix(np.zeros(3)), r"^q must have shape \(2,\) or \(\.\.\., 2\), got shape \(3,\)"),
+    (lambda a: a.mass_matrix(np.zeros((5, 3))), r"^q must have shape \(2,\) or \(\.\.\., 2\)"),
+    (lambda a: a.mass_matrix(0.0), r"^q must have shape \(2,\) or \(\.\.\., 2\), got shape \(\)"),
+    (lambda a: a.mass_matrix([np.nan, 0.0]), r"^q must be finite"),
+    (lambda a: a.coriolis_matrix(np.zeros(3), np.zeros(2)), r"^q must have shape \(2,\)"),
+    (lambda a: a.coriolis_matrix(np.zeros(2), np.zeros(4)), r"^qd must have shape \(2,\)"),
+    (lambda a: a.gravity(np.zeros(3)), r"^q must have shape \(2,\)"),
+    (lambda a: a.energy(np.zeros(5)), r"^x must have shape \(4,\)"),
+    (lambda a: a.forward_dynamics(np.zeros(3), np.zeros(2)), r"^x must have shape \(4,\)"),
+    (lambda a: a.forward_dynamics(np.zeros(4), np.zeros(3)), r"^tau must have shape \(2,\)"),
+    (lambda a: a.forward_dynamics(np.zeros(4), [np.inf, 0.0]), r"^tau must be finite"),
+    (lambda a: a.dynamics_jacobian(np.zeros(5), np.zeros(2)), r"^x must have shape \(4,\)"),
+])
+def test_wrong_shapes_are_refused_not_read_in_part(arm, call, message):
+    """Before, mass_matrix(np.zeros(3)) returned a 2x2 matrix (it read q[1], ignored the rest)."""
+    with pytest.raises(ValueError, match=message):
+        call(arm)
+
+
+@pytest.mark.parametrize("x, tau, name", [
+    ([0.0, 1.0, 1e200, 1e200], [0.0, 0.0], "x"),  # qd^2 = 1e400 in C(q, qd) qd
+    ([0.0, 0.0, 0.0, 0.0], [1e308, -1e308], "tau"),  # M^-1 tau: 9e308
+])
+def test_forward_dynamics_refuses_input_that_overflows(arm, x, tau, name):
+    """Finite arguments whose derivative is not finite: a ValueError naming the larger one,
+    not the NaN returned before."""
+    with pytest.raises(ValueError, match=rf"^{name} = \[.*\] makes the dynamics overflow"):
+        arm.forward_dynamics(np.array(x), np.array(tau))
+    if name == "x":  # (the Jacobian of the tau case is finite: 2e307 at most)
+        with pytest.raises(ValueError, match=r"^x = \[.*\] makes the dynamics' Jacobian overflow"):
+            arm.dynamics_jacobian(np.array(x), np.array(tau))
+
+
+def test_an_overflowing_plant_is_a_diverged_run_not_an_error(arm):
+    """Between samples an overflow means the run diverged: the plant map of an arm that goes
+    through forward_dynamics (a subclass, so not the scalar fast path) returns a NaN state,
+    which the simulator reports with its step, as it does for the stock arm."""
+    from ditsmc.plant import make_sample_map
+
+    class Heavier(ditsmc.TwoLinkArm):
+        def gravity(self, q):
+            return 2.0 * super().gravity(q)
+
+    for plant in (arm, Heavier()):
+        for integrator in ("rk4", "dop853"):
+            step = make_sample_map(plant, 0.01, integrator=integrator)
+            assert np.isnan(step(np.array([0.0, 1.0, 1e200, 1e200]), np.zeros(2))).all()
+            assert np.isnan(step(np.zeros(4), np.array([np.inf, 0.0]))).all()
+            assert np.isfinite(step(np.zeros(4), np.zeros(2))).all()
+
+
 def _full_inertia(mujoco, m, d, out):
     """mj_fullM's signature changed in MuJoCo 4 (m, d, dst); 3.x took (m, dst, qM)."""
     try:

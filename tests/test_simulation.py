@@ -217,3 +217,28 @@ def test_config_summarises_without_copying(model):
     sampled = ditsmc.SampledReference(t, np.stack([0 * t, 1 + 0 * t], axis=-1))
     res = simulate(ADITSMC(model), sampled, duration=1.0)
     assert res.config["reference"]["t"] == {"array": [2001], "dtype": "float64"}
+
+
+@pytest.mark.parametrize("disturbance", [ditsmc.Disturbance(position_noise_std=1e300),
+                                         ditsmc.Disturbance(torque_noise_std=1e300)],
+                         ids=["1e300 measurement noise", "1e300 torque noise"])
+def test_a_run_driven_off_the_floats_stops_as_diverged_on_every_engine(model, disturbance):
+    """step() now refuses a non-finite measurement and the arm's dynamics an overflowing state
+    (issue 8 §1); inside a simulation both still mean 'the run diverged here', reported with the
+    step and kept, on the compiled engine, the Python one, and the Python one with a plant that
+    integrates through forward_dynamics (a subclass) -- never a ValueError out of simulate."""
+    class Heavier(ditsmc.TwoLinkArm):
+        def gravity(self, q):
+            return 1.1 * super().gravity(q)
+
+    runs = {}
+    with np.errstate(all="ignore"):
+        for label, kw in (("compiled", {"engine": "compiled"}), ("python", {"engine": "python"}),
+                          ("python, subclass plant", {"engine": "python", "plant": Heavier()})):
+            runs[label] = simulate(ADITSMC(model), ditsmc.PaperReference(), duration=1.0, seed=1,
+                                   disturbance=disturbance, on_divergence="return", **kw)
+    for label, res in runs.items():
+        assert res.status == "diverged", label
+        assert len(res.t) == res.diverged_at, label
+    assert runs["python"].diverged_at == runs["compiled"].diverged_at
+    assert runs["python"].cause == runs["compiled"].cause

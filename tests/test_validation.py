@@ -1,6 +1,8 @@
 """Bad input gets a ValueError that names the argument (or field) and what was wrong --
 never a TypeError/AttributeError from inside NumPy, a silent NaN, or invalid output."""
 
+import dataclasses
+import functools
 import re
 
 import numpy as np
@@ -339,3 +341,121 @@ def test_zoh_bad_matrix_is_named(A_l, B_l, name):
     # Before: NumPy's "could not convert", "not enough values to unpack", or silent NaN.
     with pytest.raises(ValueError, match=rf"^{name} must"):
         zoh(A_l, B_l, 0.01)
+
+
+# --------------------------------------------------------------------------- bools, complex (issue 8 §2)
+# float(True) is 1.0: before, discretize(arm, Ts=True) was a 1 s period and lambda1=True a gain
+# of 1, while the integer checks refused bools.  The shared validator refuses them everywhere.
+
+from ditsmc import ADITSMC, DITSMC, DSMC, Scenario, simulate, simulate_batch
+from ditsmc.model import LinkData
+
+
+def _build(cls, name, value):
+    return cls(**{name: value})
+
+
+def _float_arguments(arm, model):
+    """(name, call taking the value) for every float argument of the pipeline."""
+    ref = PaperReference()
+    calls = [
+        ("Ts", lambda v: ditsmc.discretize(arm, Ts=v)),
+        ("Ts", lambda v: zoh(np.zeros((2, 2)), np.ones((2, 1)), v)),
+        ("Ts", lambda v: sample(ref, v, 3)),
+        ("lambda1", lambda v: DITSMC(model, lambda1=v)),
+        ("lambda2", lambda v: ADITSMC(model, lambda2=v)),
+        ("beta", lambda v: DSMC(model, beta=v)),
+        ("zeta", lambda v: ADITSMC(model, zeta=v)),
+        ("c", lambda v: DITSMC(model, c=v)),
+        ("duration", lambda v: simulate(ADITSMC(model), ref, duration=v)),
+        ("state_bound", lambda v: simulate(ADITSMC(model), ref, duration=0.1, state_bound=v)),
+        ("duration", lambda v: simulate_batch([Scenario(ADITSMC(model))], ref, duration=v)),
+        ("transient", lambda v: simulate_batch([Scenario(ADITSMC(model))], ref, duration=0.1, transient=v)),
+        ("mass", lambda v: arm.with_payload(v)),
+        ("distance", lambda v: arm.with_payload(1.0, distance=v)),
+        ("omega", lambda v: PaperReference(omega=v)),
+        ("w1", lambda v: ComplexReference(w1=v)),
+        ("h", lambda v: FunctionReference(_two_joint, h=v)),
+        ("load_time", lambda v: ditsmc.Disturbance(load_time=v)),
+    ]
+    calls += [(name, functools.partial(_build, ditsmc.TwoLinkArm, name)) for name in ARM_FIELDS]
+    calls += [(f.name, functools.partial(_build, LinkData, f.name)) for f in dataclasses.fields(LinkData)]
+    return calls
+
+
+@pytest.mark.parametrize("value", [True, False, np.True_, np.array(True)], ids=["True", "False", "np.True_", "0-d"])
+def test_every_float_argument_refuses_bools(arm, model, value):
+    for name, call in _float_arguments(arm, model):
+        with pytest.raises(ValueError, match=rf"^{name} must be a real number, not a bool"):
+            call(value)
+
+
+@pytest.mark.parametrize("value", [1 + 0j, np.complex128(0.01)], ids=["complex", "np.complex128"])
+def test_every_float_argument_refuses_complex_numbers(arm, model, value):
+    # np.complex128(0.01) passed float() with a warning, dropping nothing but the type
+    for name, call in _float_arguments(arm, model):
+        with pytest.raises(ValueError, match=rf"^{name} must be a real number, got the complex"):
+            call(value)
+
+
+def test_numeric_strings_and_numpy_scalars_stay_accepted(arm):
+    assert ditsmc.discretize(arm, Ts="0.01").Ts == 0.01
+    assert ditsmc.discretize(arm, Ts=np.float32(0.5)).Ts == 0.5
+    assert ditsmc.discretize(arm, Ts=np.int64(1)).Ts == 1.0
+
+
+@pytest.mark.parametrize("alpha", [float("inf"), float("-inf"), np.inf, True, (True, 3), (1, True)])
+def test_alpha_inf_and_bools_are_a_clear_value_error(model, alpha):
+    # before: OverflowError from fractions for inf; (True, 3) read as 1/3
+    with pytest.raises(ValueError, match=r"^alpha must be a ratio of odd integers p/q"):
+        ADITSMC(model, alpha=alpha)
+
+
+@pytest.mark.parametrize("flag", ["no", "False", 0, 1, None, [True]])
+def test_keep_trajectories_must_be_a_bool(model, flag):
+    with pytest.raises(ValueError, match=r"^keep_trajectories must be True or False"):
+        simulate_batch([Scenario(ADITSMC(model))], PaperReference(), duration=0.1, keep_trajectories=flag)
+
+
+@pytest.mark.parametrize("flag", ["no", 1, None])
+def test_dynamics_jacobian_include_gravity_must_be_a_bool(arm, flag):
+    with pytest.raises(ValueError, match=r"^include_gravity must be True or False"):
+        arm.dynamics_jacobian(np.zeros(4), np.zeros(2), include_gravity=flag)
+
+
+@pytest.mark.parametrize("value, what", [
+    ([True, False], "bools"), (np.array([True, False]), "bools"), ([0.0, np.True_], "bools"),
+    (np.array([1j, 0]), "complex numbers"), (["0", "1"], "strings"), (np.array(["0", "1"]), "strings"),
+    ([0.0, None], "non-numbers"), ("01", "strings"),
+])
+def test_arrays_of_bools_complex_or_strings_are_refused_not_converted(arm, model, value, what):
+    # before: np.asarray(..., dtype=float) read [True, False] as [1, 0] and ["0", "1"] as numbers
+    with pytest.raises(ValueError, match=rf"^q_op must be an array of real numbers, got {what}"):
+        ditsmc.discretize(arm, 0.01, q_op=value)
+    x0 = value * 2 if isinstance(value, (list, str)) else np.concatenate([value, value])
+    with pytest.raises(ValueError, match=rf"^x0 must be an array of real numbers, got {what}"):
+        simulate(ADITSMC(model), PaperReference(), duration=0.1, x0=x0)
+    with pytest.raises(ValueError, match=rf"^q must be an array of real numbers, got {what}"):
+        arm.mass_matrix(value)
+
+
+def test_sampled_reference_refuses_bool_samples():
+    with pytest.raises(ValueError, match=r"^q must be an array of real numbers, got bools"):
+        SampledReference(t=[0.0, 1.0], q=[[True, False], [False, True]])
+    with pytest.raises(ValueError, match=r"^q must have shape \(2, n_joints\)"):
+        SampledReference(t=[0.0, 1.0], q=np.zeros((2, 0)))
+
+
+@pytest.mark.parametrize("reference", [PaperReference(), ComplexReference(),
+                                       FunctionReference(_two_joint), SampledReference(t=[0.0, 10.0], q=np.zeros((2, 2)))],
+                         ids=["paper", "complex", "function", "sampled"])
+def test_references_refuse_times_of_the_wrong_shape_or_kind(reference):
+    # before: t of shape (N, 2) gave q of shape (N, 2, 2); [True] read as t = 1 s
+    with pytest.raises(ValueError, match=r"^t must be a time or a 1-D array of times in s, got shape \(3, 2\)"):
+        reference(np.zeros((3, 2)))
+    with pytest.raises(ValueError, match=r"^t must be an array of real numbers, got bools"):
+        reference([True])
+    with pytest.raises(ValueError, match=r"^t must be finite"):
+        reference(np.array([0.0, np.nan]))
+    q, qd = reference(np.array([0.0, 1.0]))
+    assert q.shape == qd.shape == (2, 2)

@@ -17,6 +17,17 @@ class NonFiniteResult(ValueError):
     """
 
 
+def overflow(what: str, args: dict[str, Any], detail: str) -> NonFiniteResult:
+    """The refusal of finite ``args`` whose result ``what`` is not finite, naming the argument
+    that holds the largest entry (the likeliest cause): "``name = value`` makes ``what``
+    overflow (``detail``)"."""
+    def size(kv: tuple[str, Any]) -> float:
+        return float(np.max(np.abs(np.asarray(kv[1], dtype=float)), initial=0.0))
+
+    name, value = max(args.items(), key=size)
+    return NonFiniteResult(f"{name} = {value} makes {what} overflow ({detail})")
+
+
 def _real(name: str, value: Any) -> float:
     """``value`` as a float; bools, complex numbers and non-numbers refused, naming ``name``.
 
@@ -110,11 +121,11 @@ def real_array(name: str, value: Any) -> np.ndarray:
             arr = np.asarray(value)
         except (TypeError, ValueError):  # ragged nesting
             pass
-    kind = None if arr is None else arr.dtype.kind
+    kind = "U" if isinstance(value, (str, bytes)) else None if arr is None else arr.dtype.kind
     if kind in ("i", "u", "f") and arr is not value and _holds_bool(value):
         kind = "b"  # np.asarray([1.0, True]) is a float array
     if kind not in ("i", "u", "f"):
-        what = {"b": "bools", "c": "complex numbers", "U": "strings", "S": "strings"}.get(kind, "not real numbers")
+        what = {"b": "bools", "c": "complex numbers", "U": "strings", "S": "strings"}.get(kind, "non-numbers")
         raise ValueError(f"{name} must be an array of real numbers, got {what}: {value!r}")
     return arr.astype(np.float64, copy=False)
 

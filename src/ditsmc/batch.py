@@ -11,7 +11,7 @@ from typing import Sequence
 
 import numpy as np
 
-from ._validation import positive_float, positive_int, seed_value, vector
+from ._validation import flag, positive_float, positive_int, seed_value, vector
 from .controllers.base import SlidingModeController
 from .disturbances import Disturbance
 from .engine import _kernel as K
@@ -161,6 +161,7 @@ def simulate_batch(
     state_bound = positive_float("state_bound", state_bound)
     substeps = positive_int("substeps", substeps)
     block_size = positive_int("block_size", block_size)
+    keep_trajectories = flag("keep_trajectories", keep_trajectories)
     if workers is None:
         workers = default_workers()
     elif isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) or workers < 1:

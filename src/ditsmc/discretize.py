@@ -14,7 +14,14 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from ._validation import positive_float, vector
+from ._validation import (
+    NonFiniteResult,
+    flag,
+    overflow,
+    positive_float,
+    real_array,
+    vector,
+)
 from .model import Arm
 
 __all__ = ["DiscreteModel", "discretize", "zoh"]
@@ -40,28 +47,32 @@ def zoh(A_l: np.ndarray, B_l: np.ndarray, Ts: float) -> tuple[np.ndarray, np.nda
     ------
     ValueError
         Naming ``Ts``, ``A_l`` or ``B_l``: not a finite number > 0, not finite real arrays of
-        at least 2 dimensions, or shapes that do not match.
+        at least 2 dimensions, shapes that do not match, or so large that the matrix
+        exponential overflows (:class:`~ditsmc._validation.NonFiniteResult`).
     """
     Ts = positive_float("Ts", Ts)
     A_l, B_l = (_finite_matrix(name, m) for name, m in (("A_l", A_l), ("B_l", B_l)))
     nx, nu = B_l.shape[-2:]
     if A_l.shape[-2:] != (nx, nx) or A_l.shape[:-2] != B_l.shape[:-2]:
         raise ValueError(f"A_l must have shape (..., {nx}, {nx}) matching B_l {B_l.shape}, got {A_l.shape}")
-    from scipy.linalg import expm  # imported here: scipy.linalg is 0.2 s of `import ditsmc`
+    from scipy.linalg import (
+        expm,  # imported here: scipy.linalg is 0.2 s of `import ditsmc`
+    )
 
     aug = np.zeros(A_l.shape[:-2] + (nx + nu, nx + nu))
     aug[..., :nx, :nx] = A_l
     aug[..., :nx, nx:] = B_l
-    phi = expm(aug * Ts)
+    with np.errstate(over="ignore", invalid="ignore"):
+        phi = expm(aug * Ts)
+    if not np.isfinite(phi).all():  # e^{A_l Ts} or its integral beyond the doubles
+        raise overflow("the zero-order hold", {"A_l": A_l, "B_l": B_l, "Ts": Ts},
+                       "the matrix exponential of [[A_l, B_l], [0, 0]] Ts is not finite")
     return phi[..., :nx, :nx], phi[..., :nx, nx:]
 
 
 def _finite_matrix(name: str, value: object) -> np.ndarray:
     """``value`` as a finite float array with at least 2 dimensions, else ValueError naming ``name``."""
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a matrix (or stack of matrices) of real numbers, got {value!r}") from None
+    arr = real_array(name, value)
     if arr.ndim < 2:
         raise ValueError(f"{name} must have at least 2 dimensions (..., rows, cols), got shape {arr.shape}")
     if not np.all(np.isfinite(arr)):
@@ -200,21 +211,23 @@ def discretize(
         raise ValueError(f"arm.n_joints must be a positive integer, got {n!r}")
     n = int(n)
     Ts = positive_float("Ts", Ts)
-    if not isinstance(include_gravity, (bool, np.bool_)):
-        raise ValueError(f"include_gravity must be True or False, got {include_gravity!r}")
-    include_gravity = bool(include_gravity)
+    include_gravity = flag("include_gravity", include_gravity)
     q = np.zeros(n) if q_op is None else vector("q_op", q_op, n)
     qd = np.zeros(n) if qd_op is None else vector("qd_op", qd_op, n)
     u = np.zeros(n) if u_op is None else vector("u_op", u_op, n)
     x = np.concatenate([q, qd])
-    if not include_gravity and not qd.any() and not u.any():  # DiscreteModel._closed_form
-        minv = np.linalg.inv(arm.mass_matrix(q))
-        A_l = np.block([[np.zeros((n, n)), np.eye(n)], [np.zeros((n, 2 * n))]])
-        B_l = np.vstack([np.zeros((n, n)), minv])
-        A, B = _double_integrator_zoh(minv, Ts)
-    else:
-        A_l, B_l = arm.dynamics_jacobian(x, u, include_gravity=include_gravity)
-        A, B = zoh(A_l, B_l, Ts)
+    try:
+        if not include_gravity and not qd.any() and not u.any():  # DiscreteModel._closed_form
+            minv = np.linalg.inv(arm.mass_matrix(q))
+            A_l = np.block([[np.zeros((n, n)), np.eye(n)], [np.zeros((n, 2 * n))]])
+            B_l = np.vstack([np.zeros((n, n)), minv])
+            A, B = _double_integrator_zoh(minv, Ts)  # Ts**2 raises OverflowError past 1e154
+        else:
+            A_l, B_l = arm.dynamics_jacobian(x, u, include_gravity=include_gravity)
+            A, B = zoh(A_l, B_l, Ts)
+    except (NonFiniteResult, OverflowError):  # named here by the operating point or Ts
+        raise overflow("the linearization", {"q_op": q, "qd_op": qd, "u_op": u, "Ts": Ts},
+                       "the Jacobian or its zero-order hold is not finite") from None
     C = np.hstack([np.eye(n), np.zeros((n, n))])
     return DiscreteModel(
         A=A, B=B, C=C, Ts=Ts, A_l=A_l, B_l=B_l, x_op=x, u_op=u, arm=arm,

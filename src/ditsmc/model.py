@@ -11,7 +11,15 @@ from typing import Literal, Protocol, runtime_checkable
 
 import numpy as np
 
-from ._validation import finite_float, one_of, positive_float, vector
+from ._validation import (
+    finite_float,
+    flag,
+    one_of,
+    overflow,
+    positive_float,
+    real_array,
+    vector,
+)
 
 __all__ = ["Arm", "LinkData", "TwoLinkArm", "is_stock_two_link"]
 
@@ -219,7 +227,11 @@ class TwoLinkArm:
         ndarray, shape (2, 2) or (..., 2, 2)
             Symmetric positive definite, kg*m^2.
         """
-        q = np.asarray(q, dtype=float)
+        q = real_array("q", q)
+        if q.ndim < 1 or q.shape[-1] != 2:
+            raise ValueError(f"q must have shape (2,) or (..., 2), got shape {q.shape}")
+        if not np.isfinite(q).all():
+            raise ValueError(f"q must be finite, got {q}")
         c2 = np.cos(q[..., 1])
         m12 = self.q01 + self.q02 * c2
         out = np.empty(q.shape[:-1] + (2, 2))
@@ -242,16 +254,19 @@ class TwoLinkArm:
         ndarray, shape (2, 2)
             In kg*m^2/s; ``C @ qd`` is the velocity torque in N*m.
         """
+        q, qd = vector("q", q, 2), vector("qd", qd, 2)
         h = self.q02 * np.sin(q[1])
         return np.array([[-h * qd[1], -h * (qd[0] + qd[1])], [h * qd[0], 0.0]])
 
     def gravity(self, q: np.ndarray) -> np.ndarray:
-        """Gravity torque G(q) (eq. 60), shape (2,), in N*m."""
+        """Gravity torque G(q) (eq. 60), shape (2,), in N*m; ``q`` of shape (2,) in rad."""
+        q = vector("q", q, 2)
         c12 = np.cos(q[0] + q[1])
         return self.g * np.array([self.g1 * np.cos(q[0]) + self.g2 * c12, self.g2 * c12])
 
     def energy(self, x: np.ndarray) -> float:
         """Kinetic plus potential energy in J of state ``x = [q, qd]`` (for the energy test)."""
+        x = vector("x", x, 4)
         q, qd = x[:2], x[2:]
         potential = self.g * (self.g1 * np.sin(q[0]) + self.g2 * np.sin(q[0] + q[1]))
         return float(0.5 * qd @ self.mass_matrix(q) @ qd + potential)
@@ -270,16 +285,29 @@ class TwoLinkArm:
         -------
         ndarray, shape (4,)
             ``[qd1, qd2, qdd1, qdd2]`` in rad/s and rad/s^2.
+
+        Raises
+        ------
+        ValueError
+            Naming ``x`` or ``tau``: not a finite real array of its shape, or so large that the
+            derivative overflows (:class:`~ditsmc._validation.NonFiniteResult`, which the plant
+            integrator reports as a diverged run).
         """
+        x, tau = vector("x", x, 4), vector("tau", tau, 2)
         q, qd = x[:2], x[2:]
-        rhs = tau - self.coriolis_matrix(q, qd) @ qd - self.gravity(q)
-        return np.concatenate([qd, np.linalg.solve(self.mass_matrix(q), rhs)])
+        with np.errstate(over="ignore", invalid="ignore"):
+            rhs = tau - self.coriolis_matrix(q, qd) @ qd - self.gravity(q)
+            out = np.concatenate([qd, np.linalg.solve(self.mass_matrix(q), rhs)])
+        if not np.isfinite(out).all():
+            raise overflow("the dynamics", {"x": x, "tau": tau}, "a non-finite state derivative")
+        return out
 
     # ------------------------------------------------------------------ derivatives
     def _mass_matrix_dq2(self, q: np.ndarray) -> np.ndarray:
         s2 = np.sin(q[1])
         return -self.q02 * s2 * np.array([[self._k11, 1.0], [1.0, 0.0]])
 
+    @np.errstate(over="ignore", invalid="ignore")  # an overflow is refused below, not warned
     def dynamics_jacobian(
         self, x: np.ndarray, tau: np.ndarray, *, include_gravity: bool = True
     ) -> tuple[np.ndarray, np.ndarray]:
@@ -300,7 +328,14 @@ class TwoLinkArm:
         -------
         A_l : ndarray, shape (4, 4)
         B_l : ndarray, shape (4, 2)
+
+        Raises
+        ------
+        ValueError
+            Naming ``x``, ``tau`` or ``include_gravity``: not a finite real array of its shape
+            (not a bool), or so large that the Jacobian overflows.
         """
+        include_gravity = flag("include_gravity", include_gravity)
         x = vector("x", x, 4)
         tau = vector("tau", tau, 2)
         q, qd = x[:2], x[2:]
@@ -329,6 +364,8 @@ class TwoLinkArm:
         A_l[2:, :2] = dqdd_dq
         A_l[2:, 2:] = -minv @ dcqd_dqd
         B_l = np.vstack([np.zeros((2, 2)), minv])
+        if not (np.isfinite(A_l).all() and np.isfinite(B_l).all()):
+            raise overflow("the dynamics' Jacobian", {"x": x, "tau": tau}, "a non-finite A_l or B_l")
         return A_l, B_l
 
 

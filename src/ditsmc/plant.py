@@ -14,7 +14,7 @@ from typing import Callable
 
 import numpy as np
 
-from ._validation import positive_int
+from ._validation import NonFiniteResult, positive_int
 from .model import Arm, TwoLinkArm, is_stock_two_link
 
 __all__ = ["DEFAULT_SUBSTEPS", "make_sample_map"]
@@ -101,26 +101,53 @@ def make_sample_map(
 
         return step
 
-    fd = plant.forward_dynamics
+    fd = _finite_or_refused(plant.forward_dynamics)
 
     def generic_step(x: np.ndarray, tau: np.ndarray) -> np.ndarray:
-        for _ in range(substeps):
-            k1 = fd(x, tau)
-            k2 = fd(x + 0.5 * h * k1, tau)
-            k3 = fd(x + 0.5 * h * k2, tau)
-            k4 = fd(x + h * k3, tau)
-            x = x + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        try:
+            with np.errstate(over="ignore", invalid="ignore"):
+                for _ in range(substeps):
+                    k1 = fd(x, tau)
+                    k2 = fd(x + 0.5 * h * k1, tau)
+                    k3 = fd(x + 0.5 * h * k2, tau)
+                    k4 = fd(x + h * k3, tau)
+                    x = x + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        except NonFiniteResult:  # the state (or torque) left the floats: a diverged run, which
+            return np.full(np.shape(x), np.nan)  # the simulator reports with its step and cause
         return x
 
     return generic_step
+
+
+def _finite_or_refused(fd: Callable[[np.ndarray, np.ndarray], np.ndarray]) -> SampleMap:
+    """``fd`` that raises NonFiniteResult for a non-finite state or torque (which an Arm's own
+    checks would refuse as bad input) and for a derivative that overflows: between samples
+    these mean the run diverged, not that the caller erred."""
+    def checked(x: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        if not (np.isfinite(x).all() and np.isfinite(tau).all()):
+            raise NonFiniteResult("the state or torque is not finite")
+        out = np.asarray(fd(x, tau), dtype=float)
+        if not np.isfinite(out).all():
+            raise NonFiniteResult("the state derivative is not finite")
+        return out
+
+    return checked
 
 
 def _dop853_map(plant: Arm, Ts: float) -> SampleMap:
     from scipy.integrate import solve_ivp
 
     def step(x: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        try:
+            return _integrate(x, tau)
+        except NonFiniteResult:  # as generic_step: the state left the floats
+            return np.full(np.shape(x), np.nan)
+
+    fd = _finite_or_refused(plant.forward_dynamics)
+
+    def _integrate(x: np.ndarray, tau: np.ndarray) -> np.ndarray:
         sol = solve_ivp(
-            lambda _t, y: plant.forward_dynamics(y, tau), (0.0, Ts), np.asarray(x, float),
+            lambda _t, y: fd(y, tau), (0.0, Ts), np.asarray(x, float),
             method="DOP853", rtol=1e-12, atol=1e-12,
         )
         if not sol.success:

@@ -12,7 +12,7 @@ from typing import Callable, Protocol, runtime_checkable
 
 import numpy as np
 
-from ._validation import finite_float, positive_float, positive_int
+from ._validation import finite_float, positive_float, positive_int, real_array
 
 __all__ = [
     "ComplexReference",
@@ -46,7 +46,7 @@ class PaperReference:
         object.__setattr__(self, "omega", finite_float("omega", self.omega))
 
     def __call__(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        t = np.asarray(t, dtype=float)
+        t = _times(t)
         w = self.omega
         q = np.stack([np.sin(w * t), np.cos(w * t)], axis=-1)
         qd = np.stack([w * np.cos(w * t), -w * np.sin(w * t)], axis=-1)
@@ -72,7 +72,7 @@ class ComplexReference:
             object.__setattr__(self, name, finite_float(name, getattr(self, name)))
 
     def __call__(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        t = np.asarray(t, dtype=float)
+        t = _times(t)
         q = self.a * np.sin(self.w1 * t) + self.b * np.cos(self.w2 * t)
         qd = self.a * self.w1 * np.cos(self.w1 * t) - self.b * self.w2 * np.sin(self.w2 * t)
         return np.stack([q, q], axis=-1), np.stack([qd, qd], axis=-1)
@@ -112,7 +112,7 @@ class FunctionReference:
         object.__setattr__(self, "h", positive_float("h", self.h))
 
     def __call__(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        t = np.atleast_1d(np.asarray(t, dtype=float))
+        t = np.atleast_1d(_times(t))
         out = self.fn(t)
         if isinstance(out, tuple):
             if len(out) != 2:
@@ -161,7 +161,7 @@ class SampledReference:
         q = _real_array("q", self.q)
         if t.ndim != 1 or t.size < 2 or np.any(np.diff(t) <= 0):
             raise ValueError("t must be a strictly increasing 1-D array of at least 2 times")
-        if q.ndim != 2 or q.shape[0] != t.size:
+        if q.ndim != 2 or q.shape[0] != t.size or q.shape[1] < 1:
             raise ValueError(f"q must have shape ({t.size}, n_joints), got {q.shape}")
         qd = np.gradient(q, t, axis=0) if self.qd is None else _real_array("qd", self.qd)
         if qd.shape != q.shape:
@@ -177,7 +177,7 @@ class SampledReference:
         return self.q.shape[1]
 
     def __call__(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        t = np.atleast_1d(np.asarray(t, dtype=float))
+        t = np.atleast_1d(_times(t))
         if t.min() < self.t[0] - 1e-9 or t.max() > self.t[-1] + 1e-9:
             raise ValueError(
                 f"reference sampled on [{self.t[0]}, {self.t[-1]}] s is asked for t in "
@@ -265,8 +265,16 @@ def sample(
 
 
 def _real_array(name: str, value: object) -> np.ndarray:
-    """``value`` as a float array, else a ValueError naming ``name`` (not NumPy's own message)."""
-    try:
-        return np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be an array of real numbers, got {value!r}") from None
+    """``value`` as a float array, else a ValueError naming ``name`` (not NumPy's own message;
+    bools, complex numbers and strings are refused, not converted)."""
+    return real_array(name, value)
+
+
+def _times(t: object) -> np.ndarray:
+    """The times a reference is asked for: a finite real scalar or 1-D array, in s."""
+    t = real_array("t", t)
+    if t.ndim > 1:
+        raise ValueError(f"t must be a time or a 1-D array of times in s, got shape {t.shape}")
+    if not np.isfinite(t).all():
+        raise ValueError(f"t must be finite, got {t}")
+    return t

@@ -10,7 +10,7 @@ from typing import Any, Literal
 
 import numpy as np
 
-from ._validation import one_of, positive_float, seed_value, vector
+from ._validation import NonFiniteResult, one_of, positive_float, seed_value, vector
 from .controllers.base import Controller, SlidingModeController
 from .disturbances import Disturbance
 from .model import Arm
@@ -170,12 +170,23 @@ def _run_python(controller, advance, x, xr_all, stream, n_steps, state_bound):
     U = np.empty((n_steps, n))
     rows: dict[str, list[np.ndarray]] = {key: [] for key in INTERNAL_KEYS}
     controller.reset()
-    # the built-in laws' NumPy form, term by term (their step() runs the compiled kernel)
-    step = controller.step_reference if isinstance(controller, SlidingModeController) else controller.step
+    # The built-in laws' NumPy form, term by term (their step() runs the compiled kernel), as
+    # the compiled engine runs it: any finite measurement (step() has a limit for a real arm);
+    # a non-finite one, or a law that overflows, is a NaN torque, which stops the run.
+    ours = isinstance(controller, SlidingModeController)
+    step = controller._reference_law if ours else controller.step
     stop: tuple[int, str] | None = None
+    nan_u = np.full(n, np.nan)
     for k in range(n_steps):
         X[k] = x
-        u = np.asarray(step(x + dist.noise[k], xr_all[k], xr_all[k + 1]), dtype=float)
+        measured = x + dist.noise[k]
+        if ours and not np.isfinite(measured).all():
+            u = nan_u
+        else:
+            try:
+                u = np.asarray(step(measured, xr_all[k], xr_all[k + 1]), dtype=float)
+            except NonFiniteResult:  # the law overflowed (refused by step): the run diverged here
+                u = nan_u
         if u.shape != (n,):
             raise ValueError(f"{type(controller).__name__}.step returned shape {u.shape}; the "
                              f"contract is a torque of shape ({n},)")

@@ -232,6 +232,13 @@ class SlidingModeController(Controller):
         x = _measurement("x", x, n2)
         xr = _measurement("xr", xr, n2)
         xr_next = _measurement("xr_next", xr_next, n2)
+        return self._reference_law(x, xr, xr_next)
+
+    def _reference_law(self, x: np.ndarray, xr: np.ndarray, xr_next: np.ndarray) -> np.ndarray:
+        """:meth:`step_reference` on finite float arrays of shape (2n,), without the measurement
+        limit (the simulator's Python engine, which must compute what the compiled engine does
+        for any finite measurement).  Raises NonFiniteResult, the state untouched, on overflow."""
+        n2 = 2 * self.n_joints
         # Everything is computed into locals and kept only once all of it is finite, so that
         # a refused call leaves no trace (the next call's D_hat reads the kept prediction).
         with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
