@@ -255,6 +255,15 @@ def test_disturbance_bad_field_is_named(name, value):
         Disturbance(**{name: value})
 
 
+@pytest.mark.parametrize("name", NOISE_FIELDS + ("load",))
+@pytest.mark.parametrize("value", [True, np.True_, [True, False], 1j, np.array([0.1, 0.2j])])
+def test_disturbance_refuses_bools_and_complex_numbers(name, value):
+    # before: torque_noise_std=True was a 1 N*m noise
+    with pytest.raises(ValueError, match=rf"^{name} must be a real number or one real number per joint"):
+        Disturbance(**{name: value})
+    Disturbance(**{name: "0.5"})  # a numeric string stays accepted, as for every float argument
+
+
 @pytest.mark.parametrize("name", NOISE_FIELDS)
 def test_disturbance_negative_or_nan_noise_is_named(name):
     for value in (-0.1, float("nan"), (0.1, -0.1)):

@@ -28,7 +28,7 @@ def overflow(what: str, args: dict[str, Any], detail: str) -> NonFiniteResult:
     return NonFiniteResult(f"{name} = {value} makes {what} overflow ({detail})")
 
 
-def _real(name: str, value: Any) -> float:
+def real_number(name: str, value: Any) -> float:
     """``value`` as a float; bools, complex numbers and non-numbers refused, naming ``name``.
 
     A numeric string ("0.01") is read as the number it spells (documented on TwoLinkArm);
@@ -50,7 +50,7 @@ def positive_float(name: str, value: Any, *, allow_zero: bool = False) -> float:
 
     Bools and complex numbers are refused (``True`` is not a 1 s sampling period).
     """
-    out = _real(name, value)
+    out = real_number(name, value)
     if not np.isfinite(out):
         raise ValueError(f"{name} must be finite, got {out!r}")
     if out < 0 or (out == 0 and not allow_zero):
@@ -62,7 +62,7 @@ def positive_float(name: str, value: Any, *, allow_zero: bool = False) -> float:
 def finite_float(name: str, value: Any) -> float:
     """Return ``value`` as a finite float, else raise ValueError naming ``name`` (bools and
     complex numbers refused)."""
-    out = _real(name, value)
+    out = real_number(name, value)
     if not np.isfinite(out):
         raise ValueError(f"{name} must be finite, got {out!r}")
     return out
@@ -166,7 +166,7 @@ def odd_ratio(name: str, value: Any) -> Fraction:
         elif isinstance(value, (Fraction, str, int)):
             frac = Fraction(value)
         else:
-            fv = _real(name, value)
+            fv = real_number(name, value)
             if not np.isfinite(fv):
                 raise ValueError(f"{name} must be a ratio of odd integers p/q in (0, 1), got {fv!r}")
             frac = Fraction(fv).limit_denominator(999)

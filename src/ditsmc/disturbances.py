@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._validation import positive_float, positive_int, seed_value
+from ._validation import positive_float, positive_int, real_array, real_number, seed_value
 
 __all__ = ["Disturbance", "DisturbanceSamples", "DisturbanceStream"]
 
@@ -27,9 +27,12 @@ def _per_joint(name: str, value: object, n: int | None, *, nonneg: bool) -> np.n
     value passes and is returned as given; the length is checked once ``n`` is known.
     Every failure is a ValueError naming ``name``.
     """
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
+    try:  # bools and complex numbers refused, not read as 1.0 (issue 8 §2)
+        if isinstance(value, (list, tuple, np.ndarray)):
+            arr = real_array(name, value)
+        else:
+            arr = np.asarray(real_number(name, value))
+    except ValueError:
         raise ValueError(f"{name} must be a real number or one real number per joint, got {value!r}") from None
     if n is None:
         if arr.ndim > 1 or arr.size == 0:
