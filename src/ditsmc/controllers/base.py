@@ -314,7 +314,8 @@ class SlidingModeController(Controller):
         """:meth:`step_reference` on finite float arrays of shape (2n,), without the measurement
         limit (the simulator's Python engine, which must compute what the compiled engine does
         for any finite measurement).  Raises NonFiniteResult, the state untouched, on overflow."""
-        n2 = 2 * self.n_joints
+        n = self.n_joints
+        n2 = 2 * n
         # Everything is computed into locals and kept only once all of it is finite, so that
         # a refused call leaves no trace (the next call's D_hat reads the kept prediction).
         offset = self._offset
@@ -331,7 +332,10 @@ class SlidingModeController(Controller):
                 x_prev, u_prev, A_prev, B_prev = self._prev
                 D_hat = x - A_prev @ x_prev - B_prev @ u_prev  # eq. 16, with the model used at k-1
             elif self.d_hat0 == "gravity":
-                D_hat = -B @ self.model.arm.gravity(x[:n])  # G over one sample, held (ZOH)
+                try:
+                    D_hat = -B @ self.model.arm.gravity(x[:n])  # G over one sample, held (ZOH)
+                except ValueError as exc:  # the model arm refuses this q (e.g. overflow)
+                    raise _law_overflow(x, xr, xr_next, f"the model's gravity at q(0) ({exc})") from None
             else:
                 D_hat = np.zeros(n2)  # no measurement before k = 0: D_hat(0) = 0
             S = self.S
