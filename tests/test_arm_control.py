@@ -37,7 +37,8 @@ def within_limits(res, arm):
 
 def test_panda_tracks_on_mujoco_with_torque_noise():
     """60 s, 0.02 N*m torque noise: |e| <= 0.004 rad on every joint after 5 s (measured max
-    1.7e-3, joint 7, the lightest), torques within 87/12 N*m (measured at most 0.23 of them)."""
+    2.5e-3, joint 7, the lightest), torques within 87/12 N*m (measured at most 0.23 of them,
+    never clipped)."""
     ctrl = controller("panda")
     res = simulate(ctrl, sines_about(PANDA_HOME), duration=60.0, disturbance=NOISE, seed=0,
                    plant=MujocoPlant(robots.path("panda", "mjcf")))
@@ -49,7 +50,8 @@ def test_panda_tracks_on_mujoco_with_torque_noise():
 
 
 def test_panda_with_a_heavier_last_link_in_the_plant_only():
-    """The plant's link 7 20 % heavier (mass and inertia), the model unchanged: |e| <= 0.01 rad."""
+    """The plant's link 7 20 % heavier (mass and inertia), the model unchanged: |e| <= 0.01 rad
+    (measured 2.5e-3: the delay estimate absorbs the mismatch)."""
     m = mujoco.MjModel.from_xml_path(str(robots.path("panda", "mjcf")))
     heavy = copy.deepcopy(m)
     last = m.nbody - 1
@@ -67,7 +69,10 @@ def test_panda_with_a_heavier_last_link_in_the_plant_only():
 def test_recovery_from_rest_at_zero(name, home):
     """Started at rest at q = 0, far from the reference (2.4 rad on the Panda's joint 4), the
     default design (start-up fade 3 s, zeta = 0.1, D_hat(0) from gravity, torque limits) is
-    within 0.004 rad on every joint from 10 s on, without exceeding the torque limits."""
+    within 0.004 rad on every joint from 10 s on, without exceeding the torque limits.
+    Measured: 1.5e-3 rad (Panda), 4.6e-4 (planar3).  q = 0 lies outside the Panda's joint-4
+    range (-3.07, -0.07) rad: MuJoCo's limit pushes it back, and the torque on joint 4 is
+    clipped on 1.7 % of the samples around t = 0.3 s."""
     ctrl = controller(name)
     n = ctrl.n_joints
     res = simulate(ctrl, sines_about(home), duration=15.0, disturbance=NOISE, seed=0, x0=np.zeros(2 * n),
@@ -87,7 +92,8 @@ def test_what_the_defaults_buy_on_the_panda():
       c |e| = 47 rad/s at once;
     * zeta = 0.1 without the fade: 1.5e-3 rad, clipped on 3 % of the samples (the
       anti-windup keeps the integral from running away while clipped);
-    * the default (zeta = 0.1 and the 3 s fade): 1.5e-3 rad, never clipped.
+    * the default (zeta = 0.1 and the 3 s fade): 1.5e-3 rad, clipped on 1.7 % of the samples
+      (joint 4 leaving MuJoCo's joint limit, see above); with zeta = 100 and the fade, 2.9e-3.
     """
     arm = robots.load("panda")
     plant = MujocoPlant(robots.path("panda", "mjcf"))

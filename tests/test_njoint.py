@@ -243,3 +243,28 @@ def test_a_refused_step_leaves_the_start_up_state_untouched():
         used.step(np.array([np.nan, 0.0, 0.0, 0.0]), xr, xr)
     for x in xs:
         np.testing.assert_array_equal(used.step(x, xr, xr), fresh.step(x, xr, xr))
+
+
+def test_start_up_fade_by_hand():
+    """startup_time T = 3 s, Ts = 0.01 s, offset dq = q(0) - q_r(0): the controller tracks
+    q_r + h(k Ts / T) dq with h the quintic smoothstep.  By hand: at k = 0, h = 1, h' = 0, so
+    sigma(0) = c * 0 + (qd(0) - qd_r(0)); at k = 150 (tau = 1/2) h = 1/2, h' = -30/16 = -1.875,
+    so sigma = c (e - dq/2) + (e_dot + 1.875 dq / T); from k = 300 on, sigma = c e + e_dot."""
+    arm = diag_arm([1.0, 2.0], [0.0, 0.0])
+    ctrl = ADITSMC(ditsmc.discretize(arm, 0.01), startup_time=3.0, c=20.0)
+    xr = np.array([1.0, -0.5, 0.1, 0.2])
+    x0 = np.array([0.0, 0.0, 0.0, 0.0])
+    dq = x0[:2] - xr[:2]
+    ctrl.step(x0, xr, xr)
+    np.testing.assert_allclose(ctrl.last.sigma, x0[2:] - xr[2:], atol=1e-15)
+    x = np.array([0.3, -0.1, 0.05, -0.02])
+    for k in range(1, 301):
+        ctrl.step(x, xr, xr)
+        if k == 150:
+            expected = 20.0 * (x[:2] - xr[:2] - 0.5 * dq) + (x[2:] - xr[2:] + 1.875 * dq / 3.0)
+            np.testing.assert_allclose(ctrl.last.sigma, expected, rtol=1e-13)
+    np.testing.assert_allclose(ctrl.last.sigma, 20.0 * (x[:2] - xr[:2]) + (x[2:] - xr[2:]), rtol=1e-15)
+    # Started on the reference (any velocity), the fade changes nothing.
+    on, off = ADITSMC(ditsmc.discretize(arm, 0.01), startup_time=3.0), ADITSMC(ditsmc.discretize(arm, 0.01), startup_time=0.0)
+    x_on = np.concatenate([xr[:2], np.zeros(2)])
+    np.testing.assert_array_equal(on.step(x_on, xr, xr), off.step(x_on, xr, xr))

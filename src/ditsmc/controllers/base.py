@@ -186,10 +186,11 @@ class SlidingModeController(Controller):
         Start-up from an offset, in s (>= 0; 0 switches it off).  Started away from the
         reference, the sliding error sigma = c e + e_dot asks for a velocity of c |e| at once
         (47 rad/s for 2.4 rad at c = 20): far beyond any torque limit.  With ``startup_time``
-        T > 0 the controller tracks x_r(k) + [p(t), p'(t)] instead, where the offset p starts
-        at the first measurement's q(0) - q_r(0) (slope qd(0) - qd_r(0)) and fades to 0 at t = T
-        along a quintic (p, p', p'' continuous; zero p', p'' at T); from T on, x_r itself.
-        Started on the reference, p = 0 and nothing changes.  Default: 0 for a
+        T > 0 the controller tracks x_r(k) + [p(t), p'(t)] instead, p(t) = h(t/T) (q(0) -
+        q_r(0)) with the first measurement's q(0) and the quintic smoothstep h(tau) = 1 -
+        10 tau^3 + 15 tau^4 - 6 tau^5 (h(0) = 1, h(1) = 0, h' and h'' zero at both ends); from
+        T on, x_r itself.  A velocity mismatch is left to the law, as when starting on the
+        reference (started at rest at q_r(0), p = 0 and nothing changes).  Default: 0 for a
         :class:`TwoLinkArm` model (the paper starts on the reference), :data:`DEFAULT_STARTUP_TIME`
         for any other arm.
 
@@ -369,24 +370,20 @@ class SlidingModeController(Controller):
 
     def _faded(self, offset: np.ndarray, xr: np.ndarray, xr_next: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The start-up reference x_r + [p, p'] at samples k and k+1 (see ``startup_time``),
-        for the offset x(0) - x_r(0)."""
+        for the offset x(0) - x_r(0) (only its position part is faded)."""
         n = self.n_joints
         T = self.startup_time
-        dq, dqd = offset[:n], offset[n:]
+        dq = offset[:n]
 
         def shifted(k: int, ref: np.ndarray) -> np.ndarray:
             tau = k * self.Ts / T
             if tau >= 1.0:
                 return ref
-            # Quintic Hermite basis: h0(0) = 1, h1'(0) = 1, all other values, slopes and
-            # curvatures at 0 and 1 zero.
-            h0 = 1 - tau**3 * (10 - 15 * tau + 6 * tau**2)
-            h0d = -30 * tau**2 * (1 - tau) ** 2
-            h1 = tau - tau**3 * (6 - 8 * tau + 3 * tau**2)
-            h1d = 1 - tau**2 * (18 - 32 * tau + 15 * tau**2)
-            p = h0 * dq + T * h1 * dqd
-            pd = h0d / T * dq + h1d * dqd
-            return ref + np.concatenate([p, pd])
+            # p = h(tau) dq with the quintic smoothstep h = 1 - 10 tau^3 + 15 tau^4 - 6 tau^5:
+            # h(0) = 1, h(1) = 0, h', h'' zero at both ends.
+            h = 1 - tau**3 * (10 - 15 * tau + 6 * tau**2)
+            hd = -30 * tau**2 * (1 - tau) ** 2
+            return ref + np.concatenate([h * dq, (hd / T) * dq])
 
         return shifted(self._k, xr), shifted(self._k + 1, xr_next)
 
