@@ -192,8 +192,9 @@ def test_a_run_that_stops_at_step_0_is_kept_and_named(model, tmp_path):
         assert res.status == "diverged" and res.diverged_at in (0, 1) and len(res.t) == res.diverged_at
         assert all(v.shape[0] == len(res.t) and v.ndim == 2 for v in res.internals.values()), engine
     assert res.diverged_at == 0 and res.cause == "torque u(k) is not finite"
-    with pytest.raises(ValueError, match="no samples to score"):
-        evaluate(res)
+    m = evaluate(res)  # nothing kept: every score NaN, and the metrics say why
+    assert np.isnan([m.mse, m.iafv, *m.max_abs_error, *m.rms_error]).all()
+    assert (m.status, m.n_samples) == ("diverged", 0)
     res.save(tmp_path / "empty.csv")
     with pytest.raises(ValueError, match="^x0 must be finite"):
         simulate(ADITSMC(model), ditsmc.PaperReference(), duration=1.0, x0=[np.nan, 0, 0, 0])
@@ -217,3 +218,51 @@ def test_config_summarises_without_copying(model):
     sampled = ditsmc.SampledReference(t, np.stack([0 * t, 1 + 0 * t], axis=-1))
     res = simulate(ADITSMC(model), sampled, duration=1.0)
     assert res.config["reference"]["t"] == {"array": [2001], "dtype": "float64"}
+
+
+def test_huge_torque_noise_is_blamed_and_not_scored_as_perfect(model):
+    """Torque noise of 1e300 N*m: the state overflows over the first sample.  The cause names
+    the disturbance with the very d(0) that Disturbance.sample draws for that seed (the
+    oracle), not the controller's torque; the one kept sample scores NaN, not MSE = 0."""
+    dist = Disturbance(torque_noise_std=1e300)
+    d0 = dist.sample(n_steps=1, n_joints=2, Ts=0.01, seed=4).d[0]
+    causes = []
+    for engine in ("compiled", "python"):
+        with np.errstate(all="ignore"):
+            res = simulate(ADITSMC(model), ditsmc.PaperReference(), duration=1.0, disturbance=dist, seed=4,
+                           on_divergence="return", engine=engine)
+        assert (res.status, res.diverged_at, len(res.t)) == ("diverged", 1, 1)
+        causes.append(res.cause)
+        m = evaluate(res, transient=0.0)
+        assert np.isnan(m.mse) and np.isnan(m.iafv) and m.n_samples == 1 and "DIVERGED" in str(m)
+    with np.errstate(all="ignore"):
+        batch = ditsmc.simulate_batch([ditsmc.Scenario(ADITSMC(model), disturbance=dist, seed=4)],
+                                      ditsmc.PaperReference(), duration=1.0)
+    causes.append(batch.cause[0])
+    assert causes[0] == causes[1] == causes[2]
+    assert causes[0].startswith(f"state is not finite after the torque disturbance d(k) = {d0} N*m")
+    assert np.isnan(batch.mse[0]) and np.isnan(batch.iafv[0])
+    assert batch.rows()[0]["n_samples"] == 1 and batch.metrics(0).status == "diverged"
+    with pytest.raises(ValueError, match="torque_noise_std must be finite"):
+        Disturbance(torque_noise_std=float("inf"))
+
+
+def test_a_torque_that_overflows_the_state_is_blamed(model):
+    """No disturbance, a start at 1e4 rad/s: the controller's own torque blows the state up."""
+    for engine in ("compiled", "python"):
+        with np.errstate(all="ignore"):
+            res = simulate(ADITSMC(model), ditsmc.PaperReference(), duration=1.0, x0=[0, 1, 0, 1e4],
+                           on_divergence="return", engine=engine, state_bound=1e5)
+        assert res.diverged_at == 1 and res.cause.startswith("state is not finite after torque [")
+        assert "disturbance" not in res.cause, engine
+
+
+def test_a_load_that_throws_the_arm_past_the_bound_is_blamed(model):
+    """A 2e6 N*m step load from t = 0: over the first sample |qd2| passes the bound, and the
+    load, 1e5 times the controller's 15.8 N*m, is named with the value it had."""
+    dist = Disturbance(load=(2e6, 0.0))
+    for engine in ("compiled", "python"):
+        res = simulate(ADITSMC(model), ditsmc.PaperReference(), duration=1.0, disturbance=dist,
+                       on_divergence="return", engine=engine)
+        assert res.diverged_at == 1 and "passed the state bound 1000 after the torque disturbance d(k) = " \
+            f"{np.array([2e6, 0.0])} N*m" in res.cause, engine

@@ -17,7 +17,7 @@ from .disturbances import Disturbance
 from .engine import _kernel as K
 from .engine import (BlockOutput, cause_text, default_workers, map_blocks, pack_params, run_block,
                      split_record, unsupported_reason)
-from .metrics import Metrics
+from .metrics import MIN_SCORED_SAMPLES, Metrics
 from .model import TwoLinkArm
 from .plant import DEFAULT_SUBSTEPS
 from .references import Reference, sample
@@ -60,7 +60,8 @@ class BatchResult:
     Attributes
     ----------
     mse, iafv : ndarray (R,)
-        Eq. 65 and 66 over the samples each run kept, rad^2 and N*m.
+        Eq. 65 and 66 over the samples each run kept, rad^2 and N*m; NaN for a run that kept
+        fewer than two (see :class:`~ditsmc.metrics.Metrics`).
     max_abs_error, rms_error : ndarray (R, 2)
         After ``transient``, rad; NaN for a run that stopped before the transient ended.
     status : tuple of str
@@ -215,10 +216,12 @@ def simulate_batch(
     aux = np.concatenate([o.aux for o in outs], axis=1)
     acc = np.concatenate([o.acc for o in outs], axis=1)
     last_u = np.concatenate([o.last_u for o in outs])
+    last_d = np.concatenate([o.last_d for o in outs])
     n_kept = np.where(status == K.OK, n_steps, stop)
-    causes = tuple(cause_text(int(c), aux[:, i], last_u[i], state_bound) for i, c in enumerate(status))
+    causes = tuple(cause_text(int(c), aux[:, i], last_u[i], state_bound, last_d[i]) for i, c in enumerate(status))
+    scored = n_kept >= MIN_SCORED_SAMPLES  # else NaN, as evaluate() gives: see Metrics
     with np.errstate(invalid="ignore", divide="ignore"):
-        mse = acc[K.M_SE2] / (2.0 * n_kept)
+        mse = np.where(scored, acc[K.M_SE2] / (2.0 * n_kept), np.nan)
         nlate = acc[K.M_NLATE]
         late_ok = nlate > 0
         max_e = np.where(late_ok[:, None], acc[[K.M_MAX1, K.M_MAX2]].T, np.nan)
@@ -233,7 +236,7 @@ def simulate_batch(
             for i in range(len(scenarios))
         )
     return BatchResult(
-        mse=mse, iafv=acc[K.M_IAFV].copy(), max_abs_error=max_e, rms_error=rms,
+        mse=mse, iafv=np.where(scored, acc[K.M_IAFV], np.nan), max_abs_error=max_e, rms_error=rms,
         status=tuple("ok" if c == K.OK else "diverged" for c in status),
         diverged_at=np.where(status == K.OK, -1, stop), cause=causes, n_kept=n_kept,
         transient=transient, scenarios=scenarios, results=results,

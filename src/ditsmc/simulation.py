@@ -164,6 +164,8 @@ def simulate(
 
 def _run_python(controller, advance, x, xr_all, stream, n_steps, state_bound):
     """The reference engine: the controller's own ``step`` and the plant map, one sample at a time."""
+    from .engine import state_bound_cause, state_nonfinite_cause
+
     n = controller.n_joints
     dist = stream.draw(0, n_steps)
     X = np.empty((n_steps, 2 * n))
@@ -189,12 +191,12 @@ def _run_python(controller, advance, x, xr_all, stream, n_steps, state_bound):
             break
         x = advance(x, u + dist.d[k])
         if not np.all(np.isfinite(x)):
-            stop = (k + 1, f"state is not finite after torque {u} N*m")
+            stop = (k + 1, state_nonfinite_cause(u, dist.d[k]))
             break
         if np.max(np.abs(x)) > state_bound:
             j = int(np.argmax(np.abs(x)))
             label = f"q{j + 1}" if j < n else f"qd{j - n + 1}"
-            stop = (k + 1, f"|{label}| = {abs(x[j]):.3g} passed the state bound {state_bound:g}")
+            stop = (k + 1, state_bound_cause(label, abs(x[j]), state_bound, u, dist.d[k]))
             break
     keep = n_steps if stop is None else stop[0]
     internals = {}
@@ -214,7 +216,8 @@ def _run_compiled(controller, plant, x, xr_all, stream, n_steps, substeps, state
     out = run_block(params, x[None, :], [stream], xr_all, n_steps=n_steps, Ts=controller.Ts,
                     substeps=substeps, record=True)
     code = int(out.status[0])
-    stop = None if code == K.OK else (int(out.stop[0]), cause_text(code, out.aux[:, 0], out.last_u[0], state_bound))
+    stop = None if code == K.OK else (int(out.stop[0]), cause_text(code, out.aux[:, 0], out.last_u[0], state_bound,
+                                                                    out.last_d[0]))
     keep = n_steps if stop is None else stop[0]
     x_rec, u_rec, internals = split_record(out.rec[0, :keep])
     controller.reset()  # the controller object was not stepped; leave it as a fresh one

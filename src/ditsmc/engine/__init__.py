@@ -19,7 +19,8 @@ from ..disturbances import Disturbance, DisturbanceStream
 from . import _kernel as K
 from .pack import pack_params, unsupported_reason
 
-__all__ = ["BlockOutput", "CHUNK", "pack_params", "run_block", "split_record", "unsupported_reason"]
+__all__ = ["BlockOutput", "CHUNK", "cause_text", "pack_params", "run_block", "split_record", "state_bound_cause",
+           "state_nonfinite_cause", "unsupported_reason"]
 
 CHUNK = 2048  # samples per kernel call: bounds the noise and record buffers of a block
 
@@ -42,6 +43,8 @@ class BlockOutput:
         Per-step record (see ``_kernel.REC_WIDTH``).
     d : ndarray (R, N, 2) or None
         The torque disturbance applied, when recorded.
+    last_d : ndarray (R, 2) or None
+        For a run stopped by its state: the disturbance d(k) of the sample that took it there.
     """
 
     status: np.ndarray
@@ -51,6 +54,7 @@ class BlockOutput:
     last_u: np.ndarray
     rec: np.ndarray | None = None
     d: np.ndarray | None = field(default=None)
+    last_d: np.ndarray | None = field(default=None)
 
 
 def run_block(
@@ -102,6 +106,7 @@ def run_block(
     rec_all = np.empty((R, n_steps, K.REC_WIDTH)) if record else None  # every kept row is written
     d_all = np.zeros((R, n_steps, 2)) if record else None
     empty = K.empty3()
+    last_d = np.zeros((R, 2))
     D_buf = np.empty((R, min(chunk, n_steps), 2))
     NZ_buf = np.empty((R, min(chunk, n_steps), 4)) if noisy else empty
     for k0 in range(0, n_steps, chunk):
@@ -119,7 +124,10 @@ def run_block(
             rec = rec_all[:, k0:k0 + count]  # contiguous already: the kernel writes in place
         else:
             rec = np.zeros((R, count, K.REC_WIDTH))  # the kernel takes contiguous arrays
+        live = status == K.OK
         K.advance(k0, k0 + count, P, S, status, stop, aux, acc, xr, cqr, D, NZ, Ts, substeps, rec)
+        for r in np.flatnonzero(live & ((status == K.STATE_NONFINITE) | (status == K.STATE_BOUND))):
+            last_d[r] = D[r, stop[r] - 1 - k0]  # the state stops at k + 1 after sample k's torque
         if record:
             if R > 1:
                 rec_all[:, k0:k0 + count] = rec
@@ -127,7 +135,7 @@ def run_block(
         if not (status == K.OK).any():
             break
     return BlockOutput(status=status, stop=stop, aux=aux, acc=acc, last_u=S[K.S_UP:K.S_UP + 2].T.copy(),
-                       rec=rec_all, d=d_all)
+                       rec=rec_all, d=d_all, last_d=last_d)
 
 
 def split_record(rec: np.ndarray) -> tuple[np.ndarray, np.ndarray, dict[str, np.ndarray]]:
@@ -137,17 +145,46 @@ def split_record(rec: np.ndarray) -> tuple[np.ndarray, np.ndarray, dict[str, np.
     return cols.pop("x"), cols.pop("u"), cols
 
 
-def cause_text(code: int, aux: np.ndarray, last_u: np.ndarray, state_bound: float) -> str | None:
-    """The words for a kernel status code (the Python engine uses the same wording)."""
+def cause_text(code: int, aux: np.ndarray, last_u: np.ndarray, state_bound: float,
+               last_d: np.ndarray | None = None) -> str | None:
+    """The words for a kernel status code (the Python engine uses the same wording).
+
+    ``last_u`` and ``last_d`` are the controller torque u(k) and the disturbance d(k) held
+    over the sample after which the state stopped the run (N*m)."""
     if code == K.OK:
         return None
     if code == K.TORQUE_NONFINITE:
         return "torque u(k) is not finite"
+    d = np.zeros_like(last_u) if last_d is None else last_d
     if code == K.STATE_NONFINITE:
-        return f"state is not finite after torque {last_u} N*m"
+        return state_nonfinite_cause(last_u, d)
     j = int(aux[0])
     label = f"q{j + 1}" if j < 2 else f"qd{j - 1}"
-    return f"|{label}| = {aux[1]:.3g} passed the state bound {state_bound:g}"
+    return state_bound_cause(label, float(aux[1]), state_bound, last_u, d)
+
+
+def _disturbance_to_blame(u: np.ndarray, d: np.ndarray) -> bool:
+    """Whether the disturbance rather than the controller dominated the torque u + d."""
+    u, d = np.asarray(u, dtype=float), np.asarray(d, dtype=float)
+    return bool(not np.all(np.isfinite(d)) or np.max(np.abs(d)) > np.max(np.abs(u)))
+
+
+def state_nonfinite_cause(u: np.ndarray, d: np.ndarray) -> str:
+    """Why the state left the floats over one sample: the larger of the controller torque
+    u(k) and the torque disturbance d(k) (both N*m) is named first."""
+    if _disturbance_to_blame(u, d):
+        return f"state is not finite after the torque disturbance d(k) = {d} N*m (controller torque u(k) = {u} N*m)"
+    if not np.any(d):
+        return f"state is not finite after torque {u} N*m"
+    return f"state is not finite after torque {u} N*m (disturbance d(k) = {d} N*m)"
+
+
+def state_bound_cause(label: str, value: float, state_bound: float, u: np.ndarray, d: np.ndarray) -> str:
+    """Why the state passed ``state_bound``; the disturbance is named when it outweighed u(k)."""
+    text = f"|{label}| = {value:.3g} passed the state bound {state_bound:g}"
+    if _disturbance_to_blame(u, d):
+        text += f" after the torque disturbance d(k) = {d} N*m (controller torque u(k) = {u} N*m)"
+    return text
 
 
 def default_workers() -> int:
