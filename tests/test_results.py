@@ -191,3 +191,64 @@ def test_nothing_is_unpickled(tmp_path):
     with pytest.raises(ValueError, match="planted.npz: holds an object array.*refused"):
         SimulationResult.load(path)
     assert not marker.exists()
+
+
+# ---------------------------------------------------------------- memory, checked before a run
+def _traced(fn):
+    """Peak and retained bytes that ``fn`` allocates through NumPy and Python (tracemalloc)."""
+    import gc
+    import tracemalloc
+
+    gc.collect()
+    tracemalloc.start()
+    try:
+        base = tracemalloc.get_traced_memory()[0]
+        out = fn()
+        now, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    return out, peak - base, now - base
+
+
+def test_the_batch_memory_estimate_holds_to_a_measurement(model):
+    """tracemalloc over a kept batch of 20 runs x 10,000 steps: the estimate is at or above the
+    measured peak and within 10 % of it; the results keep 27 floats per run-step (t, x, x_r, u,
+    d and the 14 internals: 2.16 MB per 10,000 steps), counted by hand."""
+    from ditsmc.batch import batch_memory
+
+    ref, dist = ditsmc.PaperReference(), Disturbance(torque_noise_std=0.039, velocity_noise_std=1e-4)
+    ditsmc.simulate_batch([ditsmc.Scenario(ADITSMC(model), disturbance=dist)] * 2, ref, duration=0.5,
+                          keep_trajectories=True)  # compiled and warm before measuring
+    R, N = 20, 10_000
+    scenarios = [ditsmc.Scenario(ADITSMC(model), disturbance=dist, seed=i) for i in range(R)]
+    batch, peak, kept = _traced(lambda: ditsmc.simulate_batch(scenarios, ref, duration=N * 0.01,
+                                                              keep_trajectories=True, workers=2))
+    estimate = batch_memory(R, N, keep_trajectories=True, workers=2)
+    assert peak <= estimate <= 1.10 * peak, (peak, estimate)
+    held = sum(a.nbytes for r in batch.results for a in (r.t, r.x, r.xr, r.u, r.d, *r.internals.values()))
+    assert held == R * N * 27 * 8 and kept == pytest.approx(held, rel=0.01)
+    _, peak, _ = _traced(lambda: ditsmc.simulate_batch(scenarios, ref, duration=N * 0.01, workers=2))
+    estimate = batch_memory(R, N, keep_trajectories=False, workers=2)
+    assert peak <= estimate <= 1.20 * peak, (peak, estimate)  # small: chunk buffers and the reference
+
+
+def test_a_batch_too_big_for_the_machine_is_refused_before_it_runs(model, monkeypatch):
+    from ditsmc import _memory, batch
+
+    def no_sampling(*args, **kwargs):
+        raise AssertionError("the batch started although it cannot fit")
+
+    monkeypatch.setattr(batch, "sample", no_sampling)
+    scenarios = [ditsmc.Scenario(ADITSMC(model), seed=i) for i in range(1000)]
+    with pytest.raises(ValueError, match=r"keep_trajectories=True for 1,000 runs × 10,000,000 steps needs "
+                                         r"about 3\.92 TB of memory, and .* is available \(MemAvailable"):
+        ditsmc.simulate_batch(scenarios, ditsmc.PaperReference(), duration=1e5, keep_trajectories=True)
+    with pytest.raises(ValueError, match=r"duration=1e\+09 s \(1,000 runs × 100,000,000,000 steps .*needs about 8 TB"):
+        ditsmc.simulate_batch(scenarios, ditsmc.PaperReference(), duration=1e9)
+    monkeypatch.setattr(_memory, "available_bytes", lambda: (10**6, "a test's figure"))
+    with pytest.raises(ValueError, match=r"4 runs × 1,000 steps needs about 1\.6\d MB of memory, and 1 MB is "
+                                         r"available \(a test's figure\): shorten duration, pass fewer"):
+        ditsmc.simulate_batch(scenarios[:4], ditsmc.PaperReference(), duration=10.0, keep_trajectories=True)
+    monkeypatch.undo()
+    monkeypatch.setattr(_memory, "available_bytes", lambda: None)  # nothing to compare with: run
+    assert len(ditsmc.simulate_batch(scenarios[:4], ditsmc.PaperReference(), duration=1.0).mse) == 4

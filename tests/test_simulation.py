@@ -1,5 +1,7 @@
 """The closed loop: accuracy against a tight integrator, the paper's claims, divergence, saving."""
 
+import re
+
 import numpy as np
 import pytest
 
@@ -266,3 +268,37 @@ def test_a_load_that_throws_the_arm_past_the_bound_is_blamed(model):
                        on_divergence="return", engine=engine)
         assert res.diverged_at == 1 and "passed the state bound 1000 after the torque disturbance d(k) = " \
             f"{np.array([2e6, 0.0])} N*m" in res.cause, engine
+
+
+@pytest.mark.parametrize("engine, N", [("compiled", 50_000), ("python", 300)])
+def test_the_memory_estimate_of_simulate_holds_to_a_measurement(model, engine, N):
+    """tracemalloc around a run: the per-step figure simulate checks against the machine is
+    at or above the measured peak, and within 10 % of it."""
+    import gc
+    import tracemalloc
+
+    from ditsmc.simulation import BYTES_PER_STEP
+
+    simulate(ADITSMC(model), ditsmc.PaperReference(), duration=0.1, engine=engine)  # warm
+    gc.collect()
+    tracemalloc.start()
+    try:
+        base = tracemalloc.get_traced_memory()[0]
+        simulate(ADITSMC(model), ditsmc.PaperReference(), duration=N * 0.01, engine=engine, disturbance=NOISE)
+        peak = tracemalloc.get_traced_memory()[1] - base
+    finally:
+        tracemalloc.stop()
+    assert peak <= BYTES_PER_STEP[engine] * N <= 1.10 * peak, (peak / N, engine)
+
+
+def test_a_run_too_long_for_the_machine_is_refused_before_it_runs(model, monkeypatch):
+    from ditsmc import _memory
+
+    for duration, steps, need in ((1e9, "100,000,000,000", "24 TB"), (1e300, "1e+302", "2.4e+304 B")):
+        with pytest.raises(ValueError, match=re.escape(f"duration={duration:g} s ({steps} steps of Ts=0.01 s, "
+                                                       f"compiled engine) needs about {need} of memory, and ")):
+            simulate(ADITSMC(model), ditsmc.PaperReference(), duration=duration)
+    monkeypatch.setattr(_memory, "available_bytes", lambda: (10**6, "a test's figure"))
+    with pytest.raises(ValueError, match=r"\(10,000 steps .*python engine\) needs about 12 MB of memory, and 1 MB"):
+        simulate(ADITSMC(model), ditsmc.PaperReference(), duration=100.0, engine="python")
+    assert len(simulate(ADITSMC(model), ditsmc.PaperReference(), duration=40.0).t) == 4000  # 0.96 MB fits

@@ -11,12 +11,22 @@ from typing import Sequence
 
 import numpy as np
 
+from ._memory import check_memory, format_count
 from ._validation import positive_float, positive_int, seed_value, vector
 from .controllers.base import SlidingModeController
 from .disturbances import Disturbance
+from .engine import (
+    CHUNK,
+    BlockOutput,
+    cause_text,
+    default_workers,
+    map_blocks,
+    pack_params,
+    run_block,
+    split_record,
+    unsupported_reason,
+)
 from .engine import _kernel as K
-from .engine import (BlockOutput, cause_text, default_workers, map_blocks, pack_params, run_block,
-                     split_record, unsupported_reason)
 from .metrics import MIN_SCORED_SAMPLES, Metrics
 from .model import TwoLinkArm
 from .plant import DEFAULT_SUBSTEPS
@@ -24,7 +34,7 @@ from .references import Reference, sample
 from .results import SimulationResult, run_config
 from .simulation import DEFAULT_STATE_BOUND
 
-__all__ = ["BatchResult", "Scenario", "simulate_batch"]
+__all__ = ["BatchResult", "Scenario", "batch_memory", "simulate_batch"]
 
 
 @dataclass(frozen=True)
@@ -139,7 +149,11 @@ def simulate_batch(
     state_bound : float
         rad and rad/s; a run past it is stopped as diverged, the others go on.
     keep_trajectories : bool
-        Also return every run as a :class:`SimulationResult` (about 1 MB per 10,000 steps).
+        Also return every run as a :class:`SimulationResult`: 2.16 MB kept per run per 10,000
+        steps, 3.9 MB per run per 10,000 steps at the peak, while the engine's record and the
+        results coexist (measured with tracemalloc, 100 runs x 10,000 steps; see
+        :func:`batch_memory`).  Without it, memory does not grow with the runs, only the shared
+        reference samples grow with the horizon (about 80 B per step).
     workers : int, optional
         Threads; default all cores.
     block_size : int
@@ -152,7 +166,9 @@ def simulate_batch(
     Raises
     ------
     ValueError
-        Naming the scenario (by index) or argument that cannot be run.
+        Naming the scenario (by index) or argument that cannot be run, or, before anything
+        runs, if the batch would need more memory than is available (runs x steps, bytes
+        needed and available).
     """
     scenarios = tuple(scenarios)
     if not scenarios:
@@ -187,6 +203,15 @@ def simulate_batch(
     n_steps = int(round(duration / Ts))
     if n_steps < 1:
         raise ValueError(f"duration={duration} s is shorter than one sample (Ts={Ts} s)")
+    R = len(scenarios)
+    need = batch_memory(R, n_steps, keep_trajectories=bool(keep_trajectories), workers=workers,
+                        block_size=block_size)
+    if keep_trajectories:
+        check_memory(need, f"keep_trajectories=True for {R:,} runs × {format_count(n_steps)} steps",
+                     "shorten duration, pass fewer scenarios per call, or keep_trajectories=False")
+    else:
+        check_memory(need, f"duration={duration:g} s ({R:,} runs × {format_count(n_steps)} steps of Ts={Ts:g} s)",
+                     "shorten duration")
     t_all, xr_all = sample(reference, Ts, n_steps, n_joints=2)
     late = np.flatnonzero(t_all >= transient - 1e-9)  # the samples evaluate() counts as late
     late_step = int(late[0]) if late.size else n_steps + 1
@@ -241,6 +266,37 @@ def simulate_batch(
         diverged_at=np.where(status == K.OK, -1, stop), cause=causes, n_kept=n_kept,
         transient=transient, scenarios=scenarios, results=results,
     )
+
+
+# Bytes per run-step, from the arrays the batch holds (REC_WIDTH = 20 floats): while the kernel
+# runs, every run's record and disturbance (22 floats); then each SimulationResult copies t, x,
+# x_r, u, d and the internals out of them (27 floats: 2.16 MB per 10,000 steps) while the record
+# is still held.  Shared by the runs: t, x_r, cos(q_r2), the late-sample index and masks (10).
+_RUN_STEP = 8 * (K.REC_WIDTH + 2)
+_RESULT_STEP = 8 * (K.REC_WIDTH + 2 + 5)
+_SHARED_STEP = 8 * 10
+
+
+def batch_memory(n_runs: int, n_steps: int, *, keep_trajectories: bool, workers: int = 1,
+                 block_size: int = 256) -> int:
+    """Peak bytes :func:`simulate_batch` holds for ``n_runs`` runs of ``n_steps`` samples.
+
+    With ``keep_trajectories`` the peak comes as the results are built: 392 B per run-step
+    (3.92 MB per run per 10,000 steps), of which 216 B (2.16 MB) stay in the results.  Without
+    it, only the per-chunk buffers of the blocks in flight and the shared reference samples
+    (80 B per step).  Measured with tracemalloc (ADITSMC, PaperReference, torque noise, 100 runs
+    x 10,000 steps): 3.93 MB peak and 2.165 MB kept per run per 10,000 steps;
+    ``tests/test_results.py`` holds the estimate to such a measurement.
+    """
+    in_flight = min(n_runs, workers * block_size)
+    # d, noise and (kept) record of one chunk; a last, shorter chunk gets fresh buffers while
+    # the full-size ones are still held
+    steps = min(CHUNK, n_steps) + (n_steps % CHUNK if n_steps > CHUNK else 0)
+    chunk = 8 * steps * (6 + (K.REC_WIDTH if keep_trajectories else 0))
+    shared = _SHARED_STEP * (n_steps + 1)
+    running = in_flight * chunk + shared + (n_runs * _RUN_STEP * n_steps if keep_trajectories else 0)
+    building = n_runs * (_RUN_STEP + _RESULT_STEP) * n_steps + shared if keep_trajectories else 0
+    return max(running, building)
 
 
 def _as_result(sc, rec, d, t_all, xr_all, x0, keep, code, cause, duration, n_steps, substeps, state_bound, reference):

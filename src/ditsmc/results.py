@@ -239,7 +239,7 @@ class SimulationResult:
         return np.hstack(blocks), names, layout
 
     @classmethod
-    def load(cls, path: str | os.PathLike[str]) -> "SimulationResult":
+    def load(cls, path: str | os.PathLike[str]) -> SimulationResult:
         """Load a result saved with :meth:`save` (``.npz`` or ``.csv``, by suffix), bit for bit.
 
         Nothing is unpickled (``allow_pickle=False``): a file holding object arrays is refused.
@@ -260,7 +260,7 @@ class SimulationResult:
         raise ValueError(f"path must end in .npz or .csv, got {str(path)!r}")
 
     @classmethod
-    def _from_parts(cls, path: Path, meta: dict[str, Any], arrays: dict[str, np.ndarray]) -> "SimulationResult":
+    def _from_parts(cls, path: Path, meta: dict[str, Any], arrays: dict[str, np.ndarray]) -> SimulationResult:
         """Check what a file held against what :meth:`save` writes, then build the result."""
         def bad(what: str) -> ValueError:
             return ValueError(f"{path}: not a ditsmc SimulationResult: {what}")

@@ -10,6 +10,7 @@ from typing import Any, Literal
 
 import numpy as np
 
+from ._memory import check_memory, format_count
 from ._validation import one_of, positive_float, seed_value, vector
 from .controllers.base import Controller, SlidingModeController
 from .disturbances import Disturbance
@@ -22,6 +23,12 @@ __all__ = ["simulate", "DEFAULT_STATE_BOUND"]
 
 DEFAULT_STATE_BOUND = 1e3  # rad and rad/s: far past anything an arm tracks, short of overflow
 INTERNAL_KEYS = ("sigma", "s", "E", "beta_hat", "switching", "D_hat")
+# Peak bytes per sample of a two-joint run, measured with tracemalloc (ADITSMC, PaperReference,
+# torque noise): compiled 225-232 over 10,000 and 100,000 steps (the 20-float record, d, t and
+# x_r are kept: 2.16 MB per 10,000 steps); Python 1126 over 2,000 steps, 1163 over 300 (each
+# step's internals as small arrays before they are stacked).  Rounded up; tests/test_simulation.py
+# holds them to a measurement.
+BYTES_PER_STEP = {"compiled": 240, "python": 1200}
 
 
 def simulate(
@@ -114,11 +121,6 @@ def simulate(
         raise ValueError("substeps applies only to integrator='rk4'")
     substeps = DEFAULT_SUBSTEPS if substeps is None else substeps
     advance = make_sample_map(plant, Ts, substeps, integrator=integrator)  # validates both
-    t_all, xr_all = sample(reference, Ts, n_steps, n_joints=n)
-    x = np.concatenate([xr_all[0, :n], np.zeros(n)]) if x0 is None else vector("x0", x0, 2 * n)
-    x_init = x.copy()
-    stream = disturbance.stream(n_joints=n, Ts=Ts, seed=seed)
-
     from .engine import unsupported_reason
 
     why_not = unsupported_reason(controller, plant, state_bound=state_bound) or (
@@ -126,6 +128,15 @@ def simulate(
     if engine == "compiled" and why_not:
         raise ValueError(f"engine='compiled' cannot run this: {why_not}")
     engine_used = "python" if (engine == "python" or why_not) else "compiled"
+    check_memory(n_steps * BYTES_PER_STEP[engine_used] * max(n, 2) // 2,  # before the first allocation
+                 f"duration={duration:g} s ({format_count(n_steps)} steps of Ts={Ts:g} s, {engine_used} engine)",
+                 "shorten duration (simulate keeps every sample; for metrics alone over a long "
+                 "horizon, simulate_batch keeps none)")
+    t_all, xr_all = sample(reference, Ts, n_steps, n_joints=n)
+    x = np.concatenate([xr_all[0, :n], np.zeros(n)]) if x0 is None else vector("x0", x0, 2 * n)
+    x_init = x.copy()
+    stream = disturbance.stream(n_joints=n, Ts=Ts, seed=seed)
+
     if engine_used == "python":
         keep, X, U, D, internals, stop = _run_python(controller, advance, x, xr_all, stream, n_steps, state_bound)
     else:

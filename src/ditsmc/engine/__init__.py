@@ -19,7 +19,7 @@ from ..disturbances import Disturbance, DisturbanceStream
 from . import _kernel as K
 from .pack import pack_params, unsupported_reason
 
-__all__ = ["BlockOutput", "CHUNK", "cause_text", "pack_params", "run_block", "split_record", "state_bound_cause",
+__all__ = ["CHUNK", "BlockOutput", "cause_text", "pack_params", "run_block", "split_record", "state_bound_cause",
            "state_nonfinite_cause", "unsupported_reason"]
 
 CHUNK = 2048  # samples per kernel call: bounds the noise and record buffers of a block
