@@ -15,18 +15,9 @@ from ._memory import check_memory, format_count
 from ._validation import positive_float, positive_int, seed_value, vector
 from .controllers.base import SlidingModeController
 from .disturbances import Disturbance
-from .engine import (
-    CHUNK,
-    BlockOutput,
-    cause_text,
-    default_workers,
-    map_blocks,
-    pack_params,
-    run_block,
-    split_record,
-    unsupported_reason,
-)
 from .engine import _kernel as K
+from .engine import (CHUNK, BlockOutput, cause_text, default_workers, map_blocks, pack_params, run_block,
+                     split_record, unsupported_reason)
 from .metrics import MIN_SCORED_SAMPLES, Metrics
 from .model import TwoLinkArm
 from .plant import DEFAULT_SUBSTEPS
@@ -285,8 +276,9 @@ def batch_memory(n_runs: int, n_steps: int, *, keep_trajectories: bool, workers:
     (3.92 MB per run per 10,000 steps), of which 216 B (2.16 MB) stay in the results.  Without
     it, only the per-chunk buffers of the blocks in flight and the shared reference samples
     (80 B per step).  Measured with tracemalloc (ADITSMC, PaperReference, torque noise, 100 runs
-    x 10,000 steps): 3.93 MB peak and 2.165 MB kept per run per 10,000 steps;
-    ``tests/test_results.py`` holds the estimate to such a measurement.
+    x 10,000 steps): 3.93 MB peak and 2.165 MB kept per run per 10,000 steps; the peak RSS of
+    20 runs x 100,000 steps grew by 3.95 MB per run per 10,000 steps.  ``tests/test_results.py``
+    holds the estimate to a tracemalloc measurement.
     """
     in_flight = min(n_runs, workers * block_size)
     # d, noise and (kept) record of one chunk; a last, shorter chunk gets fresh buffers while

@@ -92,7 +92,9 @@ def simulate(
         Naming the step, the controller and the cause, with ``.result`` holding all samples
         before that step.
     ValueError
-        For bad arguments, naming them.
+        For bad arguments, naming them; or, before anything runs, if the run would need more
+        memory than is available (the steps, the bytes needed and available: the compiled
+        engine keeps 2.16 MB per 10,000 steps).
     """
     if not isinstance(controller, Controller):
         raise ValueError(f"controller must be a ditsmc Controller, got {type(controller).__name__}")
