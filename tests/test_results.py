@@ -129,6 +129,8 @@ def _other_format(path, res):
         ("format.npz", _other_format, "its format is 'someone.Else'"),
         ("json.csv", lambda p, r: p.write_text("# {not json\nt\n"), "metadata is not JSON"),
         ("layout.csv", lambda p, r: p.write_text('# {"config": {}}\nt\n'), "no column layout"),
+        ("object.csv", lambda p, r: p.write_text('# {"n_samples": 1, "columns": [["t", [], "|O"]]}\nt\n1.0\n'),
+         "column 't' has layout"),
     ],
 )
 def test_a_foreign_file_is_refused_naming_it(runs, tmp_path, name, make, match):

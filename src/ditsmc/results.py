@@ -377,6 +377,9 @@ def _read_csv(path: Path) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
             widths.append((str(name), tuple(int(s) for s in tail), np.dtype(dtype)))
     except (TypeError, ValueError):
         raise ValueError(f"{path}: not a ditsmc result .csv: its column layout is malformed") from None
+    for name, tail, dtype in widths:  # save() writes only these (see _columns)
+        if dtype.kind not in "fiub" or dtype.itemsize > 8 or any(s < 0 for s in tail):
+            raise ValueError(f"{path}: not a ditsmc result .csv: column {name!r} has layout {list(tail)}, {dtype}")
     n_cols = sum(int(np.prod(tail)) for _, tail, _ in widths)
     if len(header.split(",")) != n_cols:
         raise ValueError(f"{path}: its header has {len(header.split(','))} columns, the layout {n_cols}")
