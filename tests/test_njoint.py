@@ -214,7 +214,7 @@ def test_paper_arm_keeps_table_1_and_the_compiled_path(model):
     assert other.zeta == ditsmc.controllers.aditsmc.DEFAULT_ZETA
 
 
-def test_simulate_records_saturation_per_joint():
+def test_simulate_records_saturation_per_joint(tmp_path):
     """Far from the reference with 1 N*m on joint 1 and 100 N*m on joint 2, joint 1 clips for a
     while and joint 2 never; the recorded fractions equal a recount from the torques."""
     arm = diag_arm([1.0, 1.0], [0.0, 0.0], limits=[1.0, 100.0])
@@ -226,6 +226,9 @@ def test_simulate_records_saturation_per_joint():
     assert res.saturation[0] > 0.05 and res.saturation[1] == 0.0
     assert np.abs(res.u).max(axis=0).tolist() <= [1.0, 100.0]
     assert res.config["controller"]["torque_limits"] == [1.0, 100.0]
+    for suffix in (".npz", ".csv"):
+        back = ditsmc.SimulationResult.load(res.save(tmp_path / f"run{suffix}"))
+        np.testing.assert_array_equal(back.saturation, res.saturation)
     unlimited = simulate(ADITSMC(ditsmc.discretize(arm, 0.01), saturate=False, startup_time=0.0), ref, duration=1.0, x0=np.zeros(4))
     assert unlimited.saturation is None and np.abs(unlimited.u[:, 0]).max() > 1.0
 
