@@ -302,6 +302,101 @@ def test_a_brief_excursion_is_marginal_a_sustained_one_unstable():
     assert "returns inside" in brief.reasons[0]
 
 
+# (law, gains, verdict, held): c = 0.01/s puts the zero of sigma at 0.9999 (issue 8 §7).  With
+# the terminal term left out, sigma integrates the gravity residual and the linear part leaves the
+# unit circle (|lambda| = 1.004, a growth of e^23 = 1e10 over 100 s in every case below); the
+# terminal term holds sigma when strong enough, a relay of beta_eff = 5e-6 does not.
+SLOW_C = [
+    ("DITSMC", {"c": 0.01}, "marginal", True),
+    ("ADITSMC", {"c": 0.01}, "marginal", True),
+    ("DITSMC", {"c": 0.01, "lambda2": 0.1}, "unstable", False),
+    ("DSMC", {"c": 0.01}, "unstable", False),
+    ("DSMC", {"c": 0.1}, "unstable", False),
+]
+
+
+@pytest.mark.parametrize("law, gains, verdict, held", SLOW_C, ids=[f"{s[0]}-{s[1]}" for s in SLOW_C])
+def test_slow_c_verdict_against_simulation(law, gains, verdict, held):
+    """A 100 s horizon: long enough for the linear part's prediction (x1e10) to be wrong by ten
+    orders of magnitude where the reaching law holds sigma, short enough for the suite.  Held:
+    the run stays bounded and its error over the last 10 s is below that of the first 10 s
+    (0.085 -> 0.037 rad for DITSMC), and no reason blames the chatter.  Not held: the run
+    diverges (|q| or |qd| > 20), no earlier than the loop first leaves the unit circle.  The
+    verdict is marginal, not stable, where held: the zero at 0.9999 (time constant 100 s)."""
+    ctrl = LAWS[law](discretize(ARM, TS), **gains)
+    chk = check_design(ctrl, PaperReference(), disturbance=NOISE, duration=100, n_points=101)
+    assert chk.closed_loop.growth > np.log(1e6)  # what the linear part alone would say
+    assert chk.verdict == verdict, chk.format()
+    assert chk.sliding_hold is not None and chk.sliding_hold.holds is held
+    res = ditsmc.simulate(ctrl, PaperReference(), duration=100, disturbance=NOISE,
+                          on_divergence="return", state_bound=BOUND)
+    err = np.abs(res.q - res.q_ref).max(axis=1)
+    if held:
+        assert res.status == "ok", res.cause
+        assert err[-1000:].max() < err[:1000].max() < 0.1
+        assert chk.chatter.robust is True
+        assert not any("chatter" in r and "destabilize" in r for r in chk.reasons)
+        assert any("the reaching law holds sigma" in r for r in chk.reasons)
+        assert any("time constant of 1e+04 samples" in r for r in chk.reasons)
+    else:
+        assert res.status == "diverged"
+        assert res.diverged_at * TS >= chk.closed_loop.first_outside - 1.0
+
+
+def test_sliding_hold_gain_is_the_edge_of_the_unit_circle():
+    """gamma_crit against the eigenvalues themselves: at target gain G - gamma_crit the loop is
+    inside (max |lambda| <= 1 + tol at every point), at G - 0.99 gamma_crit it is not (the
+    bisection's rtol is 1e-3).  The law's secant gain and the noise spread from their closed
+    forms: g a^(alpha-1) with g = lambda2 Ts / lambda1 (corrected w = Ts), a_noise =
+    (kappa^2 / (2 g))^(1/(1+alpha)); for DSMC beta / a and kappa^2 / (2 beta)."""
+    from ditsmc.check.sampling import _controller_models, _feedforward, _plant_zoh, _reference_derivatives
+
+    tol = 1e-3
+    for law in ("DITSMC", "DSMC"):
+        ctrl = LAWS[law](discretize(ARM, TS), c=0.01)
+        chk = check_design(ctrl, PaperReference(), disturbance=NOISE, duration=100, n_points=101, tol=tol)
+        ho, qs = chk.sliding_hold, chk.quasi_sliding
+        ks = np.round(chk.closed_loop.t / TS).astype(int)
+        qr, qdr, qddr = _reference_derivatives(PaperReference(), TS, ks, ks[-1])
+        u_ff = np.stack([_feedforward(ARM, *z) for z in zip(qr, qdr, qddr)])
+        A_p, B_p = _plant_zoh(ARM, qr, qdr, u_ff, TS)
+        A_c, B_c = _controller_models(ctrl, qr)
+
+        def radius(gain):
+            phi = closed_loop_matrix(ctrl.S, A_p, B_p, A_c, B_c, gain)
+            return np.abs(np.linalg.eigvals(phi)).max()
+
+        assert radius(1.0 - ho.gamma_crit) <= 1 + tol < radius(1.0 - 0.99 * ho.gamma_crit)
+        assert ho.radius_held == pytest.approx(radius(ho.gain_held), rel=1e-12)
+        if law == "DITSMC":
+            g, alpha = ctrl.lambda2 * TS / ctrl.lambda1, float(ctrl.alpha)
+            assert ho.a_noise == pytest.approx((qs.kappa**2 / (2 * g)) ** (1 / (1 + alpha)), rel=1e-12)
+            assert ho.gamma_law == pytest.approx(g * ho.a_span ** (alpha - 1), rel=1e-12)
+        else:
+            beta = ctrl.beta_eff
+            assert ho.a_noise == pytest.approx(qs.kappa**2 / (2 * beta), rel=1e-12)
+            assert ho.gamma_law == pytest.approx(beta / ho.a_span, rel=1e-12)
+        assert ho.margin == pytest.approx(ho.gamma_law / ho.gamma_crit, rel=1e-12)
+        assert ho.a_span == max(ho.a_noise, chk.cycle.amplitude, ho.sigma0)
+
+
+def test_cli_slow_c_is_not_a_false_positive(capsys):
+    """The issue's command: UNSTABLE ("grows by x1.14e+22 over 0-500 s") on main, while a 3000 s
+    run stays bounded.  Now marginal (exit 3), with the held mode explained and shown in JSON."""
+    assert main(["check", "--controller", "DITSMC", "--c", "0.01"]) == 3
+    out = capsys.readouterr().out
+    assert "Verdict: MARGINAL" in out and "UNSTABLE" not in out
+    assert "held by the reaching law? yes" in out and "(0, 0) rad/s" not in out
+    assert main(["check", "--controller", "DITSMC", "--c", "0.01", "--json", "--duration", "100",
+                 "--n-points", "101"]) == 3
+    (c,) = json.loads(capsys.readouterr().out)["checks"]
+    assert c["sliding_hold"]["holds"] is True and c["sliding_hold"]["margin"] > 2
+    # where the linear part is inside the unit circle there is nothing to hold
+    assert main(["check", "--controller", "DITSMC", "--json", "--duration", "20", "--n-points", "21"]) == 0
+    (c,) = json.loads(capsys.readouterr().out)["checks"]
+    assert c["sliding_hold"] is None
+
+
 # ====================================================================== (ii) the 2-cycle
 def _cycle_on_linear_plant(ctrl, steps=3000, last=200):
     """Constant reference at the model's q*, no noise, plant = the controller's own discrete
@@ -513,6 +608,41 @@ def test_cli_bad_input_names_the_argument(capsys, argv, option):
         main(["check", *argv])
     assert exc.value.code == 2
     assert f"argument {option}" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    "argv, option",
+    [
+        (["--payload", "1e300"], "--payload"),  # OverflowError traceback on main
+        (["--duration", "1e300"], "--duration"),  # numpy casting traceback on main
+        (["--duration", "1e17"], "--duration"),  # OverflowError: int too large for C long
+        (["--lambda2", "1e300"], "--lambda2"),  # the 2-cycle amplitude overflowed
+        (["--lambda1", "1e-300"], "--lambda1"),
+    ],
+)
+def test_cli_huge_values_give_one_line(capsys, argv, option):
+    """Issue 8 §3: one line naming the option, exit 2, no traceback."""
+    with pytest.raises(SystemExit) as exc:
+        main(["check", "--controller", "DITSMC", *argv])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert "Traceback" not in err
+    last = err.strip().splitlines()[-1]
+    assert last.startswith(f"ditsmc check: error: argument {option}: "), last
+
+
+@pytest.mark.parametrize(
+    "argv", [["--beta", "1e300"], ["--n-points", "100000000000"], ["--noise", "1e300"]]
+)
+def test_cli_extreme_values_still_check(capsys, argv):
+    """Values the check can still analyse run it: a switching gain of 1e300 (its reaching bound
+    overflowed; its chatter overflows the plant's Jacobian, which now says the linear prediction
+    does not hold), more points than samples (every sample once; main tried to allocate 745 GiB),
+    a huge noise (its variance overflowed)."""
+    status = main(["check", "--controller", "DITSMC", "--duration", "2", *argv])
+    captured = capsys.readouterr()
+    assert status in (0, 1, 3) and "Traceback" not in captured.err and "Warning" not in captured.err
+    assert f"exit {status}" in captured.out
 
 
 @pytest.mark.parametrize(

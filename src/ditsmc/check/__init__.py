@@ -18,7 +18,8 @@
 ``ditsmc check`` (:func:`add_arguments`, :func:`run`) does the same for the paper's setups.
 
 One module per part: :mod:`.sampling` (the reference and the models along it),
-:mod:`.closed_loop` (a), :mod:`.sliding_zeros` (a), :mod:`.delay_margin` (b),
+:mod:`.closed_loop` (a), :mod:`.sliding_zeros` (a), :mod:`.sliding_hold` (a, the reaching
+law's hold on a mode outside), :mod:`.delay_margin` (b),
 :mod:`.quasi_sliding` (c), :mod:`.two_cycle` (d), :mod:`.verdict` (e), :mod:`.output` (text and
 JSON), :mod:`.design` (:func:`check_design` and :class:`DesignCheck`), :mod:`.cli` (``ditsmc check``).
 
@@ -85,9 +86,10 @@ loop's *growth* is the largest sum of log rho(k) over a stretch of the horizon.
 
 * **unstable** -- the linear part, the loop about the 2-cycle, or the delay estimate's loop
   (rho of (b)) is outside the unit circle (|lambda| > 1 + tol) long enough to amplify a
-  perturbation by more than ``growth_limit`` (1e6) within the horizon;
+  perturbation by more than ``growth_limit`` (1e6) within the horizon -- unless, for the linear
+  part, the reaching law holds the mode (below);
 * **marginal** -- otherwise, if a mode (the sliding-variable modes excepted) sits on the unit
-  circle within tol, a loop leaves it only briefly, the margin of (b) is within 10 tol of 1, a
+  circle within tol, a loop leaves it only briefly, the reaching law holds it only weakly, the margin of (b) is within 10 tol of 1, a
   zero of (a) is on or outside it, the 2-cycle's chatter meets a mode at z = -1, or the loop is
   no longer stable with the plant linearized at the chattering velocity (the linear prediction
   does not hold at the amplitude it predicts);
@@ -96,6 +98,19 @@ loop's *growth* is the largest sum of log rho(k) over a stretch of the horizon.
 The sliding-variable modes are exempt from the "on the unit circle" test (a mode at G = 1 is the
 equivalent control's Delta s = 0; s converges through the reaching law of (c) and (d)), not from
 the "outside" test.
+
+A mode of the linear part outside the unit circle can be the sliding variable itself: with the
+terminal term and the switching removed, sigma integrates the model error the delay estimate
+leaves (gravity's gradient, for the double-integrator model), and for a slow surface (c = 0.01/s)
+that drags the slow zero outside (|lambda| = 1.004).  The law does not let sigma integrate: its
+terminal term (DSMC: its relay) pulls sigma back with a secant gain that grows as sigma -> 0.
+:mod:`.sliding_hold` finds the restoring gain gamma_crit that brings the loop inside and compares
+it with the law's weakest gain over the amplitudes sigma passes through (sigma(0), the 2-cycle,
+the disturbance's spread): at least 2 gamma_crit -- the mode is held and does not count (a
+remark says so); between 1 and 2 gamma_crit -- marginal; below -- the mode counts as above.
+That the frozen-time growth itself is sound for these loops was checked against the product of
+the 50,000 per-sample transition matrices of DITSMC with c = 0.01 over 500 s: e^56 against the
+frozen-time e^51.
 """
 
 from __future__ import annotations
@@ -112,6 +127,7 @@ from .closed_loop import LoopReport, closed_loop_matrix, linear_part_gain
 from .delay_margin import DelayMarginReport, delay_loop_radius
 from .design import DesignCheck, check_design
 from .quasi_sliding import QuasiSlidingReport
+from .sliding_hold import SlidingHoldReport
 from .sliding_zeros import ZeroDynamicsReport, sliding_zeros
 from .two_cycle import ChatterReport, CycleReport, two_cycle_amplitude
 from .verdict import VERDICTS
@@ -128,6 +144,7 @@ __all__ = [
     "DesignCheck",
     "LoopReport",
     "QuasiSlidingReport",
+    "SlidingHoldReport",
     "ZeroDynamicsReport",
     "add_arguments",
     "check_design",

@@ -98,6 +98,8 @@ def run(args: argparse.Namespace) -> int:
         plant = TwoLinkArm().with_payload(args.payload)
     except ValueError as exc:
         return fail("payload", str(exc))
+    except ArithmeticError:  # v q01 - q02^2 overflows before the arm can refuse it
+        return fail("payload", f"{args.payload:g} kg overflows the arm's inertia parameters")
     try:
         disturbance = Disturbance(torque_noise_std=args.noise)
     except ValueError as exc:
@@ -124,7 +126,10 @@ def run(args: argparse.Namespace) -> int:
                 n_points=args.n_points, tol=args.tol,
             ))
         except ValueError as exc:
-            return fail(_option_in(str(exc), ("duration", "n_points", "tol"), "setup"), str(exc))
+            # a gain the user gave and the message names first (the design's gains reach here
+            # when a derived quantity such as the 2-cycle overflows), then the check's own options
+            named = [k for k in given if f"{k}=" in str(exc)]
+            return fail(_option_in(str(exc), (*named, "duration", "n_points", "tol"), named[0] if named else "setup"), str(exc))
     verdicts = [c.verdict for c in checks]
     status = (
         EXIT_UNSTABLE if "unstable" in verdicts else EXIT_MARGINAL if "marginal" in verdicts else EXIT_STABLE

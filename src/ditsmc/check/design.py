@@ -31,9 +31,13 @@ from .sampling import (
     _reference_derivatives,
     _step_weights,
 )
+from .sliding_hold import SlidingHoldReport, sliding_hold
 from .sliding_zeros import ZeroDynamicsReport, _zero_report
 from .two_cycle import ChatterReport, CycleReport, _chatter_report, _cycle_report
 from .verdict import VERDICTS, _verdict
+
+#: The longest horizon in samples: beyond 2**53 the sample index k is no longer exact in a float.
+_MAX_SAMPLES = 2**53
 
 
 @dataclass(frozen=True)
@@ -63,6 +67,10 @@ class DesignCheck:
         Part (d), the 2-cycle and the loop about it.
     chatter : ChatterReport
         Part (d), the chatter the cycle forces.
+    sliding_hold : SlidingHoldReport or None
+        Part (a) continued, when the linear part has a mode outside the unit circle: whether the
+        reaching law's nonlinear term holds the sliding variable there
+        (:mod:`ditsmc.check.sliding_hold`).
     """
 
     verdict: str
@@ -75,6 +83,7 @@ class DesignCheck:
     quasi_sliding: QuasiSlidingReport
     cycle: CycleReport
     chatter: ChatterReport
+    sliding_hold: SlidingHoldReport | None = None
 
     def __post_init__(self) -> None:
         if self.verdict not in VERDICTS:
@@ -125,7 +134,8 @@ def check_design(
     duration : float
         Horizon in s (default 500, as :func:`ditsmc.simulate`).
     n_points : int
-        Reference points checked, evenly spaced over the horizon (>= 2).
+        Reference points checked, evenly spaced over the horizon (>= 2; at most the N + 1
+        samples are used).
     x0 : array_like, shape (2n,), optional
         Initial state for s(0) (default [q_r(0), 0], as the simulator).
     tol : float
@@ -166,6 +176,11 @@ def check_design(
     N = int(round(duration / Ts))
     if N < 1:
         raise ValueError(f"duration={duration} s is shorter than one sample (Ts={Ts} s)")
+    if N > _MAX_SAMPLES:
+        raise ValueError(
+            f"duration={duration:g} s is {N:.3g} samples of Ts={Ts} s, more than 2**53: the sample "
+            "times k Ts would no longer be distinct"
+        )
     if isinstance(n_points, bool) or not isinstance(n_points, (int, np.integer)) or n_points < 2:
         raise ValueError(f"n_points must be an integer >= 2, got {n_points!r}")
     tol = positive_float("tol", tol)
@@ -179,7 +194,8 @@ def check_design(
         raise ValueError(f"kappa_quantile must lie in (0, 1), got {kappa_quantile}")
 
     # ---------------------------------------------------------------- the reference, sampled
-    ks = np.unique(np.round(np.linspace(0, N, int(n_points))).astype(int))
+    # at most every sample once (more points would repeat samples; the settings record how many)
+    ks = np.unique(np.round(np.linspace(0, N, min(int(n_points), N + 1))).astype(int))
     t = ks * Ts
     weights = _step_weights(ks)
     qr, qdr, qddr = _reference_derivatives(reference, Ts, ks, N)
@@ -211,12 +227,29 @@ def check_design(
 
     # ---------------------------------------------------------------- (d) 2-cycle, chatter
     cy = _cycle_report(controller, law, qs, S, A_p, B_p, A_c, B_c, n, t, qr, weights, tol)
+
+    # ---------------------------------------------------------------- (a) continued: does the
+    # reaching law hold a mode of the linear part that is outside the unit circle?
+    hold = None
+    if loop.max_radius > 1 + tol:
+        hold = sliding_hold(
+            controller, law, S, A_p, B_p, A_c, B_c, G, tol, kappa=qs.kappa,
+            cycle_amplitude=cy.amplitude, sigma0=qs.s0 / getattr(controller, "lambda1", 1.0),
+        )
+    # the chatter's robustness is judged on the loop the verdict stands on
+    if loop.max_radius <= 1 + tol:
+        gain_robust: float | None = G
+    elif hold is not None and (hold.holds or hold.holds_weakly):
+        gain_robust = hold.gain_held
+    else:
+        gain_robust = None
     ch = _chatter_report(
         controller, law, cy, G, phi, S, plant, B_p, A_c, B_c, qr, qdr, u_ff, t, weights, tol, n, Ts,
+        gain_robust=gain_robust,
     )
 
     # ---------------------------------------------------------------- (e) verdict
-    verdict, reasons = _verdict(loop, zd, dm, qs, cy, ch, tol, growth_limit)
+    verdict, reasons = _verdict(loop, zd, dm, qs, cy, ch, tol, growth_limit, hold)
     design = dict(controller.describe())
     design["S"] = S.tolist()
     design["S_text"] = _S_text(controller, S)
@@ -236,5 +269,5 @@ def check_design(
     }
     return DesignCheck(
         verdict=verdict, reasons=reasons, design=design, settings=settings, closed_loop=loop,
-        zero_dynamics=zd, delay_margin=dm, quasi_sliding=qs, cycle=cy, chatter=ch,
+        zero_dynamics=zd, delay_margin=dm, quasi_sliding=qs, cycle=cy, chatter=ch, sliding_hold=hold,
     )

@@ -58,6 +58,11 @@ def check_as_dict(check: Any, *, profile: bool = False) -> dict[str, Any]:
             "void": check.quasi_sliding.void,
             "note": check.quasi_sliding.note,
         },
+        "sliding_hold": None if check.sliding_hold is None else {
+            k: getattr(check.sliding_hold, k)
+            for k in ("term", "gamma_crit", "a_noise", "a_span", "sigma0", "gamma_law", "margin",
+                      "a_hold", "gain_held", "radius_held", "holds", "holds_weakly")
+        },
         "two_cycle": {
             "law_has_terminal": check.cycle.law_has_terminal,
             "amplitude_pure": check.cycle.amplitude_pure,
@@ -115,6 +120,18 @@ def format_check(check: Any) -> str:
         lines.append(
             f"    frozen-time growth over {cl.growth_window[0]:.2f}-{cl.growth_window[1]:.2f} s: x{_exp(cl.growth)}"
         )
+    ho = check.sliding_hold
+    if ho is not None:
+        if ho.gamma_crit is None:
+            lines.append("    held by the reaching law? no: even a dead-beat sigma (G = 0) leaves a mode outside")
+        else:
+            lines.append(
+                f"    held by the reaching law? {'yes' if ho.holds else 'weakly' if ho.holds_weakly else 'no'}: "
+                f"restoring gain needed on sigma {ho.gamma_crit:.3g}/sample; the {ho.term} exerts "
+                f"{ho.gamma_law:.3g} (x{ho.margin:.3g}) up to |sigma| = {ho.a_span:.3g} {u} (|sigma(0)| = "
+                f"{ho.sigma0:.3g}, noise spread {ho.a_noise:.3g}); with it G = {ho.gain_held:.4g}, "
+                f"max |lambda| = {ho.radius_held:.6g}"
+            )
     exp_txt = "" if zd.expected is None else f" (expected {zd.expected:.6g})"
     lines.append(
         f"    zero dynamics of sigma: zeros at t = 0 {_eigs(zd.zeros_start)}{exp_txt}; max |z| = "
@@ -150,8 +167,8 @@ def format_check(check: Any) -> str:
         lines.append(f"(d) no terminal term; the switching 2-cycle has amplitude {cy.amplitude:.4g} {u}")
     rob = {None: "", True: "; the loop stays stable at that velocity", False: "; the loop is NOT stable at that velocity"}[ch.robust]
     lines.append(
-        f"    forced (-1)^k chatter (input {ch.input_amplitude:.3g} {u}): velocity {_vec(ch.velocity, '.3g')} rad/s, "
-        f"torque {_vec(ch.torque, '.3g')} N*m" + (" -- resonant (mode at z = -1)" if ch.resonant else "") + rob
+        f"    forced (-1)^k chatter (input {ch.input_amplitude:.3g} {u}): velocity {_vec(ch.velocity, '.3g', floor=0.0)} rad/s, "
+        f"torque {_vec(ch.torque, '.3g', floor=0.0)} N*m" + (" -- resonant (mode at z = -1)" if ch.resonant else "") + rob
     )
     return "\n".join(lines)
 
@@ -212,9 +229,10 @@ def _cap(s: str) -> str:
     return s[:1].upper() + s[1:]
 
 
-def _vec(v: Any, fmt: str = ".4g") -> str:
+def _vec(v: Any, fmt: str = ".4g", *, floor: float = 1e-12) -> str:
+    """``(a, b)``, entries below ``floor`` in magnitude printed as 0 (rounding noise of angles)."""
     vals = np.asarray(v, float).ravel()
-    return "(" + ", ".join(format(0.0 if abs(x) < 1e-12 else float(x), fmt) for x in vals) + ")"
+    return "(" + ", ".join(format(0.0 if abs(x) < floor else float(x), fmt) for x in vals) + ")"
 
 
 def _eigs(ev: np.ndarray) -> str:

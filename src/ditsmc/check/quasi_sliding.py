@@ -80,12 +80,15 @@ def _quasi_sliding(
     sd_d = per_joint("torque_noise_std")
     sd_n = np.concatenate([per_joint("position_noise_std"), per_joint("velocity_noise_std")])
     SBp = S @ B_p  # (N, n, n)
+    # std(F) in units of the largest noise std, so that a huge std does not overflow its square
+    scale = max(float(sd_d.max()), float(sd_n.max()), 0.0) or 1.0
+    sd_d, sd_n = sd_d / scale, sd_n / scale
     var = 2.0 * np.einsum("kij,j->ki", SBp**2, sd_d**2)
     if sd_n.any():
         SA = S @ A_c
         M1 = SA + (1.0 - G) * S  # S (A_c + (1 - G) I)
         var = var + np.einsum("kij,j->ki", M1**2, sd_n**2) + np.einsum("kij,j->ki", SA**2, sd_n**2)
-    kappa_noise = z * float(np.sqrt(var).max())
+    kappa_noise = z * scale * float(np.sqrt(var).max())
 
     # deterministic model error along the reference
     kappa_model = _kappa_model(controller, plant, S, reference, Ts, ks, N)
@@ -137,7 +140,8 @@ def _quasi_sliding(
         )
     else:
         ks_, bs_ = lam1 * kappa, lam1 * beta
-        r_hat = (s0**2 - (ks_ + bs_) ** 2) / (bs_**2 - ks_**2)
+        # (s0^2 - (k + b)^2) / (b^2 - k^2), written so that a huge beta does not overflow
+        r_hat = ((s0 / (ks_ + bs_)) ** 2 - 1.0) * ((ks_ + bs_) / (bs_ - ks_))
         steps = max(int(np.floor(r_hat.max())) + 1, 0)
         note = "s(0) already lies in the band." if steps == 0 else (
             "Eq. 42 as corrected: (s_i(0)^2 - (kappa+beta)^2)/(beta^2 - kappa^2)."

@@ -53,12 +53,18 @@ def _feedforward(plant: Arm, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> 
     return plant.mass_matrix(q) @ qdd + plant.coriolis_matrix(q, qd) @ qd + plant.gravity(q)
 
 
+def _plant_jacobians(plant: Arm, q: np.ndarray, qd: np.ndarray, u: np.ndarray):
+    """The plant's continuous Jacobians (eq. 3-4, with gravity) at each (q, qd, u): stacks A_l
+    (N, 2n, 2n) and B_l (N, 2n, n)."""
+    jac = [plant.dynamics_jacobian(np.concatenate([qj, qdj]), uj, include_gravity=True)
+           for qj, qdj, uj in zip(q, qd, u)]
+    return np.stack([a for a, _ in jac]), np.stack([b for _, b in jac])
+
+
 def _plant_zoh(plant: Arm, q: np.ndarray, qd: np.ndarray, u: np.ndarray, Ts: float):
     """The plant's Jacobian (eq. 3-4, with gravity) at each (x_r, u_ff), sampled by an exact
     ZOH (eq. 7) -- batched augmented matrix exponentials."""
-    jac = [plant.dynamics_jacobian(np.concatenate([qj, qdj]), uj, include_gravity=True)
-           for qj, qdj, uj in zip(q, qd, u)]
-    return zoh(np.stack([a for a, _ in jac]), np.stack([b for _, b in jac]), Ts)
+    return zoh(*_plant_jacobians(plant, q, qd, u), Ts)
 
 
 def _controller_models(controller: SlidingModeController, q: np.ndarray):

@@ -3,13 +3,15 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from .._validation import positive_float
+from ..discretize import zoh
 from .closed_loop import LoopReport, _loop_report, closed_loop_matrix, linear_part_gain
-from .sampling import _plant_zoh
+from .sampling import _plant_jacobians
 
 
 def two_cycle_amplitude(
@@ -43,7 +45,13 @@ def two_cycle_amplitude(
     weight = positive_float("weight", weight)
     beta = positive_float("beta", beta, allow_zero=True)
     g = lambda2 * weight / lambda1
-    a0 = (g / 2.0) ** (1.0 / (1.0 - alpha))
+    log_a0 = math.log(lambda2 * weight / (2.0 * lambda1)) / (1.0 - alpha) if math.isfinite(g) else math.inf
+    if log_a0 > 709.0:  # beyond the float range
+        raise ValueError(
+            f"lambda2={lambda2:g} (lambda1={lambda1:g}, weight={weight:g}, alpha={alpha:g}): the 2-cycle "
+            "amplitude (lambda2 w/(2 lambda1))^(1/(1-alpha)) overflows a float"
+        )
+    a0 = math.exp(log_a0)
     if beta == 0.0:
         return a0
 
@@ -112,9 +120,9 @@ class ChatterReport:
     resonant : bool
         A closed-loop mode within tol of z = -1 (the response grows without bound).
     robust : bool or None
-        Whether the linear part stays inside the unit circle with the plant linearized at the
-        chattering velocity qd_r +- velocity (all sign patterns); None when the chatter is
-        negligible or unbounded.
+        Whether the loop the verdict stands on stays inside the unit circle with the plant
+        linearized at the chattering velocity qd_r +- velocity (all sign patterns); None when the
+        chatter is zero or unbounded, or that loop is already outside without it.
     """
 
     input_amplitude: float
@@ -155,8 +163,13 @@ def _cycle_report(controller, law, qs, S, A_p, B_p, A_c, B_c, n, t, qr, weights,
 
 def _chatter_report(
     controller, law, cy, G, phi, S, plant, B_p, A_c, B_c, qr, qdr, u_ff, t, weights, tol, n, Ts,
+    *, gain_robust: float | None,
 ) -> ChatterReport:
-    """Response of the linear part at z = -1 to the reaching law's (-1)^k target input."""
+    """Response of the linear part at z = -1 to the reaching law's (-1)^k target input.
+
+    ``gain_robust`` is the target gain of the loop the verdict stands on (G when the linear part
+    is inside the unit circle, the held gain of :mod:`.sliding_hold` otherwise); None skips the
+    robustness test (a loop already outside says nothing about what the chatter adds)."""
     if law == "DSMC":
         w_in = float(controller.beta_eff)
     else:
@@ -180,14 +193,19 @@ def _chatter_report(
     j = int(np.argmax(vel.max(axis=1)))
     v_max = vel.max(axis=0)
     robust: bool | None = None
-    if np.all(np.isfinite(v_max)) and v_max.max() > 0.0 and not resonant:
+    if gain_robust is not None and np.all(np.isfinite(v_max)) and v_max.max() > 0.0 and not resonant:
         robust = True
         signs = np.array(np.meshgrid(*[[-1.0, 1.0]] * n)).reshape(n, -1).T
         for sg in signs:
             qd_pert = qdr + sg * vel
-            A_q, B_q = _plant_zoh(plant, qr, qd_pert, u_ff, Ts)
-            phi_q = closed_loop_matrix(S, A_q, B_q, A_c, B_c, G)
-            rep = _loop_report("chatter", phi_q, G, n, t, qr, weights, tol, exempt_sliding=True)
+            with np.errstate(over="ignore", invalid="ignore"):
+                A_l, B_l = _plant_jacobians(plant, qr, qd_pert, u_ff)
+            if not (np.all(np.isfinite(A_l)) and np.all(np.isfinite(B_l))):
+                robust = False  # the chatter is so large that the plant's Jacobian overflows there
+                break
+            A_q, B_q = zoh(A_l, B_l, Ts)
+            phi_q = closed_loop_matrix(S, A_q, B_q, A_c, B_c, gain_robust)
+            rep = _loop_report("chatter", phi_q, gain_robust, n, t, qr, weights, tol, exempt_sliding=True)
             if rep.max_radius > 1 + tol:
                 robust = False
                 break

@@ -7,16 +7,18 @@ import math
 import numpy as np
 
 from .output import _cap, _eigs, _exp, _vec
+from .sliding_hold import HOLD_MARGIN
 
 VERDICTS = ("stable", "marginal", "unstable")
 
 
-def _verdict(loop, zd, dm, qs, cy, ch, tol, growth_limit) -> tuple[str, list[str]]:
+def _verdict(loop, zd, dm, qs, cy, ch, tol, growth_limit, hold=None) -> tuple[str, list[str]]:
     """The rules of the module docstring, each finding as one sentence."""
     unstable: list[str] = []
     marginal: list[str] = []
     notes: list[str] = []
     lg = math.log(growth_limit)
+    u = "rad" if zd.expected == -1.0 else "rad/s"
     # (a) linear part
     if loop.max_radius > 1 + tol:
         txt = (
@@ -24,9 +26,38 @@ def _verdict(loop, zd, dm, qs, cy, ch, tol, growth_limit) -> tuple[str, list[str
             f"{loop.max_radius:.4g} at t = {loop.t_worst:.2f} s (q_r = {_vec(loop.q_worst)} rad), "
             f"first at t = {loop.first_outside:.2f} s"
         )
-        if loop.growth >= lg:
-            unstable.append(f"{_cap(txt)}; a perturbation grows by x{_exp(loop.growth)} over "
-                            f"{loop.growth_window[0]:.2f}-{loop.growth_window[1]:.2f} s.")
+        grows = (f"a perturbation of the linear part would grow by x{_exp(loop.growth)} over "
+                 f"{loop.growth_window[0]:.2f}-{loop.growth_window[1]:.2f} s")
+        if hold is not None and hold.gamma_crit is not None:
+            held = (
+                f"that mode is the sliding variable integrating the model error, as the linear part lets "
+                f"it (it leaves out the {hold.term}): a restoring gain of {hold.gamma_crit:.3g} per sample "
+                f"on sigma brings the loop inside the unit circle, and the {hold.term} exerts at least "
+                f"{hold.gamma_law:.3g} (x{hold.margin:.3g}) for |sigma| up to {hold.a_span:.3g} {u} (sigma(0), "
+                f"the 2-cycle and the spread the disturbance keeps sigma at); with it the loop's max "
+                f"|lambda| is {hold.radius_held:.6g}"
+            )
+        if hold is not None and hold.holds:
+            notes.append(f"{_cap(txt)} ({grows}), but {held}: the reaching law holds sigma, so the mode does not count.")
+            if hold.radius_held >= 1 - tol and not zd.on_or_outside:
+                marginal.append(
+                    f"With sigma held, a closed-loop mode sits on the unit circle (|lambda| = "
+                    f"{hold.radius_held:.6g}, within tol = {tol:g})."
+                )
+        elif hold is not None and hold.holds_weakly:
+            marginal.append(
+                f"{_cap(txt)} ({grows}); {held}: held, but by less than x{HOLD_MARGIN:g}, too little to rely on."
+            )
+        elif loop.growth >= lg:
+            why = ""
+            if hold is not None and hold.gamma_crit is not None:
+                why = (
+                    f"; the {hold.term} cannot hold it: a restoring gain of {hold.gamma_crit:.3g} per "
+                    f"sample on sigma would be needed, and it exerts only {hold.gamma_law:.3g} at the "
+                    f"|sigma| = {hold.a_span:.3g} {u} that sigma(0), the 2-cycle and the disturbance "
+                    f"give it (it reaches {hold.gamma_crit:.3g} only below {hold.a_hold:.3g} {u})"
+                )
+            unstable.append(f"{_cap(txt)}; {grows.replace('would grow', 'grows')}{why}.")
         else:
             marginal.append(f"{_cap(txt)}, but {_brief(loop.growth, loop.spectral_radius, tol, growth_limit)}.")
     elif loop.max_critical >= 1 - tol:
@@ -53,6 +84,12 @@ def _verdict(loop, zd, dm, qs, cy, ch, tol, growth_limit) -> tuple[str, list[str
                 f"{zd.max_modulus:.6g}): the one-step-ahead law cancels it, which leaves an undamped "
                 "(-1)^k mode in velocity and torque that sigma does not see; sigma -> 0 does not make "
                 "x -> x_r, and any inertia mismatch moves that mode."
+            )
+        elif zd.max_modulus < 1.0:
+            marginal.append(
+                f"The sliding variable's zero dynamics has a zero with |z| = {zd.max_modulus:.6g}, within "
+                f"tol = {tol:g} of the unit circle: sigma -> 0 brings x -> x_r only with a time constant of "
+                f"{1.0 / (1.0 - zd.max_modulus):.3g} samples."
             )
         else:
             marginal.append(
@@ -97,7 +134,7 @@ def _verdict(loop, zd, dm, qs, cy, ch, tol, growth_limit) -> tuple[str, list[str
         )
     elif ch.robust is False:
         marginal.append(
-            f"The predicted chatter ({_vec(ch.velocity, '.3g')} rad/s, {_vec(ch.torque, '.3g')} N*m) moves "
+            f"The predicted chatter ({_vec(ch.velocity, '.3g', floor=0.0)} rad/s, {_vec(ch.torque, '.3g', floor=0.0)} N*m) moves "
             "the plant's linearization enough to destabilize the loop: the linear prediction does not "
             "hold at that amplitude."
         )
