@@ -102,7 +102,8 @@ class Controller(ABC):
     """The contract: ``reset()``, then ``u = step(x, xr, xr_next)`` once per sample.
 
     Any loop can drive a controller: this package's simulator, a physics engine, a real arm.
-    The controller never sees the plant, only measurements.
+    The controller never sees the plant, only measurements; one it cannot use is refused with a
+    ValueError and leaves the controller as it was.
     """
 
     n_joints: int
@@ -134,9 +135,10 @@ class Controller(ABC):
         ------
         ValueError
             Naming the argument, when one is not a finite real array of shape (2n,) (NaN, inf,
-            bools, complex numbers and strings are refused), or when finite measurements make
-            the law's arithmetic overflow (a non-finite torque).  A refused call changes
-            nothing: the next call returns what it would have returned without it.
+            bools, complex numbers and strings are refused) or has an entry beyond
+            ``MEASUREMENT_LIMIT`` = 1e150 in magnitude, or when finite measurements make the
+            law's arithmetic overflow (a non-finite torque).  A refused call changes nothing:
+            the next call returns, bit for bit, what it would have returned without it.
         """
 
 
