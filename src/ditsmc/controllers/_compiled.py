@@ -77,6 +77,9 @@ def unsupported_reason(controller: object) -> str | None:
         return f"the compiled engine starts from D_hat(0) = 0, not d_hat0={controller.d_hat0!r}"
     if getattr(controller, "startup_time", 0.0) > 0:
         return "the compiled engine has no start-up fade (startup_time > 0)"
+    if getattr(controller, "estimator", "tde") != "tde":
+        return (f"the compiled engine has the one-step delay estimate (eq. 16) only, not "
+                f"estimator={controller.estimator!r}")
     return None
 
 

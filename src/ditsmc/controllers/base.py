@@ -58,6 +58,7 @@ from ..discretize import DiscreteModel
 from ..model import TwoLinkArm
 from . import _compiled
 from ._compiled import MEASUREMENT_LIMIT
+from .estimators import Estimator, make_estimator
 
 __all__ = ["Controller", "IntegralTerminal", "SlidingModeController", "StepInternals", "SwitchingGain", "sig"]
 
@@ -195,6 +196,15 @@ class SlidingModeController(Controller):
         reference (started at rest at q_r(0), p = 0 and nothing changes).  Default: 0 for a
         :class:`TwoLinkArm` model (the paper starts on the reference), :data:`DEFAULT_STARTUP_TIME`
         for any other arm.
+    estimator : {"tde", "filtered-tde", "momentum", "eso"} or Estimator, optional
+        How D_hat(k) is estimated (:mod:`ditsmc.controllers.estimators`).  Default ``"tde"``, the
+        paper's one-step delay estimate (eq. 16), bit for bit as before estimators were
+        pluggable.  Any other runs in NumPy (:meth:`step_reference`), not the compiled law, and
+        :func:`ditsmc.simulate` picks its Python engine for it.  ``d_hat0`` sets every
+        estimator's D_hat(0).
+    estimator_bandwidth : float, optional
+        rad/s, > 0, for an estimator named by string that has one (all but ``"tde"``); default
+        :data:`~ditsmc.controllers.estimators.DEFAULT_BANDWIDTH`.
 
     Notes
     -----
@@ -236,6 +246,8 @@ class SlidingModeController(Controller):
         saturate: bool = True,
         d_hat0: Literal["zero", "gravity"] | None = None,
         startup_time: float | None = None,
+        estimator: str | Estimator = "tde",
+        estimator_bandwidth: float | None = None,
     ) -> None:
         if not isinstance(model, DiscreteModel):
             raise ValueError(
@@ -266,6 +278,9 @@ class SlidingModeController(Controller):
             "startup_time", (0.0 if paper_arm else DEFAULT_STARTUP_TIME) if startup_time is None else startup_time,
             allow_zero=True)
         self.Ts = model.Ts
+        self._estimator = make_estimator(estimator, estimator_bandwidth).bind(model=model, d_hat0=self.d_hat0)
+        self.estimator = self._estimator.name
+        self.estimator_bandwidth = self._estimator.bandwidth
         eye = np.eye(n)
         # Literal: S = C = [I 0] (eq. 10, y = q); corrected: S = [diag(c), I].
         self.S = np.hstack([eye, np.zeros((n, n))]) if literal else np.hstack([self.c * eye, eye])
@@ -279,6 +294,7 @@ class SlidingModeController(Controller):
         n = self.n_joints
         self._E = np.zeros(n)  # E(k-1); E(-1) = 0
         self._prev: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
+        self._estimator.reset()
         self._last: StepInternals | None = None
         self._fast: _FastStep | None = None  # built at the first step(), after the subclass's gains
         self._k = 0  # samples stepped since reset (for the start-up fade)
@@ -318,7 +334,6 @@ class SlidingModeController(Controller):
         limit (the simulator's Python engine, which must compute what the compiled engine does
         for any finite measurement).  Raises NonFiniteResult, the state untouched, on overflow."""
         n = self.n_joints
-        n2 = 2 * n
         # Everything is computed into locals and kept only once all of it is finite, so that
         # a refused call leaves no trace (the next call's D_hat reads the kept prediction).
         offset = self._offset
@@ -331,16 +346,12 @@ class SlidingModeController(Controller):
                 A, B = self._model_at(xr)
             except ValueError as exc:  # xr passed its checks: the model cannot be formed there
                 raise _law_overflow(x, xr, xr_next, f"the model cannot be linearized at xr ({exc})") from None
-            if self._prev is not None:
-                x_prev, u_prev, A_prev, B_prev = self._prev
-                D_hat = x - A_prev @ x_prev - B_prev @ u_prev  # eq. 16, with the model used at k-1
-            elif self.d_hat0 == "gravity":
-                try:
-                    D_hat = -B @ self.model.arm.gravity(x[:n])  # G over one sample, held (ZOH)
-                except ValueError as exc:  # the model arm refuses this q (e.g. overflow)
-                    raise _law_overflow(x, xr, xr_next, f"the model's gravity at q(0) ({exc})") from None
-            else:
-                D_hat = np.zeros(n2)  # no measurement before k = 0: D_hat(0) = 0
+            # D_hat(k): eq. 16 with the model used at k-1 ("tde"), or another estimator.  It
+            # keeps nothing until applied() below.
+            try:
+                D_hat = self._estimator.update(x, A, B)
+            except ValueError as exc:  # the model arm refuses this q (e.g. overflow)
+                raise _law_overflow(x, xr, xr_next, str(exc)) from None
             S = self.S
             sigma = S @ (x - xr)
             target, s, E, beta_hat, switching = self._target(sigma)
@@ -362,6 +373,7 @@ class SlidingModeController(Controller):
         self._offset = offset
         self._E = E
         self._prev = (x, u, A, B)  # the applied torque: D(k) of eq. 16 is measured against it
+        self._estimator.applied(u)
         self._last = StepInternals(
             sigma=sigma, s=s, E=E, beta_hat=beta_hat, switching=switching, D_hat=D_hat,
             saturated=saturated,
@@ -420,6 +432,7 @@ class SlidingModeController(Controller):
             "torque_limits": None if self.torque_limits is None else self.torque_limits.tolist(),
             "d_hat0": self.d_hat0,
             "startup_time": self.startup_time,
+            **({} if self.estimator == "tde" else self._estimator.describe()),
             "Ts": self.Ts,
             **({"q_op": self.model.x_op[: self.n_joints].tolist()} if self.linearization == "fixed" else {}),
             **self._gains(),
