@@ -20,7 +20,14 @@ from pathlib import Path
 import numpy as np
 
 import ditsmc
-from ditsmc import ADITSMC, Disturbance, FunctionReference, MujocoPlant, robots, simulate
+from ditsmc import (
+    ADITSMC,
+    Disturbance,
+    FunctionReference,
+    MujocoPlant,
+    robots,
+    simulate,
+)
 
 ROOT = Path(__file__).resolve().parents[1]
 HOME = {

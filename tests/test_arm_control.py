@@ -11,7 +11,14 @@ import numpy as np
 import pytest
 
 import ditsmc
-from ditsmc import ADITSMC, Disturbance, FunctionReference, MujocoPlant, robots, simulate
+from ditsmc import (
+    ADITSMC,
+    Disturbance,
+    FunctionReference,
+    MujocoPlant,
+    robots,
+    simulate,
+)
 
 mujoco = pytest.importorskip("mujoco")
 

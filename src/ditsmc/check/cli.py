@@ -9,6 +9,7 @@ from typing import Sequence
 import numpy as np
 
 from ..disturbances import Disturbance
+from ..references import FunctionReference
 from .design import DesignCheck, check_design
 
 #: Exit codes of ``ditsmc check``.
@@ -189,11 +190,9 @@ def _load_arm(spec: str):
     return robots.load(spec) if spec in robots.names() else load_arm(spec)
 
 
-def arm_reference(arm) -> "FunctionReference":
+def arm_reference(arm) -> FunctionReference:
     """The reference ``ditsmc check --arm`` checks along: q_c + 0.3 sin(w_i t), q_c the middle of
     each joint's position limits (0 where unlimited), w_i = 0.2 ... 0.6 rad/s over the joints."""
-    from ..references import FunctionReference
-
     n = arm.n_joints
     centre = np.zeros(n)
     limits = getattr(arm, "position_limits", None)
