@@ -125,9 +125,11 @@ def test_bad_models(tmp_path):
         MujocoPlant(one)
 
 
-def test_unstable_acceleration_stops_the_run_instead_of_a_silent_reset():
+def test_unstable_acceleration_stops_the_run_instead_of_a_silent_reset(tmp_path, monkeypatch):
     """MuJoCo resets its state when qacc is not finite or huge (mjWARN_BADQACC); the run must
-    stop as diverged at that step rather than carry on from the reset."""
+    stop as diverged at that step rather than carry on from the reset.  (MuJoCo also appends the
+    warning to MUJOCO_LOG.TXT in the working directory: run in a temporary one.)"""
+    monkeypatch.chdir(tmp_path)
     res = simulate(Constant([1e12, 0.0]), ditsmc.PaperReference(), duration=1.0,
                    plant=MujocoPlant(two_link_mjcf()), on_divergence="return")
     assert not res.ok and res.diverged_at == 1 and "not finite" in res.cause

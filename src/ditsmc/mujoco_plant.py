@@ -228,7 +228,8 @@ class MujocoPlant:
         The state is written into ``qpos``/``qvel`` before each sample (the same bits when it is
         the state the previous call returned).  If MuJoCo reports an unstable acceleration
         (it would reset its state and carry on), the state returned is NaN, so the run stops
-        as diverged instead of continuing from a reset.
+        as diverged instead of continuing from a reset.  (MuJoCo itself prints that warning and
+        appends it to ``MUJOCO_LOG.TXT`` in the working directory.)
         """
         mj = self._mj
         m = self.model
