@@ -6,6 +6,7 @@ an n-joint arm (URDF, MuJoCo) can stand in for :class:`TwoLinkArm` later without
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field, fields, replace
 from typing import Literal, Protocol, runtime_checkable
 
@@ -279,10 +280,12 @@ class TwoLinkArm:
         ndarray, shape (2, 2) or (..., 2, 2)
             Symmetric positive definite, kg*m^2.
         """
-        q = real_array("q", q)
+        if not (type(q) is np.ndarray and q.dtype == np.float64):  # the controllers' hot path is
+            q = real_array("q", q)
         if q.ndim < 1 or q.shape[-1] != 2:
             raise ValueError(f"q must have shape (2,) or (..., 2), got shape {q.shape}")
-        if not np.isfinite(q).all():
+        # one configuration (the controllers, per step) is checked faster as Python floats
+        if not (all(map(math.isfinite, q.tolist())) if q.ndim == 1 else np.isfinite(q).all()):
             raise ValueError(f"q must be finite, got {q}")
         c2 = np.cos(q[..., 1])
         m12 = self.q01 + self.q02 * c2
