@@ -22,6 +22,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from .paper import PAPER_TS
 from .results import SimulationResult, atomic_write
 from .study import HEADLINE_BOUND, Run, Study
 
@@ -128,6 +129,10 @@ def _mpl() -> Any:
     return Figure
 
 
+#: The two-panel sheet's layout (figure fractions); a figure that narrows it gets it back on clear.
+_LAYOUT = {"left": 0.12, "right": 0.97, "top": 0.9, "bottom": 0.09, "hspace": 0.45}
+
+
 class _Sheet:
     """One two-panel figure, reused for every figure of that layout.
 
@@ -140,9 +145,13 @@ class _Sheet:
         Figure = _mpl()
         self.fig = Figure(figsize=(8.0, 6.2), dpi=DPI)
         self.axes = list(self.fig.subplots(2, 1, squeeze=False)[:, 0])
-        self.fig.subplots_adjust(left=0.12, right=0.97, top=0.9, bottom=0.09, hspace=0.45)
+        self.fig.subplots_adjust(**_LAYOUT)
 
     def clear(self) -> None:
+        for ax in list(self.fig.axes):
+            if ax not in self.axes:  # side axes belong to the figure that drew them
+                ax.remove()
+        self.fig.subplots_adjust(**_LAYOUT)
         for ax in self.axes:
             for artist in [*ax.lines, *ax.patches, *ax.texts, *ax.collections]:
                 artist.remove()
@@ -188,9 +197,43 @@ def _status(run: "Run") -> str:
     return "" if run.ok else f" (diverged at step {run.result.diverged_at})"
 
 
-def _subtitle(study: "Study") -> str:
+def _dt(res: SimulationResult) -> float:
+    """The sampling period of a run, s (Table 1's when it holds a single sample)."""
+    return float(res.t[1] - res.t[0]) if len(res.t) > 1 else PAPER_TS
+
+
+def _ran(runs: "list[Run]", horizon: float) -> str:
+    """How long ``runs`` lasted: the horizon when every one finished, else what they ran."""
+    if all(r.ok for r in runs):
+        return f"{horizon:g} s"
+    lengths = sorted({len(r.result.t) * _dt(r.result) for r in runs})
+    span = f"{lengths[0]:.3g} s" if len(lengths) == 1 else f"{lengths[0]:.3g}-{lengths[-1]:.3g} s"
+    return f"ran {span} of {horizon:g} s (diverged)"
+
+
+def _suptitle(sheet: _Sheet, text: str, *, width: int = 100) -> None:
+    """The figure's title, broken after the last "; " or ", " that keeps a line within ``width``
+    characters (a run's real duration can make it too long for one), the axes moved down to
+    make room."""
+    lines = []
+    while len(text) > width:
+        cut = max(text.rfind("; ", 0, width), text.rfind(", ", 0, width), text.rfind(" -- ", 0, width))
+        if cut <= 0:
+            break
+        sep = 4 if text.startswith(" -- ", cut) else 2
+        lines.append(text[:cut + (0 if sep == 4 else 1)])
+        text = text[cut + sep:]
+    lines.append(text)
+    if len(lines) > 1:
+        sheet.fig.subplots_adjust(top=0.9 - 0.035 * (len(lines) - 1))
+    sheet.fig.suptitle("\n".join(lines), fontsize=10)
+
+
+def _subtitle(study: "Study", runs: "list[Run] | None" = None) -> str:
+    """Settings of the figure's ``runs`` (default: Table 2's), with the time they really ran."""
     s = study.settings
-    return f"{s.variant} formulation, torque noise {s.noise:g} N·m, seed {s.seed}, {s.horizon:g} s"
+    runs = list(study.table2.values()) if runs is None else runs
+    return f"{s.variant} formulation, torque noise {s.noise:g} N·m, seed {s.seed}, {_ran(runs, s.horizon)}"
 
 
 # ====================================================================== the figures
@@ -216,34 +259,57 @@ def _tracking(study: "Study", joint: int, sheet: _Sheet) -> None:
     note = "" if (a, b) == paper else f" (the paper's [{paper[0]:g}, {paper[1]:g}] s is beyond this run)"
     _panel(ax, "b", f"Enlarged detail, [{a:.4g}, {b:.4g}] s{note}", "time t (s)", f"q{joint + 1} (rad)")
     ax.legend(fontsize=8, loc="best", ncol=4)
-    sheet.fig.suptitle(f"Figure {3 + joint}: joint {joint + 1} tracking -- {_subtitle(study)}", fontsize=10)
+    _suptitle(sheet, f"Figure {3 + joint}: joint {joint + 1} tracking -- {_subtitle(study)}")
+
+
+def _startup_dominates(run: "Run", factor: float = 3.0) -> bool:
+    """Whether the run finished and its peak |e| over the whole run exceeds ``factor`` times its
+    peak after the transient (then a whole-run axis shows the steady state as a flat line)."""
+    if not run.ok:
+        return False
+    after = run.result.t >= run.metrics.transient
+    if not after.any() or after.all():
+        return False
+    e = np.abs(run.result.e)
+    return bool(e.max() > factor * e[after].max())
 
 
 def _per_joint(study: "Study", run: "Run", what: str, number: int, sheet: _Sheet) -> None:
     res = run.result
     m = run.metrics
+    color = COLORS[run.spec.controller]
+    # Where the start-up sets the whole run's y-scale (ADITSMC: 6e-3 rad against 1e-4 after it),
+    # the error figure gives the steady state an axis of its own, on the right.
+    steady = what == "error" and _startup_dominates(run)
+    if steady:
+        sheet.fig.subplots_adjust(right=0.58)
     for j in range(res.n_joints):
         ax = sheet.axes[j]
-        if what == "error":
-            y, ylabel = res.e[:, j], f"e{j + 1} (rad)"
-        else:
-            y, ylabel = res.u[:, j], f"u{j + 1} (N·m)"
-        _plot(ax, res.t, y, color=COLORS[run.spec.controller], lw=0.8, label=run.spec.controller + _status(run))
-        note = None
-        if what == "error":
-            lo, hi = ax.get_ylim()
-            label = f"paper's bound ±{HEADLINE_BOUND:g} rad"
-            for sgn in (-1, 1):
-                if lo < sgn * HEADLINE_BOUND < hi:  # only where it is in view: no rescaling
-                    ax.axhline(sgn * HEADLINE_BOUND, color="red", lw=0.8, ls=":", label=label)
-                    label = None
-            if run.ok:
-                note = f"max |e{j + 1}| after {m.transient:g} s: {m.max_abs_error[j]:.3g} rad"
-        ax.legend(fontsize=8, loc="best", title=note, title_fontsize=8)
-        kind = "tracking error" if what == "error" else "control torque"
-        _panel(ax, "ab"[j], f"Joint {j + 1} {kind}", "time t (s)", ylabel)
+        if what == "torque":
+            _plot(ax, res.t, res.u[:, j], color=color, lw=0.8, label=run.spec.controller + _status(run))
+            ax.legend(fontsize=8, loc="best")
+            _panel(ax, "ab"[j], f"Joint {j + 1} control torque", "time t (s)", f"u{j + 1} (N·m)")
+            continue
+        # One curve a panel: no legend to cover it, what it would say goes into the titles.
+        _plot(ax, res.t, res.e[:, j], color=color, lw=0.8)
+        lo, hi = ax.get_ylim()
+        shown = [sgn * HEADLINE_BOUND for sgn in (-1, 1) if lo < sgn * HEADLINE_BOUND < hi]
+        for b in shown:  # only where it is in view: no rescaling
+            ax.axhline(b, color="red", lw=0.8, ls=":")
+        bound = f" (red: the paper's ±{HEADLINE_BOUND:g} rad)" if shown else ""
+        _panel(ax, "ab"[j], f"Joint {j + 1}, whole run{_status(run)}{bound}", "time t (s)", f"e{j + 1} (rad)")
+        if steady:
+            pos = ax.get_position()
+            side = sheet.fig.add_axes((0.68, pos.y0, 0.29, pos.height))
+            after = res.t >= m.transient
+            _plot(side, res.t[after], res.e[after, j], color=color, lw=0.8)
+            side.set_title(f"after {m.transient:g} s: max |e{j + 1}| = {m.max_abs_error[j]:.3g} rad",
+                           fontsize=9, loc="left", y=1.0)
+            side.set_xlabel("time t (s)")
+            side.grid(True, alpha=0.3)
+            side.tick_params(labelsize=8)
     title = "trajectory tracking error" if what == "error" else "control torque"
-    sheet.fig.suptitle(f"Figure {number}: {run.spec.controller} {title} -- {_subtitle(study)}", fontsize=10)
+    _suptitle(sheet, f"Figure {number}: {run.spec.controller} {title} -- {_subtitle(study, [run])}")
 
 
 def _complex(study: "Study", joint: int, sheet: _Sheet) -> None:
@@ -256,13 +322,13 @@ def _complex(study: "Study", joint: int, sheet: _Sheet) -> None:
     _panel(ax, "a", f"Joint {joint + 1} tracking", "time t (s)", f"q{joint + 1} (rad)")
     _legend_on_top(ax, ncol=2, frac=0.2)
     ax = sheet.axes[1]
-    _plot(ax, res.t, res.e[:, joint], color=COLORS["ADITSMC"], lw=0.8, label="ADITSMC")
-    note = (f"max |e{joint + 1}| after {run.metrics.transient:g} s: {run.metrics.max_abs_error[joint]:.3g} rad"
-            if run.ok else None)
-    _panel(ax, "b", f"Joint {joint + 1} tracking error", "time t (s)", f"e{joint + 1} (rad)")
-    ax.legend(fontsize=8, loc="best", title=note, title_fontsize=8)
-    sheet.fig.suptitle(f"Figure {11 + joint}: joint {joint + 1}, complex reference -- {_subtitle(study)}",
-                       fontsize=10)
+    # One curve filling the panel: no legend (it covered data), its note goes into the title.
+    _plot(ax, res.t, res.e[:, joint], color=COLORS["ADITSMC"], lw=0.8)
+    note = (f"; max |e{joint + 1}| after {run.metrics.transient:g} s: {run.metrics.max_abs_error[joint]:.3g} rad"
+            if run.ok else "")
+    _panel(ax, "b", f"Joint {joint + 1} tracking error, ADITSMC{_status(run)}{note}", "time t (s)",
+           f"e{joint + 1} (rad)")
+    _suptitle(sheet, f"Figure {11 + joint}: joint {joint + 1}, complex reference -- {_subtitle(study, [run])}")
 
 
 def _literal(study: "Study", sheet: _Sheet) -> None:
@@ -294,14 +360,20 @@ def _literal(study: "Study", sheet: _Sheet) -> None:
         ax.yaxis.set_minor_locator(NullLocator())
         ax.set_xlim(-0.5, k_max)
         ax.xaxis.set_major_locator(MaxNLocator(integer=True))
-    ax_v.legend(fontsize=7, ncol=2, loc="lower right")
-    ax_u.legend(fontsize=7, ncol=2, loc="center right")
-    _panel(ax_v, "a", "Joint-2 velocity: the (−1)^k mode of the sampling zero at z = −1",
+    # Both panels draw the same six series: one legend, outside the axes, so it covers nothing.
+    sheet.fig.subplots_adjust(right=0.68)
+    handles, labels = ax_v.get_legend_handles_labels()
+    sheet.fig.legend(handles, labels, fontsize=7, loc="center left", bbox_to_anchor=(0.69, 0.5),
+                     frameon=False)
+    _panel(ax_v, "a", "Joint-2 velocity: the (−1)^k mode of the zero at z = −1",
            "sample k (Ts = 0.01 s)", "qd2 (rad/s, symlog)")
-    _panel(ax_u, "b", "Joint-1 torque magnitude (x: the last torque before the state bound)",
+    _panel(ax_u, "b", "Joint-1 torque magnitude; x: the last before divergence",
            "sample k (Ts = 0.01 s)", "|u1| (N·m)")
-    sheet.fig.suptitle("Literal (y = q, as printed) vs corrected formulation, §4.2 reference, torque noise "
-                       f"{study.settings.noise:g} N·m", fontsize=10)
+    literal = list(study.literal.values())
+    ts = _dt(literal[0].result) if literal else PAPER_TS
+    _suptitle(sheet, "Literal (y = q, as printed) vs corrected formulation, §4.2 reference, torque noise "
+              f"{study.settings.noise:g} N·m; literal runs: {_ran(literal, study.settings.horizon)}; "
+              f"corrected: their first {k_max * ts:.3g} s shown")
 
 
 def _drawers(study: "Study") -> dict[str, Callable[[_Sheet], None]]:

@@ -23,7 +23,16 @@ from .model import TwoLinkArm
 from .paper import PAPER_DURATION, PAPER_TABLE2, PAPER_TORQUE_NOISE_STD, PAPER_TS, make_controller
 from .plant import DEFAULT_SUBSTEPS
 from .references import PaperReference, sample
-from .study import TABLE2_ORDER, Run, Study, check_claims, claims_statement, format_table2, md_cell
+from .study import (
+    HEADLINE_BOUND,
+    TABLE2_ORDER,
+    Run,
+    Study,
+    check_claims,
+    claims_statement,
+    format_table2,
+    md_cell,
+)
 
 __all__ = ["Facts", "design_checks", "formulation_facts", "render"]
 
@@ -163,6 +172,80 @@ def formulation_facts() -> Facts:
     )
 
 
+@dataclass(frozen=True)
+class StartupPeak:
+    """The whole run's peak tracking error and what the first torque was (a finished run).
+
+    Attributes
+    ----------
+    peak : float
+        max |e| over every joint and sample, rad.
+    joint : int
+        Where it occurs (0-based).
+    t : float
+        When, s.
+    settled : float or None
+        From this time on |e| <= ``bound`` on every joint, s (None: never within it again).
+    u0, u1 : ndarray, shape (n,)
+        The first two torques, N*m.
+    gravity0 : ndarray, shape (n,)
+        G(q(0)) of the arm, N*m: what the first torque would need just to hold the arm.
+    """
+
+    peak: float
+    joint: int
+    t: float
+    settled: float | None
+    u0: np.ndarray
+    u1: np.ndarray
+    gravity0: np.ndarray
+
+
+def startup_peak(run: "Run", bound: float, arm: TwoLinkArm | None = None) -> StartupPeak:
+    """:class:`StartupPeak` of ``run`` (its arm: ``arm``, default the paper's), from its samples."""
+    res = run.result
+    arm = TwoLinkArm() if arm is None else arm
+    e = np.abs(res.e)
+    k, j = np.unravel_index(int(np.argmax(e)), e.shape)
+    over = np.nonzero((e > bound).any(axis=1))[0]
+    if len(over) == 0:
+        settled: float | None = float(res.t[0])
+    elif over[-1] + 1 < len(res.t):
+        settled = float(res.t[over[-1] + 1])
+    else:
+        settled = None
+    return StartupPeak(peak=float(e[k, j]), joint=int(j), t=float(res.t[k]), settled=settled,
+                       u0=res.u[0].copy(), u1=res.u[1].copy() if len(res.u) > 1 else np.full(res.n_joints, np.nan),
+                       gravity0=arm.gravity(res.q[0]))
+
+
+def _startup_text(study: "Study", bound: float) -> str | None:
+    """The paragraph beside the headline: the whole run's peak and why (None if nothing ran)."""
+    adi, cx = study.table2["ADITSMC"], study.complex
+    if not adi.ok or len(adi.result.t) < 2:
+        return None
+    p = startup_peak(adi, bound)
+    transient = adi.metrics.transient
+    vec = lambda v: "(" + ", ".join(f"{x:.3g}" for x in v) + ")"  # noqa: E731
+    where = f"joint {p.joint + 1}, t = {p.t:.2f} s"
+    if p.peak > bound:
+        verdict = f"above the paper's {bound:g} rad"
+        if p.settled is not None:
+            verdict += f" (|e| is within {bound:g} rad on both joints from t = {p.settled:.2f} s on)"
+    else:
+        verdict = f"within the paper's {bound:g} rad as well"
+    text = (f"**The headline excludes the start-up.** It is checked after the first {transient:g} s. Over the "
+            f"whole run ADITSMC's peak |e| on §4.2's reference is {p.peak:.3g} rad ({where}), {verdict}")
+    if cx.ok and len(cx.result.t) >= 2:
+        pc = startup_peak(cx, bound)
+        text += (f"; on the complex reference it is {pc.peak:.3g} rad (joint {pc.joint + 1}, t = {pc.t:.2f} s)")
+    text += (f". The cause is the first sample: with D̂(0) = 0 (no measurement exists before k = 0, section 4) "
+             f"the first torque is u(0) = {vec(p.u0)} N·m where gravity alone needs G(q(0)) = "
+             f"{vec(p.gravity0)} N·m, so the arm sags until D̂(1) has measured the missing torque "
+             f"(u(1) = {vec(p.u1)} N·m).")
+    return text
+
+
 CHECK_POINTS = 101  # samples of the reference the report's design checks use (``--n-points``)
 
 
@@ -200,6 +283,11 @@ def _table(head: list[str], rows: list[list[str]], align: str | None = None) -> 
     sep = "|" + "|".join("---:" if a == "r" else "---" for a in align) + "|"
     line = lambda cells: "| " + " | ".join(md_cell(c) for c in cells) + " |"  # noqa: E731
     return "\n".join([line(head), sep] + [line(r) for r in rows])
+
+
+def _and(items: list[str]) -> str:
+    """"a", "a and b", "a, b and c"."""
+    return items[0] if len(items) == 1 else ", ".join(items[:-1]) + " and " + items[-1]
 
 
 def _alternation(res: Any) -> tuple[float, float]:
@@ -271,6 +359,10 @@ def render(study: "Study", figures: Mapping[str, Path]) -> str:
     w("")
     w(claims_statement(claims, s))
     w("")
+    startup = _startup_text(study, HEADLINE_BOUND)
+    if startup:
+        w(startup)
+        w("")
     if all(r.ok for r in study.table2.values()):
         a, d = study.table2["ADITSMC"].metrics, study.table2["DITSMC"].metrics
         w(f"How close ADITSMC and DITSMC are: ADITSMC's MSE is {100 * (d.mse - a.mse) / d.mse:.2g} % below "
@@ -440,6 +532,7 @@ def render(study: "Study", figures: Mapping[str, Path]) -> str:
         w("The partial runs are kept in `runs/` (status `diverged`, the samples before the step).")
         w("")
         fig("literal")
+    checks = design_checks(s.noise)
     w("**Why.**")
     w("")
     w(f"1. *The sampling zero at z = −1.* With y = q, the zero-order-hold model (eq. 7) has its "
@@ -455,8 +548,11 @@ def render(study: "Study", figures: Mapping[str, Path]) -> str:
       f"which for α < 1 cannot settle at zero: it settles into a 2-cycle of amplitude "
       f"(λ2/(2λ1))^(1/(1−α)) = {facts.cycle_literal:.3g} rad for Table 1 (λ1 = {facts.lambda1:g}, "
       f"λ2 = {facts.lambda2:g}, α = {Fraction(facts.alpha).limit_denominator(999)}); iterating the map gives {facts.cycle_literal_iterated:.3g} rad. "
-      "That is the size of the DITSMC error band the paper describes (§4.3: \"within [0.005 rad, "
-      "0.015 rad]\"). "
+      f"That is literal ADITSMC's cycle (its J = (Ts/ζ)·s decays s, leaving this one), and it already exceeds "
+      f"the paper's own ±{HEADLINE_BOUND:g} rad claim for ADITSMC ({facts.cycle_literal / HEADLINE_BOUND:.2g} times "
+      f"the bound). Literal DITSMC's is larger: its switching with β = {facts.beta:g} as printed locks s into "
+      f"a 2-cycle of its own, and σ settles at ±a with 2a − (λ2/λ1)·a^α = β, a = "
+      f"{checks[('DITSMC', 'literal')].cycle.amplitude:.3g} rad (the checker's table below). "
       f"With the integral scaled by Ts the amplitude is {facts.cycle_corrected:.2g} rad (iterated: "
       f"{facts.cycle_corrected_iterated:.2g} rad).")
     w(f"3. *The delay estimate's own condition.* The one-step delay estimate (eq. 16) with a model inertia M̄ "
@@ -469,7 +565,6 @@ def render(study: "Study", figures: Mapping[str, Path]) -> str:
         w(f"   Along our complex-reference run, re-linearizing at q_r(k) keeps it at most {rho.max():.2g}; "
           f"a fixed M(0, 0) along the same trajectory would reach {rho_fixed.max():.3g}.")
     w("")
-    checks = design_checks(s.noise)
     w("**What the design checker predicts before any run** (`ditsmc check`, §4.2's reference, "
       f"{CHECK_POINTS} points, torque noise {s.noise:g} N·m): the sampled closed loop linearized along "
       "the reference, the zero dynamics of the sliding variable, the delay estimate's margin and the "
@@ -479,10 +574,29 @@ def render(study: "Study", figures: Mapping[str, Path]) -> str:
     for (name, form), chk in checks.items():
         d = chk.as_dict()
         rows.append([name, form, f"**{chk.verdict}**", _g(d["closed_loop"]["max_radius"], 4),
+                     _g(chk.closed_loop.max_critical, 4),
                      _g(d["delay_margin"]["max_discrete"], 3), _g(d["two_cycle"]["amplitude"], 3)])
-    w(_table(["Controller", "Formulation", "Verdict", "max |λ| of the loop", "delay margin ρ",
-              "2-cycle amplitude"], rows, "lllrrr"))
+    w(_table(["Controller", "Formulation", "Verdict", "max |λ| of the loop",
+              "max |λ| without the sliding-variable modes", "delay margin ρ", "2-cycle amplitude"],
+             rows, "lllrrrr"))
     w("")
+    on_circle = [(name, form, chk) for (name, form), chk in checks.items()
+                 if chk.verdict == "stable" and chk.closed_loop.max_radius >= 1 - chk.settings["tol"]]
+    if on_circle:
+        n = len(on_circle[0][2].closed_loop.sliding_modes_worst)
+        by_gain: dict[float, list[str]] = {}
+        for name, form, chk in on_circle:
+            by_gain.setdefault(chk.closed_loop.gain, []).append(f"{form} {name}")
+        gains = "; ".join(f"{g:.6g} for {_and(names)}" for g, names in sorted(by_gain.items(), reverse=True))
+        others = max(chk.closed_loop.max_critical for *_, chk in on_circle)
+        w(f"**\"Stable\" beside max |λ| = {max(c.closed_loop.max_radius for *_, c in on_circle):.3f}**: "
+          f"that |λ| is the {n} sliding-variable modes, which sit at z = G by construction ({gains}). "
+          "The equivalent control holds s (Δs = 0, eq. 13), and for G = 1 these modes stay at "
+          "exactly 1 under any model mismatch because the delay estimate (eq. 16) absorbs any constant offset; s "
+          "converges through the reaching law (the terminal term and the switching, parts (c)-(d) of the check), "
+          "not through them. So the checker excepts them from the \"on the unit circle\" test (not from the "
+          f"\"outside\" test) and tests the other modes, whose max |λ| is {others:.4g} (the next column).")
+        w("")
     w("Its output for the literal ADITSMC (`ditsmc check --controller ADITSMC --formulation literal "
       f"--n-points {CHECK_POINTS}`):")
     w("")
