@@ -126,6 +126,28 @@ def test_reproduce_end_to_end_on_a_short_horizon(short_run, capsys):
     assert "Verdict: UNSTABLE" in text and "zero dynamics of sigma" in text
     assert not list(short_run.rglob(".*.tmp"))
 
+    # Issue 8 §7: the whole run's peak beside the headline, from the run itself (the 30 s run
+    # starts like the 500 s one: 6.1e-3 rad at t = 0.15 s; u(0) = 15.8 N·m against G = 193 N·m).
+    e = np.abs(res.e)
+    k, j = np.unravel_index(np.argmax(e), e.shape)
+    assert 5e-3 < e[k, j] < 7e-3 and res.t[k] == pytest.approx(0.15)
+    gravity = ditsmc.TwoLinkArm().gravity(res.q[0])
+    assert 150 < gravity[0] < 250 and 0 < res.u[0, 0] < 0.2 * gravity[0]
+    assert (f"Over the whole run ADITSMC's peak |e| on §4.2's reference is {e[k, j]:.3g} rad "
+            f"(joint {j + 1}, t = {res.t[k]:.2f} s), above the paper's 0.004 rad") in text
+    assert f"u(0) = ({res.u[0, 0]:.3g}, {res.u[0, 1]:.3g}) N·m where gravity alone needs" in text
+    assert f"G(q(0)) = ({gravity[0]:.3g}, {gravity[1]:.3g}) N·m" in text
+    i_head, i_peak = text.index("its headline (|e| <= 0.004 rad"), text.index("The headline excludes the start-up")
+    assert 0 < i_peak - i_head < 2000  # beside the headline, in section 1
+    # The terminal 2-cycle of 0.00585 rad is literal ADITSMC's, not DITSMC's, and exceeds ±0.004 rad.
+    assert "is the size of the DITSMC error band" not in text
+    assert "That is literal ADITSMC's cycle" in text
+    assert "already exceeds the paper's own ±0.004 rad claim for ADITSMC (1.5 times the bound)" in text
+    assert "a = 0.0975 rad (the checker's table below)" in text
+    # "stable" beside max |λ| = 1.000 is explained where it is printed.
+    assert "**\"Stable\" beside max |λ| = 1.000**: that |λ| is the 2 sliding-variable modes" in text
+    assert "| DITSMC | corrected | **stable** | 1.000e+00 | 8.226e-01 |" in text
+
 
 def test_literal_variant_exits_non_zero_and_keeps_what_ran(tmp_path, capsys):
     out = tmp_path / "literal"
@@ -275,6 +297,110 @@ def test_envelope_keeps_every_bins_extremes():
         figures.envelope(t, y, max_points=2)
     with pytest.raises(ValueError, match="shape"):
         figures.envelope(t, y[:10])
+
+
+def test_startup_peak_hand_computed():
+    """A three-sample run: |e| = 0.001, 0.009 (joint 2, t = 0.01 s), 0.002; within 0.004 from t = 0.02 s."""
+    n = 3
+    x = np.zeros((n, 4))
+    x[:, 0] = [0.001, 0.0, 0.002]
+    x[:, 1] = [0.0, -0.009, 0.0]
+    res = ditsmc.SimulationResult(t=np.arange(n) * 0.01, x=x, xr=np.zeros((n, 4)),
+                                  u=np.array([[1.0, 2.0], [3.0, 4.0], [5.0, 6.0]]), d=np.zeros((n, 2)))
+    m = Metrics(mse=0.0, iafv=0.0, max_abs_error=np.zeros(2), rms_error=np.zeros(2), transient=0.0)
+    p = report.startup_peak(Run(spec=RunSpec(controller="ADITSMC", horizon=0.03), result=res, metrics=m,
+                                elapsed=0.0), 0.004)
+    assert (p.peak, p.joint, p.t, p.settled) == (0.009, 1, 0.01, 0.02)
+    np.testing.assert_array_equal(p.u0, [1.0, 2.0])
+    np.testing.assert_array_equal(p.u1, [3.0, 4.0])
+    np.testing.assert_allclose(p.gravity0, ditsmc.TwoLinkArm().gravity(x[0, :2]), rtol=0)
+
+
+# ---------------------------------------------------------------------- the figures (issue 8 §7)
+@pytest.fixture(scope="module")
+def study500():
+    """The default study without its sweeps (2-3 s): the figures' layouts depend on the full run."""
+    return run_study(noise_levels=(), compare_beta=False)
+
+
+def _draw(study, key):
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    sheet = figures._Sheet()
+    figures._drawers(study)[key](sheet)
+    FigureCanvasAgg(sheet.fig).draw()  # lays the figure out as savefig does
+    return sheet.fig
+
+
+def _legend_hits(fig):
+    """Data points (of every line of every axes) inside a legend's box, in display pixels."""
+    renderer = fig.canvas.get_renderer()
+    legends = [ax.get_legend() for ax in fig.axes if ax.get_legend() is not None] + list(fig.legends)
+    hits = []
+    for leg in legends:
+        box = leg.get_window_extent(renderer)
+        for ax in fig.axes:
+            for line in ax.lines:
+                xy = line.get_transform().transform(np.asarray(line.get_xydata(), float))
+                if len(xy) > 1:  # the drawn segments, not only their ends: 20 points each
+                    f = np.linspace(0, 1, 20)[None, :, None]
+                    xy = (xy[:-1, None, :] * (1 - f) + xy[1:, None, :] * f).reshape(-1, 2)
+                inside = ((xy[:, 0] > box.x0) & (xy[:, 0] < box.x1) & (xy[:, 1] > box.y0) & (xy[:, 1] < box.y1))
+                if inside.any():
+                    hits.append((leg.get_texts()[0].get_text() if leg.get_texts() else "?", line.get_label()))
+    return hits
+
+
+@pytest.mark.parametrize("key", ["fig05", "fig06", "fig07", "fig11", "fig12", "literal"])
+def test_no_legend_covers_data(study500, key):
+    """Figure 11(b) and the literal figure put their legends over the curves on main (the
+    default 500 s runs: the layout depends on the data)."""
+    fig = _draw(study500, key)
+    assert _legend_hits(fig) == []
+
+
+@pytest.mark.parametrize("key, controller", [("fig05", "ADITSMC"), ("fig06", "DITSMC")])
+def test_error_figures_give_the_steady_state_its_own_axis(study500, key, controller):
+    """The start-up (6e-3 rad) sets the whole-run axis, where the steady state (1e-4) is a flat
+    line: a second axis per joint shows t >= transient on its own scale."""
+    run = study500.table2[controller]
+    fig = _draw(study500, key)
+    main, side = fig.axes[:2], fig.axes[2:]
+    assert len(side) == 2
+    after = run.result.t >= run.metrics.transient
+    for j, ax in enumerate(side):
+        (line,) = ax.lines
+        t, y = line.get_xydata().T
+        assert t.min() >= run.metrics.transient and y.max() == run.result.e[after, j].max()
+        lo, hi = ax.get_ylim()
+        steady = np.abs(run.result.e[after, j]).max()
+        assert hi - lo < 3 * steady  # its own scale
+        assert f"max |e{j + 1}| = {run.metrics.max_abs_error[j]:.3g} rad" in ax.get_title(loc="left")
+        m_lo, m_hi = main[j].get_ylim()
+        assert m_hi - m_lo > 10 * steady  # what the whole-run axis could not show
+    # the reused sheet gives the next figure its layout back
+    sheet = figures._Sheet()
+    drawers = figures._drawers(study500)
+    drawers[key](sheet)
+    sheet.clear()
+    drawers["fig08"](sheet)
+    assert len(sheet.fig.axes) == 2 and sheet.axes[0].get_position().x1 == pytest.approx(0.97)
+
+
+def test_titles_of_literal_runs_state_their_real_duration():
+    """Main titled a 0.12 s run "5 s" (the horizon asked for)."""
+    study = run_study(variant="literal", horizon=5.0, noise_levels=(), compare_beta=False)
+    run = study.table2["ADITSMC"]
+    assert not run.ok
+    ran = len(run.result.t) * 0.01
+    title = _draw(study, "fig05")._suptitle.get_text()
+    assert f"ran {ran:.3g} s of 5 s (diverged)" in title.replace("\n", " ")
+    lengths = sorted(len(r.result.t) * 0.01 for r in study.literal.values())
+    title = _draw(study, "literal")._suptitle.get_text().replace("\n", " ")
+    assert f"literal runs: ran {lengths[0]:.3g}-{lengths[-1]:.3g} s of 5 s (diverged)" in title
+    # a finished run keeps the horizon
+    assert ", 5 s" in _draw(run_study(horizon=5.0, noise_levels=(), compare_beta=False,
+                                      compare_formulations=False), "fig05")._suptitle.get_text()
 
 
 def test_zoom_windows():
