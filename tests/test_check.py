@@ -639,9 +639,13 @@ def test_cli_extreme_values_still_check(capsys, argv):
     overflowed; its chatter overflows the plant's Jacobian, which now says the linear prediction
     does not hold), more points than samples (every sample once; main tried to allocate 745 GiB),
     a huge noise (its variance overflowed)."""
-    status = main(["check", "--controller", "DITSMC", "--duration", "2", *argv])
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)  # an overflow is a failure, not a warning
+        status = main(["check", "--controller", "DITSMC", "--duration", "2", *argv])
     captured = capsys.readouterr()
-    assert status in (0, 1, 3) and "Traceback" not in captured.err and "Warning" not in captured.err
+    assert status in (0, 1, 3) and "Traceback" not in captured.err
     assert f"exit {status}" in captured.out
 
 
