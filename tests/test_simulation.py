@@ -1,5 +1,7 @@
 """The closed loop: accuracy against a tight integrator, the paper's claims, divergence, saving."""
 
+import re
+
 import numpy as np
 import pytest
 
@@ -192,8 +194,9 @@ def test_a_run_that_stops_at_step_0_is_kept_and_named(model, tmp_path):
         assert res.status == "diverged" and res.diverged_at in (0, 1) and len(res.t) == res.diverged_at
         assert all(v.shape[0] == len(res.t) and v.ndim == 2 for v in res.internals.values()), engine
     assert res.diverged_at == 0 and res.cause == "torque u(k) is not finite"
-    with pytest.raises(ValueError, match="no samples to score"):
-        evaluate(res)
+    m = evaluate(res)  # nothing kept: every score NaN, and the metrics say why
+    assert np.isnan([m.mse, m.iafv, *m.max_abs_error, *m.rms_error]).all()
+    assert (m.status, m.n_samples) == ("diverged", 0)
     res.save(tmp_path / "empty.csv")
     with pytest.raises(ValueError, match="^x0 must be finite"):
         simulate(ADITSMC(model), ditsmc.PaperReference(), duration=1.0, x0=[np.nan, 0, 0, 0])
@@ -217,3 +220,85 @@ def test_config_summarises_without_copying(model):
     sampled = ditsmc.SampledReference(t, np.stack([0 * t, 1 + 0 * t], axis=-1))
     res = simulate(ADITSMC(model), sampled, duration=1.0)
     assert res.config["reference"]["t"] == {"array": [2001], "dtype": "float64"}
+
+
+def test_huge_torque_noise_is_blamed_and_not_scored_as_perfect(model):
+    """Torque noise of 1e300 N*m: the state overflows over the first sample.  The cause names
+    the disturbance with the very d(0) that Disturbance.sample draws for that seed (the
+    oracle), not the controller's torque; the one kept sample scores NaN, not MSE = 0."""
+    dist = Disturbance(torque_noise_std=1e300)
+    d0 = dist.sample(n_steps=1, n_joints=2, Ts=0.01, seed=4).d[0]
+    causes = []
+    for engine in ("compiled", "python"):
+        with np.errstate(all="ignore"):
+            res = simulate(ADITSMC(model), ditsmc.PaperReference(), duration=1.0, disturbance=dist, seed=4,
+                           on_divergence="return", engine=engine)
+        assert (res.status, res.diverged_at, len(res.t)) == ("diverged", 1, 1)
+        causes.append(res.cause)
+        m = evaluate(res, transient=0.0)
+        assert np.isnan(m.mse) and np.isnan(m.iafv) and m.n_samples == 1 and "DIVERGED" in str(m)
+    with np.errstate(all="ignore"):
+        batch = ditsmc.simulate_batch([ditsmc.Scenario(ADITSMC(model), disturbance=dist, seed=4)],
+                                      ditsmc.PaperReference(), duration=1.0)
+    causes.append(batch.cause[0])
+    assert causes[0] == causes[1] == causes[2]
+    assert causes[0].startswith(f"state is not finite after the torque disturbance d(k) = {d0} N*m")
+    assert np.isnan(batch.mse[0]) and np.isnan(batch.iafv[0])
+    assert batch.rows()[0]["n_samples"] == 1 and batch.metrics(0).status == "diverged"
+    with pytest.raises(ValueError, match="torque_noise_std must be finite"):
+        Disturbance(torque_noise_std=float("inf"))
+
+
+def test_a_torque_that_overflows_the_state_is_blamed(model):
+    """No disturbance, a start at 1e4 rad/s: the controller's own torque blows the state up."""
+    for engine in ("compiled", "python"):
+        with np.errstate(all="ignore"):
+            res = simulate(ADITSMC(model), ditsmc.PaperReference(), duration=1.0, x0=[0, 1, 0, 1e4],
+                           on_divergence="return", engine=engine, state_bound=1e5)
+        assert res.diverged_at == 1 and res.cause.startswith("state is not finite after torque [")
+        assert "disturbance" not in res.cause, engine
+
+
+def test_a_load_that_throws_the_arm_past_the_bound_is_blamed(model):
+    """A 2e6 N*m step load from t = 0: over the first sample |qd2| passes the bound, and the
+    load, 1e5 times the controller's 15.8 N*m, is named with the value it had."""
+    dist = Disturbance(load=(2e6, 0.0))
+    for engine in ("compiled", "python"):
+        res = simulate(ADITSMC(model), ditsmc.PaperReference(), duration=1.0, disturbance=dist,
+                       on_divergence="return", engine=engine)
+        assert res.diverged_at == 1 and "passed the state bound 1000 after the torque disturbance d(k) = " \
+            f"{np.array([2e6, 0.0])} N*m" in res.cause, engine
+
+
+@pytest.mark.parametrize("engine, N", [("compiled", 50_000), ("python", 300)])
+def test_the_memory_estimate_of_simulate_holds_to_a_measurement(model, engine, N):
+    """tracemalloc around a run: the per-step figure simulate checks against the machine is
+    at or above the measured peak, and within 10 % of it."""
+    import gc
+    import tracemalloc
+
+    from ditsmc.simulation import BYTES_PER_STEP
+
+    simulate(ADITSMC(model), ditsmc.PaperReference(), duration=0.1, engine=engine)  # warm
+    gc.collect()
+    tracemalloc.start()
+    try:
+        base = tracemalloc.get_traced_memory()[0]
+        simulate(ADITSMC(model), ditsmc.PaperReference(), duration=N * 0.01, engine=engine, disturbance=NOISE)
+        peak = tracemalloc.get_traced_memory()[1] - base
+    finally:
+        tracemalloc.stop()
+    assert peak <= BYTES_PER_STEP[engine] * N <= 1.10 * peak, (peak / N, engine)
+
+
+def test_a_run_too_long_for_the_machine_is_refused_before_it_runs(model, monkeypatch):
+    from ditsmc import _memory
+
+    for duration, steps, need in ((1e9, "100,000,000,000", "24 TB"), (1e300, "1e+302", "2.4e+304 B")):
+        with pytest.raises(ValueError, match=re.escape(f"duration={duration:g} s ({steps} steps of Ts=0.01 s, "
+                                                       f"compiled engine) needs about {need} of memory, and ")):
+            simulate(ADITSMC(model), ditsmc.PaperReference(), duration=duration)
+    monkeypatch.setattr(_memory, "available_bytes", lambda: (10**6, "a test's figure"))
+    with pytest.raises(ValueError, match=r"\(10,000 steps .*python engine\) needs about 12 MB of memory, and 1 MB"):
+        simulate(ADITSMC(model), ditsmc.PaperReference(), duration=100.0, engine="python")
+    assert len(simulate(ADITSMC(model), ditsmc.PaperReference(), duration=40.0).t) == 4000  # 0.96 MB fits

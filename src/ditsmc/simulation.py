@@ -10,6 +10,7 @@ from typing import Any, Literal
 
 import numpy as np
 
+from ._memory import check_memory, format_count
 from ._validation import one_of, positive_float, seed_value, vector
 from .controllers.base import Controller, SlidingModeController
 from .disturbances import Disturbance
@@ -22,6 +23,12 @@ __all__ = ["simulate", "DEFAULT_STATE_BOUND"]
 
 DEFAULT_STATE_BOUND = 1e3  # rad and rad/s: far past anything an arm tracks, short of overflow
 INTERNAL_KEYS = ("sigma", "s", "E", "beta_hat", "switching", "D_hat")
+# Peak bytes per sample of a two-joint run, measured with tracemalloc (ADITSMC, PaperReference,
+# torque noise): compiled 225-232 over 10,000 and 100,000 steps (the 20-float record, d, t and
+# x_r are kept: 2.16 MB per 10,000 steps); Python 1126 over 2,000 steps, 1163 over 300 (each
+# step's internals as small arrays before they are stacked).  Rounded up; tests/test_simulation.py
+# holds them to a measurement.
+BYTES_PER_STEP = {"compiled": 240, "python": 1200}
 
 
 def simulate(
@@ -85,7 +92,9 @@ def simulate(
         Naming the step, the controller and the cause, with ``.result`` holding all samples
         before that step.
     ValueError
-        For bad arguments, naming them.
+        For bad arguments, naming them; or, before anything runs, if the run would need more
+        memory than is available (the steps, the bytes needed and available: the compiled
+        engine keeps 2.16 MB per 10,000 steps).
     """
     if not isinstance(controller, Controller):
         raise ValueError(f"controller must be a ditsmc Controller, got {type(controller).__name__}")
@@ -114,11 +123,6 @@ def simulate(
         raise ValueError("substeps applies only to integrator='rk4'")
     substeps = DEFAULT_SUBSTEPS if substeps is None else substeps
     advance = make_sample_map(plant, Ts, substeps, integrator=integrator)  # validates both
-    t_all, xr_all = sample(reference, Ts, n_steps, n_joints=n)
-    x = np.concatenate([xr_all[0, :n], np.zeros(n)]) if x0 is None else vector("x0", x0, 2 * n)
-    x_init = x.copy()
-    stream = disturbance.stream(n_joints=n, Ts=Ts, seed=seed)
-
     from .engine import unsupported_reason
 
     why_not = unsupported_reason(controller, plant, state_bound=state_bound) or (
@@ -126,6 +130,15 @@ def simulate(
     if engine == "compiled" and why_not:
         raise ValueError(f"engine='compiled' cannot run this: {why_not}")
     engine_used = "python" if (engine == "python" or why_not) else "compiled"
+    check_memory(n_steps * BYTES_PER_STEP[engine_used] * max(n, 2) // 2,  # before the first allocation
+                 f"duration={duration:g} s ({format_count(n_steps)} steps of Ts={Ts:g} s, {engine_used} engine)",
+                 "shorten duration (simulate keeps every sample; for metrics alone over a long "
+                 "horizon, simulate_batch keeps none)")
+    t_all, xr_all = sample(reference, Ts, n_steps, n_joints=n)
+    x = np.concatenate([xr_all[0, :n], np.zeros(n)]) if x0 is None else vector("x0", x0, 2 * n)
+    x_init = x.copy()
+    stream = disturbance.stream(n_joints=n, Ts=Ts, seed=seed)
+
     if engine_used == "python":
         keep, X, U, D, internals, stop = _run_python(controller, advance, x, xr_all, stream, n_steps, state_bound)
     else:
@@ -164,6 +177,8 @@ def simulate(
 
 def _run_python(controller, advance, x, xr_all, stream, n_steps, state_bound):
     """The reference engine: the controller's own ``step`` and the plant map, one sample at a time."""
+    from .engine import state_bound_cause, state_nonfinite_cause
+
     n = controller.n_joints
     dist = stream.draw(0, n_steps)
     X = np.empty((n_steps, 2 * n))
@@ -189,12 +204,12 @@ def _run_python(controller, advance, x, xr_all, stream, n_steps, state_bound):
             break
         x = advance(x, u + dist.d[k])
         if not np.all(np.isfinite(x)):
-            stop = (k + 1, f"state is not finite after torque {u} N*m")
+            stop = (k + 1, state_nonfinite_cause(u, dist.d[k]))
             break
         if np.max(np.abs(x)) > state_bound:
             j = int(np.argmax(np.abs(x)))
             label = f"q{j + 1}" if j < n else f"qd{j - n + 1}"
-            stop = (k + 1, f"|{label}| = {abs(x[j]):.3g} passed the state bound {state_bound:g}")
+            stop = (k + 1, state_bound_cause(label, abs(x[j]), state_bound, u, dist.d[k]))
             break
     keep = n_steps if stop is None else stop[0]
     internals = {}
@@ -214,7 +229,8 @@ def _run_compiled(controller, plant, x, xr_all, stream, n_steps, substeps, state
     out = run_block(params, x[None, :], [stream], xr_all, n_steps=n_steps, Ts=controller.Ts,
                     substeps=substeps, record=True)
     code = int(out.status[0])
-    stop = None if code == K.OK else (int(out.stop[0]), cause_text(code, out.aux[:, 0], out.last_u[0], state_bound))
+    stop = None if code == K.OK else (int(out.stop[0]), cause_text(code, out.aux[:, 0], out.last_u[0], state_bound,
+                                                                    out.last_d[0]))
     keep = n_steps if stop is None else stop[0]
     x_rec, u_rec, internals = split_record(out.rec[0, :keep])
     controller.reset()  # the controller object was not stepped; leave it as a fresh one
