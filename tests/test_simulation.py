@@ -222,31 +222,6 @@ def test_config_summarises_without_copying(model):
     assert res.config["reference"]["t"] == {"array": [2001], "dtype": "float64"}
 
 
-@pytest.mark.parametrize("disturbance", [ditsmc.Disturbance(position_noise_std=1e300),
-                                         ditsmc.Disturbance(torque_noise_std=1e300)],
-                         ids=["1e300 measurement noise", "1e300 torque noise"])
-def test_a_run_driven_off_the_floats_stops_as_diverged_on_every_engine(model, disturbance):
-    """step() now refuses a non-finite measurement and the arm's dynamics an overflowing state
-    (issue 8 §1); inside a simulation both still mean 'the run diverged here', reported with the
-    step and kept, on the compiled engine, the Python one, and the Python one with a plant that
-    integrates through forward_dynamics (a subclass) -- never a ValueError out of simulate."""
-    class Heavier(ditsmc.TwoLinkArm):
-        def gravity(self, q):
-            return 1.1 * super().gravity(q)
-
-    runs = {}
-    with np.errstate(all="ignore"):
-        for label, kw in (("compiled", {"engine": "compiled"}), ("python", {"engine": "python"}),
-                          ("python, subclass plant", {"engine": "python", "plant": Heavier()})):
-            runs[label] = simulate(ADITSMC(model), ditsmc.PaperReference(), duration=1.0, seed=1,
-                                   disturbance=disturbance, on_divergence="return", **kw)
-    for label, res in runs.items():
-        assert res.status == "diverged", label
-        assert len(res.t) == res.diverged_at, label
-    assert runs["python"].diverged_at == runs["compiled"].diverged_at
-    assert runs["python"].cause == runs["compiled"].cause
-
-
 def test_huge_torque_noise_is_blamed_and_not_scored_as_perfect(model):
     """Torque noise of 1e300 N*m: the state overflows over the first sample.  The cause names
     the disturbance with the very d(0) that Disturbance.sample draws for that seed (the
@@ -327,3 +302,28 @@ def test_a_run_too_long_for_the_machine_is_refused_before_it_runs(model, monkeyp
     with pytest.raises(ValueError, match=r"\(10,000 steps .*python engine\) needs about 12 MB of memory, and 1 MB"):
         simulate(ADITSMC(model), ditsmc.PaperReference(), duration=100.0, engine="python")
     assert len(simulate(ADITSMC(model), ditsmc.PaperReference(), duration=40.0).t) == 4000  # 0.96 MB fits
+
+
+@pytest.mark.parametrize("disturbance", [ditsmc.Disturbance(position_noise_std=1e300),
+                                         ditsmc.Disturbance(torque_noise_std=1e300)],
+                         ids=["1e300 measurement noise", "1e300 torque noise"])
+def test_a_run_driven_off_the_floats_stops_as_diverged_on_every_engine(model, disturbance):
+    """step() now refuses a non-finite measurement and the arm's dynamics an overflowing state
+    (issue 8 §1); inside a simulation both still mean 'the run diverged here', reported with the
+    step and kept, on the compiled engine, the Python one, and the Python one with a plant that
+    integrates through forward_dynamics (a subclass) -- never a ValueError out of simulate."""
+    class Heavier(ditsmc.TwoLinkArm):
+        def gravity(self, q):
+            return 1.1 * super().gravity(q)
+
+    runs = {}
+    with np.errstate(all="ignore"):
+        for label, kw in (("compiled", {"engine": "compiled"}), ("python", {"engine": "python"}),
+                          ("python, subclass plant", {"engine": "python", "plant": Heavier()})):
+            runs[label] = simulate(ADITSMC(model), ditsmc.PaperReference(), duration=1.0, seed=1,
+                                   disturbance=disturbance, on_divergence="return", **kw)
+    for label, res in runs.items():
+        assert res.status == "diverged", label
+        assert len(res.t) == res.diverged_at, label
+    assert runs["python"].diverged_at == runs["compiled"].diverged_at
+    assert runs["python"].cause == runs["compiled"].cause
