@@ -17,7 +17,14 @@ from .controllers import (
     ADITSMC,
     DITSMC,
     DSMC,
+    PID,
+    ComputedTorque,
     Controller,
+    ExtendedStateObserver,
+    FilteredDelayEstimate,
+    MomentumObserver,
+    DelayEstimate,
+    Estimator,
     SlidingModeController,
     StepInternals,
     sig,
@@ -34,6 +41,7 @@ from .references import (
     SampledReference,
 )
 from .results import SimulationDiverged, SimulationResult
+from .sensors import Sensor
 from .simulation import simulate
 
 __version__ = "0.1.0"
@@ -60,16 +68,24 @@ __all__ = [
     "Arm",
     "BatchResult",
     "ComplexReference",
+    "ComputedTorque",
     "Controller",
+    "DelayEstimate",
     "DesignCheck",
     "DiscreteModel",
     "Disturbance",
+    "Estimator",
+    "ExtendedStateObserver",
+    "FilteredDelayEstimate",
     "FunctionReference",
     "Metrics",
+    "MomentumObserver",
     "MujocoPlant",
+    "PID",
     "PaperReference",
     "RigidBodyArm",
     "SampledReference",
+    "Sensor",
     "Scenario",
     "SimulationDiverged",
     "SimulationResult",

@@ -13,11 +13,13 @@ import numpy as np
 from ._memory import check_memory, format_count
 from ._validation import NonFiniteResult, one_of, positive_float, seed_value, vector
 from .controllers.base import Controller, SlidingModeController
+from .discretize import DiscreteModel
 from .disturbances import Disturbance
 from .model import Arm
 from .mujoco_plant import MujocoPlant
 from .plant import DEFAULT_SUBSTEPS, make_sample_map
 from .references import Reference, sample
+from .sensors import Sensor
 from .results import SimulationDiverged, SimulationResult, run_config
 
 __all__ = ["simulate", "DEFAULT_STATE_BOUND"]
@@ -46,6 +48,7 @@ def simulate(
     state_bound: float = DEFAULT_STATE_BOUND,
     on_divergence: Literal["raise", "return"] = "raise",
     engine: Literal["auto", "compiled", "python"] = "auto",
+    sensor: Sensor | None = None,
 ) -> SimulationResult:
     """Run ``controller`` on ``plant`` along ``reference`` for ``duration`` seconds.
 
@@ -85,6 +88,12 @@ def simulate(
         RK4); ``"python"``: the reference loop that calls ``controller.step`` each sample (any
         controller, any :class:`~ditsmc.model.Arm`); ``"auto"`` (default) takes the compiled
         one where it applies.  The two agree to 1e-12 rad over 500 s (``tests/test_engine.py``).
+    sensor : Sensor, optional
+        What the controller measures (:mod:`ditsmc.sensors`): angle noise, encoder
+        quantization, a velocity from differenced angles.  Applied after the disturbance's
+        measurement noise; runs in the Python engine (``"auto"`` picks it; ``"compiled"`` is
+        refused).  What the controller saw is recorded as ``internals["measured"]``, shape
+        (N, 2n).  Default: none (the state plus the disturbance's measurement noise).
 
     Returns
     -------
@@ -115,9 +124,10 @@ def simulate(
     one_of("engine", engine, ("auto", "compiled", "python"))
     n = controller.n_joints
     if plant is None:
-        if not isinstance(controller, SlidingModeController):
+        model = getattr(controller, "model", None)
+        if not isinstance(model, DiscreteModel):
             raise ValueError("plant is required for a controller without a model arm")
-        plant = controller.model.arm
+        plant = model.arm
     mujoco_plant = isinstance(plant, MujocoPlant)
     if not (mujoco_plant or isinstance(plant, Arm)):
         raise ValueError(f"plant must be an Arm (e.g. ditsmc.TwoLinkArm()) or a MujocoPlant, got {type(plant).__name__}")
@@ -126,6 +136,14 @@ def simulate(
     disturbance = Disturbance() if disturbance is None else disturbance
     if not isinstance(disturbance, Disturbance):
         raise ValueError(f"disturbance must be a ditsmc.Disturbance, got {type(disturbance).__name__}")
+    if sensor is not None and not isinstance(sensor, Sensor):
+        raise ValueError(f"sensor must be a ditsmc.Sensor, got {type(sensor).__name__}")
+    if sensor is not None and sensor.velocity == "difference" and np.any(
+            np.asarray(disturbance.velocity_noise_std, dtype=float) != 0):
+        raise ValueError("disturbance.velocity_noise_std does not apply with sensor velocity='difference' "
+                         "(the velocity is differenced from the angles); set it to 0")
+    if sensor is not None and sensor.ideal:
+        sensor = None  # measures the state exactly: nothing to model
     if integrator == "dop853" and substeps is not None:
         raise ValueError("substeps applies only to integrator='rk4'")
     if mujoco_plant:
@@ -143,7 +161,8 @@ def simulate(
     from .engine import unsupported_reason
 
     why_not = unsupported_reason(controller, plant, state_bound=state_bound) or (
-        "the compiled engine integrates with RK4 only" if integrator != "rk4" else None)
+        "the compiled engine integrates with RK4 only" if integrator != "rk4" else None) or (
+        "the compiled engine has no sensor model (sensor=)" if sensor is not None else None)
     if engine == "compiled" and why_not:
         raise ValueError(f"engine='compiled' cannot run this: {why_not}")
     engine_used = "python" if (engine == "python" or why_not) else "compiled"
@@ -155,11 +174,12 @@ def simulate(
     x = np.concatenate([xr_all[0, :n], np.zeros(n)]) if x0 is None else vector("x0", x0, 2 * n)
     x_init = x.copy()
     stream = disturbance.stream(n_joints=n, Ts=Ts, seed=seed)
+    sensor_stream = None if sensor is None else sensor.stream(n_joints=n, Ts=Ts, seed=seed)
 
     saturation = None
     if engine_used == "python":
         keep, X, U, D, internals, stop, saturation = _run_python(
-            controller, advance, x, xr_all, stream, n_steps, state_bound)
+            controller, advance, x, xr_all, stream, n_steps, state_bound, sensor_stream)
     else:
         keep, X, U, D, internals, stop = _run_compiled(
             controller, plant, x, xr_all, stream, n_steps, substeps, state_bound)
@@ -168,6 +188,7 @@ def simulate(
         controller=controller, plant=plant.describe() if mujoco_plant else plant, reference=reference, disturbance=disturbance,
         duration=duration, n_steps=n_steps, substeps=substeps if integrator == "rk4" else None,
         integrator=f"mujoco {plant.integrator}" if mujoco_plant else integrator, engine=engine_used, state_bound=state_bound, x0=x_init,
+        **({} if sensor is None else {"sensor": sensor.describe()}),
     )
     result = SimulationResult(
         t=t_all[:keep],  # views: every array here was made for this run
@@ -195,7 +216,7 @@ def simulate(
     return result
 
 
-def _run_python(controller, advance, x, xr_all, stream, n_steps, state_bound):
+def _run_python(controller, advance, x, xr_all, stream, n_steps, state_bound, sensor=None):
     """The reference engine: the controller's own ``step`` and the plant map, one sample at a time.
     Also returns the fraction of samples whose torque the controller clipped, per joint (None
     when it reports no clipping)."""
@@ -206,6 +227,7 @@ def _run_python(controller, advance, x, xr_all, stream, n_steps, state_bound):
     X = np.empty((n_steps, 2 * n))
     U = np.empty((n_steps, n))
     rows: dict[str, list[np.ndarray]] = {key: [] for key in INTERNAL_KEYS}
+    M = None if sensor is None else np.empty((n_steps, 2 * n))
     clipped: list[np.ndarray] = []
     controller.reset()
     # The built-in laws' NumPy form, term by term (their step() runs the compiled kernel), as
@@ -218,6 +240,9 @@ def _run_python(controller, advance, x, xr_all, stream, n_steps, state_bound):
     for k in range(n_steps):
         X[k] = x
         measured = x + dist.noise[k]
+        if sensor is not None:
+            measured = sensor.measure(measured)
+            M[k] = measured
         if ours and not np.isfinite(measured).all():
             u = nan_u
         else:
@@ -231,7 +256,9 @@ def _run_python(controller, advance, x, xr_all, stream, n_steps, state_bound):
         last = getattr(controller, "last", None)
         if last is not None:
             for key in INTERNAL_KEYS:
-                rows[key].append(getattr(last, key))
+                value = getattr(last, key, None)  # a baseline controller has no sliding variable
+                if value is not None:
+                    rows[key].append(value)
             if getattr(last, "saturated", None) is not None:
                 clipped.append(last.saturated)
         U[k] = u
@@ -253,6 +280,8 @@ def _run_python(controller, advance, x, xr_all, stream, n_steps, state_bound):
         if vals:
             width = np.size(vals[0])
             internals[key] = np.asarray(vals[:keep]).reshape(keep, width)
+    if M is not None:
+        internals["measured"] = M[:keep]
     saturation = np.asarray(clipped[:keep], dtype=float).mean(axis=0) if clipped and keep else None
     return keep, X[:keep], U[:keep], dist.d[:keep], internals, stop, saturation
 

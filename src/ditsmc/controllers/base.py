@@ -409,7 +409,14 @@ class SlidingModeController(Controller):
     def _model_at(self, xr: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         if self.linearization == "fixed":
             return self.model.A, self.model.B
-        m = self.model.at(xr[: self.n_joints])
+        model = self.model
+        if model._closed_form:
+            # DiscreteModel.at's closed form, the same arithmetic without building a model
+            # (half the Python path's time per step went there).
+            minv = np.linalg.inv(model.arm.mass_matrix(xr[: self.n_joints]))
+            Ts = self.Ts
+            return model.A, np.vstack([0.5 * Ts**2 * minv, Ts * minv])
+        m = model.at(xr[: self.n_joints])
         return m.A, m.B
 
     def _check_invertible(self, model: DiscreteModel) -> None:
