@@ -182,6 +182,24 @@ class PID(_Baseline):
             raise ValueError(f"gravity_compensation must be True or False, got {gravity_compensation!r}")
         self.gravity_compensation = bool(gravity_compensation)
 
+    @classmethod
+    def from_bandwidth(cls, model: DiscreteModel, bandwidth: float, *, q: np.ndarray | None = None,
+                       **options: Any) -> "PID":
+        """PID gains for a closed-loop bandwidth ``bandwidth`` (rad/s) on each joint:
+
+            kp = 3 m omega^2,  kd = 3 m omega,  ki = m omega^3,
+
+        a triple pole at -omega for a joint of inertia m, m_i = 1 / (M(q)^-1)_ii the inertia
+        joint i sees with the others free, at ``q`` (default: the model's operating point).
+        """
+        from .._validation import positive_float, vector
+
+        w = positive_float("bandwidth", bandwidth)
+        n = model.n_joints
+        q = model.x_op[:n] if q is None else vector("q", q, n)
+        m = 1.0 / np.diag(np.linalg.inv(model.arm.mass_matrix(q)))
+        return cls(model, kp=3 * m * w**2, kd=3 * m * w, ki=m * w**3, **options)
+
     def reset(self) -> None:
         super().reset()
         self._E = np.zeros(self.n_joints)
