@@ -13,6 +13,7 @@ import sys
 SUBCOMMANDS = {
     "reproduce": ("ditsmc.reproduce", "reproduce the paper's Section 4: Table 2, Figures 3-12, report"),
     "check": ("ditsmc.check", "predict whether a controller design is internally stable"),
+    "compare": ("ditsmc.comparison", "compare disturbance estimators and baselines under equal sensors and bandwidth"),
 }
 
 

@@ -196,7 +196,7 @@ class SlidingModeController(Controller):
         reference (started at rest at q_r(0), p = 0 and nothing changes).  Default: 0 for a
         :class:`TwoLinkArm` model (the paper starts on the reference), :data:`DEFAULT_STARTUP_TIME`
         for any other arm.
-    estimator : {"tde", "filtered-tde", "momentum", "eso"} or Estimator, optional
+    estimator : {"tde", "filtered-tde", "momentum", "eso", "none"} or Estimator, optional
         How D_hat(k) is estimated (:mod:`ditsmc.controllers.estimators`).  Default ``"tde"``, the
         paper's one-step delay estimate (eq. 16), bit for bit as before estimators were
         pluggable.  Any other runs in NumPy (:meth:`step_reference`), not the compiled law, and

@@ -25,6 +25,9 @@ The estimators (``estimator=`` of :class:`~ditsmc.DSMC`, :class:`~ditsmc.DITSMC`
     The current discrete extended state observer of Miklosovic, Radke & Gao (ACC 2006) on each
     joint's double integrator, from the measured angle only; bandwidth = the -3 dB bandwidth of
     its disturbance estimate.
+``"none"`` -- :class:`ModelTerms`
+    No estimate: the model arm's gravity and Coriolis terms only (the baseline "no estimator",
+    with a switching gain left to do the rest).
 
 "Bandwidth" means the same for all of them, so that a comparison at equal bandwidth is fair:
 the -3 dB bandwidth (rad/s) of the estimate's response to the disturbance it estimates, with
@@ -55,6 +58,7 @@ __all__ = [
     "Estimator",
     "ExtendedStateObserver",
     "FilteredDelayEstimate",
+    "ModelTerms",
     "MomentumObserver",
     "make_estimator",
 ]
@@ -85,7 +89,7 @@ class Estimator(ABC):
     def __init__(self, *, bandwidth: float | None = None) -> None:
         if not self.has_bandwidth:
             if bandwidth is not None:
-                raise ValueError(f"estimator {self.name!r} has no bandwidth (it is the paper's eq. 16); "
+                raise ValueError(f"estimator {self.name!r} has no bandwidth; "
                                  f"got estimator_bandwidth={bandwidth!r}")
             self.bandwidth = None
         else:
@@ -346,12 +350,39 @@ class ExtendedStateObserver(Estimator):
         self._u = u
 
 
+class ModelTerms(Estimator):
+    """No estimate of what the model does not know: D_hat(k) = B(k) (-C(q, qd) qd - G(q)), the
+    model arm's Coriolis and gravity terms at the measured state, held over the sample (the
+    part of D that the linear model leaves out by construction, eq. 2).  D_hat(0) by
+    ``d_hat0``.  The baseline "no estimator": whatever else disturbs the arm is left to the
+    switching gain.
+    """
+
+    name = "none"
+    has_bandwidth = False
+
+    def _check_model(self, model):
+        self._needs_double_integrator(model)
+
+    def _start(self, x, A, B, D0):
+        return D0, None
+
+    def _estimate(self, x, A, B):
+        n = self.n
+        q, qd = x[:n], x[n:]
+        return B @ -(self.arm.coriolis_matrix(q, qd) @ qd + self.arm.gravity(q)), None
+
+    def _commit(self, pending, u):
+        pass
+
+
 #: The ``estimator=`` names.
 ESTIMATORS: dict[str, type[Estimator]] = {
     "tde": DelayEstimate,
     "filtered-tde": FilteredDelayEstimate,
     "momentum": MomentumObserver,
     "eso": ExtendedStateObserver,
+    "none": ModelTerms,
 }
 
 
