@@ -132,6 +132,7 @@ def tracking(
     seed: int = 0,
     transient: float = TRANSIENT,
     disturbance: Disturbance | None = None,
+    designs: dict[str, Callable[[DiscreteModel, float], Controller]] | None = None,
 ) -> list[TrackingRow]:
     """Run every design (or ``labels``) on the paper's arm and reference.
 
@@ -151,14 +152,17 @@ def tracking(
         rad/s, for every estimator with one and for the PID.
     disturbance : Disturbance, optional
         Replaces the torque noise (e.g. with a step load).
+    designs : dict, optional
+        label -> builder(model, bandwidth); default :data:`DESIGNS`.
     """
+    designs = DESIGNS if designs is None else designs
     if sensor is None:
         sensor = Sensor(angle_noise_std=ANGLE_NOISE if angle_noise is None else angle_noise)
     model = discretize(TwoLinkArm(), PAPER_TS)
     dist = disturbance or Disturbance(torque_noise_std=torque_noise)
     rows = []
-    for label in labels or DESIGNS:
-        ctrl = DESIGNS[label](model, bandwidth)
+    for label in labels or designs:
+        ctrl = designs[label](model, bandwidth)
         r = simulate(ctrl, PaperReference(), duration=duration, disturbance=dist, sensor=sensor, seed=seed,
                      plant=plant, on_divergence="return")
         if not r.ok or len(r.t) * PAPER_TS <= transient:
@@ -167,7 +171,7 @@ def tracking(
             continue
         m = evaluate(r, transient=transient)
         seen = r.internals.get("measured", r.x)
-        us = _time_controller(DESIGNS[label](model, bandwidth), seen, r.xr)
+        us = _time_controller(designs[label](model, bandwidth), seen, r.xr)
         rows.append(TrackingRow(label, r.status, float(np.max(m.rms_error)), float(np.max(m.max_abs_error)),
                                 m.iafv, m.mse, us, r.config["engine"]))
     return rows
@@ -324,15 +328,67 @@ def noise_sweep(levels: Sequence[float], *, duration: float = 60.0, velocity: st
                          labels=labels, **kw) for lv in levels}
 
 
+# ---------------------------------------------------------------------- the report's short version
+#: Run length of the report's comparison (``ditsmc reproduce``), s: a short version of
+#: ``ditsmc compare`` that keeps the reproduction's run time modest.
+BEYOND_DURATION = 30.0
+PAPER_DESIGNS = ("DSMC (paper, Table 1)", "DITSMC (paper, Table 1)", "ADITSMC (paper, Table 1)")
+
+
+@dataclass(frozen=True)
+class Beyond:
+    """The report's comparison (section "Beyond the paper").
+
+    Attributes
+    ----------
+    duration, transient : float
+        s per closed-loop run, and the start-up excluded from max |e| and RMS.
+    extended : list of TrackingRow
+        Table 2's conditions (torque noise, exact measurements): the paper's three laws and the
+        baselines, each over ``duration``.
+    noisy : list of TrackingRow
+        Every design of :data:`DESIGNS` with 1e-4 rad of angle noise (velocity measured).
+    estimators : list of EstimatorResponse
+    elapsed : float
+        Wall time, s.
+    """
+
+    duration: float
+    transient: float
+    extended: list[TrackingRow]
+    noisy: list[TrackingRow]
+    estimators: list[EstimatorResponse]
+    elapsed: float
+
+
+def run_beyond(*, horizon: float = BEYOND_DURATION, seed: int = 0) -> Beyond:
+    """The short comparison for the report: runs of ``min(horizon, BEYOND_DURATION)`` s."""
+    from .controllers import DITSMC
+
+    start = time.perf_counter()
+    duration = min(horizon, BEYOND_DURATION)
+    transient = min(TRANSIENT, duration / 2)
+    paper = {PAPER_DESIGNS[0]: lambda m, bw: DSMC(m), PAPER_DESIGNS[1]: lambda m, bw: DITSMC(m),
+             PAPER_DESIGNS[2]: lambda m, bw: ADITSMC(m)}
+    baselines = ("DSMC, no estimator, high beta", "computed torque", "PID + gravity")
+    extended = tracking(duration=duration, angle_noise=0.0, seed=seed, transient=transient,
+                        designs={**paper, **{k: DESIGNS[k] for k in baselines}})
+    noisy = tracking(duration=duration, seed=seed, transient=transient)
+    estimators = estimator_response(seed=seed)
+    return Beyond(duration, transient, extended, noisy, estimators, time.perf_counter() - start)
+
+
 # ---------------------------------------------------------------------- tables and figures
 def _g(v: float) -> str:
     return "diverged" if not math.isfinite(v) else f"{v:.3g}"
 
 
-def format_tracking(rows: Sequence[TrackingRow], *, reference: str | None = "ADITSMC + tde (paper)") -> str:
+def format_tracking(rows: Sequence[TrackingRow], *, reference: str | None = "ADITSMC + tde (paper)",
+                    transient: float = TRANSIENT) -> str:
     """Markdown table of :func:`tracking` rows (IAFV also relative to ``reference``)."""
     base = next((r.iafv for r in rows if r.label == reference), math.nan)
-    lines = ["| design | max abs(e) after 20 s, rad | RMS e, rad | IAFV | IAFV / paper's | MSE | us/step |",
+    lines = [f"| design | max abs(e) after {transient:g} s, rad | RMS e, rad | IAFV | IAFV / paper's | MSE "
+             "| us/step |",
              "|---|---|---|---|---|---|---|"]
     for r in rows:
         ratio = r.iafv / base if math.isfinite(base) and base > 0 else math.nan

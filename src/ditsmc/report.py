@@ -671,8 +671,17 @@ def render(study: "Study", figures: Mapping[str, Path]) -> str:
         w("No noise sweep in this study (`--noise-levels ''`).")
     w("")
 
+    # ------------------------------------------------------------------ beyond
+    w("## 9. Beyond the paper: encoder noise, disturbance estimators, baselines")
+    w("")
+    if study.beyond is None:
+        w("Not run (`ditsmc reproduce --no-beyond`); the full comparison is `ditsmc compare`.")
+    else:
+        out.extend(_beyond_section(study.beyond))
+    w("")
+
     # ------------------------------------------------------------------ files
-    w("## 9. Files")
+    w("## 10. Files")
     w("")
     w("- `table2.csv`: Table 2, ours beside the paper's, one row per controller.")
     if study.noise_sweep:
@@ -682,6 +691,48 @@ def render(study: "Study", figures: Mapping[str, Path]) -> str:
     w("- `figures/*.png`: section 3 and 6.")
     w("")
     return "\n".join(out)
+
+
+def _beyond_section(b: Any) -> list[str]:
+    """Section 9: :class:`ditsmc.comparison.Beyond` as Markdown."""
+    from .comparison import ANGLE_NOISE, BANDWIDTH, HIGH_BETA, format_estimators, format_tracking
+
+    rows = {r.label: r for r in b.noisy}
+    tde, best = rows.get("ADITSMC + tde (paper)"), rows.get("ADITSMC + momentum")
+    out = [
+        "Not in the paper. A real arm measures its angles with encoders; 1e-4 rad of angle noise is "
+        "ordinary. The same arm, reference, torque noise and seed for every design; the same sensor; "
+        f"every estimator at {BANDWIDTH:g} rad/s; the sliding-mode designs keep Table 1's gains and "
+        "change only the estimator (`estimator=`, `ditsmc.controllers.estimators`). Baselines: DSMC "
+        f"with no estimator (the model's gravity and Coriolis terms only) and β = {HIGH_BETA:g} (on the "
+        "Ts² scale, about 5 N·m per switch); computed torque (kp = 400 s⁻², kd = 40 s⁻¹); a PID with "
+        f"gravity compensation tuned to {BANDWIDTH:g} rad/s (`ditsmc.PID.from_bandwidth`). Every run "
+        f"here is {b.duration:g} s long (max |e| and RMS after {b.transient:g} s), a short version of "
+        "`ditsmc compare` (100 s runs, MuJoCo, step load, noise sweep: README, \"Beyond the paper\"); "
+        f"{b.elapsed:.1f} s of wall time. µs/step is the controller's own `step` (the paper's laws "
+        "with the one-step delay estimate run compiled, the others in NumPy).",
+        "",
+        f"**Extended Table 2.** Table 2's conditions (torque noise, exact measurements), over "
+        f"{b.duration:g} s, the paper's three laws beside the baselines:",
+        "",
+        format_tracking(b.extended, reference="ADITSMC (paper, Table 1)", transient=b.transient),
+        "",
+        f"**With {ANGLE_NOISE:g} rad of angle noise** (velocity measured):",
+        "",
+        format_tracking(b.noisy, transient=b.transient),
+        "",
+    ]
+    if tde is not None and best is not None and math.isfinite(best.iafv) and math.isfinite(tde.iafv):
+        out += [f"The generalized-momentum observer cuts ADITSMC's IAFV {tde.iafv / best.iafv:.3g}× below the "
+                f"one-step delay estimate's, with max |e| = {best.max_abs:.2g} rad after {b.transient:g} s "
+                f"({'within' if best.max_abs <= 0.004 else 'outside'} 0.004 rad). The delay estimate differences "
+                "the measured angle: its D̂ carries the noise at a derivative's gain, and through (S B)⁻¹ ≈ M/Ts "
+                "into the torque; the momentum observer sees the angle only through M(q), C and G.", ""]
+    out += ["**The estimators alone**, on the same measurements of the arm driven along q_c + 0.3 sin(1.5 t) "
+            "by an ideal computed torque, against the lumped torque the law subtracts, (S B)⁻¹ S D: a "
+            "20 N·m step, 10 sin(πt) N·m, Coulomb friction of 5 N·m; std at rest from the angle noise:",
+            "", format_estimators(b.estimators), ""]
+    return out
 
 
 def _all_runs(study: "Study") -> list["Run"]:

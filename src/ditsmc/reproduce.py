@@ -171,6 +171,7 @@ def run_study(
     noise_levels: Sequence[float] = DEFAULT_NOISE_LEVELS,
     compare_beta: bool = True,
     compare_formulations: bool = True,
+    beyond: bool = True,
     progress: ProgressCallback | None = None,
 ) -> Study:
     """Run the paper's simulation study (§4) and everything the report compares it with.
@@ -193,6 +194,10 @@ def run_study(
         Also run DSMC and DITSMC with beta as printed (corrected formulation only).
     compare_formulations : bool
         Also run the other formulation for the literal-beside-corrected comparison.
+    beyond : bool
+        Also run the short comparison of estimators and baselines for the report's section
+        "Beyond the paper" (:func:`ditsmc.comparison.run_beyond`, runs of min(horizon, 30 s);
+        the full one is ``ditsmc compare``).
     progress : callable, optional
         Passed to :func:`simulate_runs`.
 
@@ -252,9 +257,14 @@ def run_study(
         else:
             out[group][key] = r
     assert complex_run is not None
+    extra = None
+    if beyond:
+        from .comparison import run_beyond
+
+        extra = run_beyond(horizon=horizon, seed=seed)
     return Study(settings=settings, machine=Machine.here(), table2=out["table2"], complex=complex_run,
                  noise_sweep=out["sweep"], beta_none=out["beta"], literal=out["literal"],
-                 corrected=out["corrected"], elapsed=elapsed)
+                 corrected=out["corrected"], elapsed=elapsed, beyond=extra)
 
 
 # ====================================================================== files
@@ -328,6 +338,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--noise-levels", type=_levels, default=DEFAULT_NOISE_LEVELS, metavar="L1,L2,...",
                         help="torque-noise levels of the report's sensitivity table, N*m "
                              f"(default: {','.join(f'{v:g}' for v in DEFAULT_NOISE_LEVELS)}; '' for none)")
+    parser.add_argument("--no-beyond", action="store_true",
+                        help="skip the report's section 'Beyond the paper' (estimators and baselines, "
+                             "a few seconds; the full comparison is 'ditsmc compare')")
     parser.add_argument("--jobs", type=int, default=min(_cpu_count(), 4), metavar="N",
                         help="processes drawing the figures (default: the CPUs available, at most 4)")
 
@@ -364,11 +377,13 @@ def run(args: argparse.Namespace) -> int:
         log(f"ditsmc reproduce: {args.variant} formulation, {args.horizon:g} s per run, "
             f"torque noise {args.noise:g} N*m, seed {args.seed} -> {args.out}")
         study = run_study(variant=args.variant, horizon=args.horizon, seed=args.seed, noise=args.noise,
-                          noise_levels=args.noise_levels, progress=progress)
+                          noise_levels=args.noise_levels, beyond=not args.no_beyond, progress=progress)
     except ValueError as exc:
         print(f"ditsmc reproduce: error: {exc}", file=err)
         return 2
     log(f"simulations done in {study.elapsed:.1f} s")
+    if study.beyond is not None:
+        log(f"beyond the paper (estimators and baselines): {study.beyond.elapsed:.1f} s")
     written = write_outputs(study, args.out, jobs=args.jobs, log=log)
 
     print()

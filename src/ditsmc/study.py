@@ -243,6 +243,8 @@ class Study:
         The same in the corrected formulation (for the side-by-side figure).
     elapsed : float
         Wall time of all simulations, s.
+    beyond : ditsmc.comparison.Beyond or None
+        The report's section "Beyond the paper" (estimators and baselines), when it ran.
     """
 
     settings: Settings
@@ -254,6 +256,7 @@ class Study:
     literal: dict[str, Run] = field(default_factory=dict)
     corrected: dict[str, Run] = field(default_factory=dict)
     elapsed: float = 0.0
+    beyond: Any = None
 
     @property
     def ok(self) -> bool:
