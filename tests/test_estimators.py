@@ -153,7 +153,7 @@ def test_other_estimators_pick_the_python_engine_and_refuse_the_compiled_one():
     r = ditsmc.simulate(c, setup("paper").reference, duration=0.5)
     assert r.config["engine"] == "python"
     assert r.config["controller"]["estimator"] == "momentum"
-    assert r.config["controller"]["estimator_bandwidth"] == 10.0
+    assert r.config["controller"]["estimator_bandwidth"] == 30.0
     with pytest.raises(ValueError, match="estimator='momentum'"):
         ditsmc.simulate(c, setup("paper").reference, duration=0.5, engine="compiled")
 

@@ -50,10 +50,12 @@ from .simulation import simulate
 __all__ = ["DESIGNS", "EstimatorResponse", "TrackingRow", "estimator_response", "format_estimators",
            "format_tracking", "noise_sweep", "run", "step_load_recovery", "tracking"]
 
-#: The issue's scenario: 1e-4 rad of angle noise, the estimators at 10 rad/s.
+#: The issue's scenario: 1e-4 rad of angle noise; the estimators at 30 rad/s, the lowest bandwidth at
+#: which the best of them brings a 20 N*m step load back within 0.004 rad in under 1 s (20 rad/s:
+#: 0.98 s, 30 rad/s: 0.71 s, measured with step_load_recovery; README "Beyond the paper").
 ANGLE_NOISE = 1e-4
-BANDWIDTH = 10.0
-#: DSMC without an estimator: beta on the Ts^2 scale, about 5 N*m per switch on this arm.
+BANDWIDTH = 30.0
+#: DSMC without an estimator: beta on the Ts^2 scale, beta Ts^2 (S B)^-1 = 5 to 20 N*m per switch here.
 HIGH_BETA = 50.0
 TRANSIENT = 20.0
 BOUND = 0.004  # rad: the paper's headline
@@ -391,8 +393,11 @@ def format_tracking(rows: Sequence[TrackingRow], *, reference: str | None = "ADI
              "| us/step |",
              "|---|---|---|---|---|---|---|"]
     for r in rows:
-        ratio = r.iafv / base if math.isfinite(base) and base > 0 else math.nan
-        lines.append(f"| {r.label} | {_g(r.max_abs)} | {_g(r.rms)} | {_g(r.iafv)} | {_g(ratio)} | {_g(r.mse)} "
+        ratio = f"{r.iafv / base:.3g}" if math.isfinite(base) and base > 0 and r.status == "ok" else "-"
+        if r.status != "ok":
+            lines.append(f"| {r.label} | diverged | | | | | |")
+            continue
+        lines.append(f"| {r.label} | {_g(r.max_abs)} | {_g(r.rms)} | {_g(r.iafv)} | {ratio} | {_g(r.mse)} "
                      f"| {_g(r.us_per_step)} |")
     return "\n".join(lines)
 
@@ -491,7 +496,8 @@ def run(args: argparse.Namespace) -> int:
     if args.step_load:
         lines = ["| design | back within 0.004 rad after a 20 N*m step at 100 s, s |", "|---|---|"]
         for label in DESIGNS:
-            lines.append(f"| {label} | {_g(step_load_recovery(label, plant=plant, sensor=sensor, bandwidth=args.bandwidth))} |")
+            back = step_load_recovery(label, plant=plant, sensor=sensor, bandwidth=args.bandwidth)
+            lines.append(f"| {label} | {'not within 10 s' if back == math.inf else f'{back:.3g}'} |")
         parts += ["\n## Step load\n", "\n".join(lines)]
         print("\n".join(lines), flush=True)
     out = Path(args.out)

@@ -705,7 +705,7 @@ def _beyond_section(b: Any) -> list[str]:
         f"every estimator at {BANDWIDTH:g} rad/s; the sliding-mode designs keep Table 1's gains and "
         "change only the estimator (`estimator=`, `ditsmc.controllers.estimators`). Baselines: DSMC "
         f"with no estimator (the model's gravity and Coriolis terms only) and β = {HIGH_BETA:g} (on the "
-        "Ts² scale, about 5 N·m per switch); computed torque (kp = 400 s⁻², kd = 40 s⁻¹); a PID with "
+        "Ts² scale: 5 to 20 N·m per switch on this arm); computed torque (kp = 400 s⁻², kd = 40 s⁻¹); a PID with "
         f"gravity compensation tuned to {BANDWIDTH:g} rad/s (`ditsmc.PID.from_bandwidth`). Every run "
         f"here is {b.duration:g} s long (max |e| and RMS after {b.transient:g} s), a short version of "
         "`ditsmc compare` (100 s runs, MuJoCo, step load, noise sweep: README, \"Beyond the paper\"); "

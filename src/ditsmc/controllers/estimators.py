@@ -64,7 +64,7 @@ __all__ = [
 ]
 
 #: Default bandwidth of the estimators that have one, rad/s (README, "Beyond the paper").
-DEFAULT_BANDWIDTH = 10.0
+DEFAULT_BANDWIDTH = 30.0
 
 
 class Estimator(ABC):

@@ -1,0 +1,42 @@
+"""The comparison of estimators and baselines (ditsmc.comparison) and its report section."""
+
+import math
+
+import numpy as np
+
+import ditsmc
+from ditsmc import comparison as C
+from ditsmc.report import _beyond_section
+
+
+def test_estimators_alone_rank_as_their_equations_say():
+    rows = {r.label: r for r in C.estimator_response(duration=2.0)}
+    assert set(rows) == {"tde", "filtered-tde", "momentum", "eso"}
+    # one-step delay: back within 10 % of a step after one sample, lag of about half a sample + 1
+    assert rows["tde"].step_settle == C.PAPER_TS
+    # first-order at the bandwidth: 10 % after ln(10) / bandwidth (to the next sample, one of delay)
+    for name in ("filtered-tde", "momentum"):
+        assert abs(rows[name].step_settle - math.log(10) / C.BANDWIDTH) <= 0.025, name
+    # at rest with 1e-4 rad angle noise: the delay estimate differences the angle; the momentum
+    # observer sees it only through M(q), C and G -- at least 100x quieter
+    assert rows["momentum"].rest_std * 100 < rows["tde"].rest_std
+    assert rows["filtered-tde"].rest_std < rows["tde"].rest_std
+
+
+def test_tracking_rows_and_step_load_on_a_short_run():
+    rows = C.tracking(duration=3.0, transient=1.0, labels=["ADITSMC + momentum", "computed torque"])
+    assert [r.label for r in rows] == ["ADITSMC + momentum", "computed torque"]
+    assert all(r.status == "ok" and r.engine == "python" and r.us_per_step > 0 for r in rows)
+    table = C.format_tracking(rows, transient=1.0)
+    assert "ADITSMC + momentum" in table and "after 1 s" in table
+    back = C.step_load_recovery("PID + gravity", at=1.0, after=2.0)
+    assert 0.0 < back < 2.0
+
+
+def test_report_section_renders_every_table():
+    b = C.run_beyond(horizon=1.0)
+    assert b.duration == 1.0 and b.transient == 0.5
+    text = "\n".join(_beyond_section(b))
+    for label in [*C.DESIGNS, *C.PAPER_DESIGNS, "momentum", "eso"]:
+        assert label in text, label
+    assert np.isfinite([r.iafv for r in b.noisy]).all()
