@@ -271,3 +271,28 @@ def test_start_up_fade_by_hand():
     on, off = ADITSMC(ditsmc.discretize(arm, 0.01), startup_time=3.0), ADITSMC(ditsmc.discretize(arm, 0.01), startup_time=0.0)
     x_on = np.concatenate([xr[:2], np.zeros(2)])
     np.testing.assert_array_equal(on.step(x_on, xr, xr), off.step(x_on, xr, xr))
+
+
+def test_discretize_n_joints_closed_form_equals_the_matrix_exponential():
+    """On the 7-joint Panda: the closed-form ZOH discretize uses (qd* = 0, u* = 0, no G) equals
+    expm of the augmented matrix (scipy, the oracle) to 1e-15 relative, at the model and after
+    re-linearizing (DiscreteModel.at); with gravity, A_l is d f / d x of the forward dynamics
+    (central differences of pinocchio's ABA, step 1e-6: agreement to 1e-6)."""
+    from scipy.linalg import expm
+
+    arm = ditsmc.robots.load("panda")
+    q = np.array([0.1, -0.7, 0.2, -2.0, 0.3, 1.5, 0.6])
+    for m in (ditsmc.discretize(arm, 0.01, q_op=q), ditsmc.discretize(arm, 0.01).at(q)):
+        n = 7
+        aug = np.zeros((3 * n, 3 * n))
+        aug[:n, n:2 * n] = np.eye(n)
+        aug[n:2 * n, 2 * n:] = np.linalg.inv(arm.mass_matrix(q))
+        phi = expm(aug * 0.01)
+        np.testing.assert_allclose(m.A, phi[:2 * n, :2 * n], rtol=0, atol=1e-15)
+        np.testing.assert_allclose(m.B, phi[:2 * n, 2 * n:], rtol=1e-13, atol=1e-18)
+    g = ditsmc.discretize(arm, 0.01, q_op=q, include_gravity=True)
+    h = 1e-6
+    x = np.concatenate([q, np.zeros(7)])
+    fd = np.stack([(arm.forward_dynamics(x + h * e, np.zeros(7)) - arm.forward_dynamics(x - h * e, np.zeros(7))) / (2 * h)
+                   for e in np.eye(14)], axis=1)
+    np.testing.assert_allclose(g.A_l, fd, rtol=1e-6, atol=1e-6)
