@@ -91,6 +91,9 @@ def positive_int(name: str, value: Any, *, allow_zero: bool = False) -> int:
     return int(value)
 
 
+_PLAIN_NUMBERS = {float, int}  # type(True) is bool, not int
+
+
 def _holds_bool(value: Any) -> bool:
     """Whether a (nested) list or tuple holds a bool, which ``np.asarray`` would turn into 1.0."""
     if isinstance(value, (bool, np.bool_)):
@@ -98,8 +101,7 @@ def _holds_bool(value: Any) -> bool:
     if isinstance(value, np.ndarray):
         return value.dtype.kind == "b"
     if isinstance(value, (list, tuple)):
-        types = set(map(type, value))
-        if types <= {float, int}:  # the common flat case, at C speed
+        if set(map(type, value)) <= _PLAIN_NUMBERS:  # the common flat case, at C speed
             return False
         return any(_holds_bool(v) for v in value)
     return False
@@ -116,6 +118,8 @@ def real_array(name: str, value: Any) -> np.ndarray:
     arr = None
     if isinstance(value, np.ndarray):
         arr = value
+    elif type(value) in (list, tuple) and set(map(type, value)) <= _PLAIN_NUMBERS:
+        return np.array(value, dtype=np.float64)  # the common flat list, quickly (step() takes them)
     elif not isinstance(value, (str, bytes)):
         try:
             arr = np.asarray(value)
