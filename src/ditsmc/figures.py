@@ -211,7 +211,7 @@ def _ran(runs: "list[Run]", horizon: float) -> str:
     return f"ran {span} of {horizon:g} s (diverged)"
 
 
-def _suptitle(sheet: _Sheet, text: str, *, width: int = 100) -> None:
+def _suptitle(sheet: _Sheet, text: str, *, width: int = 108) -> None:
     """The figure's title, broken after the last "; " or ", " that keeps a line within ``width``
     characters (a run's real duration can make it too long for one), the axes moved down to
     make room."""
