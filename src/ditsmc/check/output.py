@@ -59,7 +59,7 @@ def check_as_dict(check: Any, *, profile: bool = False) -> dict[str, Any]:
             "note": check.quasi_sliding.note,
         },
         "sliding_hold": None if check.sliding_hold is None else {
-            k: getattr(check.sliding_hold, k)
+            k: _plain(getattr(check.sliding_hold, k))  # inf (a_hold when no gain is needed) -> null
             for k in ("term", "gamma_crit", "a_noise", "a_span", "sigma0", "gamma_law", "margin",
                       "a_hold", "gain_held", "radius_held", "holds", "holds_weakly")
         },

@@ -26,7 +26,7 @@ when that gain exceeds gamma_crit by HOLD_MARGIN (2).
 This is a sector (describing-function) argument, not a proof; ``tests/test_check.py`` holds it
 against simulation on both sides of the line: DITSMC and ADITSMC with c = 0.01 and the paper's
 gains (held, bounded in simulation), the same DITSMC with lambda2 = 0.1 and DSMC with c = 0.01
-and 0.3 (not held, divergent).
+and 0.1 (not held, divergent).
 """
 
 from __future__ import annotations
@@ -35,6 +35,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..controllers.base import SlidingModeController
 from .closed_loop import closed_loop_matrix
 
 #: The law's restoring gain must exceed gamma_crit by this factor for the mode to be held; between
@@ -99,7 +100,9 @@ class SlidingHoldReport:
     holds_weakly: bool
 
 
-def _max_radius(S, A_p, B_p, A_c, B_c, gain: float) -> float:
+def _max_radius(S: np.ndarray, A_p: np.ndarray, B_p: np.ndarray, A_c: np.ndarray, B_c: np.ndarray,
+                gain: float) -> float:
+    """max |lambda| of the loop at target gain ``gain`` over the stack of models."""
     phi = closed_loop_matrix(S, A_p, B_p, A_c, B_c, gain)
     return float(np.abs(np.linalg.eigvals(phi)).max())
 
@@ -135,12 +138,29 @@ def critical_restoring_gain(
 
 
 def sliding_hold(
-    controller, law: str, S, A_p, B_p, A_c, B_c, gain: float, tol: float, *, kappa: float,
+    controller: SlidingModeController, law: str, S: np.ndarray, A_p: np.ndarray, B_p: np.ndarray,
+    A_c: np.ndarray, B_c: np.ndarray, gain: float, tol: float, *, kappa: float,
     cycle_amplitude: float, sigma0: np.ndarray,
 ) -> SlidingHoldReport:
     """:class:`SlidingHoldReport` for a law whose linear part has a mode outside the unit circle.
 
-    ``kappa``, ``cycle_amplitude`` and ``sigma0`` in sigma-units (parts (c), (d))."""
+    Parameters
+    ----------
+    controller : DSMC, DITSMC or ADITSMC
+    law : str
+        Its class name.
+    S : ndarray, shape (n, 2n)
+    A_p, B_p, A_c, B_c : ndarray, shape (N, 2n, 2n) and (N, 2n, n)
+        The plant's and the controller's models along the reference.
+    gain : float
+        The linear part's target gain G.
+    tol : float
+        Unit-circle tolerance.
+    kappa, cycle_amplitude : float
+        Disturbance bound (part (c)) and the 2-cycle's amplitude (part (d)), sigma-units.
+    sigma0 : ndarray, shape (n,)
+        sigma(0), sigma-units.
+    """
     gamma, _ = critical_restoring_gain(S, A_p, B_p, A_c, B_c, gain, tol)
     kappa = float(kappa)
     if law == "DSMC":
