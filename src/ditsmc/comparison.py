@@ -58,6 +58,9 @@ BANDWIDTH = 30.0
 #: DSMC without an estimator: beta on the Ts^2 scale, beta Ts^2 (S B)^-1 = 5 to 20 N*m per switch here.
 HIGH_BETA = 50.0
 TRANSIENT = 20.0
+#: The PID's own closed-loop bandwidth, rad/s: a baseline's tuning, not an estimation
+#: bandwidth (at 30 rad/s, kp = 3 m w^2 with the arm's coupling diverges at Ts = 10 ms).
+PID_BANDWIDTH = 10.0
 BOUND = 0.004  # rad: the paper's headline
 
 
@@ -73,7 +76,7 @@ DESIGNS: dict[str, Callable[[DiscreteModel, float], Controller]] = {
     "ADITSMC + eso": lambda m, bw: ADITSMC(m, estimator="eso", estimator_bandwidth=bw),
     "DSMC, no estimator, high beta": lambda m, bw: DSMC(m, estimator="none", beta=HIGH_BETA),
     "computed torque": lambda m, bw: ComputedTorque(m),
-    "PID + gravity": lambda m, bw: PID.from_bandwidth(m, bw, q=_q_center()),
+    "PID + gravity": lambda m, bw: PID.from_bandwidth(m, PID_BANDWIDTH, q=_q_center()),
 }
 
 
@@ -151,7 +154,7 @@ def tracking(
     plant : Arm or MujocoPlant, optional
         Default: the model arm (the paper's TwoLinkArm).
     bandwidth : float
-        rad/s, for every estimator with one and for the PID.
+        rad/s, for every estimator with one (the PID keeps :data:`PID_BANDWIDTH`).
     disturbance : Disturbance, optional
         Replaces the torque noise (e.g. with a step load).
     designs : dict, optional
@@ -452,7 +455,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--velocity-filter", type=float, default=None, metavar="RAD_PER_S",
                         help="low-pass bandwidth of the differenced velocity (default none)")
     parser.add_argument("--bandwidth", type=float, default=BANDWIDTH, metavar="RAD_PER_S",
-                        help=f"bandwidth of every estimator and the PID (default {BANDWIDTH:g})")
+                        help=f"bandwidth of every estimator (default {BANDWIDTH:g}; the PID keeps {PID_BANDWIDTH:g})")
     parser.add_argument("--mujoco", action="store_true", help="the plant is the paper's arm in MuJoCo")
     parser.add_argument("--step-load", action="store_true",
                         help="also time the recovery from a 20 N*m step load at t = 100 s")

@@ -695,7 +695,7 @@ def render(study: "Study", figures: Mapping[str, Path]) -> str:
 
 def _beyond_section(b: Any) -> list[str]:
     """Section 9: :class:`ditsmc.comparison.Beyond` as Markdown."""
-    from .comparison import ANGLE_NOISE, BANDWIDTH, HIGH_BETA, format_estimators, format_tracking
+    from .comparison import ANGLE_NOISE, BANDWIDTH, HIGH_BETA, PID_BANDWIDTH, format_estimators, format_tracking
 
     rows = {r.label: r for r in b.noisy}
     tde, best = rows.get("ADITSMC + tde (paper)"), rows.get("ADITSMC + momentum")
@@ -706,7 +706,7 @@ def _beyond_section(b: Any) -> list[str]:
         "change only the estimator (`estimator=`, `ditsmc.controllers.estimators`). Baselines: DSMC "
         f"with no estimator (the model's gravity and Coriolis terms only) and β = {HIGH_BETA:g} (on the "
         "Ts² scale: 5 to 20 N·m per switch on this arm); computed torque (kp = 400 s⁻², kd = 40 s⁻¹); a PID with "
-        f"gravity compensation tuned to {BANDWIDTH:g} rad/s (`ditsmc.PID.from_bandwidth`). Every run "
+        f"gravity compensation tuned to {PID_BANDWIDTH:g} rad/s (`ditsmc.PID.from_bandwidth`). Every run "
         f"here is {b.duration:g} s long (max |e| and RMS after {b.transient:g} s), a short version of "
         "`ditsmc compare` (100 s runs, MuJoCo, step load, noise sweep: README, \"Beyond the paper\"); "
         f"{b.elapsed:.1f} s of wall time. µs/step is the controller's own `step` (the paper's laws "
