@@ -210,8 +210,9 @@ class FilteredDelayEstimate(DelayEstimate):
         D_hat(k) = a D_hat(k-1) + (1 - a) D(k-1),   a = exp(-omega Ts),
 
     the exact zero-order-hold discretization of omega / (s + omega); D_hat(0) by ``d_hat0``.
-    A constant D is estimated to within a^(k-1) of its size (1 % by 5 / omega + Ts).  Issue 12
-    measured it cutting the IAFV of 1e-4 rad angle noise by about 14x at 10 rad/s.
+    A constant D is estimated to within a^(k-1) of its size (1 % by 5 / omega + Ts).  With 1e-4
+    rad of angle noise on the paper's arm it cuts ADITSMC's IAFV 15x below eq. 16's at 10 rad/s
+    and 5.6x at 30 rad/s (README, "Beyond the paper").
     """
 
     name = "filtered-tde"
@@ -233,8 +234,9 @@ class FilteredDelayEstimate(DelayEstimate):
 
 class MomentumObserver(Estimator):
     """Generalized-momentum observer (De Luca & Mattone, "Actuator failure detection and
-    isolation using generalized momenta", ICRA 2003, eq. 5-7; Haddadin, De Luca &
-    Albu-Schaeffer, IEEE T-RO 2017, §IV-B), discretized.
+    isolation using generalized momenta", ICRA 2003; Haddadin, De Luca & Albu-Schaeffer,
+    "Robot collisions: a survey on detection, isolation, and identification", IEEE T-RO 2017),
+    discretized here.
 
     With p = M(q) qd, the arm obeys dp/dt = u + tau_d + C(q, qd)^T qd - G(q) for any torque
     tau_d the model leaves out.  The residual
@@ -292,8 +294,8 @@ class MomentumObserver(Estimator):
 
 class ExtendedStateObserver(Estimator):
     """Discrete extended state observer, current-estimator form (Miklosovic, Radke & Gao,
-    "Discrete implementation and generalization of the extended state observer", ACC 2006,
-    eq. 12-16), on each joint's double integrator q_dd = M(q_r)^-1 u + f, with the total
+    "Discrete implementation and generalization of the extended state observer", ACC 2006;
+    the current-estimator gains below are its closed form for coincident poles), on each joint's double integrator q_dd = M(q_r)^-1 u + f, with the total
     disturbance f (acceleration, rad/s^2) as a third state z3 and the measured angle y = q:
 
         z_bar(k) = Phi z_hat(k-1) + Gamma(k-1) u(k-1),    Phi = [[I, Ts I, Ts^2/2 I],
