@@ -295,7 +295,8 @@ class MomentumObserver(Estimator):
 class ExtendedStateObserver(Estimator):
     """Discrete extended state observer, current-estimator form (Miklosovic, Radke & Gao,
     "Discrete implementation and generalization of the extended state observer", ACC 2006;
-    the current-estimator gains below are its closed form for coincident poles), on each joint's double integrator q_dd = M(q_r)^-1 u + f, with the total
+    the gains L below put the three poles together, checked against the characteristic
+    polynomial in the tests), on each joint's double integrator q_dd = M(q_r)^-1 u + f, with the total
     disturbance f (acceleration, rad/s^2) as a third state z3 and the measured angle y = q:
 
         z_bar(k) = Phi z_hat(k-1) + Gamma(k-1) u(k-1),    Phi = [[I, Ts I, Ts^2/2 I],
