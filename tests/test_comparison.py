@@ -4,7 +4,6 @@ import math
 
 import numpy as np
 
-import ditsmc
 from ditsmc import comparison as C
 from ditsmc.report import _beyond_section
 

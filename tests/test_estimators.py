@@ -8,8 +8,12 @@ import numpy as np
 import pytest
 
 import ditsmc
-from ditsmc.controllers.estimators import (DelayEstimate, ExtendedStateObserver, FilteredDelayEstimate,
-                                           MomentumObserver)
+from ditsmc.controllers.estimators import (
+    DelayEstimate,
+    ExtendedStateObserver,
+    FilteredDelayEstimate,
+    MomentumObserver,
+)
 from ditsmc.paper import make_controller, setup
 
 # A linear arm: q02 = 0 and g = 0 leave M = [[v + q01, q01], [q01, q01]] constant, C = 0, G = 0,

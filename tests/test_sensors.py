@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 import ditsmc
-from ditsmc.sensors import Sensor, quantize
 from ditsmc.paper import make_controller, setup
+from ditsmc.sensors import Sensor, quantize
 
 
 def test_quantization_hand_cases_exact():

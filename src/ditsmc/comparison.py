@@ -29,7 +29,7 @@ import math
 import sys
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -43,7 +43,7 @@ from .metrics import evaluate
 from .model import TwoLinkArm
 from .paper import PAPER_TORQUE_NOISE_STD, PAPER_TS
 from .plant import make_sample_map
-from .references import FunctionReference, PaperReference
+from .references import PaperReference
 from .sensors import Sensor
 from .simulation import simulate
 
@@ -392,8 +392,8 @@ def format_tracking(rows: Sequence[TrackingRow], *, reference: str | None = "ADI
                     transient: float = TRANSIENT) -> str:
     """Markdown table of :func:`tracking` rows (IAFV also relative to ``reference``)."""
     base = next((r.iafv for r in rows if r.label == reference), math.nan)
-    lines = [f"| design | max abs(e) after {transient:g} s, rad | RMS e, rad | IAFV | IAFV / paper's | MSE "
-             "| us/step |",
+    lines = [(f"| design | max abs(e) after {transient:g} s, rad | RMS e, rad | IAFV | IAFV / paper's | MSE "
+              "| us/step |"),
              "|---|---|---|---|---|---|---|"]
     for r in rows:
         ratio = f"{r.iafv / base:.3g}" if math.isfinite(base) and base > 0 and r.status == "ok" else "-"
@@ -406,8 +406,8 @@ def format_tracking(rows: Sequence[TrackingRow], *, reference: str | None = "ADI
 
 
 def format_estimators(rows: Sequence[EstimatorResponse]) -> str:
-    lines = ["| estimator | step: settle to 10 %, s | step: RMS error 1st s, N*m | sine: RMS error, N*m "
-             "| sine: lag, ms | Coulomb: RMS error, N*m | at rest: std, N*m |",
+    lines = [("| estimator | step: settle to 10 %, s | step: RMS error 1st s, N*m | sine: RMS error, N*m "
+              "| sine: lag, ms | Coulomb: RMS error, N*m | at rest: std, N*m |"),
              "|---|---|---|---|---|---|---|"]
     for r in rows:
         lines.append(f"| {r.label} | {r.step_settle:.3g} | {r.step_rms:.3g} | {r.sine_rms:.3g} | "

@@ -101,7 +101,7 @@ class Sensor:
                 and not np.any(np.asarray(self.angle_noise_std, dtype=float))
                 and not np.any(np.asarray(self.velocity_noise_std, dtype=float)))
 
-    def stream(self, *, n_joints: int, Ts: float, seed: int) -> "SensorStream":
+    def stream(self, *, n_joints: int, Ts: float, seed: int) -> SensorStream:
         """The sensor of one run: call :meth:`SensorStream.measure` once per sample, in order."""
         return SensorStream(self, n_joints=n_joints, Ts=Ts, seed=seed)
 

@@ -184,7 +184,7 @@ class PID(_Baseline):
 
     @classmethod
     def from_bandwidth(cls, model: DiscreteModel, bandwidth: float, *, q: np.ndarray | None = None,
-                       **options: Any) -> "PID":
+                       **options: Any) -> PID:
         """PID gains for a closed-loop bandwidth ``bandwidth`` (rad/s) on each joint:
 
             kp = 3 m omega^2,  kd = 3 m omega,  ki = m omega^3,

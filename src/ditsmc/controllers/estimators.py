@@ -53,8 +53,8 @@ from .._validation import positive_float
 
 __all__ = [
     "DEFAULT_BANDWIDTH",
-    "DelayEstimate",
     "ESTIMATORS",
+    "DelayEstimate",
     "Estimator",
     "ExtendedStateObserver",
     "FilteredDelayEstimate",
@@ -97,7 +97,7 @@ class Estimator(ABC):
         self._bound = False
 
     # ------------------------------------------------------------------ for the controller
-    def bind(self, *, model: Any, d_hat0: str) -> "Estimator":
+    def bind(self, *, model: Any, d_hat0: str) -> Estimator:
         """A copy of this estimator for one controller: model arm, n, Ts and D_hat(0) rule.
 
         Parameters
