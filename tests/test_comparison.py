@@ -39,3 +39,13 @@ def test_report_section_renders_every_table():
     for label in [*C.DESIGNS, *C.PAPER_DESIGNS, "momentum", "eso"]:
         assert label in text, label
     assert np.isfinite([r.iafv for r in b.noisy]).all()
+
+
+def test_compare_cli_names_bad_options(capsys):
+    from ditsmc.cli import main
+
+    for argv, name in ((["--duration", "-1"], "--duration"), (["--sweep", "x"], "--sweep"),
+                       (["--velocity-filter", "50"], "velocity_filter_bandwidth")):
+        assert main(["compare", *argv]) == 2
+        err = capsys.readouterr().err
+        assert name in err and "Traceback" not in err

@@ -474,17 +474,33 @@ def _plant(mujoco: bool) -> Any:
 
 
 def run(args: argparse.Namespace) -> int:
-    from .results import atomic_write
+    """Run ``ditsmc compare``; 0 when done, 2 for bad options (named, no traceback)."""
+    from ._validation import positive_float
 
-    start = time.perf_counter()
     try:
         sensor = Sensor(angle_noise_std=args.angle_noise, velocity=args.velocity,
                         velocity_filter_bandwidth=args.velocity_filter)
-        levels = [float(v) for v in args.sweep.split(",") if v.strip()]
+        try:
+            levels = [float(v) for v in args.sweep.split(",") if v.strip()]
+        except ValueError:
+            raise ValueError(f"--sweep must be comma-separated numbers, got {args.sweep!r}") from None
+        for lv in levels:
+            positive_float("--sweep level", lv, allow_zero=True)
+        positive_float("--duration", args.duration)
+        positive_float("--bandwidth", args.bandwidth)
+        if args.duration <= TRANSIENT:
+            raise ValueError(f"--duration must exceed the {TRANSIENT:g} s transient, got {args.duration:g}")
         plant = _plant(args.mujoco)
     except ValueError as exc:
         print(f"ditsmc compare: error: {exc}", file=sys.stderr)
         return 2
+    return _run(args, sensor, levels, plant)
+
+
+def _run(args: argparse.Namespace, sensor: Sensor, levels: list[float], plant: Any) -> int:
+    from .results import atomic_write
+
+    start = time.perf_counter()
     where = "MuJoCo" if args.mujoco else "built-in RK4"
     head = (f"Paper's arm and reference, plant {where}, {args.duration:g} s per run, torque noise "
             f"{PAPER_TORQUE_NOISE_STD:g} N*m, sensor {sensor.describe()}, bandwidth {args.bandwidth:g} rad/s, seed 0")
