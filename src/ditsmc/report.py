@@ -386,6 +386,10 @@ def render(study: "Study", figures: Mapping[str, Path]) -> str:
       f"({int(round(s.horizon / PAPER_TS))} samples); max |e| per joint after the first "
       f"{s.transient:g} s. Ratio = ours / paper.{diverged_note}")
     w("")
+    if study.beyond is not None:
+        w("Beside it, section 9 extends this table with baselines (computed torque, a PID, DSMC without "
+          "an estimator) and with encoder noise and other disturbance estimators.")
+        w("")
     c = study.complex
     if c.ok:
         w(f"Complex reference (§4.3, Figures 11-12), ADITSMC: MSE {_g(c.metrics.mse)} rad², "
