@@ -43,15 +43,21 @@ def test_complex_reference_holds(model):
     assert np.ptp(res.q[:, 1]) > 2 * np.pi
 
 
-@pytest.mark.parametrize("law", [DSMC, DITSMC, ADITSMC])
-def test_literal_variants_are_reported_as_diverging(model, law):
+@pytest.mark.parametrize("law, step", [(DSMC, 17), (DITSMC, 6), (ADITSMC, 12)])
+def test_literal_variants_are_reported_as_diverging(model, law, step):
     """The printed scheme (y = q) on the nonlinear arm stops with a named step and cause, and
-    the samples before it stay available and finite (no NaN metrics)."""
+    the samples before it stay available and finite (no NaN metrics).
+
+    The stop step is pinned exactly: the state jumps across the bound 1000, max |x| going
+    476 -> 3.1e10 (DSMC), 197 -> 1.5e3 (DITSMC), 832 -> 6e57 (ADITSMC) in its last step, so a
+    rounding difference between platforms (relative 1e-12, see ``test_engine.py``) cannot
+    move it."""
     with pytest.raises(SimulationDiverged) as info:
         simulate(law(model, formulation="literal"), ditsmc.PaperReference(), duration=20.0,
                  disturbance=NOISE, seed=0)
     err = info.value
-    assert 1 <= err.step < 100  # measured: 6 (DITSMC), 12 (ADITSMC), 17 (DSMC) steps
+    assert err.step == step
+    assert np.abs(err.result.x).max() < 0.9 * 1e3  # the last sample kept is well inside the bound
     assert law.__name__ in str(err) and f"step {err.step}" in str(err)
     part = err.result
     assert part.status == "diverged" and part.diverged_at == err.step
@@ -217,3 +223,92 @@ def test_config_summarises_without_copying(model):
     sampled = ditsmc.SampledReference(t, np.stack([0 * t, 1 + 0 * t], axis=-1))
     res = simulate(ADITSMC(model), sampled, duration=1.0)
     assert res.config["reference"]["t"] == {"array": [2001], "dtype": "float64"}
+
+
+# ---------------------------------------------------------------------- the Python engine's loop
+class ConstantTorque(ditsmc.Controller):
+    """Applies a fixed torque whatever it measures, and records what it was shown."""
+
+    n_joints, Ts = 2, 0.01
+
+    def __init__(self, u):
+        self.u = np.asarray(u, float)
+        self.seen = []
+
+    def reset(self):
+        self.seen = []
+
+    def step(self, x, xr, xr_next):
+        self.seen.append(np.array(x, dtype=float))
+        return self.u
+
+
+class UnitMass:
+    """Two decoupled unit inertias without gravity, qdd = tau: the state under a constant
+    torque from rest is qd(k Ts) = tau k Ts, q = tau (k Ts)^2 / 2, which RK4 integrates
+    exactly (a polynomial of degree 2), so the sample at which |x| passes a bound is known."""
+
+    n_joints = 2
+
+    def mass_matrix(self, q):
+        return np.eye(2)
+
+    def coriolis_matrix(self, q, qd):
+        return np.zeros((2, 2))
+
+    def gravity(self, q):
+        return np.zeros(2)
+
+    def forward_dynamics(self, x, tau):
+        return np.concatenate([x[2:], tau])
+
+    def dynamics_jacobian(self, x, tau, *, include_gravity=True):
+        return np.block([[np.zeros((2, 2)), np.eye(2)], [np.zeros((2, 4))]]), np.vstack([np.zeros((2, 2)), np.eye(2)])
+
+
+@pytest.mark.parametrize("sign", [1.0, -1.0])
+def test_python_engine_stops_at_the_first_sample_past_the_bound_either_way(sign):
+    """tau = +-3000 N*m on joint 1 of :class:`UnitMass` from rest: |qd1(k)| = 30 k rad/s passes
+    the bound 1000 first at k = 34 (990 at k = 33; |q1| is then 173 rad), whether the state runs
+    to +inf or to -inf.  The run stops at step 34 exactly and keeps samples 0..33."""
+    ctrl = ConstantTorque([sign * 3000.0, 0.0])
+    res = simulate(ctrl, ditsmc.PaperReference(), plant=UnitMass(), duration=2.0, x0=np.zeros(4),
+                   state_bound=1000.0, on_divergence="return", engine="python")
+    assert res.config["engine"] == "python"
+    assert res.status == "diverged" and res.diverged_at == 34 and len(res.t) == 34
+    assert res.cause == "|qd1| = 1.02e+03 passed the state bound 1000"
+    np.testing.assert_allclose(res.x[:, 2], sign * 30.0 * np.arange(34), rtol=1e-12)
+    np.testing.assert_allclose(res.x[:, 0], sign * 1500.0 * (0.01 * np.arange(34)) ** 2, rtol=1e-12, atol=1e-12)
+    with pytest.raises(SimulationDiverged, match=r"diverged at step 34 \(t = 0.34 s\)"):
+        simulate(ConstantTorque([sign * 3000.0, 0.0]), ditsmc.PaperReference(), plant=UnitMass(),
+                 duration=2.0, x0=np.zeros(4), state_bound=1000.0, engine="python")
+
+
+def test_measurement_noise_reaches_the_controller_in_the_python_engine():
+    """The controller sees x(k) + n(k) with n(k) the noise Disturbance.sample draws for the
+    seed; the plant does not: a controller that ignores its input leaves the same trajectory,
+    bit for bit, with and without measurement noise."""
+    noisy = Disturbance(position_noise_std=(1e-3, 2e-3), velocity_noise_std=(3e-2, 4e-2))
+    kw = dict(plant=ditsmc.TwoLinkArm(), duration=0.5, seed=4, engine="python")
+    a = ConstantTorque([100.0, 40.0])
+    res = simulate(a, ditsmc.PaperReference(), disturbance=noisy, **kw)
+    b = ConstantTorque([100.0, 40.0])
+    clean = simulate(b, ditsmc.PaperReference(), **kw)
+    np.testing.assert_array_equal(res.x, clean.x)
+    n = noisy.sample(n_steps=50, n_joints=2, Ts=0.01, seed=4).noise
+    assert np.all(n != 0)  # its level is checked in test_disturbances.py
+    np.testing.assert_array_equal(np.array(a.seen), res.x + n)
+    np.testing.assert_array_equal(np.array(b.seen), clean.x)
+
+
+@pytest.mark.parametrize("engine", ["compiled", "python"])
+@pytest.mark.parametrize("reference", [ditsmc.PaperReference(), ditsmc.ComplexReference()])
+def test_a_run_starts_at_rest_at_the_references_first_angles(model, engine, reference):
+    """x(0) = [q_r(0), 0] by default (§4.2 gives only the initial positions): (0, 1) rad for
+    the paper's reference, (2, 2) for the complex one, velocities 0 although qd_r(0) is
+    (0.008 pi, 0) and (0.105, 0.105) rad/s."""
+    res = simulate(ADITSMC(model), reference, duration=0.05, engine=engine)
+    q0 = [0.0, 1.0] if isinstance(reference, ditsmc.PaperReference) else [2.0, 2.0]
+    np.testing.assert_array_equal(res.x[0], [*q0, 0.0, 0.0])
+    assert np.abs(res.xr[0, 2:]).max() > 0.02  # so starting "on the reference" would differ
+    np.testing.assert_array_equal(res.config["x0"], [*q0, 0.0, 0.0])
