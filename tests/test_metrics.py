@@ -44,3 +44,25 @@ def test_bad_inputs():
         evaluate(_result(np.zeros(10), np.zeros((10, 2))), transient=5.0)
     with pytest.raises(ValueError, match="non-finite"):
         evaluate(_result(np.r_[np.zeros(9), np.nan], np.zeros((10, 2))), transient=0.0)
+
+
+def test_the_transient_window_includes_its_boundary():
+    """max |e| and RMS "for t >= transient": the sample at t = transient counts.  Hand case:
+    |e| = 0.7 at exactly t = 1 s (sample 100), 0.1 after it, 5 before it."""
+    e1 = np.r_[np.full(100, 5.0), 0.7, np.full(99, 0.1)]
+    m = evaluate(_result(e1, np.zeros((200, 2))), transient=1.0)
+    assert m.max_abs_error[0] == 0.7
+    assert m.rms_error[0] == pytest.approx(np.sqrt((0.49 + 99 * 0.01) / 100), rel=1e-15)
+
+
+def test_the_boundary_counts_when_k_Ts_rounds_below_it():
+    """With Ts = 0.3 s, 3 * 0.3 = 0.8999999999999999 in binary: the sample meant as t = 0.9 s is
+    inside a 0.9 s window (the check allows 1e-9 s for the rounding of k Ts)."""
+    n = 10
+    t = np.arange(n) * 0.3
+    assert t[3] < 0.9
+    x = np.zeros((n, 4))
+    x[:, 0] = np.r_[9.0, 9.0, 9.0, 0.7, np.full(6, 0.1)]
+    res = SimulationResult(t=t, x=x, xr=np.zeros((n, 4)), u=np.zeros((n, 2)), d=np.zeros((n, 2)))
+    assert evaluate(res, transient=0.9).max_abs_error[0] == 0.7
+    assert evaluate(res, transient=0.9 + 1e-6).max_abs_error[0] == 0.1
