@@ -26,11 +26,24 @@ def test_from_links_gives_the_papers_lumped_parameters(arm):
         assert getattr(phys, name) == pytest.approx(getattr(arm, name), abs=1e-12)
 
 
-def test_mass_matrix_symmetric_positive_definite(arm, rng):
+def test_mass_matrix_is_the_inverse_dynamics_one(arm, rng, tmp_path):
+    """M(q) column by column from pinocchio's inverse dynamics (RNEA) on the physical arm of the
+    MJCF: M e_j = ID(q, 0, e_j) - ID(q, 0, 0).  The oracle fills M12 and M21 from different
+    columns, so this checks the symmetry our code writes from one variable, and every entry.
+    Tolerance 1e-12 absolute on entries up to 40 kg m^2 (measured 1.4e-14); M positive definite
+    (Cholesky) at every q."""
+    pin = pytest.importorskip("pinocchio")
+    path = tmp_path / "arm.xml"
+    path.write_text(two_link_mjcf())
+    pm = pin.buildModelFromMJCF(str(path))
+    data = pm.createData()
+    zero = np.zeros(2)
     for q in rng.uniform(-10, 10, size=(200, 2)):
+        bias = pin.rnea(pm, data, q, zero, zero).copy()  # gravity only: cancels below
+        oracle = np.column_stack([pin.rnea(pm, data, q, zero, e) - bias for e in np.eye(2)])
         M = arm.mass_matrix(q)
-        np.testing.assert_array_equal(M, M.T)
-        assert np.all(np.linalg.eigvalsh(M) > 0)
+        np.testing.assert_allclose(M, oracle, rtol=0, atol=1e-12)
+        np.linalg.cholesky(M)  # raises unless symmetric positive definite
 
 
 @pytest.mark.parametrize("form, skew", [("consistent", True), ("printed", False)])
@@ -45,14 +58,16 @@ def test_mdot_minus_2c_skew_symmetric_only_with_the_2(rng, form, skew):
 
 
 def test_energy_conserved_without_torque(arm):
-    # RK4 with h = 1 ms over 5 s of free swinging: energy drift bounded by the integrator's
-    # O(h^4) error, stated as 1e-6 relative (the drift measured is about 1e-9).
+    # RK4 with h = 1 ms over 5 s of free swinging: the energy drifts by the integrator's O(h^4)
+    # truncation, measured 2.4e-10 relative (rounding over 5000 steps is ~1e-13); asserted
+    # 1e-9.  A wrong term of eq. 57-60 (a missing 2 in M11, a sign in C or G) breaks energy
+    # conservation at order 1.
     step = make_sample_map(arm, 0.01, substeps=10)
     x = np.array([0.3, -0.7, 1.0, -0.5])
     e0 = arm.energy(x)
     for _ in range(500):
         x = step(x, np.zeros(2))
-    assert abs(arm.energy(x) - e0) <= 1e-6 * abs(e0)
+    assert abs(arm.energy(x) - e0) <= 1e-9 * abs(e0)
 
 
 def test_printed_m11_is_indefinite_near_q2_zero():
