@@ -57,11 +57,27 @@ def test_analytic_jacobian_matches_central_differences(arm, rng, include_gravity
         np.testing.assert_allclose(B_l, B_fd, atol=1e-6)
 
 
-def test_at_rest_the_jacobian_is_the_double_integrator(arm):
-    m = ditsmc.discretize(arm, 0.01, q_op=[0.4, 1.2])
-    np.testing.assert_array_equal(m.A_l[:2, 2:], np.eye(2))
-    assert not m.A_l[2:].any()
-    np.testing.assert_allclose(m.B_l[2:], np.linalg.inv(arm.mass_matrix([0.4, 1.2])), rtol=1e-14)
+def test_at_rest_the_jacobian_is_the_finite_difference_one(arm, rng):
+    """At q_op with qd = 0, u = 0 and gravity left out (eq. 2), discretize() takes a closed form;
+    its A_l and B_l must be the central-difference Jacobian of f(x, u) = [qd, M^-1 (u - C qd)]
+    built from the arm's dynamics alone (C qd is quadratic in qd, so d/dqd vanishes at rest),
+    and its A, B scipy's ZOH of them.  Tolerance 1e-8: central differences with h = 1e-6 on
+    |f| < 1 (rounding eps/h ~ 1e-10, truncation h^2 times the third derivative ~ 1e-11)."""
+    def f(x, u):
+        q, qd = x[:2], x[2:]
+        return np.concatenate([qd, np.linalg.solve(arm.mass_matrix(q), u - arm.coriolis_matrix(q, qd) @ qd)])
+
+    h = 1e-6
+    for q in np.r_[[[0.4, 1.2]], rng.uniform(-3, 3, (5, 2))]:
+        m = ditsmc.discretize(arm, 0.01, q_op=q)
+        x0, u0 = np.r_[q, 0.0, 0.0], np.zeros(2)
+        A_fd = np.column_stack([(f(x0 + h * e, u0) - f(x0 - h * e, u0)) / (2 * h) for e in np.eye(4)])
+        B_fd = np.column_stack([(f(x0, u0 + h * e) - f(x0, u0 - h * e)) / (2 * h) for e in np.eye(2)])
+        np.testing.assert_allclose(m.A_l, A_fd, rtol=0, atol=1e-8)
+        np.testing.assert_allclose(m.B_l, B_fd, rtol=0, atol=1e-8)
+        Ad, Bd, *_ = cont2discrete((A_fd, B_fd, np.eye(4), np.zeros((4, 2))), 0.01, method="zoh")
+        np.testing.assert_allclose(m.A, Ad, rtol=0, atol=1e-10)
+        np.testing.assert_allclose(m.B, Bd, rtol=0, atol=1e-10)
     np.testing.assert_array_equal(m.C, [[1, 0, 0, 0], [0, 1, 0, 0]])
 
 
