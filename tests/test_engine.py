@@ -11,11 +11,13 @@ from ditsmc.paper import PAPER_TORQUE_NOISE_STD
 NOISE = Disturbance(torque_noise_std=PAPER_TORQUE_NOISE_STD)
 
 
-def test_sincos_matches_libm():
-    """fdlibm kernels against the C library's sin/cos (``math``; NumPy's SIMD sin is not
-    correctly rounded on every CPU): absolute error <= 2.3e-16 (about 1 ulp of 1) on [-1e3, 1e3]."""
-    import math
-
+def test_sincos_is_within_one_ulp_of_the_exact_value():
+    """fdlibm kernels against sin/cos computed exactly (mpmath at 100 bits, rounded once): the
+    oracle does not depend on the platform's libm or NumPy's SIMD paths, which differ by up to
+    an ulp between CPUs.  Absolute error <= 1.2e-16 (measured 1.10e-16: one ulp of a result in
+    [0.5, 1)) on [-1e3, 1e3], the engine's state bound, and at the multiples of pi/2 where the
+    argument reduction works hardest."""
+    import mpmath
     from numba import njit
 
     @njit
@@ -26,10 +28,14 @@ def test_sincos_matches_libm():
             s[i], c[i] = sincos(x[i])
         return s, c
 
-    x = np.r_[np.random.default_rng(1).uniform(-1e3, 1e3, 200_000), np.linspace(-7, 7, 10_001), 0.0, -0.0]
+    x = np.r_[np.random.default_rng(1).uniform(-1e3, 1e3, 3_000), np.linspace(-7, 7, 1_001), 0.0, -0.0,
+              np.pi / 2 * np.arange(-636, 637, 7)]
     s, c = both(x)
-    assert np.abs(s - np.array([math.sin(v) for v in x])).max() <= 2.3e-16
-    assert np.abs(c - np.array([math.cos(v) for v in x])).max() <= 2.3e-16
+    with mpmath.workprec(100):
+        exact_s = np.array([float(mpmath.sin(mpmath.mpf(v))) for v in x])
+        exact_c = np.array([float(mpmath.cos(mpmath.mpf(v))) for v in x])
+    assert np.abs(s - exact_s).max() <= 1.2e-16
+    assert np.abs(c - exact_c).max() <= 1.2e-16
 
 
 def test_abs_pow_matches_numpy():
@@ -47,10 +53,20 @@ def test_abs_pow_matches_numpy():
     assert np.all(out[~normal] == 0.0)
 
 
+# The engines are compared over 65 s, not 500 s (issue 13: the Python engine made these 22 s of
+# the suite).  On these stable loops the gap does not grow with time (measured max |q_c - q_p|:
+# 1.1e-14 rad by 60 s and 3.1e-14 by 500 s, DSMC; 2.2e-15 both, ADITSMC; complex reference
+# 4.9e-15 and 1.2e-14), and 65 s holds what the comparison needs: the start-up transient, three
+# boundaries of the engine's 2048-sample noise chunks, a quarter period of the paper's reference
+# (q1 to its 1 rad maximum, qd1 through zero) and the complex reference's pass of q2 = pi (56 s),
+# where M(q) is at its extreme.  The tolerances are 30x the 500 s gaps.
+HORIZON = 65.0
+
+
 @pytest.mark.parametrize("law", [DSMC, DITSMC, ADITSMC])
-def test_compiled_equals_python_reference_over_500_s(model, law):
-    """Same trajectory to 1e-12 rad over a full 500 s run with torque noise (measured: 3e-14)."""
-    kw = dict(duration=500.0, disturbance=NOISE, seed=0)
+def test_compiled_equals_python_reference(model, law):
+    """Same trajectory to 1e-12 rad over 65 s with torque noise (measured: 3e-14)."""
+    kw = dict(duration=HORIZON, disturbance=NOISE, seed=0)
     a = simulate(law(model), ditsmc.PaperReference(), engine="compiled", **kw)
     b = simulate(law(model), ditsmc.PaperReference(), engine="python", **kw)
     assert a.config["engine"] == "compiled" and b.config["engine"] == "python"
@@ -61,9 +77,10 @@ def test_compiled_equals_python_reference_over_500_s(model, law):
 
 
 def test_compiled_equals_python_on_the_complex_reference(model):
-    kw = dict(duration=500.0, disturbance=Disturbance(torque_noise_std=0.05, velocity_noise_std=1e-5), seed=4)
+    kw = dict(duration=HORIZON, disturbance=Disturbance(torque_noise_std=0.05, velocity_noise_std=1e-5), seed=4)
     a = simulate(ADITSMC(model), ditsmc.ComplexReference(), engine="compiled", **kw)
     b = simulate(ADITSMC(model), ditsmc.ComplexReference(), engine="python", **kw)
+    assert np.abs(a.q[:, 1] - np.pi).min() < 0.05  # the run passes q2 = pi
     assert np.abs(a.q - b.q).max() <= 1e-12
 
 
@@ -196,8 +213,16 @@ def test_an_arm_that_overrides_its_dynamics_is_simulated_with_them(model):
     plain = simulate(ADITSMC(model), ditsmc.PaperReference(), **kw)
     friction = simulate(ADITSMC(model), ditsmc.PaperReference(), plant=FrictionArm(), **kw)
     assert friction.config["engine"] == "python"
-    # the delay estimate absorbs the friction: the torque differs by about 50 N*m*s x qd
-    assert np.abs(friction.u - plain.u).max() > 1e-3
+    # The delay estimate absorbs the friction: D_hat(k) sees the friction torque of the last
+    # sample, -b qd averaged over it, and the law adds it back, so after the 1 s start-up
+    # Delta u(k) = b (qd(k-1) + qd(k))/2 to 0.02 N*m (measured 5e-3 and 2e-3 per joint; the rest
+    # is the two runs' slightly different paths), where b qd is 1.3-1.4 N*m (joint 1) and
+    # 0.08-0.18 N*m (joint 2).  The largest |Delta u| is 5.47 N*m, at step 2.
+    du = friction.u - plain.u
+    mid = 0.5 * (friction.qd[99:-1] + friction.qd[100:])
+    np.testing.assert_allclose(du[100:], 50.0 * mid, rtol=0, atol=0.02)
+    assert np.abs(50.0 * mid[:, 0]).min() > 1.0 and np.abs(50.0 * mid[:, 1]).min() > 0.05
+    assert np.abs(du).max() == pytest.approx(5.47, abs=0.01)
     with pytest.raises(ValueError, match="overrides its dynamics"):
         simulate_batch([Scenario(ADITSMC(model), plant=FrictionArm())], ditsmc.PaperReference(), duration=1.0)
 
