@@ -10,7 +10,7 @@ import pytest
 
 README = Path(__file__).resolve().parents[1] / "README.md"
 TEXT = README.read_text()
-BLOCKS = re.findall(r"```python\n(.*?)```", TEXT, flags=re.S)
+BLOCKS = re.findall(r"```python\n(.*?)```", TEXT, flags=re.DOTALL)
 NUMBER = re.compile(r"(?<![\w.])[-+]?\d+(?:\.\d+)?(?:e[-+]?\d+)?")
 
 
@@ -58,11 +58,11 @@ def check_claims_example(out):
     """It prints the statement the README shows under `ditsmc reproduce`: its verdict sentence
     and every bullet, word for word, numbers to the README's digits."""
     quoted = TEXT.split("$ ditsmc reproduce", 1)[1].split("```", 1)[0]
-    verdict = re.search(r"^For our implementation: (.*)$", quoted, flags=re.M).group(1)
-    printed = re.search(r"^For our implementation \(.*?\): (.*)$", out, flags=re.M).group(1)
+    verdict = re.search(r"^For our implementation: (.*)$", quoted, flags=re.MULTILINE).group(1)
+    printed = re.search(r"^For our implementation \(.*?\): (.*)$", out, flags=re.MULTILINE).group(1)
     assert_same_text_and_numbers(printed, verdict)
-    bullets_quoted = re.findall(r"^- .*$", quoted, flags=re.M)
-    bullets_printed = re.findall(r"^- .*$", out, flags=re.M)
+    bullets_quoted = re.findall(r"^- .*$", quoted, flags=re.MULTILINE)
+    bullets_printed = re.findall(r"^- .*$", out, flags=re.MULTILINE)
     assert len(bullets_quoted) == 6 and len(bullets_printed) == len(bullets_quoted)
     for got, want in zip(bullets_printed, bullets_quoted):
         assert_same_text_and_numbers(got, want)

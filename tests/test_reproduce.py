@@ -3,6 +3,7 @@ statement of the paper's claims at the default settings (pinned), and the pieces
 
 import csv
 import hashlib
+import itertools
 import math
 
 import numpy as np
@@ -172,13 +173,62 @@ For our implementation (variant corrected, horizon 500 s, seed 0, torque noise 0
 - ADITSMC keeps |e| <= 0.004 rad per joint after the start-up on §4.2's reference: **holds** -- max |e| after 20 s = (0.000105, 0.000269) rad.
 - ADITSMC keeps |e| <= 0.004 rad per joint after the start-up on the complex reference: **holds** -- max |e| after 20 s = (0.00146, 0.0015) rad."""
 
+#: The default study's metrics as computed on the project machine (NumPy 2.4.6, x86-64):
+#: (MSE rad², IAFV N·m, max |e1|, max |e2| after 20 s, rad); "complex" is ADITSMC on §4.3's reference.
+PINNED_METRICS = {
+    "ADITSMC": (3.777089222530461e-08, 5855.506580526184, 0.00010488869154767766, 0.00026885695087113665),
+    "DITSMC": (3.8142114800455395e-08, 5855.76912751332, 0.00010844343243543442, 0.0002847054342140845),
+    "DSMC": (1.881573938923413e-05, 5740.3249547056475, 0.007443543401633224, 0.010298684726061325),
+    "complex": (2.443251032712126e-07, 14730.993932359186, 0.001455210861517342, 0.001501730010244895),
+}
+#: How far another platform may move them: NumPy's SIMD sin/cos (the references are sampled
+#: with np.sin/np.cos) and the libm log in the tail of NumPy's normal sampler may differ by an
+#: ulp between CPUs and C libraries.  These loops contract, so an ulp moves the metrics little:
+#: measured by perturbing every reference sample by +-1 ulp, at most 6e-12 relative (max |e|,
+#: a single sample's 1e-16 rad over 1e-4 rad).  150x that:
+PLATFORM_RTOL = 1e-9
+#: The first torque-noise draws of seed 0 (ziggurat core, no libm): the bit stream the numbers
+#: above were computed from.  NumPy does not promise Generator streams across versions (NEP 19);
+#: if this changes, re-pin PINNED_METRICS and the statement -- the code is not at fault.
+SEED0_FIRST_DRAWS = [1.4436909546981256, -0.8959459763857414, 0.735955670177038, 0.005877040405094311]
+
+
+def _stable_under(value, rtol):
+    """Every way the statement prints ``value`` is the same for value * (1 +- rtol): ``.3g``
+    and 3 to 5 significant digits (``study._distinct`` tries 3, 4, ... and stops at the first
+    that keeps the ranked values apart: 3 for the MSEs, 5 for the IAFVs, whose two closest are
+    4.5e-5 apart; a perturbation could change its choice only by changing one of these)."""
+    lo, hi = value * (1 - rtol), value * (1 + rtol)
+    return all(f"{lo:.{d}e}" == f"{hi:.{d}e}" for d in range(2, 5)) and f"{lo:.3g}" == f"{hi:.3g}"
+
+
+def test_the_pinned_numbers_print_the_same_anywhere_within_the_platform_tolerance():
+    """What is exact: the statement as a function of the numbers.  Every pinned number sits
+    farther than PLATFORM_RTOL from a rounding boundary of every format the statement uses, and
+    the numbers it compares differ by far more (the closest pair: ADITSMC's and DITSMC's IAFV,
+    4.5e-5 apart), so any metrics within PLATFORM_RTOL of them print PINNED_STATEMENT."""
+    for values in PINNED_METRICS.values():
+        assert all(_stable_under(v, PLATFORM_RTOL) for v in values), values
+    for i in range(2):  # MSE, IAFV of the three controllers
+        col = sorted(PINNED_METRICS[name][i] for name in ("ADITSMC", "DITSMC", "DSMC"))
+        assert min(b / a - 1 for a, b in itertools.pairwise(col)) > 1e3 * PLATFORM_RTOL
+
 
 def test_the_reports_statement_of_the_papers_claims_at_the_default_settings():
     """Default settings, full length: the MSE ordering holds (barely: ADITSMC 1 % below DITSMC),
-    the IAFV ordering does not (DSMC has the lowest IAFV), the headline holds on both
-    references.  Pinned word for word, so a change that moves any of it fails here."""
+    the IAFV ordering does not (DSMC has the lowest IAFV, 2 % below), the headline holds on both
+    references.  The verdicts and the statement are pinned exactly, the numbers to
+    PLATFORM_RTOL (see above); the previous test shows the two are consistent."""
+    from ditsmc import Disturbance
+
+    first = Disturbance(torque_noise_std=1.0).sample(n_steps=2, n_joints=2, Ts=0.01, seed=0).d.ravel()
+    assert first.tolist() == SEED0_FIRST_DRAWS, "NumPy's Generator stream changed: re-pin (see SEED0_FIRST_DRAWS)"
     study = run_study(noise_levels=(), compare_beta=False, compare_formulations=False)
     assert study.settings.is_default and study.ok
+    runs = {**study.table2, "complex": study.complex}
+    for name, pinned in PINNED_METRICS.items():
+        m = runs[name].metrics
+        np.testing.assert_allclose([m.mse, m.iafv, *m.max_abs_error], pinned, rtol=PLATFORM_RTOL, atol=0, err_msg=name)
     claims = {c.key: c.holds for c in check_claims(study.table2, study.complex)}
     assert claims == {
         "mse_aditsmc_best": True, "iafv_aditsmc_best": False, "mse_dsmc_worst": True,
@@ -186,8 +236,6 @@ def test_the_reports_statement_of_the_papers_claims_at_the_default_settings():
     }
     statement = claims_statement(check_claims(study.table2, study.complex), study.settings)
     assert statement == PINNED_STATEMENT
-    # The calibration rule: ADITSMC's IAFV at the default noise is the paper's, to 0.1 %.
-    assert study.table2["ADITSMC"].metrics.iafv == pytest.approx(PAPER_TABLE2["ADITSMC"][1], rel=1e-3)
 
 
 # ---------------------------------------------------------------------- pieces
@@ -301,7 +349,13 @@ def test_formulation_facts():
     assert f.cycle_literal == pytest.approx((1.135 / (2 * 0.975)) ** 9.5) and 5.8e-3 < f.cycle_literal < 5.9e-3
     assert f.cycle_literal_iterated == pytest.approx(f.cycle_literal, rel=1e-6)
     assert f.cycle_corrected == pytest.approx(f.cycle_corrected_iterated, rel=1e-6) and f.cycle_corrected < 1e-20
-    assert 7.9 < f.rho_fixed_max_q2 < 8.1  # the note: "about 8 at q2 = pi"
+    # the note's "about 8 at q2 = pi", exactly: the largest eigenvalue of M(0, 0) M(0, pi)^-1 less
+    # one.  det M = v q01 - q02^2 cos^2 q2 is the same at 0 and pi, so the eigenvalues solve
+    # lambda^2 - 2 b lambda + 1 = 0 with b = (v q01 + q02^2)/(v q01 - q02^2): rho = b + sqrt(b^2 - 1) - 1
+    # = 7.98755.  The report samples q2 on a grid through pi, where rho is flat (rel 1e-12).
+    vq, q2sq = 13.33 * 8.98, 8.75**2
+    b = (vq + q2sq) / (vq - q2sq)
+    assert f.rho_fixed_max_q2 == pytest.approx(b + math.sqrt(b * b - 1) - 1, rel=1e-12)
     assert f.printed_det_q2_0 == pytest.approx(13.33 * 8.98 - 8.98 * 8.75 - 8.75**2)
     assert f.printed_indefinite_below == pytest.approx(0.5764, abs=1e-4)
     assert f.skew_residual_consistent < 1e-6 < 1 < f.skew_residual_printed

@@ -289,7 +289,7 @@ def test_measurement_noise_reaches_the_controller_in_the_python_engine():
     seed; the plant does not: a controller that ignores its input leaves the same trajectory,
     bit for bit, with and without measurement noise."""
     noisy = Disturbance(position_noise_std=(1e-3, 2e-3), velocity_noise_std=(3e-2, 4e-2))
-    kw = dict(plant=ditsmc.TwoLinkArm(), duration=0.5, seed=4, engine="python")
+    kw = {"plant": ditsmc.TwoLinkArm(), "duration": 0.5, "seed": 4, "engine": "python"}
     a = ConstantTorque([100.0, 40.0])
     res = simulate(a, ditsmc.PaperReference(), disturbance=noisy, **kw)
     b = ConstantTorque([100.0, 40.0])
