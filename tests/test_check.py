@@ -328,15 +328,22 @@ def test_terminal_two_cycle_predicted_matches_measured_literal():
     beta (module docstring of :mod:`ditsmc.check`), a = 0.0975 rad -- the checker predicts that,
     and the pure a0 would be 17x off.  With beta -> 0 (1e-9) the same law shows a0: the setting
     the issue means.  ADITSMC has no constant beta; its J = (Ts/zeta) s decays s, leaving a0.
-    Required: within 5 %; seen: 1e-8 (DITSMC) and 2e-4 (ADITSMC, whose s decays at 1e-4/step)."""
-    cases = [
-        (DITSMC(discretize(ARM, TS, q_op=[0, 1.0]), formulation="literal"), 0.0975),
-        (DITSMC(discretize(ARM, TS, q_op=[0, 1.0]), formulation="literal", beta=1e-9), 5.85e-3),
-        (ADITSMC(discretize(ARM, TS, q_op=[0, 1.0]), formulation="literal"), 5.85e-3),
-    ]
+    Tolerances from the measured gaps (mean |e| over the last 200 of 3000 steps), each ~10x:
+    beta = 0.05: 5e-12 of the prediction (the cycle is reached; rounding) -> 1e-10.  beta = 1e-9:
+    the measured cycle is a0 to 2e-11 -> 1e-9; the checker's prediction adds the beta correction
+    beta/(2(1 - alpha)) = 4.8e-9 rad (8.1e-7 relative), which assumes s in its own 2-cycle, but
+    s moves by lambda1 beta = 1e-9 per step from 0.0195 and never gets there (its sign stays
+    fixed) -> prediction within 1e-6.  ADITSMC: each |e| is off by up to 1.4e-4 while s decays
+    at 1e-4 per step, their mean by 2e-9 -> 2e-8."""
     a0 = (1.135 / (2 * 0.975)) ** (1 / (1 - 17 / 19))
+    # (controller, rough prediction, what the measured cycle is, rtol of measured vs that)
+    cases = [
+        (DITSMC(discretize(ARM, TS, q_op=[0, 1.0]), formulation="literal"), 0.0975, "predicted", 1e-10),
+        (DITSMC(discretize(ARM, TS, q_op=[0, 1.0]), formulation="literal", beta=1e-9), 5.85e-3, "a0", 1e-9),
+        (ADITSMC(discretize(ARM, TS, q_op=[0, 1.0]), formulation="literal"), 5.85e-3, "predicted", 2e-8),
+    ]
     predictions = []
-    for ctrl, rough in cases:
+    for ctrl, rough, truth, rtol in cases:
         chk = check_design(ctrl, rest_reference([0, 1.0]), duration=5, n_points=6)
         predicted = chk.cycle.amplitude
         predictions.append(predicted)
@@ -344,7 +351,8 @@ def test_terminal_two_cycle_predicted_matches_measured_literal():
         assert predicted == pytest.approx(rough, rel=0.01)
         e = _cycle_on_linear_plant(ctrl)
         measured = np.abs(e).mean(axis=0)
-        np.testing.assert_allclose(measured, predicted, rtol=0.05)
+        np.testing.assert_allclose(measured, predicted if truth == "predicted" else a0, rtol=rtol)
+        np.testing.assert_allclose(measured, predicted, rtol=1e-6)
         np.testing.assert_array_less(np.sign(e[1:] * e[:-1]), 0)  # a 2-cycle: the sign alternates
     assert a0 == pytest.approx(5.85e-3, rel=1e-3)
     assert predictions[0] > 10 * a0  # with beta = 0.05 the pure formula would not do
