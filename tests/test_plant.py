@@ -39,6 +39,9 @@ class LinearArm:
     """qdd = -K q - C qd + tau: x' = A x + B tau with constant A, B (an Arm by protocol)."""
 
     n_joints = 2
+    joint_names = ("j1", "j2")
+    torque_limits = position_limits = None
+    damping = friction = armature = np.zeros(2)
     K = np.diag([100.0, 40.0])
     C = np.array([[2.0, 0.5], [0.5, 1.0]])
 

@@ -249,6 +249,9 @@ class UnitMass:
     exactly (a polynomial of degree 2), so the sample at which |x| passes a bound is known."""
 
     n_joints = 2
+    joint_names = ("j1", "j2")
+    torque_limits = position_limits = None
+    damping = friction = armature = np.zeros(2)
 
     def mass_matrix(self, q):
         return np.eye(2)
