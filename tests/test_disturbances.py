@@ -33,7 +33,7 @@ def _check_white_gaussian(x, sd):
         ss = np.sum(col**2) / s**2
         assert lo < ss < hi, (i, np.sqrt(ss / n))  # the level: sample std / sd within 0.55 %
         assert abs(col.mean()) < z * s / np.sqrt(n), i  # zero mean
-        assert stats.kstest(col / s, "norm").pvalue > ALPHA, i  # Gaussian of that sd
+        assert stats.kstest(col / s, "norm", method="asymp").pvalue > ALPHA, i  # Gaussian of that sd
         r1 = np.corrcoef(col[1:], col[:-1])[0, 1]  # white: lag-1 correlation ~ N(0, 1/n)
         assert abs(r1) < z / np.sqrt(n), i
     c = np.corrcoef(x.T)[np.triu_indices(x.shape[1], 1)]  # channels independent of each other
