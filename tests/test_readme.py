@@ -50,8 +50,10 @@ def test_readme_example_runs(code, tmp_path, monkeypatch, capsys):
     assert out  # each example prints what it computed
     if "claims_statement" in code:
         check_claims_example(out)
-    elif "ditsmc.simulate" in code:
+    elif "run.npz" in code:  # the library example (other examples simulate too)
         check_library_example(ns, out, tmp_path)
+    elif 'estimator="momentum"' in code:
+        check_estimator_example(ns, out)
 
 
 def check_claims_example(out):
@@ -83,3 +85,11 @@ def check_library_example(ns, out, tmp_path):
     np.testing.assert_array_equal(back.x, ns["res"].x)
     assert back.seed == 0 and back.config["disturbance"]["torque_noise_std"] == 0.039
     np.testing.assert_allclose(ns["u"], ns["res"].u[0], rtol=1e-12)
+
+
+def check_estimator_example(ns, out):
+    """The momentum-observer example ("Beyond the paper") prints what it computed, and meets the
+    README's target on its 30 s run: |e| <= 0.004 rad after 20 s."""
+    m = ns["m"]
+    assert f"{m.max_abs_error.max():.2g}" in out and f"{m.iafv:.3g}" in out
+    assert m.max_abs_error.max() <= 0.004
