@@ -45,7 +45,7 @@ class ADITSMC(IntegralTerminal, SlidingModeController):
     lambda1, lambda2 : float or array_like (n,)
         May be per joint, like ``c``.
     **options
-        ``formulation``, ``c``, ``linearization``, ``saturate``, ``d_hat0`` (see
+        ``formulation``, ``c``, ``linearization``, ``saturate``, ``d_hat0``, ``estimator`` (see
         :class:`~ditsmc.controllers.base.SlidingModeController`).
     """
 

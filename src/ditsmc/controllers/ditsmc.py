@@ -36,7 +36,8 @@ class DITSMC(IntegralTerminal, SwitchingGain, SlidingModeController):
         Switching gain (Table 1: 0.05), > 0; like every gain, scalar or per joint.
     beta_scaling : {"ts2", "none"}, optional
     **options
-        ``formulation``, ``c``, ``linearization``, ``saturate``, ``d_hat0``.
+        ``formulation``, ``c``, ``linearization``, ``saturate``, ``d_hat0``, ``estimator``, ``estimator_bandwidth`` (see
+        :class:`~ditsmc.controllers.base.SlidingModeController`).
     """
 
     name = "DITSMC"

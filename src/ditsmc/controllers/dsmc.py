@@ -29,7 +29,7 @@ class DSMC(SwitchingGain, SlidingModeController):
     beta_scaling : {"ts2", "none"}, optional
         See :class:`~ditsmc.controllers.base.SwitchingGain`.
     **options
-        ``formulation``, ``c``, ``linearization``: see
+        ``formulation``, ``c``, ``linearization``, ``estimator`` (``"none"``: no estimate): see
         :class:`~ditsmc.controllers.base.SlidingModeController`.
     """
 
