@@ -50,6 +50,8 @@ def test_readme_example_runs(code, tmp_path, monkeypatch, capsys):
     assert out  # each example prints what it computed
     if "claims_statement" in code:
         check_claims_example(out)
+    elif "MujocoPlant" in code:
+        check_own_arm_example(ns, out, tmp_path)
     elif "ditsmc.simulate" in code:
         check_library_example(ns, out, tmp_path)
 
@@ -66,6 +68,19 @@ def check_claims_example(out):
     assert len(bullets_quoted) == 6 and len(bullets_printed) == len(bullets_quoted)
     for got, want in zip(bullets_printed, bullets_quoted):
         assert_same_text_and_numbers(got, want)
+
+
+def check_own_arm_example(ns, out, tmp_path):
+    """"Your own arm": the Panda on MuJoCo keeps |e| <= 0.004 rad per joint after 5 s (the
+    README's table: 2.5e-3 at most, joint 7) within the torque limits, prints what it computed,
+    and the plot is written."""
+    res, arm = ns["res"], ns["arm"]
+    e = np.abs(res.e[res.t >= 5]).max(axis=0)
+    assert res.ok and res.config["engine"] == "python" and np.all(e <= 0.004), e
+    assert 1e-3 < e[-1] <= 2.6e-3  # joint 7, the README's 2.5e-3 over 60 s
+    assert np.all(np.abs(res.u) <= arm.torque_limits) and not res.saturation.any()
+    assert str(e.round(5)) in out and str(res.saturation) in out
+    assert (tmp_path / "panda_error.png").stat().st_size > 0
 
 
 def check_library_example(ns, out, tmp_path):
