@@ -1,0 +1,52 @@
+"""``ditsmc run EXP.toml [--out DIR]``: one run of an experiment file (no ``[sweep]``); prints
+its metrics, and with ``--out`` saves it as a store of one run, trajectory included."""
+
+from __future__ import annotations
+
+import argparse
+
+from . import fail
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("experiment", metavar="EXP.toml", help="the experiment file (without [sweep])")
+    parser.add_argument("--out", metavar="DIR", help="save the run (manifest, metrics, trajectory) as a store here")
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..build import load
+    from ..config import ConfigError
+    from ..execute import execute_block
+    from ..store import StoreError
+    from ..sweep import make_blocks, run_sweep
+    from ..plan import make_plan
+
+    try:
+        exp, builder = load(args.experiment, keep_trajectories=True if args.out else None)
+        if exp.is_sweep:
+            n = len(make_plan(exp))
+            raise ConfigError(f"{exp.name}: has a [sweep] of {n} runs; run it with ditsmc sweep {exp.name} --out STORE")
+    except ConfigError as exc:
+        return fail("run", exc)
+    try:
+        if args.out:
+            run_sweep(exp, builder, args.out)
+            from ..store import Store
+
+            rec = next(iter(Store.read(args.out).records().values()))
+        else:
+            block = next(make_blocks(builder, make_plan(exp), block_size=1, executor="local", workers=1))
+            rec = execute_block(block, 1).records[0]
+    except StoreError as exc:
+        return fail("run", exc)
+    except Exception as exc:
+        return fail("run", f"{type(exc).__name__}: {exc}", 1)
+    m = rec["metrics"]
+    def g(v: object) -> str:
+        return "nan" if v is None else f"{v:.4g}"
+    n = sum(1 for k in m if k.startswith("max_abs_e"))
+    late = ", ".join(f"max|e{j}| {g(m[f'max_abs_e{j}'])} rad, rms e{j} {g(m[f'rms_e{j}'])} rad" for j in range(1, n + 1))
+    status = rec["status"] if rec["status"] == "ok" else f"{rec['status']} at step {rec['diverged_at']}: {rec['cause']}"
+    print(f"{exp.name}: {status}; MSE {g(m['mse'])} rad², IAFV {g(m['iafv'])} N·m; after "
+          f"{exp.base['run']['transient']:g} s: {late}" + (f"; saved in {args.out}" if args.out else ""))
+    return 0

@@ -1,0 +1,457 @@
+"""The experiment file: TOML, its schema, and validation that names what is wrong and where.
+
+An experiment file has the sections ``[arm]``, ``[plant]``, ``[controller]``, ``[reference]``,
+``[disturbance]``, ``[run]`` and, for a sweep, ``[sweep]`` (see the README's "Experiments and
+sweeps").  :func:`parse` reads and checks the file *as data*: every key known, every value of
+the right type and range.  Whether the objects it describes can be built together (a law's
+gains, an arm by name) is checked by :func:`ditsmc.experiments.build.load`, which also checks
+every point of a sweep's grid -- all before anything runs or is written.
+
+Every problem is a :class:`ConfigError`: one line naming the file, the dotted path of the key
+(``controller.lambda1``) and what was expected; an unknown key also names the nearest valid key
+(:func:`difflib.get_close_matches`); a TOML syntax error names the file, line and column.
+"""
+
+from __future__ import annotations
+
+import copy
+import difflib
+import hashlib
+import inspect
+import json
+import math
+import re
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Mapping
+
+__all__ = ["ConfigError", "Experiment", "SECTIONS", "canonical_json", "laws", "parse", "parse_text",
+           "validate_sections"]
+
+
+class ConfigError(ValueError):
+    """A problem in an experiment file; ``str(err)`` is one line, ready for the terminal."""
+
+
+def canonical_json(obj: Any) -> str:
+    """One text per value: sorted keys, no spaces, floats by ``repr`` (exact round trip)."""
+    return json.dumps(obj, sort_keys=True, separators=(",", ":"), allow_nan=False)
+
+
+# --------------------------------------------------------------------------- value kinds
+def _is_number(v: Any) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def _number(path: str, v: Any, *, lo: float | None = None, lo_open: bool = False) -> float:
+    if not _is_number(v):
+        raise ConfigError(f"{path} must be a number, got {_show(v)}")
+    v = float(v)
+    if not math.isfinite(v):
+        raise ConfigError(f"{path} must be finite, got {v!r}")
+    if lo is not None and (v < lo or (lo_open and v == lo)):
+        raise ConfigError(f"{path} must be {'>' if lo_open else '>='} {lo:g}, got {v!r}")
+    return v
+
+
+def _show(v: Any) -> str:
+    kind = {bool: "a boolean", str: "a string", list: "an array", dict: "a table"}.get(type(v))
+    return f"{kind} {v!r}" if kind else repr(v)
+
+
+@dataclass(frozen=True)
+class Kind:
+    """What one key accepts: ``check(path, value) -> normalized value`` and a description."""
+
+    check: Callable[[str, Any], Any]
+    default: Any = None
+    required: bool = False
+
+
+def number(*, lo: float | None = None, lo_open: bool = False, default: Any = None, required: bool = False) -> Kind:
+    return Kind(lambda p, v: _number(p, v, lo=lo, lo_open=lo_open), default, required)
+
+
+def integer(*, lo: int = 0, default: Any = None) -> Kind:
+    def check(p: str, v: Any) -> int:
+        if isinstance(v, bool) or not isinstance(v, int):
+            raise ConfigError(f"{p} must be an integer, got {_show(v)}")
+        if v < lo:
+            raise ConfigError(f"{p} must be an integer >= {lo}, got {v}")
+        return v
+    return Kind(check, default)
+
+
+def boolean(*, default: bool) -> Kind:
+    def check(p: str, v: Any) -> bool:
+        if not isinstance(v, bool):
+            raise ConfigError(f"{p} must be true or false, got {_show(v)}")
+        return v
+    return Kind(check, default)
+
+
+def string(*, choices: tuple[str, ...] | None = None, default: Any = None, required: bool = False) -> Kind:
+    def check(p: str, v: Any) -> str:
+        if not isinstance(v, str):
+            raise ConfigError(f"{p} must be a string, got {_show(v)}")
+        if choices is not None and v not in choices:
+            near = difflib.get_close_matches(v, choices, n=1)
+            hint = f" (did you mean {near[0]!r}?)" if near else ""
+            raise ConfigError(f"{p} must be one of {', '.join(map(repr, choices))}; got {v!r}{hint}")
+        return v
+    return Kind(check, default, required)
+
+
+def per_joint(*, lo: float | None = None, default: Any = None, required: bool = False) -> Kind:
+    """A number for every joint, or an array with one number per joint."""
+    def check(p: str, v: Any) -> Any:
+        if isinstance(v, list):
+            if not v:
+                raise ConfigError(f"{p} must be a number or a non-empty array of numbers, got []")
+            return [_number(f"{p}[{i}]", x, lo=lo) for i, x in enumerate(v)]
+        if not _is_number(v):
+            raise ConfigError(f"{p} must be a number or an array of numbers (one per joint), got {_show(v)}")
+        return _number(p, v, lo=lo)
+    return Kind(check, default, required)
+
+
+def scalar(*, default: Any = None) -> Kind:
+    """A number or a string (e.g. alpha = "17/19" or 0.8947...)."""
+    def check(p: str, v: Any) -> Any:
+        if isinstance(v, str):
+            return v
+        return _number(p, v)
+    return Kind(check, default)
+
+
+def numbers(*, default: Any = None) -> Kind:
+    def check(p: str, v: Any) -> list[float]:
+        if not isinstance(v, list) or not v:
+            raise ConfigError(f"{p} must be a non-empty array of numbers, got {_show(v)}")
+        return [_number(f"{p}[{i}]", x) for i, x in enumerate(v)]
+    return Kind(check, default)
+
+
+# --------------------------------------------------------------------------- the schema
+ARM_KEYS = {"name": string(), "path": string()}
+PLANT_KEYS = {
+    "kind": string(choices=("builtin", "mujoco"), default="builtin"),
+    "path": string(),
+    "payload": number(lo=0.0, default=0.0),
+    "payload_distance": number(default=0.875),
+}
+REFERENCE_KEYS: dict[str, dict[str, Kind]] = {
+    "paper": {"omega": number(lo=0.0, lo_open=True, default=0.008 * math.pi)},
+    "complex": {"a": number(default=3.0), "w1": number(default=0.035), "b": number(default=2.0),
+                "w2": number(default=0.087)},
+    "sinusoid": {"amplitude": per_joint(required=True), "omega": per_joint(lo=0.0, required=True),
+                 "offset": per_joint(default=0.0), "phase": per_joint(default=0.0)},
+    "csv": {"path": string(required=True)},
+}
+DISTURBANCE_KEYS = {
+    "torque_noise_std": per_joint(lo=0.0, default=0.0),
+    "position_noise_std": per_joint(lo=0.0, default=0.0),
+    "velocity_noise_std": per_joint(lo=0.0, default=0.0),
+    "load": per_joint(default=0.0),
+    "load_time": number(lo=0.0, default=0.0),
+}
+RUN_KEYS = {
+    "duration": number(lo=0.0, lo_open=True, default=500.0),
+    "seed": integer(lo=0, default=0),
+    "transient": number(lo=0.0, default=20.0),
+    "Ts": number(lo=0.0, lo_open=True, default=0.01),
+    "substeps": integer(lo=1, default=2),
+    "state_bound": number(lo=0.0, lo_open=True, default=1e3),
+    "keep_trajectories": boolean(default=False),
+    "x0": numbers(),
+}
+SWEEP_KEYS = {"grid": Kind(lambda p, v: v, None), "seeds": integer(lo=1, default=1),
+              "seed_scope": string(choices=("replica", "run"), default="replica")}
+SECTIONS = ("arm", "plant", "controller", "reference", "disturbance", "run", "sweep")
+#: Keys a grid may not sweep: the seeds have their own mechanism; a sweep cannot sweep itself.
+UNSWEEPABLE = ("run.seed", "run.keep_trajectories")
+
+
+def laws() -> dict[str, type]:
+    """The control laws an experiment may name (``controller.law``)."""
+    from ..paper import CONTROLLERS
+
+    return dict(CONTROLLERS)
+
+
+def law_keys(law: type) -> dict[str, Kind]:
+    """The keywords of a law's constructor (its own and the shared ``formulation``, ``c``,
+    ``linearization``), each with the kind of value its annotation says."""
+    out: dict[str, Kind] = {}
+    for cls in law.__mro__:
+        init = cls.__dict__.get("__init__")
+        if init is None:
+            continue
+        for name, par in inspect.signature(init).parameters.items():
+            if par.kind is not inspect.Parameter.KEYWORD_ONLY or name in out:
+                continue
+            ann = par.annotation if isinstance(par.annotation, str) else getattr(par.annotation, "__name__", "")
+            if "Any" in ann:
+                out[name] = scalar()
+            elif "float" in ann:
+                out[name] = number()
+            else:  # str, Literal[...], Formulation: a name
+                out[name] = string()
+    return out
+
+
+def reference_kinds() -> tuple[str, ...]:
+    return tuple(REFERENCE_KEYS)
+
+
+# --------------------------------------------------------------------------- the experiment
+@dataclass(frozen=True)
+class Experiment:
+    """A checked experiment file.
+
+    Attributes
+    ----------
+    path : Path or None
+        The file (``None`` when parsed from text).
+    text : str
+        The file as given.
+    base : dict
+        The sections as checked, every default filled in (no ``sweep``): one run's settings.
+    grid : dict of str to list
+        Swept dotted keys and their values, in the file's order (empty for a single run).
+    seeds : int
+        Monte-Carlo replicas per grid point.
+    seed_scope : {"replica", "run"}
+        ``"replica"``: replica r gets the same noise at every grid point (paired comparisons);
+        ``"run"``: every run key its own stream.
+    base_dir : Path
+        Where relative paths in the file start.
+    """
+
+    path: Path | None
+    text: str
+    base: dict[str, dict[str, Any]]
+    grid: dict[str, list[Any]]
+    seeds: int
+    seed_scope: str
+    base_dir: Path
+    resolved: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def is_sweep(self) -> bool:
+        return bool(self.grid) or self.seeds > 1
+
+    @property
+    def name(self) -> str:
+        return str(self.path) if self.path else "<experiment>"
+
+    def file_sha256(self) -> str:
+        return hashlib.sha256(self.text.encode()).hexdigest()
+
+    def point_config(self, point: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
+        """``base`` with the swept values of ``point`` (dotted key -> value) put in, checked
+        (raises ConfigError)."""
+        return validate_sections(_overlay(copy.deepcopy(self.base), point))
+
+
+def parse(path: str | Path) -> Experiment:
+    """Read and check an experiment file (see the module docstring).
+
+    Raises
+    ------
+    ConfigError
+        One line: file, dotted key, what was expected.
+    """
+    path = Path(path)
+    try:
+        text = path.read_bytes().decode("utf-8")
+    except FileNotFoundError:
+        raise ConfigError(f"{path}: no such file") from None
+    except IsADirectoryError:
+        raise ConfigError(f"{path}: is a directory, not an experiment file") from None
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"{path}: not UTF-8 text (byte {exc.start})") from None
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot read ({exc.strerror})") from None
+    return parse_text(text, name=str(path), base_dir=path.resolve().parent, path=path)
+
+
+_WHERE = re.compile(r"^(?P<msg>.*?)\s*\(at line (?P<line>\d+), column (?P<col>\d+)\)$")
+
+
+def parse_text(text: str, *, name: str = "<experiment>", base_dir: Path | None = None,
+               path: Path | None = None) -> Experiment:
+    """Like :func:`parse`, from the file's text."""
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        msg = str(exc)
+        m = _WHERE.match(msg)
+        if m:
+            raise ConfigError(f"{name}:{m['line']}:{m['col']}: TOML syntax error: {m['msg']}") from None
+        raise ConfigError(f"{name}: TOML syntax error: {msg}") from None
+    try:
+        return _experiment(data, text=text, base_dir=base_dir or Path.cwd(), path=path)
+    except ConfigError as exc:
+        raise ConfigError(f"{name}: {exc}") from None
+
+
+def _unknown(path: str, key: str, valid: list[str]) -> ConfigError:
+    full = f"{path}.{key}" if path else key
+    near = difflib.get_close_matches(key, valid, n=1, cutoff=0.6)
+    if near:
+        hint = f"did you mean {(path + '.' if path else '') + near[0]}?"
+    else:
+        hint = "valid keys: " + ", ".join(sorted(valid)) if valid else "it takes no keys"
+    what = "section" if not path else "key"
+    return ConfigError(f"unknown {what} {full} ({hint})")
+
+
+def _table(path: str, v: Any) -> dict[str, Any]:
+    if not isinstance(v, dict):
+        raise ConfigError(f"{path} must be a table ([{path}]), got {_show(v)}")
+    return v
+
+
+def _check_keys(path: str, given: Mapping[str, Any], keys: Mapping[str, Kind]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for key, value in given.items():
+        if key not in keys:
+            raise _unknown(path, key, list(keys))
+        out[key] = keys[key].check(f"{path}.{key}", value)
+    for key, kind in keys.items():
+        if key not in out:
+            if kind.required:
+                raise ConfigError(f"{path}.{key} is required")
+            if kind.default is not None:
+                out[key] = kind.default
+    return out
+
+
+def validate_sections(cfg: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
+    """Check every section but ``[sweep]`` and fill in defaults; returns a new dict."""
+    out: dict[str, dict[str, Any]] = {}
+    arm = _table("arm", cfg.get("arm", None)) if "arm" in cfg else None
+    if arm is None:
+        raise ConfigError('missing section [arm] (give name = "paper", or path = "my_arm.urdf")')
+    arm = _check_keys("arm", arm, ARM_KEYS)
+    if ("name" in arm) == ("path" in arm):
+        raise ConfigError("arm needs exactly one of arm.name (a shipped arm) and arm.path (a file)"
+                          + (", not both" if "name" in arm else ""))
+    out["arm"] = arm
+
+    plant = _check_keys("plant", _table("plant", cfg.get("plant", {})), PLANT_KEYS)
+    if plant["kind"] == "mujoco" and "path" not in plant:
+        raise ConfigError('plant.path is required with plant.kind = "mujoco" (the MJCF file)')
+    if plant["kind"] == "builtin" and "path" in plant:
+        raise ConfigError('plant.path applies only to plant.kind = "mujoco"; the builtin plant is the arm itself')
+    out["plant"] = plant
+
+    if "controller" not in cfg:
+        raise ConfigError(f"missing section [controller] (give law = one of {', '.join(map(repr, laws()))})")
+    ctrl = dict(_table("controller", cfg["controller"]))
+    table = laws()
+    if "law" not in ctrl:
+        raise ConfigError(f"controller.law is required (one of {', '.join(map(repr, table))})")
+    law = string(choices=tuple(table)).check("controller.law", ctrl.pop("law"))
+    keys = law_keys(table[law])
+    checked = {"law": law}
+    for key, value in ctrl.items():
+        if key not in keys:
+            err = _unknown("controller", key, list(keys) + ["law"])
+            raise ConfigError(f"{err} -- {law} takes: law, {', '.join(keys)}")
+        checked[key] = keys[key].check(f"controller.{key}", value)
+    out["controller"] = checked
+
+    ref = dict(_table("reference", cfg.get("reference", {"kind": "paper"})))
+    kind = string(choices=reference_kinds()).check("reference.kind", ref.pop("kind", "paper"))
+    out["reference"] = {"kind": kind, **_check_keys("reference", ref, REFERENCE_KEYS[kind])}
+
+    out["disturbance"] = _check_keys("disturbance", _table("disturbance", cfg.get("disturbance", {})),
+                                     DISTURBANCE_KEYS)
+    run = _check_keys("run", _table("run", cfg.get("run", {})), RUN_KEYS)
+    if run["transient"] >= run["duration"]:
+        raise ConfigError(f"run.transient ({run['transient']:g} s) must be shorter than run.duration "
+                          f"({run['duration']:g} s): no sample would be scored after it")
+    if run["duration"] < run["Ts"]:
+        raise ConfigError(f"run.duration ({run['duration']:g} s) is shorter than one sample (run.Ts = {run['Ts']:g} s)")
+    out["run"] = run
+    return out
+
+
+def _all_dotted(base: Mapping[str, Mapping[str, Any]]) -> list[str]:
+    """Every dotted key a grid may name, for the given base (the law's keys, the reference kind's)."""
+    keys = [f"arm.{k}" for k in ARM_KEYS] + [f"plant.{k}" for k in PLANT_KEYS]
+    law = laws().get(base["controller"]["law"])
+    keys += ["controller.law"] + [f"controller.{k}" for k in (law_keys(law) if law else {})]
+    for ref in REFERENCE_KEYS.values():
+        keys += [f"reference.{k}" for k in ref if f"reference.{k}" not in keys]
+    keys += ["reference.kind"]
+    keys += [f"disturbance.{k}" for k in DISTURBANCE_KEYS] + [f"run.{k}" for k in RUN_KEYS]
+    return [k for k in keys if k not in UNSWEEPABLE]
+
+
+def _experiment(data: dict[str, Any], *, text: str, base_dir: Path, path: Path | None) -> Experiment:
+    for section in data:
+        if section not in SECTIONS:
+            raise _unknown("", section, list(SECTIONS))
+        _table(section, data[section])
+    base = validate_sections({k: v for k, v in data.items() if k != "sweep"})
+    sweep = _check_keys("sweep", data.get("sweep", {}), SWEEP_KEYS)
+    grid_in = sweep.get("grid", {})
+    grid: dict[str, list[Any]] = {}
+    if not isinstance(grid_in, dict):
+        raise ConfigError(f"sweep.grid must be a table of dotted keys to arrays, e.g. "
+                          f'grid = {{ "controller.lambda1" = [0.95, 0.975] }}; got {_show(grid_in)}')
+    valid = _all_dotted(base)
+    for key, values in _flatten_grid(grid_in):
+        where = f"sweep.grid.{key}"
+        if key in UNSWEEPABLE:
+            why = ("seeds are set by sweep.seeds (replicas) from run.seed (the root)"
+                   if key == "run.seed" else "it is a property of the store, not of a run")
+            raise ConfigError(f"{where}: {key} cannot be swept ({why})")
+        if key not in valid:
+            near = difflib.get_close_matches(key, valid, n=1, cutoff=0.6)
+            hint = f"did you mean {near[0]}?" if near else "give section.key, e.g. controller.lambda1"
+            raise ConfigError(f"unknown key {where} ({hint})")
+        if not isinstance(values, list) or not values:
+            raise ConfigError(f"{where} must be a non-empty array of values, got {_show(values)}")
+        seen: list[str] = []
+        for i, v in enumerate(values):
+            if isinstance(v, dict):
+                raise ConfigError(f"{where}[{i}] must be a value, got {_show(v)}")
+            c = canonical_json(v) if not (isinstance(v, float) and not math.isfinite(v)) else repr(v)
+            if c in seen:
+                raise ConfigError(f"{where}[{i}] repeats {v!r}: each value once (use sweep.seeds for replicas)")
+            seen.append(c)
+            point = {key: v}
+            try:
+                validate_sections(_overlay(data, point))
+            except ConfigError as exc:
+                raise ConfigError(f"{where}[{i}]: {exc}") from None
+        grid[key] = list(values)
+    return Experiment(path=path, text=text, base=base, grid=grid, seeds=sweep["seeds"],
+                      seed_scope=sweep["seed_scope"], base_dir=base_dir)
+
+
+def _flatten_grid(grid: Mapping[str, Any]) -> list[tuple[str, Any]]:
+    """``{"controller.lambda1" = [...]}`` and ``[sweep.grid.controller] lambda1 = [...]`` alike."""
+    out: list[tuple[str, Any]] = []
+    for key, value in grid.items():
+        if isinstance(value, dict):
+            out += [(f"{key}.{k}", v) for k, v in _flatten_grid(value)]
+        else:
+            out.append((key, value))
+    return out
+
+
+def _overlay(data: Mapping[str, Any], point: Mapping[str, Any]) -> dict[str, Any]:
+    cfg = {k: (dict(v) if isinstance(v, dict) else v) for k, v in data.items() if k != "sweep"}
+    for key, value in point.items():
+        section, name = key.split(".", 1)
+        sec = cfg.setdefault(section, {})
+        if section == "reference" and name == "kind" and sec.get("kind", "paper") != value:
+            cfg[section] = sec = {}  # another kind takes other keys: start from its defaults
+        sec[name] = value
+    return cfg

@@ -1,0 +1,191 @@
+"""A sweep: plan the runs, skip those the store holds, execute the rest in blocks, record each
+finished block, and rewrite ``metrics.csv`` at the end.
+
+Only this process writes the store.  A block's records are appended once, whatever the executor
+delivers: a run key already recorded is dropped (Dask delivers at least once), so after any
+interruption -- ``kill -9`` included -- rerunning the same command runs only what is missing and
+ends with the same ``metrics.csv``, byte for byte.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Callable, Iterator, Literal
+
+from ..batch import Scenario
+from ..engine import default_workers
+from .build import Builder
+from .config import Experiment
+from .execute import Block, BlockDone, run_local
+from .plan import RunSpec, make_plan
+from .store import Store
+
+__all__ = ["SweepSummary", "make_blocks", "run_sweep"]
+
+#: Run-steps per local block (about 1.5 s of the compiled batch on two cores): large enough to
+#: keep both cores busy, small enough that an interruption loses little and progress moves.
+LOCAL_BLOCK_RUN_STEPS = 20_000_000
+MAX_BLOCK = 4096
+
+
+@dataclass(frozen=True)
+class SweepSummary:
+    """What a sweep did.
+
+    Attributes
+    ----------
+    store : Path
+    total : int
+        Runs in the plan.
+    already : int
+        Runs the store held before.
+    ran : int
+        Runs recorded now.
+    duplicates : int
+        Results delivered again for a run already recorded (dropped).
+    diverged : int
+        Runs of the whole store that diverged.
+    seconds : float
+    """
+
+    store: Path
+    total: int
+    already: int
+    ran: int
+    duplicates: int
+    diverged: int
+    seconds: float
+
+    def line(self) -> str:
+        dup = f", {self.duplicates} duplicate results dropped" if self.duplicates else ""
+        return (f"{self.store}: {self.total} runs -- {self.ran} ran now, {self.already} already stored{dup}; "
+                f"{self.total - self.diverged} ok, {self.diverged} diverged; {self.seconds:.1f} s")
+
+
+def default_block_size(n_steps: int, n_runs: int, *, executor: str, workers: int) -> int:
+    local = max(2 * workers, min(MAX_BLOCK, LOCAL_BLOCK_RUN_STEPS // max(1, n_steps)))
+    if executor == "local":
+        return local
+    return max(1, min(local, -(-n_runs // (4 * workers))))  # a few tasks per worker at least
+
+
+def make_blocks(builder: Builder, specs: list[RunSpec], *, block_size: int | None, executor: str,
+                workers: int) -> Iterator[Block]:
+    """Blocks of runs that share a reference and run settings, in plan order within a group."""
+    groups: dict[str, list[tuple[RunSpec, Any]]] = {}
+    for spec in specs:
+        pt = builder.point(spec.point)
+        groups.setdefault(pt.group, []).append((spec, pt))
+    for items in groups.values():
+        pt0 = items[0][1]
+        n_steps = int(round(pt0.run["duration"] / pt0.run["Ts"]))
+        size = block_size or default_block_size(n_steps, len(items), executor=executor, workers=workers)
+        for a in range(0, len(items), size):
+            chunk = items[a:a + size]
+            scenarios = tuple(
+                Scenario(controller=pt.controller, plant=pt.plant, disturbance=pt.disturbance, seed=spec.seed,
+                         x0=tuple(pt.run["x0"]) if "x0" in pt.run else None, label=spec.run_key)
+                for spec, pt in chunk
+            )
+            yield Block(key=f"{chunk[0][0].run_key}-{len(chunk)}", reference=pt0.reference, run=pt0.run,
+                        specs=tuple(s for s, _ in chunk), scenarios=scenarios)
+
+
+def run_sweep(
+    exp: Experiment,
+    builder: Builder,
+    store_dir: str | Path,
+    *,
+    executor: Literal["local", "dask"] = "local",
+    scheduler: str | None = None,
+    workers: int | None = None,
+    block_size: int | None = None,
+    progress: bool = False,
+    on_block: Callable[[BlockDone, int], None] | None = None,
+) -> SweepSummary:
+    """Run every missing run of ``exp`` into the store at ``store_dir``.
+
+    Parameters
+    ----------
+    exp, builder : from :func:`ditsmc.experiments.load`
+    store_dir : path
+        Created if needed; reopened if it was made from the same experiment.
+    executor : {"local", "dask"}
+    scheduler : str, optional
+        Dask scheduler address; default a LocalCluster on 127.0.0.1.
+    workers : int, optional
+        Threads (local) or LocalCluster worker processes (dask); default one per core.
+    block_size : int, optional
+        Runs per block (per Dask task); default from the run length.
+    progress : bool
+        A live progress bar on stderr.
+    on_block : callable, optional
+        ``on_block(done, recorded)`` after each block is recorded (``recorded`` = runs in the
+        store so far).
+
+    Raises
+    ------
+    StoreError
+        The store was made from another experiment, or is not a store.
+    """
+    t0 = time.perf_counter()
+    plan = make_plan(exp)
+    first = builder.point(plan[0].point)
+    store = Store.open(store_dir, exp, n_runs=len(plan), swept=list(exp.grid), n_joints=first.n_joints)
+    records = store.records()
+    planned = {s.run_key for s in plan}
+    already = sum(1 for k in records if k in planned)
+    todo = [s for s in plan if s.run_key not in records]
+    diverged = sum(1 for k, r in records.items() if k in planned and r["status"] != "ok")
+    n_workers = workers or default_workers()
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(plan), initial=already, unit="run", file=sys.stderr, dynamic_ncols=True,
+                   smoothing=0.05, desc="sweep")
+        bar.set_postfix(failures=diverged, refresh=False)
+    state = {"ran": 0, "dup": 0, "diverged": diverged}
+
+    def record(done: BlockDone) -> None:
+        fresh = []
+        for rec in done.records:
+            key = rec["run_key"]
+            if key in records or key not in planned:
+                state["dup"] += 1
+                continue
+            if rec["trajectory"]:
+                done.trajectories[key].save(store.trajectory_path(key))  # before its line
+            fresh.append(rec)
+        store.append(fresh)
+        for rec in fresh:
+            records[rec["run_key"]] = rec
+            state["diverged"] += rec["status"] != "ok"
+        state["ran"] += len(fresh)
+        if bar is not None:
+            bar.update(len(fresh))
+            bar.set_postfix(failures=state["diverged"], refresh=False)
+        if on_block is not None:
+            on_block(done, len(records))
+
+    blocks = make_blocks(builder, todo, block_size=block_size, executor=executor, workers=n_workers)
+    try:
+        if not todo:
+            pass
+        elif executor == "local":
+            run_local(blocks, workers=n_workers, on_done=record)
+        elif executor == "dask":
+            from .dask_executor import run_dask
+
+            run_dask(blocks, scheduler=scheduler, workers=workers, on_done=record)
+        else:
+            raise ValueError(f"executor must be 'local' or 'dask', got {executor!r}")
+    finally:
+        if bar is not None:
+            bar.close()
+    store.write_csv(order=[s.run_key for s in plan])
+    return SweepSummary(store=store.root, total=len(plan), already=already, ran=state["ran"],
+                        duplicates=state["dup"], diverged=state["diverged"], seconds=time.perf_counter() - t0)
