@@ -13,14 +13,15 @@ import hashlib
 import importlib
 import importlib.util
 import itertools
+from collections.abc import Mapping
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
 
-from ..disturbances import Disturbance
 from ..discretize import discretize
+from ..disturbances import Disturbance
 from ..model import TwoLinkArm
 from ..references import ComplexReference, PaperReference, SampledReference, sample
 from ..results import plain

@@ -22,12 +22,21 @@ import json
 import math
 import re
 import tomllib
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Mapping
+from typing import Any
 
-__all__ = ["ConfigError", "Experiment", "SECTIONS", "canonical_json", "laws", "parse", "parse_text",
-           "validate_sections"]
+__all__ = [
+    "SECTIONS",
+    "ConfigError",
+    "Experiment",
+    "canonical_json",
+    "laws",
+    "parse",
+    "parse_text",
+    "validate_sections",
+]
 
 
 class ConfigError(ValueError):
@@ -96,7 +105,7 @@ def string(*, choices: tuple[str, ...] | None = None, default: Any = None, requi
         if not isinstance(v, str):
             raise ConfigError(f"{p} must be a string, got {_show(v)}")
         if choices is not None and v not in choices:
-            near = difflib.get_close_matches(v, choices, n=1)
+            near = difflib.get_close_matches(v, choices, n=1) or [c for c in choices if c.startswith(v[:3])][:1]
             hint = f" (did you mean {near[0]!r}?)" if near else ""
             raise ConfigError(f"{p} must be one of {', '.join(map(repr, choices))}; got {v!r}{hint}")
         return v

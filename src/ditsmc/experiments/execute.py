@@ -10,8 +10,9 @@ run's numbers depend only on the run, so a block gives the same bits on any exec
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
-from typing import Any, Callable, Iterable
+from typing import Any
 
 import numpy as np
 

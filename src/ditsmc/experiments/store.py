@@ -23,8 +23,9 @@ import math
 import os
 import platform
 import time
+from collections.abc import Iterable, Mapping
 from pathlib import Path
-from typing import Any, Iterable, Mapping
+from typing import Any
 
 from ..results import atomic_write
 from .config import canonical_json
@@ -93,7 +94,7 @@ class Store:
 
     # ------------------------------------------------------------------ opening
     @classmethod
-    def read(cls, root: str | os.PathLike[str]) -> "Store":
+    def read(cls, root: str | os.PathLike[str]) -> Store:
         """An existing store, for reading (raises StoreError if ``root`` is not one)."""
         store = cls(root)
         store.manifest  # noqa: B018 -- checks it is a store
@@ -101,7 +102,7 @@ class Store:
 
     @classmethod
     def open(cls, root: str | os.PathLike[str], exp: Any, *, n_runs: int, swept: list[str],
-             n_joints: int) -> "Store":
+             n_joints: int) -> Store:
         """Create the store for ``exp``, or reopen it if it was made from the same experiment.
 
         Raises

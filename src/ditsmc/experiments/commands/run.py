@@ -17,9 +17,9 @@ def run(args: argparse.Namespace) -> int:
     from ..build import load
     from ..config import ConfigError
     from ..execute import execute_block
+    from ..plan import make_plan
     from ..store import StoreError
     from ..sweep import make_blocks, run_sweep
-    from ..plan import make_plan
 
     try:
         exp, builder = load(args.experiment, keep_trajectories=True if args.out else None)

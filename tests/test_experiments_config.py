@@ -1,0 +1,198 @@
+"""Experiment files: every malformed file is refused before anything runs -- exit 2, one line on
+stderr naming the file, the dotted key and what was expected, no traceback, nothing written."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import pytest
+
+from ditsmc.cli import main
+from ditsmc.experiments import ConfigError, load, parse_text
+from ditsmc.experiments.config import law_keys, laws
+
+GOOD = """\
+[arm]
+name = "paper"
+[controller]
+law = "ADITSMC"
+[run]
+duration = 2.0
+transient = 0.5
+"""
+
+
+def _with(text: str, **sections: str) -> str:
+    """GOOD with extra lines appended (TOML allows the sections in any order only once each)."""
+    return text + "".join(sections.values())
+
+
+# (file text, a fragment the one-line message must contain)
+MALFORMED = [
+    # TOML syntax: file, line and column
+    ("[arm\nname = 'paper'\n", "exp.toml:1:5: TOML syntax error"),
+    ("[arm]\nname = \n", "exp.toml:2:8: TOML syntax error"),
+    ('[arm]\nname = "paper"\nname = "paper"\n', "exp.toml:3:"),
+    ('[arm]\nname = "paper\n', "exp.toml:2:"),
+    # unknown sections and keys: dotted path and the nearest valid key
+    (GOOD + "[contoller]\nlaw = 'DSMC'\n", "unknown section contoller (did you mean controller?)"),
+    (GOOD.replace('law = "ADITSMC"', 'law = "ADITSMC"\nlamda1 = 0.9'), "unknown key controller.lamda1 (did you mean controller.lambda1?)"),
+    (GOOD.replace("duration", "duraton"), "unknown key run.duraton (did you mean run.duration?)"),
+    (GOOD + "[disturbance]\ntorque_noise = 0.1\n", "unknown key disturbance.torque_noise (did you mean disturbance.torque_noise_std?)"),
+    (GOOD + "[plant]\npayloud = 1.0\n", "unknown key plant.payloud (did you mean plant.payload?)"),
+    (GOOD + '[sweep]\ngrid = { "controller.lamda1" = [0.9] }\n', "unknown key sweep.grid.controller.lamda1 (did you mean controller.lambda1?)"),
+    (GOOD + '[sweep]\ngrid = { "lambda1" = [0.9] }\n', "unknown key sweep.grid.lambda1"),
+    (GOOD + "[sweep]\nseed = 3\n", "unknown key sweep.seed (did you mean sweep.seeds?)"),
+    (GOOD.replace('law = "ADITSMC"', 'law = "DSMC"\nlambda1 = 0.9'), "unknown key controller.lambda1"),
+    # the arm
+    (GOOD.replace('[arm]\nname = "paper"\n', ""), "missing section [arm]"),
+    (GOOD.replace('name = "paper"', 'name = "paper"\npath = "a.urdf"'), "exactly one of arm.name"),
+    (GOOD.replace('name = "paper"', 'name = "no_such_arm"'), "arm.name = 'no_such_arm'"),
+    (GOOD.replace('name = "paper"', "name = 3"), "arm.name must be a string, got 3"),
+    ('arm = "paper"\n[controller]\nlaw = "DSMC"\n', "arm must be a table"),
+    # the controller
+    (GOOD.replace('law = "ADITSMC"\n', ""), "controller.law is required"),
+    (GOOD.replace('"ADITSMC"', '"ADITSM"'), "controller.law must be one of 'ADITSMC', 'DITSMC', 'DSMC'; got 'ADITSM' (did you mean 'ADITSMC'?)"),
+    (GOOD.replace('law = "ADITSMC"', 'law = "ADITSMC"\nlambda1 = "0.975"'), "controller.lambda1 must be a number, got a string '0.975'"),
+    (GOOD.replace('law = "ADITSMC"', 'law = "ADITSMC"\nlambda1 = -1'), "controller.lambda1 must be > 0, got -1.0"),
+    (GOOD.replace('law = "ADITSMC"', 'law = "ADITSMC"\nzeta = true'), "controller.zeta must be a number, got a boolean True"),
+    (GOOD.replace('law = "ADITSMC"', 'law = "ADITSMC"\nalpha = "2/3"'), "controller.alpha must be a ratio of odd integers"),
+    (GOOD.replace('law = "ADITSMC"', 'law = "ADITSMC"\nformulation = "litral"'), "controller.formulation must be one of"),
+    (GOOD.replace('law = "ADITSMC"', 'law = "ADITSMC"\nformulation = "literal"\nc = 5.0'), "controller.c applies only to formulation='corrected'"),
+    # the reference
+    (GOOD + '[reference]\nkind = "sine"\n', "reference.kind must be one of 'paper', 'complex', 'sinusoid', 'csv'; got 'sine' (did you mean 'sinusoid'?)"),
+    (GOOD + '[reference]\nkind = "sinusoid"\nomega = 0.1\n', "reference.amplitude is required"),
+    (GOOD + '[reference]\nkind = "sinusoid"\namplitude = [1, 2, 3]\nomega = 0.1\n', "reference.amplitude has 3 values; the arm has 2 joints"),
+    (GOOD + '[reference]\nkind = "sinusoid"\namplitude = 1\nomega = -0.1\n', "reference.omega must be >= 0, got -0.1"),
+    (GOOD + '[reference]\nkind = "paper"\na = 3.0\n', "unknown key reference.a"),
+    (GOOD + '[reference]\nkind = "csv"\npath = "missing.csv"\n', "reference.path: no such file"),
+    (GOOD + '[reference]\nkind = "csv"\npath = "three.csv"\n', "reference.path: "),
+    (GOOD + '[reference]\nkind = "csv"\npath = "short.csv"\n', "reference: reference sampled on [0.0, 1.0] s is asked for t in [0.0, 2.0] s"),
+    (GOOD + '[reference]\nkind = "csv"\npath = "text.csv"\n', "row 2 is not numbers"),
+    # the disturbance
+    (GOOD + "[disturbance]\ntorque_noise_std = -0.1\n", "disturbance.torque_noise_std must be >= 0, got -0.1"),
+    (GOOD + "[disturbance]\ntorque_noise_std = [0.1, 0.1, 0.1]\n", "disturbance.torque_noise_std must be a scalar or have shape (2,)"),
+    (GOOD + "[disturbance]\nload = 'heavy'\n", "disturbance.load must be a number or an array of numbers"),
+    (GOOD + "[disturbance]\nload_time = inf\n", "disturbance.load_time must be finite, got inf"),
+    # the run
+    (GOOD.replace("duration = 2.0", "duration = 0"), "run.duration must be > 0, got 0.0"),
+    (GOOD.replace("duration = 2.0", "duration = nan"), "run.duration must be finite, got nan"),
+    (GOOD.replace("transient = 0.5", "transient = 5.0"), "run.transient (5 s) must be shorter than run.duration (2 s)"),
+    (GOOD + "seed = -1\n", "run.seed must be an integer >= 0, got -1"),
+    (GOOD + "seed = 1.5\n", "run.seed must be an integer, got 1.5"),
+    (GOOD + "keep_trajectories = 'yes'\n", "run.keep_trajectories must be true or false, got a string 'yes'"),
+    (GOOD + "x0 = [0.0, 1.0, 0.0]\n", "run.x0 has 3 values; the arm has 2 joints, so give 2 x 2 = 4"),
+    (GOOD + "substeps = 0\n", "run.substeps must be an integer >= 1, got 0"),
+    (GOOD + "Ts = 0.001\nduration = 0.0005\n", "exp.toml:"),
+    # the plant
+    (GOOD + "[plant]\npayload = -1.0\n", "plant.payload must be >= 0, got -1.0"),
+    (GOOD + '[plant]\nkind = "mujoco"\n', 'plant.path is required with plant.kind = "mujoco"'),
+    (GOOD + '[plant]\nkind = "mujoco"\npath = "missing.xml"\n', "plant"),
+    (GOOD + '[plant]\npath = "arm.xml"\n', 'plant.path applies only to plant.kind = "mujoco"'),
+    # the sweep
+    (GOOD + "[sweep]\nseeds = 0\n", "sweep.seeds must be an integer >= 1, got 0"),
+    (GOOD + '[sweep]\nseed_scope = "global"\n', "sweep.seed_scope must be one of 'replica', 'run'"),
+    (GOOD + '[sweep]\ngrid = [1, 2]\n', "sweep.grid must be a table of dotted keys to arrays"),
+    (GOOD + '[sweep]\ngrid = { "controller.lambda1" = 0.9 }\n', "sweep.grid.controller.lambda1 must be a non-empty array of values, got 0.9"),
+    (GOOD + '[sweep]\ngrid = { "controller.lambda1" = [] }\n', "sweep.grid.controller.lambda1 must be a non-empty array"),
+    (GOOD + '[sweep]\ngrid = { "controller.lambda1" = [0.9, 0.9] }\n', "sweep.grid.controller.lambda1[1] repeats 0.9"),
+    (GOOD + '[sweep]\ngrid = { "controller.lambda1" = [0.9, -1.0] }\n', "sweep point controller.lambda1 = -1.0: controller.lambda1 must be > 0, got -1.0"),
+    (GOOD + '[sweep]\ngrid = { "run.seed" = [1, 2] }\n', "sweep.grid.run.seed: run.seed cannot be swept"),
+    (GOOD + '[sweep]\ngrid = { "controller.alpha" = ["17/19", "1/2"] }\n', "sweep point controller.alpha = '1/2': controller.alpha must be a ratio of odd integers"),
+    (GOOD.replace('law = "ADITSMC"', 'law = "ADITSMC"\nzeta = 50.0') + '[sweep]\ngrid = { "controller.law" = ["ADITSMC", "DSMC"] }\n',
+     "sweep.grid.controller.law[1]: unknown key controller.zeta"),
+]
+
+
+@pytest.fixture
+def folder(tmp_path: Path) -> Path:
+    (tmp_path / "three.csv").write_text("t,q1,q2,q3\n0,0,0,0\n100,1,1,1\n")  # 3 joints for a 2-joint arm
+    (tmp_path / "short.csv").write_text("0,0,1\n1,0.1,1\n")
+    (tmp_path / "text.csv").write_text("t,q1,q2\n0,0,1\n1,zero,1\n")
+    return tmp_path
+
+
+def test_enough_malformed_files() -> None:
+    assert len(MALFORMED) >= 30
+
+
+@pytest.mark.parametrize(("text", "fragment"), MALFORMED, ids=[f"case{i:02d}" for i in range(len(MALFORMED))])
+def test_malformed_file_is_refused_in_one_line(folder: Path, capsys, text: str, fragment: str) -> None:
+    exp = folder / "exp.toml"
+    exp.write_text(text)
+    store = folder / "store"
+    code = main(["sweep", str(exp), "--out", str(store), "--quiet"])
+    out, err = capsys.readouterr()
+    assert code == 2
+    assert out == ""
+    assert err.count("\n") == 1 and err.startswith(f"ditsmc sweep: {exp}"), err
+    assert "Traceback" not in err
+    assert fragment in err, err
+    assert not store.exists()  # nothing written
+
+
+def test_not_utf8_and_missing_file(tmp_path: Path, capsys) -> None:
+    bad = tmp_path / "bad.toml"
+    bad.write_bytes(b"[arm]\nname = '\xff'\n")
+    assert main(["sweep", str(bad), "--out", str(tmp_path / "s")]) == 2
+    assert "not UTF-8 text (byte 14)" in capsys.readouterr().err
+    assert main(["run", str(tmp_path / "none.toml")]) == 2
+    assert capsys.readouterr().err == f"ditsmc run: {tmp_path / 'none.toml'}: no such file\n"
+
+
+def test_run_refuses_a_sweep_file(tmp_path: Path, capsys) -> None:
+    exp = tmp_path / "exp.toml"
+    exp.write_text(GOOD + "[sweep]\nseeds = 3\n")
+    assert main(["run", str(exp)]) == 2
+    assert "has a [sweep] of 3 runs; run it with ditsmc sweep" in capsys.readouterr().err
+
+
+def test_bad_options_exit_2(tmp_path: Path, capsys) -> None:
+    exp = tmp_path / "exp.toml"
+    exp.write_text(GOOD)
+    assert main(["sweep", str(exp), "--out", str(tmp_path / "s"), "--scheduler", "tcp://127.0.0.1:1"]) == 2
+    assert "--scheduler applies only to --executor dask" in capsys.readouterr().err
+    assert main(["sweep", str(exp), "--out", str(tmp_path / "s"), "--workers", "0"]) == 2
+    assert "--workers must be >= 1, got 0" in capsys.readouterr().err
+    assert not (tmp_path / "s").exists()
+
+
+def test_defaults_are_filled_in_and_resolved(tmp_path: Path) -> None:
+    exp_path = tmp_path / "exp.toml"
+    exp_path.write_text(GOOD)
+    exp, _ = load(exp_path)
+    assert exp.base["run"] == {"duration": 2.0, "transient": 0.5, "seed": 0, "Ts": 0.01, "substeps": 2,
+                               "state_bound": 1e3, "keep_trajectories": False}
+    assert exp.base["reference"] == {"kind": "paper", "omega": 0.008 * math.pi}
+    # resolved from the built controller: Table 1 and the corrected formulation's defaults
+    assert exp.resolved["controller"] == {"law": "ADITSMC", "lambda1": 0.975, "lambda2": 1.135, "alpha": "17/19",
+                                          "zeta": 100.0, "formulation": "corrected", "c": 20.0,
+                                          "linearization": "reference"}
+    assert exp.resolved["arm"]["resolved"]["v"] == 13.33
+    assert not exp.is_sweep
+
+
+def test_grid_in_both_spellings_and_order() -> None:
+    a = parse_text(GOOD + '[sweep]\ngrid = { "controller.lambda1" = [0.95, 0.975], "plant.payload" = [0, 1.5] }\n')
+    b = parse_text(GOOD + "[sweep.grid.controller]\nlambda1 = [0.95, 0.975]\n[sweep.grid.plant]\npayload = [0, 1.5]\n")
+    assert a.grid == b.grid == {"controller.lambda1": [0.95, 0.975], "plant.payload": [0, 1.5]}
+    assert a.is_sweep and a.seeds == 1 and a.seed_scope == "replica"
+
+
+def test_a_grid_may_switch_the_law_or_the_reference_kind() -> None:
+    text = GOOD + '[sweep]\ngrid = { "controller.law" = ["ADITSMC", "DITSMC", "DSMC"], "reference.kind" = ["paper", "complex"] }\n'
+    exp = parse_text(text)
+    assert exp.point_config({"controller.law": "DSMC", "reference.kind": "complex"})["reference"] == {
+        "kind": "complex", "a": 3.0, "w1": 0.035, "b": 2.0, "w2": 0.087}
+
+
+def test_law_keys_follow_the_constructors() -> None:
+    # the keys a file may give are the constructor's keywords: a new keyword needs no schema change
+    assert set(law_keys(laws()["ADITSMC"])) == {"lambda1", "lambda2", "alpha", "zeta", "formulation", "c", "linearization"}
+    assert set(law_keys(laws()["DSMC"])) == {"beta", "beta_scaling", "formulation", "c", "linearization"}
+
+
+def test_config_error_is_a_value_error() -> None:
+    with pytest.raises(ConfigError, match=r"^<experiment>: unknown section arms \(did you mean arm\?\)$"):
+        parse_text("[arms]\nname = 'paper'\n")
