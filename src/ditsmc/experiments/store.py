@@ -123,6 +123,7 @@ class Store:
                                  f"({store.manifest.get('file', {}).get('path')}); keys that differ: {shown}. "
                                  f"Use another --out, or the file the store was made from")
             store.repair()
+            store._remove_stale_temporaries()
             return store
         if store.root.is_dir() and any(store.root.iterdir()):
             raise StoreError(f"{store.root}: a non-empty directory without manifest.json is not a ditsmc store; "
@@ -157,6 +158,14 @@ class Store:
             if self._manifest.get("format") != FORMAT:
                 raise StoreError(f"{self.manifest_path}: format {self._manifest.get('format')!r}, expected {FORMAT!r}")
         return self._manifest
+
+    def _remove_stale_temporaries(self) -> None:
+        """Delete the temporary files a killed sweep left (``.NAME.*.tmp``, only ever ours:
+        :func:`~ditsmc.results.atomic_write` names them so)."""
+        for folder in (self.root, self.runs_dir):
+            if folder.is_dir():
+                for tmp in folder.glob(".*.tmp"):
+                    tmp.unlink(missing_ok=True)
 
     # ------------------------------------------------------------------ runs.jsonl
     def repair(self) -> int:
