@@ -62,7 +62,8 @@ def run_dask(blocks: Iterable[Block], *, scheduler: str | None, workers: int | N
     ----------
     scheduler : str or None
         Address of a running scheduler; ``None`` starts a LocalCluster of ``workers`` processes
-        (default: one per core), one thread each, on 127.0.0.1 without a dashboard.
+        (default: one per core), one thread each, listening on 127.0.0.1 only (the scheduler's
+        HTTP endpoint on a free port of 127.0.0.1, without the dashboard).
     in_flight : int, optional
         Tasks submitted ahead of the results (default 2 per worker): bounds memory for long
         sweeps.
@@ -71,7 +72,8 @@ def run_dask(blocks: Iterable[Block], *, scheduler: str | None, workers: int | N
     if scheduler is None:
         warm_numba()  # the cache is written before any worker looks for it
         cluster = LocalCluster(n_workers=workers or (os.cpu_count() or 1), threads_per_worker=1, processes=True,
-                               host="127.0.0.1", dashboard_address=None, silence_logs=logging.ERROR)
+                               host="127.0.0.1", dashboard_address="127.0.0.1:0",
+                               scheduler_kwargs={"dashboard": False}, silence_logs=logging.ERROR)
         client = Client(cluster)
     else:
         client = Client(scheduler, timeout="30s")
