@@ -220,7 +220,7 @@ class Builder:
         self._points: dict[str, Point] = {}
 
     def _get(self, kind: str, key: Any, make: Any) -> Any:
-        k = (kind, canonical_json(key))
+        k = (kind, key if isinstance(key, str) else canonical_json(key))
         if k not in self._memo:
             self._memo[k] = make()
         return self._memo[k]
@@ -231,12 +231,13 @@ class Builder:
         pt = self._points.get(key)
         if pt is None:
             cfg = self.exp.point_config(values) if values else self.exp.base
-            pt = self._points[key] = self._get("point", cfg, lambda: self._point(cfg))
+            pt = self._points[key] = self._point(cfg)
         return pt
 
     def _point(self, cfg: dict[str, dict[str, Any]]) -> Point:
         base_dir = self.exp.base_dir
-        arm = self._get("arm", cfg["arm"], lambda: resolve_arm(cfg["arm"], base_dir))
+        j = {name: canonical_json(sec) for name, sec in cfg.items()}  # each section's text, once
+        arm = self._get("arm", j["arm"], lambda: resolve_arm(cfg["arm"], base_dir))
         n = int(arm.n_joints)
         run = cfg["run"]
         Ts = run["Ts"]
@@ -247,7 +248,7 @@ class Builder:
             except ValueError as exc:
                 raise ConfigError(f"run.Ts = {Ts}: {exc}") from None
 
-        mdl = self._get("model", [cfg["arm"], Ts], model)
+        mdl = self._get("model", f"{j['arm']}|{Ts!r}", model)
         ctrl_cfg = dict(cfg["controller"])
         law_name = ctrl_cfg.pop("law")
         law = laws()[law_name]
@@ -258,10 +259,11 @@ class Builder:
             except ValueError as exc:
                 raise _named("controller", exc, law_keys(law)) from None
 
-        ctrl = self._get("controller", [cfg["arm"], Ts, cfg["controller"]], controller)
-        plant = self._get("plant", [cfg["arm"], cfg["plant"]], lambda: resolve_plant(cfg["plant"], arm, base_dir))
-        ref = self._get("reference", [cfg["reference"], n], lambda: self._reference(cfg["reference"], n))
-        dist = self._get("disturbance", [cfg["disturbance"], n, Ts], lambda: self._disturbance(cfg["disturbance"], n, Ts))
+        ctrl = self._get("controller", f"{j['arm']}|{Ts!r}|{j['controller']}", controller)
+        plant = self._get("plant", f"{j['arm']}|{j['plant']}", lambda: resolve_plant(cfg["plant"], arm, base_dir))
+        ref = self._get("reference", f"{j['reference']}|{n}", lambda: self._reference(cfg["reference"], n))
+        dist = self._get("disturbance", f"{j['disturbance']}|{n}|{Ts!r}",
+                         lambda: self._disturbance(cfg["disturbance"], n, Ts))
         if "x0" in run and len(run["x0"]) != 2 * n:
             raise ConfigError(f"run.x0 has {len(run['x0'])} values; the arm has {n} joints, so give 2 x {n} = "
                               f"{2 * n} ([q, qd] in rad and rad/s)")
@@ -274,9 +276,9 @@ class Builder:
                 raise ConfigError(f"reference: {exc}") from None
             return True
 
-        self._get("sampled", [cfg["reference"], n, Ts, n_steps], sampled)
-        group = canonical_json([cfg["reference"], {k: run[k] for k in
-                                ("duration", "transient", "Ts", "substeps", "state_bound", "keep_trajectories")}])
+        self._get("sampled", f"{j['reference']}|{n}|{Ts!r}|{n_steps}", sampled)
+        group = j["reference"] + "|" + repr([run[k] for k in
+                                             ("duration", "transient", "Ts", "substeps", "state_bound", "keep_trajectories")])
         return Point(controller=ctrl, plant=plant, disturbance=dist, reference=ref, run=run, group=group, n_joints=n)
 
     def _reference(self, sec: Mapping[str, Any], n: int) -> Any:

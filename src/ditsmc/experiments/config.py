@@ -14,8 +14,8 @@ Every problem is a :class:`ConfigError`: one line naming the file, the dotted pa
 
 from __future__ import annotations
 
-import copy
 import difflib
+import functools
 import hashlib
 import inspect
 import json
@@ -189,6 +189,7 @@ def laws() -> dict[str, type]:
     return dict(CONTROLLERS)
 
 
+@functools.cache
 def law_keys(law: type) -> dict[str, Kind]:
     """The keywords of a law's constructor (its own and the shared ``formulation``, ``c``,
     ``linearization``), each with the kind of value its annotation says."""
@@ -261,7 +262,7 @@ class Experiment:
     def point_config(self, point: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
         """``base`` with the swept values of ``point`` (dotted key -> value) put in, checked
         (raises ConfigError)."""
-        return validate_sections(_overlay(copy.deepcopy(self.base), point))
+        return validate_sections(_overlay(self.base, point))
 
 
 def parse(path: str | Path) -> Experiment:
