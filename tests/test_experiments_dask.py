@@ -13,7 +13,7 @@ import pytest
 from ditsmc.cli import main
 from ditsmc.experiments import Store, load, run_sweep
 
-distributed = pytest.importorskip("distributed", reason="the dask extra (pip install 'ditsmc[dask]') is not installed")
+import distributed  # the dask extra, part of the test extra: a missing install fails here, not skipped
 
 EXP = """\
 [arm]

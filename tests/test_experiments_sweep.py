@@ -389,3 +389,14 @@ def test_plots_and_lazy_matplotlib(tmp_path: Path, reference_store) -> None:
     env = {**os.environ, "PYTHONPATH": SRC}
     assert subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
                           check=True).stdout.strip() == "False"
+
+
+def test_progress_on_stderr_summary_line_and_quiet(tmp_path: Path, capsys) -> None:
+    path = write(tmp_path, SWEEP)
+    assert main(["sweep", str(path), "--out", str(tmp_path / "s"), "--block-size", "4"]) == 0
+    out, err = capsys.readouterr()
+    assert out == f"{tmp_path / 's'}: 12 runs -- 12 ran now, 0 already stored; 12 ok, 0 diverged; " + out.split("; ")[-1]
+    assert out.count("\n") == 1 and out.endswith(" s\n")
+    assert "sweep: 100%" in err and "12/12" in err and "failures=0" in err and "run/s" in err
+    assert main(["sweep", str(path), "--out", str(tmp_path / "s"), "--quiet"]) == 0
+    assert capsys.readouterr() == ("", "")
