@@ -54,9 +54,9 @@ MALFORMED = [
     # the controller
     (GOOD.replace('law = "ADITSMC"\n', ""), "controller.law is required"),
     (GOOD.replace('"ADITSMC"', '"ADITSM"'), "controller.law must be one of 'ADITSMC', 'DITSMC', 'DSMC'; got 'ADITSM' (did you mean 'ADITSMC'?)"),
-    (GOOD.replace('law = "ADITSMC"', 'law = "ADITSMC"\nlambda1 = "0.975"'), "controller.lambda1 must be a number, got a string '0.975'"),
+    (GOOD.replace('law = "ADITSMC"', 'law = "ADITSMC"\nlambda1 = "0.975"'), "controller.lambda1 must be a number or an array of numbers (one per joint), got a string '0.975'"),
     (GOOD.replace('law = "ADITSMC"', 'law = "ADITSMC"\nlambda1 = -1'), "controller.lambda1 must be > 0, got -1.0"),
-    (GOOD.replace('law = "ADITSMC"', 'law = "ADITSMC"\nzeta = true'), "controller.zeta must be a number, got a boolean True"),
+    (GOOD.replace('law = "ADITSMC"', 'law = "ADITSMC"\nzeta = true'), "controller.zeta must be a number or an array of numbers (one per joint), got a boolean True"),
     (GOOD.replace('law = "ADITSMC"', 'law = "ADITSMC"\nalpha = "2/3"'), "controller.alpha must be a ratio of odd integers"),
     (GOOD.replace('law = "ADITSMC"', 'law = "ADITSMC"\nformulation = "litral"'), "controller.formulation must be one of"),
     (GOOD.replace('law = "ADITSMC"', 'law = "ADITSMC"\nformulation = "literal"\nc = 5.0'), "controller.c applies only to formulation='corrected'"),
@@ -90,6 +90,8 @@ MALFORMED = [
     (GOOD + '[plant]\nkind = "mujoco"\n', 'plant.path is required with plant.kind = "mujoco"'),
     (GOOD + '[plant]\nkind = "mujoco"\npath = "missing.xml"\n', "plant"),
     (GOOD + '[plant]\npath = "arm.xml"\n', 'plant.path applies only to plant.kind = "mujoco"'),
+    (GOOD + "[plant]\ntimestep = 0.001\n", "plant.timestep applies only to plant.kind = \"mujoco\""),
+    (GOOD + "substeps = 4\n[plant]\nkind = \"mujoco\"\npath = \"a.xml\"\n", "run.substeps does not apply to plant.kind = \"mujoco\""),
     # the sweep
     (GOOD + "[sweep]\nseeds = 0\n", "sweep.seeds must be an integer >= 1, got 0"),
     (GOOD + '[sweep]\nseed_scope = "global"\n', "sweep.seed_scope must be one of 'replica', 'run'"),
@@ -168,7 +170,8 @@ def test_defaults_are_filled_in_and_resolved(tmp_path: Path) -> None:
     # resolved from the built controller: Table 1 and the corrected formulation's defaults
     assert exp.resolved["controller"] == {"law": "ADITSMC", "lambda1": 0.975, "lambda2": 1.135, "alpha": "17/19",
                                           "zeta": 100.0, "formulation": "corrected", "c": 20.0,
-                                          "linearization": "reference"}
+                                          "linearization": "reference", "saturate": True, "d_hat0": "zero",
+                                          "startup_time": 0.0}
     assert exp.resolved["arm"]["resolved"]["v"] == 13.33
     assert not exp.is_sweep
 
@@ -189,8 +192,9 @@ def test_a_grid_may_switch_the_law_or_the_reference_kind() -> None:
 
 def test_law_keys_follow_the_constructors() -> None:
     # the keys a file may give are the constructor's keywords: a new keyword needs no schema change
-    assert set(law_keys(laws()["ADITSMC"])) == {"lambda1", "lambda2", "alpha", "zeta", "formulation", "c", "linearization"}
-    assert set(law_keys(laws()["DSMC"])) == {"beta", "beta_scaling", "formulation", "c", "linearization"}
+    shared = {"formulation", "c", "linearization", "saturate", "d_hat0", "startup_time"}
+    assert set(law_keys(laws()["ADITSMC"])) == {"lambda1", "lambda2", "alpha", "zeta"} | shared
+    assert set(law_keys(laws()["DSMC"])) == {"beta", "beta_scaling"} | shared
 
 
 def test_config_error_is_a_value_error() -> None:

@@ -51,21 +51,23 @@ def resolve_arm(section: Mapping[str, Any], base_dir: Path) -> Any:
     """The arm of ``[arm]``: ``name`` (a shipped arm) or ``path`` (a URDF/MJCF file, relative
     to the experiment file).
 
-    Uses ``ditsmc.robots.load(name)`` and ``ditsmc.load_arm(path)`` when they exist; without
-    them only ``name = "paper"`` (:class:`~ditsmc.model.TwoLinkArm`, §4.2) resolves.
+    ``name = "paper"`` is :class:`~ditsmc.model.TwoLinkArm` (§4.2; ``ditsmc.robots``' file of
+    the same arm has the same M, C and G, but only the closed form runs on the compiled batch
+    engine).  Other names go to ``ditsmc.robots.load(name)``, paths to
+    ``ditsmc.load_arm(path)``, when this ditsmc has them; without them only "paper" resolves.
     """
     import ditsmc
 
     if "name" in section:
         name = section["name"]
+        if name == "paper":  # the closed form of eq. 57-60: the compiled batch engine runs it
+            return TwoLinkArm()
         robots = _optional("robots")
         if robots is not None and hasattr(robots, "load"):
             try:
                 return robots.load(name)
             except (ValueError, KeyError, LookupError, OSError) as exc:
                 raise ConfigError(f"arm.name = {name!r}: {exc}") from None
-        if name == "paper":
-            return TwoLinkArm()
         raise ConfigError(f"arm.name = {name!r} is not available yet in this ditsmc: only 'paper' ships "
                           f"(other arms arrive with ditsmc.robots)")
     path = Path(section["path"])
@@ -97,7 +99,7 @@ def resolve_plant(section: Mapping[str, Any], arm: Any, base_dir: Path) -> Any:
         if not path.is_file():
             raise ConfigError(f"plant.path: no such file {path}")
         try:
-            plant = cls(path)
+            plant = cls(path, **{k: section[k] for k in ("integrator", "timestep", "use_actuators") if k in section})
         except (ValueError, OSError, TypeError) as exc:
             raise ConfigError(f"plant.path = {section['path']!r}: {exc}") from None
         base = plant
@@ -385,5 +387,7 @@ def resolve(exp: Experiment, first: Point, builder: Builder) -> dict[str, Any]:
 def _jsonable(d: Mapping[str, Any]) -> dict[str, Any]:
     out = {}
     for k, v in d.items():
+        if isinstance(v, (np.ndarray, np.generic)):
+            v = v.tolist()
         out[k] = v if v is None or isinstance(v, (bool, int, float, str, list)) else str(v)
     return out

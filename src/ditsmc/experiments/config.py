@@ -149,7 +149,12 @@ PLANT_KEYS = {
     "path": string(),
     "payload": number(lo=0.0, default=0.0),
     "payload_distance": number(default=0.875),
+    # MuJoCo only (MujocoPlant's options; defaults: what the file states)
+    "integrator": string(choices=("Euler", "RK4", "implicit", "implicitfast")),
+    "timestep": number(lo=0.0, lo_open=True),
+    "use_actuators": Kind(boolean(default=False).check),
 }
+MUJOCO_ONLY = ("path", "integrator", "timestep", "use_actuators")
 REFERENCE_KEYS: dict[str, dict[str, Kind]] = {
     "paper": {"omega": number(lo=0.0, lo_open=True, default=0.008 * math.pi)},
     "complex": {"a": number(default=3.0), "w1": number(default=0.035), "b": number(default=2.0),
@@ -204,8 +209,10 @@ def law_keys(law: type) -> dict[str, Kind]:
             ann = par.annotation if isinstance(par.annotation, str) else getattr(par.annotation, "__name__", "")
             if "Any" in ann:
                 out[name] = scalar()
-            elif "float" in ann:
-                out[name] = number()
+            elif "float" in ann or "ndarray" in ann:  # gains: one value, or one per joint
+                out[name] = per_joint()
+            elif ann == "bool":
+                out[name] = Kind(boolean(default=False).check)
             else:  # str, Literal[...], Formulation: a name
                 out[name] = string()
     return out
@@ -354,8 +361,10 @@ def validate_sections(cfg: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
     plant = _check_keys("plant", _table("plant", cfg.get("plant", {})), PLANT_KEYS)
     if plant["kind"] == "mujoco" and "path" not in plant:
         raise ConfigError('plant.path is required with plant.kind = "mujoco" (the MJCF file)')
-    if plant["kind"] == "builtin" and "path" in plant:
-        raise ConfigError('plant.path applies only to plant.kind = "mujoco"; the builtin plant is the arm itself')
+    for key in MUJOCO_ONLY:
+        if plant["kind"] == "builtin" and key in plant:
+            raise ConfigError(f'plant.{key} applies only to plant.kind = "mujoco"; the builtin plant is the arm '
+                              f"itself, integrated by RK4 with run.substeps steps per sample")
     out["plant"] = plant
 
     if "controller" not in cfg:
@@ -380,7 +389,13 @@ def validate_sections(cfg: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
 
     out["disturbance"] = _check_keys("disturbance", _table("disturbance", cfg.get("disturbance", {})),
                                      DISTURBANCE_KEYS)
-    run = _check_keys("run", _table("run", cfg.get("run", {})), RUN_KEYS)
+    run_in = _table("run", cfg.get("run", {}))
+    if plant["kind"] == "mujoco" and "substeps" in run_in:
+        raise ConfigError('run.substeps does not apply to plant.kind = "mujoco": MuJoCo integrates with its own '
+                          "timestep (set plant.timestep)")
+    run = _check_keys("run", run_in, RUN_KEYS)
+    if plant["kind"] == "mujoco":
+        run["substeps"] = None
     if run["transient"] >= run["duration"]:
         raise ConfigError(f"run.transient ({run['transient']:g} s) must be shorter than run.duration "
                           f"({run['duration']:g} s): no sample would be scored after it")

@@ -1,0 +1,98 @@
+"""Arms by name and from files, and the MuJoCo plant, through an experiment file: the runs a
+sweep stores are the runs ditsmc.simulate gives for the same objects and seed."""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import ditsmc
+from ditsmc.cli import main
+from ditsmc.experiments import Store, load, run_sweep
+
+PLANAR3 = """\
+[arm]
+{arm}
+[controller]
+law = "ADITSMC"
+[reference]
+kind = "sinusoid"
+amplitude = [0.3, 0.2, 0.1]
+omega = 0.5
+offset = [0.0, 0.5, 0.0]
+[disturbance]
+torque_noise_std = 0.01
+[run]
+duration = 0.5
+transient = 0.1
+keep_trajectories = true
+[sweep]
+seeds = 2
+"""
+
+
+def _check_equal_to_simulate(store: Path, controller, reference, plant=None, dist=None) -> None:
+    for rec in Store.read(store).records().values():
+        res = ditsmc.simulate(controller, reference, duration=0.5, seed=rec["seed"], plant=plant,
+                              disturbance=dist or ditsmc.Disturbance(torque_noise_std=0.01))
+        kept = ditsmc.SimulationResult.load(store / rec["trajectory"])
+        assert rec["status"] == "ok"
+        for name in ("x", "u", "d"):
+            assert np.array_equal(getattr(kept, name), getattr(res, name)), name
+        m = ditsmc.evaluate(res, transient=0.1)
+        assert rec["metrics"]["mse"] == m.mse and rec["metrics"]["iafv"] == m.iafv  # same summation
+        n = len(m.max_abs_error)
+        assert [rec["metrics"][f"max_abs_e{j + 1}"] for j in range(n)] == m.max_abs_error.tolist()
+
+
+@pytest.mark.parametrize("how", ["name", "path"])
+def test_a_three_joint_arm_by_name_or_path(tmp_path: Path, how: str) -> None:
+    if how == "name":
+        arm_line = 'name = "planar3"'
+    else:
+        shutil.copy(ditsmc.robots.path("planar3", "urdf"), tmp_path / "my_arm.urdf")
+        arm_line = 'path = "my_arm.urdf"'
+    path = tmp_path / "exp.toml"
+    path.write_text(PLANAR3.format(arm=arm_line))
+    exp, builder = load(path)
+    assert run_sweep(exp, builder, tmp_path / "s").ran == 2
+    arm = ditsmc.robots.load("planar3") if how == "name" else ditsmc.load_arm(tmp_path / "my_arm.urdf")
+    ctrl = ditsmc.ADITSMC(ditsmc.discretize(arm, 0.01))
+    from ditsmc.experiments.build import SinusoidReference
+
+    ref = SinusoidReference(amplitude=(0.3, 0.2, 0.1), omega=(0.5,) * 3, offset=(0.0, 0.5, 0.0), phase=(0.0,) * 3)
+    _check_equal_to_simulate(tmp_path / "s", ctrl, ref)
+    header = (tmp_path / "s" / "metrics.csv").read_text().splitlines()[0]
+    assert header.endswith("max_abs_e3,rms_e3,diverged_at,cause")
+
+
+def test_the_mujoco_plant(tmp_path: Path) -> None:
+    xml = tmp_path / "paper.xml"
+    shutil.copy(ditsmc.robots.path("paper", "mjcf"), xml)
+    text = PLANAR3.format(arm='name = "paper"').split("[reference]")[0]
+    text = text.replace("[controller]", '[plant]\nkind = "mujoco"\npath = "paper.xml"\n[controller]')
+    text += "[disturbance]\ntorque_noise_std = 0.01\n[run]\nduration = 0.5\ntransient = 0.1\nkeep_trajectories = true\n"
+    path = tmp_path / "exp.toml"
+    path.write_text(text)
+    assert main(["run", str(path), "--out", str(tmp_path / "s")]) == 0
+    ctrl = ditsmc.ADITSMC(ditsmc.discretize(ditsmc.TwoLinkArm(), 0.01))
+    _check_equal_to_simulate(tmp_path / "s", ctrl, ditsmc.PaperReference(), plant=ditsmc.MujocoPlant(xml))
+
+
+def test_n_joint_arm_with_the_paper_reference_is_refused(tmp_path: Path, capsys) -> None:
+    path = tmp_path / "exp.toml"
+    path.write_text(PLANAR3.format(arm='name = "panda"').split("[reference]")[0] + "[reference]\nkind = \"paper\"\n")
+    assert main(["sweep", str(path), "--out", str(tmp_path / "s")]) == 2
+    err = capsys.readouterr().err
+    assert "reference.kind = 'paper' is the paper's two-joint reference; the arm has 7 joints" in err
+    assert not (tmp_path / "s").exists()
+
+
+def test_payload_on_an_arm_without_one(tmp_path: Path, capsys) -> None:
+    path = tmp_path / "exp.toml"
+    path.write_text(PLANAR3.format(arm='name = "planar3"').replace("[controller]", "[plant]\npayload = 1.0\n[controller]"))
+    assert main(["sweep", str(path), "--out", str(tmp_path / "s")]) == 2
+    assert "plant.payload: RigidBodyArm cannot carry a payload" in capsys.readouterr().err
