@@ -96,3 +96,26 @@ def test_payload_on_an_arm_without_one(tmp_path: Path, capsys) -> None:
     path.write_text(PLANAR3.format(arm='name = "planar3"').replace("[controller]", "[plant]\npayload = 1.0\n[controller]"))
     assert main(["sweep", str(path), "--out", str(tmp_path / "s")]) == 2
     assert "plant.payload: RigidBodyArm cannot carry a payload" in capsys.readouterr().err
+
+
+def test_a_diverged_run_off_the_batch_engine(tmp_path: Path) -> None:
+    """The printed scheme on planar3 (run one by one through ditsmc.simulate) passes the state
+    bound: recorded as diverged with its step, cause and scores as simulate and evaluate say."""
+    text = PLANAR3.format(arm='name = "planar3"').replace('law = "ADITSMC"', 'law = "ADITSMC"\nformulation = "literal"')
+    text = text.replace("keep_trajectories = true", "keep_trajectories = false\nstate_bound = 50.0")
+    path = tmp_path / "exp.toml"
+    path.write_text(text)
+    exp, builder = load(path)
+    assert run_sweep(exp, builder, tmp_path / "s").diverged == 2
+    arm = ditsmc.robots.load("planar3")
+    ctrl = ditsmc.ADITSMC(ditsmc.discretize(arm, 0.01), formulation="literal")
+    from ditsmc.experiments.build import SinusoidReference
+
+    ref = SinusoidReference(amplitude=(0.3, 0.2, 0.1), omega=(0.5,) * 3, offset=(0.0, 0.5, 0.0), phase=(0.0,) * 3)
+    for rec in Store.read(tmp_path / "s").records().values():
+        res = ditsmc.simulate(ctrl, ref, duration=0.5, seed=rec["seed"], state_bound=50.0, on_divergence="return",
+                              disturbance=ditsmc.Disturbance(torque_noise_std=0.01))
+        assert (rec["status"], rec["diverged_at"], rec["cause"]) == ("diverged", res.diverged_at, res.cause)
+        assert 0 < res.diverged_at < 50 and "passed the state bound 50" in rec["cause"]
+        m = ditsmc.evaluate(res, transient=0.1)
+        assert (rec["metrics"]["mse"], rec["metrics"]["max_abs_e3"]) == (m.mse, m.max_abs_error[2])

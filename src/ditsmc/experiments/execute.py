@@ -18,7 +18,7 @@ import numpy as np
 
 from ..batch import Scenario, simulate_batch
 from ..engine import default_workers, unsupported_reason
-from ..metrics import iafv, mse
+from ..metrics import evaluate
 from ..results import SimulationResult
 from ..simulation import simulate
 from .plan import RunSpec
@@ -113,17 +113,13 @@ def _batch(block: Block, workers: int, keep: bool) -> BlockDone:
 
 
 def score(result: SimulationResult, transient: float) -> dict[str, float | None]:
-    """Eq. 65-66 over the samples a run kept, max |e| and RMS per joint after ``transient``
-    (None where there is no such sample), as :func:`ditsmc.simulate_batch` scores a run."""
-    n = result.n_joints
-    out: dict[str, float | None] = {"mse": None, "iafv": None}
-    if len(result.t):
-        out["mse"], out["iafv"] = _f(mse(result.e)), _f(iafv(result.u))
-    late = result.t >= transient - 1e-9
-    el = result.e[late]
-    for j in range(n):
-        out[f"max_abs_e{j + 1}"] = _f(np.max(np.abs(el[:, j]))) if late.any() else None
-        out[f"rms_e{j + 1}"] = _f(np.sqrt(np.mean(el[:, j] ** 2))) if late.any() else None
+    """:func:`ditsmc.evaluate`'s scores of a run as plain values (None for NaN: a run that
+    stopped before the transient, or kept fewer than two samples)."""
+    m = evaluate(result, transient=transient)
+    out: dict[str, float | None] = {"mse": _f(m.mse), "iafv": _f(m.iafv)}
+    for j, (e_max, e_rms) in enumerate(zip(m.max_abs_error, m.rms_error)):
+        out[f"max_abs_e{j + 1}"] = _f(e_max)
+        out[f"rms_e{j + 1}"] = _f(e_rms)
     return out
 
 
