@@ -200,3 +200,17 @@ def test_law_keys_follow_the_constructors() -> None:
 def test_config_error_is_a_value_error() -> None:
     with pytest.raises(ConfigError, match=r"^<experiment>: unknown section arms \(did you mean arm\?\)$"):
         parse_text("[arms]\nname = 'paper'\n")
+
+
+@pytest.mark.parametrize("argv", [["--help"], ["run", "--help"], ["sweep", "--help"], ["summarize", "--help"],
+                                  ["plot", "--help"]])
+def test_help_texts(argv: list[str], capsys) -> None:
+    """argparse %-formats help strings: a bare '%' in one crashed `ditsmc --help`."""
+    with pytest.raises(SystemExit) as exc:
+        main(argv)
+    assert exc.value.code == 0
+    out = capsys.readouterr().out
+    assert out.startswith("usage: ditsmc")
+    if argv == ["--help"]:
+        for name in ("run", "sweep", "summarize", "plot"):
+            assert f"    {name} " in out or f"    {name}\n" in out

@@ -15,7 +15,7 @@ SUBCOMMANDS = {
     "check": ("ditsmc.check", "predict whether a controller design is internally stable"),
     "run": ("ditsmc.experiments.commands.run", "one run of an experiment file (TOML)"),
     "sweep": ("ditsmc.experiments.commands.sweep", "every run of an experiment file into a resumable store"),
-    "summarize": ("ditsmc.experiments.commands.summarize", "mean, std and 95 % CI over seeds of a store"),
+    "summarize": ("ditsmc.experiments.commands.summarize", "mean, standard deviation and 95-percent confidence interval over seeds of a store"),
     "plot": ("ditsmc.experiments.commands.plot", "box plots, heat maps and confidence bands of a store"),
 }
 
