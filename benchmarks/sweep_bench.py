@@ -139,7 +139,7 @@ def main(argv: list[str] | None = None) -> int:
         results = HERE / "RESULTS.md"
         text = results.read_text() if results.exists() else "# Benchmark results\n"
         if START in text:
-            text = re.sub(re.escape(START) + ".*?" + re.escape(END), lambda _: section, text, flags=re.S)
+            text = re.sub(re.escape(START) + ".*?" + re.escape(END), lambda _: section, text, flags=re.DOTALL)
         else:
             text = text.rstrip("\n") + "\n\n" + section + "\n"
         results.write_text(text)

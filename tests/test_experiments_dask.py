@@ -8,12 +8,10 @@ import os
 import signal
 from pathlib import Path
 
-import pytest
+import distributed  # the dask extra, part of the test extra: a missing install fails here, not skipped
 
 from ditsmc.cli import main
 from ditsmc.experiments import Store, load, run_sweep
-
-import distributed  # the dask extra, part of the test extra: a missing install fails here, not skipped
 
 EXP = """\
 [arm]
