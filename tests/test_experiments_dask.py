@@ -37,6 +37,14 @@ def _same(a: Path, b: Path) -> None:
     assert len({json.loads(x)["run_key"] for x in la}) == len(la)
 
 
+def _dead(pid: int) -> bool:
+    try:
+        status = Path(f"/proc/{pid}/status").read_text()
+    except FileNotFoundError:
+        return True
+    return "State:\tZ" in status
+
+
 def test_killed_worker_mid_sweep_gives_the_serial_store(tmp_path: Path) -> None:
     path = tmp_path / "exp.toml"
     path.write_text(EXP)
@@ -63,8 +71,7 @@ def test_killed_worker_mid_sweep_gives_the_serial_store(tmp_path: Path) -> None:
                             block_size=2, on_block=kill_a_busy_worker)
         assert killed, "no worker was killed"
         assert summary.ran == 24 and summary.already == 0
-        alive = client.run(os.getpid)
-        assert killed[0] not in alive.values()  # the killed process is gone (its nanny may have restarted one)
+        assert _dead(killed[0])  # gone or a zombie (its nanny restarts another process)
     finally:
         client.close()
         cluster.close()
