@@ -6,6 +6,7 @@ from typing import Any
 
 import numpy as np
 
+from .._validation import plain_gain
 from ..discretize import DiscreteModel
 from .base import SlidingModeController, SwitchingGain
 
@@ -23,8 +24,8 @@ class DSMC(SwitchingGain, SlidingModeController):
     Parameters
     ----------
     model : DiscreteModel
-    beta : float
-        Switching gain (Table 1: 0.05), > 0.
+    beta : float or array_like (n,)
+        Switching gain (Table 1: 0.05), > 0, scalar or per joint.
     beta_scaling : {"ts2", "none"}, optional
         See :class:`~ditsmc.controllers.base.SwitchingGain`.
     **options
@@ -56,4 +57,4 @@ class DSMC(SwitchingGain, SlidingModeController):
         return {"l1": 1.0, "l2": 0.0, "alpha": 1.0, "w": 0.0, "kz": 0.0, "beta": self.beta_eff}
 
     def _gains(self) -> dict[str, Any]:
-        return {"beta": self.beta, "beta_scaling": self.beta_scaling}
+        return {"beta": plain_gain(self.beta), "beta_scaling": self.beta_scaling}
