@@ -198,10 +198,17 @@ def _chatter_report(
         signs = np.array(np.meshgrid(*[[-1.0, 1.0]] * n)).reshape(n, -1).T
         for sg in signs:
             qd_pert = qdr + sg * vel
-            with np.errstate(over="ignore", invalid="ignore"):
-                A_l, B_l = _plant_jacobians(plant, qr, qd_pert, u_ff)
+            # The chatter can be so large that the plant's Jacobian overflows there (the arm refuses
+            # the state, or returns inf): the linear prediction does not hold at that amplitude.  The
+            # Jacobian at the reference itself was taken above, so a refusal here is the chatter's.
+            try:
+                with np.errstate(over="ignore", invalid="ignore"):
+                    A_l, B_l = _plant_jacobians(plant, qr, qd_pert, u_ff)
+            except ValueError:
+                robust = False
+                break
             if not (np.all(np.isfinite(A_l)) and np.all(np.isfinite(B_l))):
-                robust = False  # the chatter is so large that the plant's Jacobian overflows there
+                robust = False
                 break
             A_q, B_q = zoh(A_l, B_l, Ts)
             phi_q = closed_loop_matrix(S, A_q, B_q, A_c, B_c, gain_robust)
