@@ -7,9 +7,9 @@ torque noise, model and estimation bandwidth (see ``ditsmc.comparison``).
     ditsmc compare --duration 40 --sweep 0,1e-5,1e-4,3e-4,1e-3       # the angle-noise figure
     ditsmc compare --duration 100 --velocity difference --velocity-filter 100
 
-Note: the comparison is meant to become a sweep file of ``ditsmc sweep`` (branch
-``experiments``) once that has landed on main; until then this script and ``ditsmc compare``
-are its generated form.
+The estimator part is also a sweep file, ``examples/estimators.toml`` (``ditsmc sweep``);
+the baselines, the sensor model's quantization and differenced velocity, the step load and
+MuJoCo are here and in ``ditsmc compare``.
 """
 
 import ditsmc

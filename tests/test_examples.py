@@ -20,6 +20,8 @@ EXPECTED = {
     "gain_grid.toml": (100, ["controller.lambda1", "controller.lambda2"],
                        ["iafv_heatmap.png", "iafv_lines.png", "mse_heatmap.png", "mse_lines.png"]),
     "payload.toml": (100, ["plant.payload"], ["iafv_box.png", "mse_box.png"]),
+    "estimators.toml": (20, ["controller.estimator", "disturbance.position_noise_std"],
+                        ["iafv_heatmap.png", "iafv_lines.png", "mse_heatmap.png", "mse_lines.png"]),
 }
 
 
