@@ -192,7 +192,8 @@ def test_a_grid_may_switch_the_law_or_the_reference_kind() -> None:
 
 def test_law_keys_follow_the_constructors() -> None:
     # the keys a file may give are the constructor's keywords: a new keyword needs no schema change
-    shared = {"formulation", "c", "linearization", "saturate", "d_hat0", "startup_time"}
+    shared = {"formulation", "c", "linearization", "saturate", "d_hat0", "startup_time", "estimator",
+              "estimator_bandwidth"}
     assert set(law_keys(laws()["ADITSMC"])) == {"lambda1", "lambda2", "alpha", "zeta"} | shared
     assert set(law_keys(laws()["DSMC"])) == {"beta", "beta_scaling"} | shared
 
