@@ -1,7 +1,9 @@
 """The ``ditsmc`` command line: one subcommand per job, each in its own module.
 
 A subcommand module provides ``add_arguments(parser)`` and ``run(args) -> int`` (the exit code);
-it is imported only when its subcommand runs, so ``ditsmc --help`` stays fast.
+it is imported only when its subcommand runs, so ``ditsmc --help`` stays fast.  Whatever goes
+wrong ends in one line on stderr, never a traceback: a bad option or an unusable output path
+exits 2 (argparse's convention), Ctrl-C exits 130 (128 + SIGINT, the shell's convention).
 """
 
 from __future__ import annotations
@@ -15,26 +17,44 @@ SUBCOMMANDS = {
     "check": ("ditsmc.check", "predict whether a controller design is internally stable"),
 }
 
+#: Exit status of an interrupted command (128 + SIGINT).
+EXIT_INTERRUPTED = 130
+
+_DESCRIPTION = ("Discrete-time sliding-mode trajectory control of a two-joint arm (DSMC, DITSMC, "
+                "ADITSMC): reproduce the paper's simulation study, or check a controller design.")
+_EPILOG = "Run 'ditsmc COMMAND --help' for the options and exit status of a command."
+
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="ditsmc", description=__doc__.splitlines()[0])
+    """Run the command line; return its exit status."""
     from . import __version__
 
+    parser = argparse.ArgumentParser(prog="ditsmc", description=_DESCRIPTION, epilog=_EPILOG)
     parser.add_argument("--version", action="version", version=f"ditsmc {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    argv = sys.argv[1:] if argv is None else argv
+    argv = sys.argv[1:] if argv is None else list(argv)
     chosen = next((a for a in argv if not a.startswith("-")), None)
+    chosen_parser: argparse.ArgumentParser | None = None
     for name, (module, help_text) in SUBCOMMANDS.items():
         p = sub.add_parser(name, help=help_text, description=help_text)
         if name == chosen:
             mod = importlib.import_module(module)
             mod.add_arguments(p)
             p.set_defaults(_run=mod.run)
-    args = parser.parse_args(argv)
+            chosen_parser = p
+    args, unknown = parser.parse_known_args(argv)
+    if unknown:
+        # An option the subcommand does not know: show that subcommand's usage, not the top one.
+        (chosen_parser or parser).error(f"unrecognized arguments: {' '.join(unknown)}")
     if not hasattr(args, "_run"):
-        parser.print_help()
+        parser.print_help(sys.stderr)
         return 2
-    return int(args._run(args) or 0)
+    try:
+        return int(args._run(args) or 0)
+    except KeyboardInterrupt:
+        # The subcommand has removed what it had half-written; say so in one line.
+        print(f"ditsmc {args.command}: interrupted", file=sys.stderr, flush=True)
+        return EXIT_INTERRUPTED
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -13,10 +13,8 @@ import io
 import math
 import os
 import platform
-import subprocess
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
@@ -29,8 +27,8 @@ from .results import SimulationResult
 __all__ = [
     "COMPARISON_WINDOW", "Claim", "DEFAULT_NOISE_LEVELS", "HEADLINE_BOUND", "Machine",
     "NOISE_SWEEP_COLUMNS", "Run", "RunSpec", "Settings", "Study", "TABLE2_COLUMNS", "TABLE2_ORDER",
-    "TRANSIENT", "Variant", "check_claims", "claims_statement", "csv_text", "format_table2", "md_cell",
-    "noise_sweep_rows", "table2_rows",
+    "TRANSIENT", "Variant", "check_claims", "claims_statement", "csv_text", "format_table2",
+    "git_revision", "md_cell", "noise_sweep_rows", "table2_rows",
 ]
 
 Variant = Literal["corrected", "literal"]
@@ -173,7 +171,7 @@ class Machine:
             numpy=np.__version__,
             scipy=scipy.__version__,
             ditsmc=__version__,
-            git=_git_revision(),
+            git=git_revision(),
         )
 
     def describe(self) -> str:
@@ -515,13 +513,19 @@ def _cpu_model() -> str:
     return platform.processor() or platform.machine()
 
 
-def _git_revision() -> str:
-    here = Path(__file__).resolve().parent
+def git_revision() -> str:
+    """The commit this copy of ditsmc came from: ``"git <sha>"``, with ``" with local changes"``
+    when tracked files differed from it, or ``"not a git checkout"``.
+
+    A built install (``pip install .``) reads it from ``ditsmc/_build_info.py``, written at build
+    time by ``setup.py``; a source checkout (editable install, ``PYTHONPATH``) asks git.
+    """
     try:
-        rev = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=here, capture_output=True,
-                             text=True, timeout=5, check=True).stdout.strip()
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=here,
-                               capture_output=True, text=True, timeout=5, check=True).stdout.strip()
-    except (OSError, subprocess.SubprocessError):
-        return "not a git checkout"
-    return f"git {rev}{' with local changes' if dirty else ''}"
+        from . import _build_info  # type: ignore[attr-defined]
+    except ImportError:
+        pass
+    else:
+        return str(_build_info.GIT_REVISION)
+    from . import _revision
+
+    return _revision.from_git() or _revision.NOT_A_CHECKOUT
