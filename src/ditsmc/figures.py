@@ -15,8 +15,13 @@ True
 
 from __future__ import annotations
 
+import contextlib
+import ctypes
+import glob
 import os
-from collections.abc import Callable
+import signal
+import sys
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -325,6 +330,8 @@ def _render(study: "Study", out: Path, keys: list[str]) -> list[tuple[str, Path]
     sheet: _Sheet | None = None
     done = []
     for key in keys:
+        if _PARENT is not None and os.getppid() != _PARENT:
+            os._exit(1)  # a drawing process whose parent is gone draws no more (where prctl is missing)
         if key == "literal" or sheet is None:
             sheet = _Sheet()
         else:
@@ -337,6 +344,8 @@ def _render(study: "Study", out: Path, keys: list[str]) -> list[tuple[str, Path]
 
 
 _FORKED: tuple["Study", Path] | None = None
+#: In a drawing process: the pid of the process that forked it.
+_PARENT: int | None = None
 
 
 def _render_forked(keys: list[str]) -> list[tuple[str, Path]]:
@@ -344,11 +353,36 @@ def _render_forked(keys: list[str]) -> list[tuple[str, Path]]:
     return _render(_FORKED[0], _FORKED[1], keys)
 
 
+def _drawing_process(parent: int) -> None:
+    """Pool initializer: a drawing process ends with the process that started it.
+
+    On Linux the kernel kills it when the parent dies (``prctl(PR_SET_PDEATHSIG, SIGKILL)``),
+    so that a parent killed outright (SIGKILL, the OOM killer) leaves nobody writing; elsewhere
+    :func:`_render` checks its parent before each figure.
+    """
+    global _PARENT
+    _PARENT = parent
+    if sys.platform.startswith("linux"):
+        try:
+            ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGKILL, 0, 0, 0)  # 1: PR_SET_PDEATHSIG
+        except (OSError, AttributeError):
+            pass
+    if os.getppid() != parent:  # the parent died before prctl took effect
+        os._exit(1)
+
+
 def _can_fork() -> bool:
     import multiprocessing
     import threading
 
     return "fork" in multiprocessing.get_all_start_methods() and threading.active_count() == 1
+
+
+def _remove_temporaries(out: Path) -> None:
+    """Remove the temporary files of drawing processes terminated mid-write."""
+    for name, _ in FIGURES.values():
+        for tmp in out.glob(f".{glob.escape(name)}.*.tmp"):
+            tmp.unlink(missing_ok=True)
 
 
 def write_figures(study: "Study", out_dir: str | os.PathLike[str], *, jobs: int = 1) -> dict[str, Path]:
@@ -361,7 +395,9 @@ def write_figures(study: "Study", out_dir: str | os.PathLike[str], *, jobs: int 
     jobs : int
         Processes to draw in (>= 1).  More than one forks this process (where the platform can
         and no other thread runs), each child drawing a share; otherwise the figures are drawn
-        here.  The files do not depend on it.
+        here.  The files do not depend on it.  The children ignore Ctrl-C (this process stops
+        them and removes their half-written files) and end when this process ends, however it
+        ends.
 
     Returns
     -------
@@ -385,11 +421,33 @@ def write_figures(study: "Study", out_dir: str | os.PathLike[str], *, jobs: int 
         shares = [ordered[i::jobs] for i in range(jobs)]
         _FORKED = (study, out)
         try:
-            with multiprocessing.get_context("fork").Pool(jobs) as pool:
+            with _children_ignore_sigint():
+                pool = multiprocessing.get_context("fork").Pool(jobs, initializer=_drawing_process,
+                                                                 initargs=(os.getpid(),))
+            with pool:  # leaving it, normally or not, terminates the children
                 parts = pool.map(_render_forked, shares)
+        except BaseException:
+            _remove_temporaries(out)
+            raise
         finally:
             _FORKED = None
         done = dict(pair for part in parts for pair in part)
     else:
         done = dict(_render(study, out, keys))
     return {key: done[key] for key in keys}
+
+
+@contextlib.contextmanager
+def _children_ignore_sigint() -> Iterator[None]:
+    """Processes forked inside the block ignore SIGINT: Ctrl-C reaches the whole process group,
+    and the drawing processes must leave it to their parent (no KeyboardInterrupt traceback
+    from each of them)."""
+    try:
+        previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    except ValueError:  # not the main thread: signals are not ours to change
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)

@@ -2,13 +2,16 @@
 
 The computation and the file writing are separate:
 
-* :func:`run_study` plans every run of the reproduction, simulates them through the one
-  helper :func:`simulate_runs` (the seam where a batched or compiled engine plugs in) and
-  returns a :class:`Study` (frozen) holding the results and their metrics;
+* :func:`plan_study` lists every run of the reproduction (a :class:`StudyPlan`, checked,
+  nothing simulated); :func:`run_study` plans and simulates them through the one helper
+  :func:`simulate_runs` (the seam where the compiled engine plugs in) and returns a
+  :class:`Study` (frozen) holding the results and their metrics;
 * :func:`check_claims` and :func:`claims_statement` say, from a study's numbers, whether the
   paper's orderings and headline hold;
 * :func:`write_outputs` writes ``table2.csv``, ``noise_sweep.csv``, ``runs/*.npz``, the figures
-  (:mod:`ditsmc.figures`) and ``report.md`` (:mod:`ditsmc.report`);
+  (:mod:`ditsmc.figures`) and ``report.md`` (:mod:`ditsmc.report`) into a temporary sibling of
+  the output directory and swaps it in whole (:func:`check_output_dir` says beforehand whether
+  it can);
 * :func:`add_arguments` and :func:`run` are the command line (``ditsmc reproduce --help``).
 
 >>> from ditsmc.reproduce import run_study, check_claims
@@ -25,12 +28,16 @@ import os
 import sys
 import time
 from collections.abc import Callable, Sequence
+from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from ._validation import one_of, positive_float
+from . import _outdir
+from ._validation import one_of, positive_float, positive_int, seed_value
+from .batch import Scenario, simulate_batch
 from .metrics import Metrics, evaluate
 from .paper import (
     PAPER_DURATION,
@@ -40,8 +47,6 @@ from .paper import (
     setup,
 )
 from .results import SimulationResult, atomic_write
-from .batch import Scenario, simulate_batch
-
 from .study import (
     COMPARISON_WINDOW,
     DEFAULT_NOISE_LEVELS,
@@ -72,18 +77,26 @@ __all__ = [
     "DEFAULT_NOISE_LEVELS",
     "HEADLINE_BOUND",
     "Machine",
+    "OUTPUT_LAYOUT",
     "Run",
     "RunSpec",
     "Settings",
     "Study",
+    "StudyPlan",
     "TABLE2_COLUMNS",
     "add_arguments",
+    "available_memory",
     "check_claims",
+    "check_output_dir",
     "claims_statement",
     "format_table2",
+    "memory_needed",
+    "plan_study",
     "run",
     "run_study",
+    "simulate_plan",
     "simulate_runs",
+    "summary_text",
     "table2_rows",
     "write_outputs",
 ]
@@ -92,6 +105,79 @@ __all__ = [
 ProgressCallback = Callable[[int, int, Run], None]
 
 
+# ====================================================================== memory
+def _bytes_per_sample() -> tuple[int, int]:
+    """Bytes per sample (float64) of a run: (kept, extra while in flight).
+
+    Kept until the study is written: t, x_r and d beside the engine's record row (x, u and the
+    controller internals).  While a run is in flight the engine also holds its record and
+    disturbance buffers and the sampled reference (t, x_r, cos q_r2) the result is copied from.
+    """
+    from .engine import _kernel as K
+
+    return 8 * (1 + 4 + 2 + K.REC_WIDTH), 8 * (K.REC_WIDTH + 2 + 1 + 4 + 1)
+
+
+def memory_needed(specs: Sequence[RunSpec], *, workers: int = 1) -> float:
+    """Bytes that :func:`simulate_runs` holds at its peak for ``specs``: every run's trajectory,
+    plus the engine's buffers of the ``workers`` longest runs in flight.
+
+    A float, so that an absurd horizon (1e300 s) gives a number rather than an overflow.
+    """
+    kept, extra = _bytes_per_sample()
+    steps = sorted((spec.horizon / PAPER_TS for spec in dict.fromkeys(specs)), reverse=True)
+    return kept * sum(steps) + extra * sum(steps[:max(1, workers)])
+
+
+def available_memory() -> int | None:
+    """Bytes this process may still allocate: the kernel's ``MemAvailable``, capped by a cgroup
+    memory limit where one is set; None where neither can be read."""
+    found = []
+    try:
+        with open("/proc/meminfo", encoding="ascii") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    found.append(int(line.split()[1]) * 1024)
+    except (OSError, ValueError, IndexError):
+        pass
+    for limit, usage in (("/sys/fs/cgroup/memory.max", "/sys/fs/cgroup/memory.current"),
+                         ("/sys/fs/cgroup/memory/memory.limit_in_bytes",
+                          "/sys/fs/cgroup/memory/memory.usage_in_bytes")):
+        try:
+            with open(limit, encoding="ascii") as a, open(usage, encoding="ascii") as b:
+                cap, used = a.read().strip(), int(b.read().strip())
+        except (OSError, ValueError):
+            continue
+        if cap.isdigit() and int(cap) < 2**60:  # "max" or a huge number: no limit
+            found.append(max(0, int(cap) - used))
+    return min(found) if found else None
+
+
+def _memory_problem(specs: Sequence[RunSpec], workers: int) -> str | None:
+    """Why ``specs`` would not fit in memory, or None (also when the free memory is unknown)."""
+    avail = available_memory()
+    need = memory_needed(specs, workers=workers)
+    if avail is None or need <= avail:
+        return None
+    unique = list(dict.fromkeys(specs))
+    longest = max(spec.horizon for spec in unique)
+    kept, _ = _bytes_per_sample()
+    return (f"needs about {_bytes(need)} of memory for its {len(unique)} runs ({kept} B per sample kept, "
+            f"{longest / PAPER_TS:.3g} samples in the longest run); {_bytes(avail)} is available, enough "
+            f"for runs of about {longest * avail / need:.2g} s")
+
+
+def _bytes(n: float) -> str:
+    if not math.isfinite(n):
+        return "more than 1e308 B"
+    for unit in ("B", "kB", "MB", "GB", "TB", "PB"):
+        if n < 1000:
+            return f"{n:.3g} {unit}"
+        n /= 1000
+    return f"{n:.3g} EB"
+
+
+# ====================================================================== simulation
 def _scenario(spec: RunSpec) -> Scenario:
     """The spec's controller and disturbance as a batch :class:`~ditsmc.batch.Scenario`."""
     kwargs: dict[str, Any] = {"formulation": spec.formulation}
@@ -107,13 +193,16 @@ def simulate_runs(
     *,
     transient: float = TRANSIENT,
     progress: ProgressCallback | None = None,
+    workers: int | None = None,
 ) -> list[Run]:
     """Simulate every spec: the one place where the reproduction runs a simulation.
 
-    Everything else in the reproduction sees only specs in and :class:`Run` objects out.  Specs
-    that share a reference and horizon run as one :func:`ditsmc.simulate_batch` on all cores,
-    trajectories kept; each result equals :func:`ditsmc.simulate` of the same spec bit for bit,
-    and a diverged run comes back with its partial result.
+    Everything else in the reproduction sees only specs in and :class:`Run` objects out.  Each
+    spec runs on the compiled engine (:func:`ditsmc.simulate_batch`, trajectories kept) as a
+    batch of one, ``workers`` at a time in threads (the engine releases the GIL), so that each
+    run reports when it finishes, with its own wall time; a scenario gives the same bits alone
+    or in any batch, so each result equals :func:`ditsmc.simulate` of the same spec bit for bit.
+    A diverged run comes back with its partial result.
 
     Parameters
     ----------
@@ -122,31 +211,68 @@ def simulate_runs(
     transient : float
         Start-up excluded from max |e| and RMS, s (>= 0).
     progress : callable, optional
-        ``progress(done, total, run)`` after each run finishes.
+        ``progress(done, total, run)`` as each run finishes (in this thread, in the order they
+        finish).
+    workers : int, optional
+        Runs simulated at once (>= 1; default: the CPUs available).
 
     Returns
     -------
     list of Run
         In the order of ``specs``.
+
+    Raises
+    ------
+    ValueError
+        For a bad argument, or when the runs' trajectories would not fit in the memory available
+        (:func:`memory_needed`), before anything is simulated.
     """
     transient = positive_float("transient", transient, allow_zero=True)
     unique = list(dict.fromkeys(specs))
     for spec in unique:
         if not isinstance(spec, RunSpec):
             raise ValueError(f"specs must hold RunSpec objects, got {type(spec).__name__}")
-    groups: dict[tuple[str, float], list[RunSpec]] = {}
-    for spec in unique:
-        groups.setdefault((spec.reference, spec.horizon), []).append(spec)
-    done: dict[RunSpec, Run] = {}
-    for (ref, horizon), group in groups.items():
+    workers = _cpu_count() if workers is None else positive_int("workers", workers)
+    problem = _memory_problem(unique, workers) if unique else None
+    if problem:
+        raise ValueError(f"horizon {max(s.horizon for s in unique):g} s {problem}")
+
+    def simulate(spec: RunSpec) -> Run:
         start = time.perf_counter()
-        batch = simulate_batch([_scenario(spec) for spec in group], setup(ref).reference,
-                               duration=horizon, transient=transient, keep_trajectories=True)
-        elapsed = (time.perf_counter() - start) / len(group)
-        for spec, result in zip(group, batch.results):
-            done[spec] = Run(spec=spec, result=result, metrics=_metrics(result, transient), elapsed=elapsed)
-            if progress is not None:
-                progress(len(done), len(unique), done[spec])
+        batch = simulate_batch([_scenario(spec)], setup(spec.reference).reference, duration=spec.horizon,
+                               transient=transient, keep_trajectories=True, workers=1)
+        result = batch.results[0]
+        return Run(spec=spec, result=result, metrics=_metrics(result, transient),
+                   elapsed=time.perf_counter() - start)
+
+    done: dict[RunSpec, Run] = {}
+
+    def finished(r: Run) -> None:
+        done[r.spec] = r
+        if progress is not None:
+            progress(len(done), len(unique), r)
+
+    # The first run alone, in this thread: where numba has no cache it compiles the engine,
+    # and only the main thread sees Ctrl-C during a compilation.
+    rest = unique[1:]
+    if unique:
+        finished(simulate(unique[0]))
+    if workers == 1 or len(rest) <= 1:
+        for spec in rest:
+            finished(simulate(spec))
+    else:
+        order = {spec: i for i, spec in enumerate(unique)}
+        pool = ThreadPoolExecutor(max_workers=min(workers, len(rest)), thread_name_prefix="ditsmc-run")
+        try:
+            pending = {pool.submit(simulate, spec) for spec in rest}
+            while pending:
+                ready, pending = wait(pending, return_when=FIRST_COMPLETED)
+                for r in sorted((f.result() for f in ready), key=lambda r: order[r.spec]):
+                    finished(r)
+        except BaseException:
+            pool.shutdown(wait=False, cancel_futures=True)  # the runs in flight end within one run
+            raise
+        pool.shutdown(wait=True)
     return [done[spec] for spec in specs]
 
 
@@ -161,8 +287,29 @@ def _metrics(result: SimulationResult, transient: float) -> Metrics:
     return evaluate(result, transient=0.0)
 
 
+@dataclass(frozen=True)
+class StudyPlan:
+    """Every run of a study, checked, before anything is simulated (:func:`plan_study`).
 
-def run_study(
+    Attributes
+    ----------
+    settings : Settings
+    roles : tuple of (str, key, RunSpec)
+        Where each run goes in the :class:`Study`: ``("table2", name)``, ``("complex", None)``,
+        ``("sweep", (level, name))``, ``("beta", name)``, ``("literal", name)``,
+        ``("corrected", name)``.  A spec may serve several roles.
+    """
+
+    settings: Settings
+    roles: tuple[tuple[str, Any, RunSpec], ...]
+
+    @property
+    def specs(self) -> tuple[RunSpec, ...]:
+        """The distinct runs, in plan order: what :func:`simulate_runs` simulates."""
+        return tuple(dict.fromkeys(spec for _, _, spec in self.roles))
+
+
+def plan_study(
     *,
     variant: Variant = "corrected",
     horizon: float = PAPER_DURATION,
@@ -171,39 +318,20 @@ def run_study(
     noise_levels: Sequence[float] = DEFAULT_NOISE_LEVELS,
     compare_beta: bool = True,
     compare_formulations: bool = True,
-    progress: ProgressCallback | None = None,
-) -> Study:
-    """Run the paper's simulation study (§4) and everything the report compares it with.
+) -> StudyPlan:
+    """The runs of the paper's simulation study (§4) and of everything the report compares it
+    with; the arguments are those of :func:`run_study`.
 
-    Parameters
-    ----------
-    variant : {"corrected", "literal"}
-        Formulation of Table 2's runs and the complex-reference run.
-    horizon : float
-        Length of every run in s (> 0; default 500).  max |e| excludes the first 20 s, or the
-        first half of the run if that is shorter.
-    seed : int
-        Noise seed (>= 0).
-    noise : float
-        Torque-noise standard deviation for Table 2, N*m (>= 0; default: the calibrated level).
-    noise_levels : sequence of float
-        Levels for the noise-sensitivity table (N*m, >= 0); ``noise`` is added.  Empty: none.
-        Run in the corrected formulation (the literal one diverges at every level).
-    compare_beta : bool
-        Also run DSMC and DITSMC with beta as printed (corrected formulation only).
-    compare_formulations : bool
-        Also run the other formulation for the literal-beside-corrected comparison.
-    progress : callable, optional
-        Passed to :func:`simulate_runs`.
-
-    Returns
-    -------
-    Study
+    Raises
+    ------
+    ValueError
+        Naming the argument that is wrong.
     """
     variant = one_of("variant", variant, ("corrected", "literal"))
     horizon = positive_float("horizon", horizon)
     if horizon < 2 * PAPER_TS:
         raise ValueError(f"horizon must be at least two samples ({2 * PAPER_TS} s), got {horizon}")
+    seed = seed_value("seed", seed)
     noise = positive_float("noise", noise, allow_zero=True)
     levels = tuple(sorted({positive_float("noise_levels", v, allow_zero=True) for v in noise_levels}))
     if levels:
@@ -233,18 +361,26 @@ def run_study(
             literal = {name: spec(name, formulation="literal") for name in TABLE2_ORDER}
             corrected = dict(table2)
 
-    groups: list[tuple[str, Any, RunSpec]] = [("table2", k, s) for k, s in table2.items()]
-    groups.append(("complex", None, complex_spec))
-    groups += [("sweep", (lv, k), s) for lv, row in sweep.items() for k, s in row.items()]
-    groups += [("beta", k, s) for k, s in beta.items()]
-    groups += [("literal", k, s) for k, s in literal.items()]
-    groups += [("corrected", k, s) for k, s in corrected.items()]
+    roles: list[tuple[str, Any, RunSpec]] = [("table2", k, s) for k, s in table2.items()]
+    roles.append(("complex", None, complex_spec))
+    roles += [("sweep", (lv, k), s) for lv, row in sweep.items() for k, s in row.items()]
+    roles += [("beta", k, s) for k, s in beta.items()]
+    roles += [("literal", k, s) for k, s in literal.items()]
+    roles += [("corrected", k, s) for k, s in corrected.items()]
+    return StudyPlan(settings=settings, roles=tuple(roles))
+
+
+def simulate_plan(plan: StudyPlan, *, progress: ProgressCallback | None = None,
+                  workers: int | None = None) -> Study:
+    """Simulate a :class:`StudyPlan` (through :func:`simulate_runs`) into a :class:`Study`."""
     start = time.perf_counter()
-    runs = simulate_runs([g[2] for g in groups], transient=transient, progress=progress)
+    runs = dict(zip(plan.specs, simulate_runs(plan.specs, transient=plan.settings.transient,
+                                              progress=progress, workers=workers)))
     elapsed = time.perf_counter() - start
     out: dict[str, Any] = {"table2": {}, "sweep": {}, "beta": {}, "literal": {}, "corrected": {}}
     complex_run: Run | None = None
-    for (group, key, _), r in zip(groups, runs):
+    for group, key, spec in plan.roles:
+        r = runs[spec]
         if group == "complex":
             complex_run = r
         elif group == "sweep":
@@ -252,73 +388,183 @@ def run_study(
         else:
             out[group][key] = r
     assert complex_run is not None
-    return Study(settings=settings, machine=Machine.here(), table2=out["table2"], complex=complex_run,
+    return Study(settings=plan.settings, machine=Machine.here(), table2=out["table2"], complex=complex_run,
                  noise_sweep=out["sweep"], beta_none=out["beta"], literal=out["literal"],
                  corrected=out["corrected"], elapsed=elapsed)
 
 
+def run_study(
+    *,
+    variant: Variant = "corrected",
+    horizon: float = PAPER_DURATION,
+    seed: int = 0,
+    noise: float = PAPER_TORQUE_NOISE_STD,
+    noise_levels: Sequence[float] = DEFAULT_NOISE_LEVELS,
+    compare_beta: bool = True,
+    compare_formulations: bool = True,
+    progress: ProgressCallback | None = None,
+    workers: int | None = None,
+) -> Study:
+    """Run the paper's simulation study (§4) and everything the report compares it with.
+
+    Parameters
+    ----------
+    variant : {"corrected", "literal"}
+        Formulation of Table 2's runs and the complex-reference run.
+    horizon : float
+        Length of every run in s (> 0; default 500).  max |e| excludes the first 20 s, or the
+        first half of the run if that is shorter.
+    seed : int
+        Noise seed (>= 0).
+    noise : float
+        Torque-noise standard deviation for Table 2, N*m (>= 0; default: the calibrated level).
+    noise_levels : sequence of float
+        Levels for the noise-sensitivity table (N*m, >= 0); ``noise`` is added.  Empty: none.
+        Run in the corrected formulation (the literal one diverges at every level).
+    compare_beta : bool
+        Also run DSMC and DITSMC with beta as printed (corrected formulation only).
+    compare_formulations : bool
+        Also run the other formulation for the literal-beside-corrected comparison.
+    progress : callable, optional
+        Passed to :func:`simulate_runs`.
+    workers : int, optional
+        Passed to :func:`simulate_runs`.
+
+    Returns
+    -------
+    Study
+
+    Raises
+    ------
+    ValueError
+        Naming the argument that is wrong (a horizon too long for the memory among them), before
+        anything is simulated.
+    """
+    plan = plan_study(variant=variant, horizon=horizon, seed=seed, noise=noise, noise_levels=noise_levels,
+                      compare_beta=compare_beta, compare_formulations=compare_formulations)
+    return simulate_plan(plan, progress=progress, workers=workers)
+
+
 # ====================================================================== files
+#: What :func:`write_outputs` writes at the top of its directory: file -> None, subdirectory ->
+#: the suffix of its files.  A directory holding anything else is not replaced.
+OUTPUT_LAYOUT: dict[str, str | None] = {
+    "table2.csv": None, "noise_sweep.csv": None, "report.md": None, "runs": ".npz", "figures": ".png",
+}
+
+
+def check_output_dir(out_dir: str | os.PathLike[str], *, name: str = "out_dir") -> Path:
+    """Check, writing nothing, that :func:`write_outputs` can (re)place ``out_dir``.
+
+    It can when ``out_dir`` is a new path under a writable directory, or an existing directory
+    (empty, or holding only what a previous run wrote: :data:`OUTPUT_LAYOUT`) in one.
+
+    Returns
+    -------
+    Path
+        The absolute path.
+
+    Raises
+    ------
+    ValueError
+        Naming ``name`` and what is wrong: empty, an existing file (``/dev/null`` too), under a
+        file, the current directory, a directory holding other files, a parent that cannot be
+        written.
+    """
+    return _outdir.check(out_dir, name=name, ours=OUTPUT_LAYOUT)
+
+
 def write_outputs(
     study: Study, out_dir: str | os.PathLike[str], *, jobs: int = 1, log: Callable[[str], None] | None = None,
 ) -> dict[str, Any]:
-    """Write everything the reproduction produces into ``out_dir`` (created if needed).
+    """Write everything the reproduction produces into ``out_dir``, which holds one run, whole.
 
     Files: ``table2.csv``, ``noise_sweep.csv`` (if a sweep ran), ``runs/<label>.npz`` (Table 2's
     runs, the complex-reference run and the literal runs, diverged ones partial),
     ``figures/*.png`` (:func:`ditsmc.figures.write_figures`, drawn in ``jobs`` processes) and
-    ``report.md``.  Every file is written atomically.
+    ``report.md``.  They are written into a temporary sibling of ``out_dir`` that then takes its
+    place in one step: an existing ``out_dir`` (checked by :func:`check_output_dir`) is replaced
+    whole, and an interrupted write leaves it as it was.
 
     Returns
     -------
     dict
         ``{"files": [Path, ...], "figures": {key: Path}, "times": {"figures": s, "report": s,
-        "data": s}}``.
+        "data": s}}``, the paths under ``out_dir`` (absolute).
+
+    Raises
+    ------
+    ValueError
+        From :func:`check_output_dir`, before anything is written.
+    OSError
+        When writing fails; ``out_dir`` is then as it was.
     """
     from . import figures, report
 
     say = log or (lambda _msg: None)
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    files: list[Path] = []
+    out = check_output_dir(out_dir)
     times: dict[str, float] = {}
+    with _outdir.staged(out) as stage:
+        files: list[Path] = []
+        t0 = time.perf_counter()
+        files.append(atomic_write(stage / "table2.csv",
+                                  lambda fh: fh.write(csv_text(TABLE2_COLUMNS, table2_rows(study))), mode="w"))
+        if study.noise_sweep:
+            files.append(atomic_write(stage / "noise_sweep.csv",
+                                      lambda fh: fh.write(csv_text(NOISE_SWEEP_COLUMNS, noise_sweep_rows(study))),
+                                      mode="w"))
+        saved = {id(r): r for r in [*study.main_runs(), *study.literal.values()]}
+        for r in saved.values():
+            files.append(r.result.save(stage / "runs" / f"{r.spec.label}.npz"))
+        times["data"] = time.perf_counter() - t0
+        say(f"data: {len(files)} files in {times['data']:.2f} s")
 
-    t0 = time.perf_counter()
-    files.append(atomic_write(out / "table2.csv", lambda fh: fh.write(csv_text(TABLE2_COLUMNS, table2_rows(study))),
-                              mode="w"))
-    if study.noise_sweep:
-        files.append(atomic_write(out / "noise_sweep.csv",
-                                  lambda fh: fh.write(csv_text(NOISE_SWEEP_COLUMNS, noise_sweep_rows(study))),
-                                  mode="w"))
-    else:
-        (out / "noise_sweep.csv").unlink(missing_ok=True)  # a previous run's sweep would mislead
-    saved = {id(r): r for r in [*study.main_runs(), *study.literal.values()]}
-    for r in saved.values():
-        files.append(r.result.save(out / "runs" / f"{r.spec.label}.npz"))
-    times["data"] = time.perf_counter() - t0
-    say(f"data: {len(files)} files in {times['data']:.2f} s")
+        t0 = time.perf_counter()
+        say(f"drawing {len(figures.FIGURES) if study.literal else len(figures.FIGURES) - 1} figures "
+            f"in {jobs} process{'es' if jobs > 1 else ''}")
+        figs = figures.write_figures(study, stage / "figures", jobs=jobs)
+        times["figures"] = time.perf_counter() - t0
+        files += list(figs.values())
+        say(f"figures: {len(figs)} PNG in {times['figures']:.2f} s")
 
-    t0 = time.perf_counter()
-    figs = figures.write_figures(study, out / "figures", jobs=jobs)
-    times["figures"] = time.perf_counter() - t0
-    files += list(figs.values())
-    say(f"figures: {len(figs)} PNG in {times['figures']:.2f} s")
-
-    t0 = time.perf_counter()
-    text = report.render(study, {k: p.relative_to(out) for k, p in figs.items()})
-    files.append(atomic_write(out / "report.md", lambda fh: fh.write(text), mode="w"))
-    times["report"] = time.perf_counter() - t0
-    say(f"report: {out / 'report.md'} in {times['report']:.2f} s")
-    return {"files": files, "figures": figs, "times": times}
+        t0 = time.perf_counter()
+        text = report.render(study, {k: p.relative_to(stage) for k, p in figs.items()})
+        files.append(atomic_write(stage / "report.md", lambda fh: fh.write(text), mode="w"))
+        times["report"] = time.perf_counter() - t0
+        say(f"report: {out / 'report.md'} in {times['report']:.2f} s")
+    return {"files": [out / p.relative_to(stage) for p in files],
+            "figures": {k: out / p.relative_to(stage) for k, p in figs.items()}, "times": times}
 
 
 # ====================================================================== command line
+EXIT_OK, EXIT_DIVERGED, EXIT_USAGE, EXIT_WRITE_FAILED = 0, 1, 2, 4
+
+_EPILOG = """\
+exit status:
+  0    every run of Table 2 and of the complex reference finished
+  1    a run diverged (always so with --variant literal); its partial result, the table,
+       the figures and the report are written all the same
+  2    bad arguments, or an --out that cannot be written (both checked before anything runs)
+  4    writing the output failed (a full disk, say); the previous output is kept
+  130  interrupted (Ctrl-C); the previous output is kept
+
+--out names a directory of its own: each run writes into a temporary sibling that takes the
+directory's place only when complete, so it holds either the previous run's output or the new
+one, never a mix.  A directory holding files that ditsmc reproduce did not write is refused,
+not replaced.  Progress (a bar on a terminal, one line per run) goes to stderr; --quiet
+silences it.
+"""
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """The options of ``ditsmc reproduce``."""
+    parser.formatter_class = argparse.RawDescriptionHelpFormatter
+    parser.epilog = _EPILOG
     parser.add_argument("--out", default="results/paper", metavar="DIR",
-                        help="output directory (default: results/paper)")
+                        help="output directory, replaced whole (default: results/paper)")
     parser.add_argument("--variant", choices=("corrected", "literal"), default="corrected",
                         help="formulation of Table 2's runs (default: corrected; literal diverges "
-                             "and exits non-zero)")
+                             "and exits 1)")
     parser.add_argument("--horizon", type=float, default=PAPER_DURATION, metavar="SECONDS",
                         help=f"length of every run in s (default: {PAPER_DURATION:g})")
     parser.add_argument("--seed", type=int, default=0, help="noise seed (default: 0)")
@@ -330,13 +576,90 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              f"(default: {','.join(f'{v:g}' for v in DEFAULT_NOISE_LEVELS)}; '' for none)")
     parser.add_argument("--jobs", type=int, default=min(_cpu_count(), 4), metavar="N",
                         help="processes drawing the figures (default: the CPUs available, at most 4)")
+    parser.add_argument("--quiet", action="store_true", help="no progress on stderr (errors still show)")
 
 
 def _levels(text: str) -> tuple[float, ...]:
+    if not text.strip():
+        return ()
+    items = text.split(",")
+    if not all(v.strip() for v in items):
+        raise argparse.ArgumentTypeError(f"noise levels must be comma-separated numbers with none empty, "
+                                         f"got {text!r}")
     try:
-        return tuple(float(v) for v in text.split(",") if v.strip())
+        return tuple(float(v) for v in items)
     except ValueError:
         raise argparse.ArgumentTypeError(f"noise levels must be comma-separated numbers, got {text!r}") from None
+
+
+def _checked(args: argparse.Namespace) -> tuple[StudyPlan, Path]:
+    """The study's plan and the output path, every option checked before anything runs.
+
+    Raises ValueError naming the option (``--horizon``, ...) and what is wrong with it.
+    """
+    horizon = positive_float("--horizon", args.horizon)
+    if horizon < 2 * PAPER_TS:
+        raise ValueError(f"--horizon must be at least two samples ({2 * PAPER_TS:g} s), got {horizon:g}")
+    positive_float("--noise", args.noise, allow_zero=True)
+    for level in args.noise_levels:
+        positive_float("--noise-levels", level, allow_zero=True)
+    seed_value("--seed", args.seed)
+    positive_int("--jobs", args.jobs)
+    plan = plan_study(variant=args.variant, horizon=horizon, seed=args.seed, noise=args.noise,
+                      noise_levels=args.noise_levels)
+    problem = _memory_problem(plan.specs, _cpu_count())
+    if problem:
+        raise ValueError(f"--horizon {horizon:g} s {problem}")
+    out = check_output_dir(args.out, name="--out")
+    return plan, out
+
+
+def _engine_will_compile() -> bool:
+    """Whether the first simulation compiles the engine: it is not loaded in this process and
+    numba's on-disk cache holds nothing for its current source.
+
+    Reads numba's cache index through numba internals (``Dispatcher._cache``); where they cannot
+    be read, True: better to announce a compilation that does not come than to stay silent.
+    """
+    from .engine import _kernel
+
+    kernel = _kernel.advance
+    if kernel.signatures:
+        return False
+    try:
+        return not kernel._cache._cache_file._load_index()
+    except Exception:  # noqa: BLE001 -- any change in numba's internals
+        return True
+
+
+def summary_text(study: Study, *, n_files: int, out: str, total: float, times: dict[str, float]) -> str:
+    """What ``ditsmc reproduce`` prints on stdout (the README quotes it): settings, machine,
+    Table 2, the complex reference, the paper's claims, what was written and how long it took.
+
+    Parameters
+    ----------
+    study : Study
+    n_files : int
+        Files written.
+    out : str
+        The output directory as the user gave it.
+    total : float
+        Wall time of the whole command, s.
+    times : dict
+        ``write_outputs(...)["times"]``.
+    """
+    lines = ["", f"Table 2 -- ours beside the paper's: {study.settings.describe()}",
+             f"Machine: {study.machine.describe()}", format_table2(study)]
+    c = study.complex
+    if c.ok:
+        e = ", ".join(f"{v:.3g}" for v in c.metrics.max_abs_error)
+        lines.append(f"Complex reference (Figs 11-12), ADITSMC: MSE {_g(c.metrics.mse)}, "
+                     f"IAFV {_g(c.metrics.iafv)}, max |e| after {c.metrics.transient:g} s ({e}) rad")
+    lines += ["", claims_statement(check_claims(study.table2, study.complex)), "",
+              f"Wrote {n_files} files to {out} (report: {Path(out) / 'report.md'})",
+              f"Total time {total:.1f} s (simulations {study.elapsed:.1f} s, figures {times['figures']:.2f} s, "
+              f"report {times['report']:.2f} s, data files {times['data']:.2f} s)"]
+    return "\n".join(lines)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -345,54 +668,67 @@ def run(args: argparse.Namespace) -> int:
     Returns
     -------
     int
-        0 when every run of Table 2 and the complex reference finished; 1 when one diverged
-        (always so with ``--variant literal``; the partial results are kept); 2 for bad options.
+        The exit status (``ditsmc reproduce --help``): 0 when every run of Table 2 and the
+        complex reference finished; 1 when one diverged (always so with ``--variant literal``;
+        the partial results are kept); 2 for bad options or an unusable ``--out``; 4 when
+        writing failed.  Ctrl-C raises KeyboardInterrupt once nothing is left half-written
+        (:func:`ditsmc.cli.main` turns it into status 130).
     """
+    from tqdm import tqdm
+
     err = sys.stderr
     start = time.perf_counter()
+    quiet = bool(getattr(args, "quiet", False))
+
+    def fail(message: str, status: int = EXIT_USAGE) -> int:
+        print(f"ditsmc reproduce: error: {message}", file=err, flush=True)
+        return status
+
+    try:
+        plan, out = _checked(args)
+    except ValueError as exc:
+        return fail(str(exc))
+
+    tqdm.monitor_interval = 0  # no monitor thread: the figures fork only a single-threaded process
 
     def log(msg: str) -> None:
-        print(f"[{time.perf_counter() - start:6.1f} s] {msg}", file=err, flush=True)
+        if not quiet:
+            tqdm.write(f"[{time.perf_counter() - start:6.1f} s] {msg}", file=err)
+
+    s = plan.settings
+    log(f"ditsmc reproduce: {s.variant} formulation, {s.horizon:g} s per run, torque noise {s.noise:g} N*m, "
+        f"seed {s.seed}, {len(plan.specs)} runs -> {args.out}")
+    compiling = _engine_will_compile()
+    if compiling:
+        log("compiling the simulation engine (first run only: numba caches it for the next runs; "
+            "several seconds)")
+    bar = tqdm(total=len(plan.specs), desc="compiling the engine" if compiling else "simulating", unit="run",
+               file=err, disable=True if quiet else None, leave=False, dynamic_ncols=True)
 
     def progress(done: int, total: int, r: Run) -> None:
+        if done == 1:
+            bar.set_description("simulating", refresh=False)
+        bar.update(1)
         status = "ok" if r.ok else f"DIVERGED at step {r.result.diverged_at}"
         log(f"run {done:>2}/{total}: {r.spec.describe():<60} {status:<20} {r.elapsed:6.3f} s")
 
-    try:
-        if args.jobs < 1:
-            raise ValueError(f"--jobs must be >= 1, got {args.jobs}")
-        log(f"ditsmc reproduce: {args.variant} formulation, {args.horizon:g} s per run, "
-            f"torque noise {args.noise:g} N*m, seed {args.seed} -> {args.out}")
-        study = run_study(variant=args.variant, horizon=args.horizon, seed=args.seed, noise=args.noise,
-                          noise_levels=args.noise_levels, progress=progress)
-    except ValueError as exc:
-        print(f"ditsmc reproduce: error: {exc}", file=err)
-        return 2
+    with bar:
+        study = simulate_plan(plan, progress=progress)
     log(f"simulations done in {study.elapsed:.1f} s")
-    written = write_outputs(study, args.out, jobs=args.jobs, log=log)
+    try:
+        written = write_outputs(study, out, jobs=args.jobs, log=log)
+    except (OSError, ValueError) as exc:
+        return fail(f"could not write --out {args.out}: {exc}; the previous output, if any, is kept",
+                    EXIT_WRITE_FAILED)
 
-    print()
-    print(f"Table 2 -- ours beside the paper's: {study.settings.describe()}")
-    print(f"Machine: {study.machine.describe()}")
-    print(format_table2(study))
-    c = study.complex
-    if c.ok:
-        e = ", ".join(f"{v:.3g}" for v in c.metrics.max_abs_error)
-        print(f"Complex reference (Figs 11-12), ADITSMC: MSE {_g(c.metrics.mse)}, IAFV {_g(c.metrics.iafv)}, "
-              f"max |e| after {c.metrics.transient:g} s ({e}) rad")
-    print()
-    print(claims_statement(check_claims(study.table2, study.complex)))
-    print()
     for r in study.main_runs():
         if not r.ok:
             print(f"DIVERGED: {r.spec.controller} ({r.spec.formulation}, {r.spec.reference} reference) "
                   f"{r.divergence}", file=err)
-    print(f"Wrote {len(written['files'])} files to {args.out} (report: {Path(args.out) / 'report.md'})")
-    total = time.perf_counter() - start
     t = written["times"]
-    print(f"Total time {total:.1f} s (simulations {study.elapsed:.1f} s, figures {t['figures']:.2f} s, "
-          f"report {t['report']:.2f} s, data files {t['data']:.2f} s)")
+    print(summary_text(study, n_files=len(written["files"]), out=args.out, total=time.perf_counter() - start,
+                       times=t))
     if not study.ok:
         print("ditsmc reproduce: some runs diverged (see above); exit code 1", file=err)
-        return 1
-    return 0
+        return EXIT_DIVERGED
+    return EXIT_OK
