@@ -2,14 +2,21 @@
 statement of the paper's claims at the default settings (pinned), and the pieces."""
 
 import csv
+import errno
 import hashlib
 import math
+import os
+import re
+import shutil
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 import ditsmc
-from ditsmc import figures, report
+from ditsmc import figures, report, reproduce
 from ditsmc.cli import main
 from ditsmc.metrics import Metrics
 from ditsmc.paper import PAPER_TABLE2, PAPER_TORQUE_NOISE_STD
@@ -152,13 +159,89 @@ def test_literal_variant_exits_non_zero_and_keeps_what_ran(tmp_path, capsys):
     assert not (out / "noise_sweep.csv").exists()
 
 
-@pytest.mark.parametrize("argv, name", [(["--horizon", "-1"], "horizon"), (["--noise", "-0.1"], "noise"),
-                                        (["--jobs", "0"], "jobs"), (["--noise-levels", "0,-1"], "noise_levels")])
+@pytest.mark.parametrize("argv, name", [(["--horizon", "-1"], "--horizon"), (["--noise", "-0.1"], "--noise"),
+                                        (["--jobs", "0"], "--jobs"), (["--noise-levels", "0,-1"], "--noise-levels")])
 def test_bad_options_exit_2_naming_the_option(tmp_path, capsys, argv, name):
     rc = main(["reproduce", "--out", str(tmp_path / "x"), *argv])
     assert rc == 2
-    assert name in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert name in err and len(err.strip().splitlines()) == 1
     assert not (tmp_path / "x").exists()
+
+
+# ---------------------------------------------------------------------- one run, whole
+def _snapshot(directory):
+    return {str(p.relative_to(directory)): hashlib.sha256(p.read_bytes()).hexdigest()
+            for p in sorted(directory.rglob("*")) if p.is_file()}
+
+
+@pytest.fixture(scope="module")
+def previous_output(tmp_path_factory):
+    """A complete output of a short run (seed 0, no noise sweep), to rerun over."""
+    out = tmp_path_factory.mktemp("previous") / "paper"
+    assert main(["reproduce", "--horizon", "2", "--noise-levels", "", "--quiet", "--out", str(out)]) == 0
+    return out
+
+
+def test_a_rerun_replaces_the_whole_output(previous_output, tmp_path, capsys):
+    out = tmp_path / "paper"
+    shutil.copytree(previous_output, out)
+    abandoned = tmp_path / ".paper.999999999.x1y2.partial"  # staged by a process killed long ago
+    abandoned.mkdir()
+    (abandoned / "table2.csv").write_text("half")
+    rc = main(["reproduce", "--horizon", "2", "--seed", "1", "--noise-levels", "0", "--quiet", "--out", str(out)])
+    assert rc == 0, capsys.readouterr().err
+    runs = sorted(p.name for p in (out / "runs").iterdir())
+    assert runs and all(name.endswith("_2s_seed1.npz") for name in runs), runs  # no seed-0 run left
+    assert (out / "noise_sweep.csv").exists()
+    assert "seed 1" in (out / "report.md").read_text()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["paper"]  # no staging sibling, the abandoned one gone
+
+
+def test_an_interrupted_rerun_leaves_the_previous_output_whole(previous_output, tmp_path, capsys, monkeypatch):
+    out = tmp_path / "paper"
+    shutil.copytree(previous_output, out)
+    before = _snapshot(out)
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt  # Ctrl-C after the data files and the figures were staged
+
+    monkeypatch.setattr(report, "render", interrupted)
+    rc = main(["reproduce", "--horizon", "2", "--seed", "1", "--noise-levels", "", "--quiet", "--out", str(out)])
+    assert rc == 130
+    assert capsys.readouterr().err.strip() == "ditsmc reproduce: interrupted"
+    assert _snapshot(out) == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["paper"]
+
+
+def test_a_failed_write_exits_4_and_keeps_the_previous_output(previous_output, tmp_path, capsys, monkeypatch):
+    out = tmp_path / "paper"
+    shutil.copytree(previous_output, out)
+    before = _snapshot(out)
+
+    def disk_full(*args, **kwargs):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(reproduce, "atomic_write", disk_full)
+    rc = main(["reproduce", "--horizon", "2", "--seed", "1", "--noise-levels", "", "--quiet", "--out", str(out)])
+    err = capsys.readouterr().err.strip()
+    assert rc == 4 and len(err.splitlines()) == 1
+    assert err.startswith(f"ditsmc reproduce: error: could not write --out {out}: ") and "No space left" in err
+    assert _snapshot(out) == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["paper"]
+
+
+def test_a_directory_swap_is_one_step(tmp_path):
+    """The swap itself: afterwards the directory is the new one and the stage holds the old."""
+    from ditsmc import _outdir
+
+    out, stage = tmp_path / "out", tmp_path / "stage"
+    out.mkdir()
+    (out / "old").write_text("old")
+    stage.mkdir()
+    (stage / "new").write_text("new")
+    _outdir._swap_in(stage, out)
+    assert [p.name for p in out.iterdir()] == ["new"] and [p.name for p in stage.iterdir()] == ["old"]
 
 
 # ---------------------------------------------------------------------- the pinned statement
@@ -173,11 +256,17 @@ For our implementation (variant corrected, horizon 500 s, seed 0, torque noise 0
 - ADITSMC keeps |e| <= 0.004 rad per joint after the start-up on the complex reference: **holds** -- max |e| after 20 s = (0.00146, 0.0015) rad."""
 
 
-def test_the_reports_statement_of_the_papers_claims_at_the_default_settings():
+@pytest.fixture(scope="module")
+def default_study():
+    """Table 2's runs and the complex reference at the default settings, full length."""
+    return run_study(noise_levels=(), compare_beta=False, compare_formulations=False)
+
+
+def test_the_reports_statement_of_the_papers_claims_at_the_default_settings(default_study):
     """Default settings, full length: the MSE ordering holds (barely: ADITSMC 1 % below DITSMC),
     the IAFV ordering does not (DSMC has the lowest IAFV), the headline holds on both
     references.  Pinned word for word, so a change that moves any of it fails here."""
-    study = run_study(noise_levels=(), compare_beta=False, compare_formulations=False)
+    study = default_study
     assert study.settings.is_default and study.ok
     claims = {c.key: c.holds for c in check_claims(study.table2, study.complex)}
     assert claims == {
@@ -188,6 +277,119 @@ def test_the_reports_statement_of_the_papers_claims_at_the_default_settings():
     assert statement == PINNED_STATEMENT
     # The calibration rule: ADITSMC's IAFV at the default noise is the paper's, to 0.1 %.
     assert study.table2["ADITSMC"].metrics.iafv == pytest.approx(PAPER_TABLE2["ADITSMC"][1], rel=1e-3)
+
+
+# ---------------------------------------------------------------------- the README's sample
+README = Path(__file__).resolve().parents[1] / "README.md"
+
+
+def _readme_sample():
+    found = re.search(r"```text\n\$ ditsmc reproduce\n(.*?)```", README.read_text(), flags=re.S)
+    assert found, "the README shows what `ditsmc reproduce` printed"
+    return found.group(1).rstrip("\n").split("\n")
+
+
+def _machine_pattern():
+    """A regular expression for ``Machine.describe()``, built from the code (any machine)."""
+    sentinels = {"PLATFORM": ".+", "PROCESSOR": ".+", "987654321": r"\d+", "PYTHON": r"\S+", "NUMPY": r"\S+",
+                 "SCIPY": r"\S+", "VERSION": re.escape(ditsmc.__version__), "GITREV": r"git [0-9a-f]{7,40}"}
+    m = reproduce.Machine(platform="PLATFORM", processor="PROCESSOR", cpu_count=987654321, python="PYTHON",
+                          numpy="NUMPY", scipy="SCIPY", ditsmc="VERSION", git="GITREV")
+    pattern = re.escape(m.describe())
+    for sentinel, rx in sentinels.items():
+        pattern = pattern.replace(sentinel, rx)
+    return pattern
+
+
+def _skeleton(line):
+    return " ".join(re.sub(r"\d+(\.\d+)?", "#", line).split())
+
+
+def test_the_readmes_sample_output_is_what_the_code_prints_now(default_study):
+    """The README's sample, line for line, is what ``ditsmc reproduce`` prints at the default
+    settings today: the same format (it fails when the output changes shape) and the same
+    numbers (it fails when they move); only the machine, the timings and the file count are
+    free.  The quoted commit is a clean one of this repository."""
+    sample = _readme_sample()
+    expected = reproduce.summary_text(default_study, n_files=21, out="results/paper", total=1.0,
+                                      times={"figures": 1.0, "report": 1.0, "data": 1.0}).split("\n")
+    assert expected[0] == ""  # the blank line between the progress on stderr and the summary
+    expected = expected[1:]
+    assert len(sample) == len(expected), "\n".join(sample)
+    for got, want in zip(sample, expected):
+        if want.startswith("Machine: "):
+            assert re.fullmatch(_machine_pattern(), got), got
+        elif want.startswith(("Wrote ", "Total time ")):
+            assert _skeleton(got) == _skeleton(want), got
+        else:
+            assert got == want
+    machine = next(line for line in sample if line.startswith("Machine: "))
+    commit = re.search(r"\(git ([0-9a-f]+)\)$", machine).group(1)
+    known = subprocess.run(["git", "-C", str(README.parent), "cat-file", "-e", f"{commit}^{{commit}}"],
+                           capture_output=True)
+    if (README.parent / ".git").exists():
+        assert known.returncode == 0, f"the README quotes git {commit}, which this repository does not hold"
+
+
+# ---------------------------------------------------------------------- the commit, installed
+def _copy_project(dest):
+    root = Path(__file__).resolve().parents[1]
+    shutil.copytree(root / "src", dest / "src",
+                    ignore=shutil.ignore_patterns("__pycache__", "*.egg-info", "_build_info.py"))
+    for name in ("pyproject.toml", "setup.py", "README.md"):
+        shutil.copy2(root / name, dest / name)
+
+
+def _git(repo, *args):
+    return subprocess.run(["git", "-C", str(repo), "-c", "user.name=t", "-c", "user.email=t@t", *args],
+                          capture_output=True, text=True, check=True).stdout.strip()
+
+
+def _revision_in(path_entry, cwd):
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    env["PYTHONPATH"] = str(path_entry)
+    done = subprocess.run([sys.executable, "-c", "from ditsmc.study import git_revision; import ditsmc; "
+                           "print(ditsmc.__file__); print(git_revision())"],
+                          capture_output=True, text=True, cwd=cwd, env=env, timeout=120)
+    assert done.returncode == 0, done.stderr
+    where, revision = done.stdout.strip().splitlines()
+    assert where.startswith(str(path_entry))
+    return revision
+
+
+@pytest.mark.skipif(shutil.which("git") is None, reason="needs git")
+def test_a_non_editable_install_reports_the_commit_it_was_built_from(tmp_path):
+    """The README's ``pip install .``, for real (into a target directory): the built package
+    carries its commit, so the report no longer says "not a git checkout"."""
+    repo = tmp_path / "repo"
+    _copy_project(repo)
+    _git(repo, "init", "-q")
+    _git(repo, "add", "-A")
+    _git(repo, "commit", "-qm", "snapshot")
+    commit = _git(repo, "rev-parse", "--short", "HEAD")
+    site = tmp_path / "site"
+    done = subprocess.run([sys.executable, "-m", "pip", "install", "--quiet", "--no-deps", "--target", str(site),
+                           str(repo)], capture_output=True, text=True, timeout=600)
+    if done.returncode != 0 and re.search(r"No matching distribution|Could not find a version", done.stderr):
+        pytest.skip(f"pip cannot fetch the build requirements here: {done.stderr.strip()[-200:]}")
+    assert done.returncode == 0, done.stderr
+    assert (site / "ditsmc" / "_build_info.py").exists()
+    assert _revision_in(site, tmp_path) == f"git {commit}"
+
+
+@pytest.mark.skipif(shutil.which("git") is None, reason="needs git")
+def test_a_copy_inside_another_repository_does_not_report_that_repositorys_commit(tmp_path):
+    """A package without build info, inside some other git repository (a virtualenv in a
+    project, say) that does not track it: not that repository's commit."""
+    other = tmp_path / "project"
+    other.mkdir()
+    _git(other, "init", "-q")
+    (other / "notes.txt").write_text("someone else's project")
+    _git(other, "add", "notes.txt")
+    _git(other, "commit", "-qm", "theirs")
+    shutil.copytree(Path(ditsmc.__file__).parent, other / "site" / "ditsmc",
+                    ignore=shutil.ignore_patterns("__pycache__", "_build_info.py"))
+    assert _revision_in(other / "site", other) == "not a git checkout"
 
 
 # ---------------------------------------------------------------------- pieces
