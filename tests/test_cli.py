@@ -37,7 +37,7 @@ def no_simulation(monkeypatch):
     """Fail the test if anything gets simulated: the checks must come first."""
     def refuse(*args, **kwargs):
         raise AssertionError("a simulation ran before the options were checked")
-    monkeypatch.setattr(reproduce, "simulate_plan", refuse)
+    monkeypatch.setattr(reproduce, "simulate_plan", refuse, raising=False)
     monkeypatch.setattr(reproduce, "simulate_runs", refuse)
 
 
@@ -73,6 +73,30 @@ def test_reproduce_help_has_an_exit_status_table(capsys):
     for status in ("0", "1", "2", "4", "130"):
         assert re.search(rf"^  {status} +\S", table, flags=re.M), status
     assert "``" not in out and "--quiet" in out
+
+
+def test_a_bug_is_still_one_line_with_exit_70(capsys, monkeypatch):
+    def bug(args):
+        raise ZeroDivisionError("deep inside")
+    monkeypatch.setattr(reproduce, "run", bug)
+    assert main(["reproduce"]) == 70
+    err = capsys.readouterr().err
+    assert err.strip() == ("ditsmc reproduce: internal error: ZeroDivisionError: deep inside (please report it; "
+                           "DITSMC_TRACEBACK=1 shows where it happened)")
+    monkeypatch.setenv("DITSMC_TRACEBACK", "1")
+    with pytest.raises(ZeroDivisionError):
+        main(["reproduce"])
+
+
+def test_a_closed_stdout_ends_quietly_with_exit_141():
+    code = ("import sys, ditsmc.reproduce as r\n"
+            "r.run = lambda args: [print('x' * 10000, flush=True) for _ in range(1000)]\n"
+            "from ditsmc.cli import main\nsys.exit(main(['reproduce']))\n")
+    proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=_env())
+    proc.stdout.read(10)
+    proc.stdout.close()  # what `| head` does
+    err = proc.stderr.read().decode()
+    assert proc.wait(timeout=60) == 141 and err == ""
 
 
 # ---------------------------------------------------------------------- options, before anything runs

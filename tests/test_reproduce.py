@@ -1,15 +1,18 @@
 """``ditsmc reproduce``: end to end on a short horizon, the literal variant, the report's
 statement of the paper's claims at the default settings (pinned), and the pieces."""
 
+import contextlib
 import csv
 import errno
 import hashlib
+import io
 import math
 import os
 import re
 import shutil
 import subprocess
 import sys
+import types
 from pathlib import Path
 
 import numpy as np
@@ -66,13 +69,17 @@ def _check_png(path):
 # ---------------------------------------------------------------------- end to end
 @pytest.fixture(scope="module")
 def short_run(tmp_path_factory):
+    """``ditsmc reproduce --horizon 30`` once: (output directory, exit status, stdout, stderr)."""
     out = tmp_path_factory.mktemp("reproduce") / "paper"
-    return out
+    stdout, stderr = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(stdout), contextlib.redirect_stderr(stderr):
+        rc = main(["reproduce", "--horizon", "30", "--out", str(out)])
+    return out, rc, stdout.getvalue(), stderr.getvalue()
 
 
-def test_reproduce_end_to_end_on_a_short_horizon(short_run, capsys):
-    rc = main(["reproduce", "--horizon", "30", "--out", str(short_run)])
-    captured = capsys.readouterr()
+def test_reproduce_end_to_end_on_a_short_horizon(short_run):
+    short_run, rc, out, err = short_run
+    captured = types.SimpleNamespace(out=out, err=err)
     assert rc == 0, captured.err
 
     # Terminal: Table 2, the claims, progress with times, the total time.
@@ -176,10 +183,10 @@ def _snapshot(directory):
 
 
 @pytest.fixture(scope="module")
-def previous_output(tmp_path_factory):
-    """A complete output of a short run (seed 0, no noise sweep), to rerun over."""
-    out = tmp_path_factory.mktemp("previous") / "paper"
-    assert main(["reproduce", "--horizon", "2", "--noise-levels", "", "--quiet", "--out", str(out)]) == 0
+def previous_output(short_run):
+    """A complete output (the end-to-end run's: seed 0, 30 s), to rerun over."""
+    out, rc, _, _ = short_run
+    assert rc == 0
     return out
 
 
@@ -192,7 +199,7 @@ def test_a_rerun_replaces_the_whole_output(previous_output, tmp_path, capsys):
     rc = main(["reproduce", "--horizon", "2", "--seed", "1", "--noise-levels", "0", "--quiet", "--out", str(out)])
     assert rc == 0, capsys.readouterr().err
     runs = sorted(p.name for p in (out / "runs").iterdir())
-    assert runs and all(name.endswith("_2s_seed1.npz") for name in runs), runs  # no seed-0 run left
+    assert runs and all(name.endswith("_2s_seed1.npz") for name in runs), runs  # no run of the previous output left
     assert (out / "noise_sweep.csv").exists()
     assert "seed 1" in (out / "report.md").read_text()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["paper"]  # no staging sibling, the abandoned one gone
@@ -204,9 +211,9 @@ def test_an_interrupted_rerun_leaves_the_previous_output_whole(previous_output, 
     before = _snapshot(out)
 
     def interrupted(*args, **kwargs):
-        raise KeyboardInterrupt  # Ctrl-C after the data files and the figures were staged
+        raise KeyboardInterrupt  # Ctrl-C after the data files were staged
 
-    monkeypatch.setattr(report, "render", interrupted)
+    monkeypatch.setattr(figures, "write_figures", interrupted)
     rc = main(["reproduce", "--horizon", "2", "--seed", "1", "--noise-levels", "", "--quiet", "--out", str(out)])
     assert rc == 130
     assert capsys.readouterr().err.strip() == "ditsmc reproduce: interrupted"

@@ -3,13 +3,16 @@
 A subcommand module provides ``add_arguments(parser)`` and ``run(args) -> int`` (the exit code);
 it is imported only when its subcommand runs, so ``ditsmc --help`` stays fast.  Whatever goes
 wrong ends in one line on stderr, never a traceback: a bad option or an unusable output path
-exits 2 (argparse's convention), Ctrl-C exits 130 (128 + SIGINT, the shell's convention).
+exits 2 (argparse's convention), Ctrl-C exits 130 (128 + SIGINT, the shell's convention), and
+an unexpected exception -- a bug -- exits 70 with its type and message (``DITSMC_TRACEBACK=1``
+shows the traceback).
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 
 SUBCOMMANDS = {
@@ -17,8 +20,9 @@ SUBCOMMANDS = {
     "check": ("ditsmc.check", "predict whether a controller design is internally stable"),
 }
 
-#: Exit status of an interrupted command (128 + SIGINT).
-EXIT_INTERRUPTED = 130
+#: Exit status of an interrupted command (128 + SIGINT), of one whose stdout was closed early
+#: (128 + SIGPIPE) and of a bug (``EX_SOFTWARE`` of sysexits.h).
+EXIT_INTERRUPTED, EXIT_BROKEN_PIPE, EXIT_INTERNAL_ERROR = 130, 141, 70
 
 _DESCRIPTION = ("Discrete-time sliding-mode trajectory control of a two-joint arm (DSMC, DITSMC, "
                 "ADITSMC): reproduce the paper's simulation study, or check a controller design.")
@@ -55,6 +59,19 @@ def main(argv: list[str] | None = None) -> int:
         # The subcommand has removed what it had half-written; say so in one line.
         print(f"ditsmc {args.command}: interrupted", file=sys.stderr, flush=True)
         return EXIT_INTERRUPTED
+    except BrokenPipeError:  # stdout closed early (``| head``): stop quietly, as a filter does
+        try:  # so that the interpreter's last flush of stdout fails no more
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        except (OSError, ValueError):  # stdout is not a file (captured)
+            pass
+        return EXIT_BROKEN_PIPE
+    except Exception as exc:
+        if os.environ.get("DITSMC_TRACEBACK"):
+            raise
+        # A bug, not bad input (that is refused by name before this): still one line.
+        print(f"ditsmc {args.command}: internal error: {type(exc).__name__}: {exc} (please report it; "
+              "DITSMC_TRACEBACK=1 shows where it happened)", file=sys.stderr, flush=True)
+        return EXIT_INTERNAL_ERROR
 
 
 if __name__ == "__main__":  # pragma: no cover
