@@ -156,16 +156,20 @@ def test_the_library_refuses_the_same_horizon_before_simulating(monkeypatch):
 
 def test_memory_needed_counts_the_bytes_a_kept_run_holds():
     """The estimate's bytes per kept sample equal what a real result holds (its arrays'
-    nbytes, counted here), and the total is that times the samples plus the in-flight buffers."""
+    nbytes, counted here); the runs in flight add what the engine holds while building them."""
+    from ditsmc.batch import _RESULT_STEP, batch_memory
+
     spec = reproduce.RunSpec(controller="ADITSMC", horizon=3.0)
     (r,) = reproduce.simulate_runs([spec], workers=1)
     res = r.result
     held = sum(a.nbytes for a in (res.t, res.x, res.xr, res.u, res.d, *res.internals.values()))
-    kept, extra = reproduce._bytes_per_sample()
-    assert held == kept * 300
-    assert reproduce.memory_needed([spec, spec], workers=2) == kept * 300 + extra * 300
+    assert held == _RESULT_STEP * 300
+    assert reproduce.memory_needed([spec, spec], workers=2) == batch_memory(1, 300, keep_trajectories=True)
     long = reproduce.RunSpec(controller="DSMC", horizon=6.0)
-    assert reproduce.memory_needed([spec, long], workers=1) == kept * 900 + extra * 600
+    assert reproduce.memory_needed([spec, long], workers=1) == (_RESULT_STEP * 300
+                                                               + batch_memory(1, 600, keep_trajectories=True))
+    huge = reproduce.RunSpec(controller="DSMC", horizon=1.7e308)
+    assert reproduce.memory_needed([huge]) > 10**300  # an exact int, no overflow
 
 
 @pytest.mark.parametrize("make, why", [
@@ -349,7 +353,8 @@ def test_progress_is_a_live_bar_on_a_terminal(tmp_path):
     proc.wait(timeout=60)
     os.close(main_fd)
     text = shown.decode(errors="replace")
-    assert re.search(r"\r(simulating|compiling the engine): +\d+%\|[^\r]*\| *\d/9", text), text  # tqdm's bar, redrawn in place
+    # tqdm's bar, redrawn in place
+    assert re.search(r"\r(simulating|compiling the engine): +\d+%\|[^\r]*\| *\d/9", text), text
     assert "run  9/9:" in text and "simulations done" in text
 
 

@@ -36,8 +36,9 @@ from typing import Any
 import numpy as np
 
 from . import _outdir
+from ._memory import available_bytes, format_bytes, format_count
 from ._validation import one_of, positive_float, positive_int, seed_value
-from .batch import Scenario, simulate_batch
+from .batch import _RESULT_STEP, Scenario, batch_memory, simulate_batch
 from .metrics import Metrics, evaluate
 from .paper import (
     PAPER_DURATION,
@@ -85,7 +86,6 @@ __all__ = [
     "StudyPlan",
     "TABLE2_COLUMNS",
     "add_arguments",
-    "available_memory",
     "check_claims",
     "check_output_dir",
     "claims_statement",
@@ -106,75 +106,34 @@ ProgressCallback = Callable[[int, int, Run], None]
 
 
 # ====================================================================== memory
-def _bytes_per_sample() -> tuple[int, int]:
-    """Bytes per sample (float64) of a run: (kept, extra while in flight).
-
-    Kept until the study is written: t, x_r and d beside the engine's record row (x, u and the
-    controller internals).  While a run is in flight the engine also holds its record and
-    disturbance buffers and the sampled reference (t, x_r, cos q_r2) the result is copied from.
-    """
-    from .engine import _kernel as K
-
-    return 8 * (1 + 4 + 2 + K.REC_WIDTH), 8 * (K.REC_WIDTH + 2 + 1 + 4 + 1)
+def _n_steps(horizon: float) -> int:
+    """Samples of a run of ``horizon`` s, exact even where ``horizon / Ts`` overflows a float."""
+    steps = horizon / PAPER_TS
+    return int(round(steps)) if math.isfinite(steps) else int(horizon) * round(1 / PAPER_TS)
 
 
-def memory_needed(specs: Sequence[RunSpec], *, workers: int = 1) -> float:
-    """Bytes that :func:`simulate_runs` holds at its peak for ``specs``: every run's trajectory,
-    plus the engine's buffers of the ``workers`` longest runs in flight.
-
-    A float, so that an absurd horizon (1e300 s) gives a number rather than an overflow.
-    """
-    kept, extra = _bytes_per_sample()
-    steps = sorted((spec.horizon / PAPER_TS for spec in dict.fromkeys(specs)), reverse=True)
-    return kept * sum(steps) + extra * sum(steps[:max(1, workers)])
-
-
-def available_memory() -> int | None:
-    """Bytes this process may still allocate: the kernel's ``MemAvailable``, capped by a cgroup
-    memory limit where one is set; None where neither can be read."""
-    found = []
-    try:
-        with open("/proc/meminfo", encoding="ascii") as fh:
-            for line in fh:
-                if line.startswith("MemAvailable:"):
-                    found.append(int(line.split()[1]) * 1024)
-    except (OSError, ValueError, IndexError):
-        pass
-    for limit, usage in (("/sys/fs/cgroup/memory.max", "/sys/fs/cgroup/memory.current"),
-                         ("/sys/fs/cgroup/memory/memory.limit_in_bytes",
-                          "/sys/fs/cgroup/memory/memory.usage_in_bytes")):
-        try:
-            with open(limit, encoding="ascii") as a, open(usage, encoding="ascii") as b:
-                cap, used = a.read().strip(), int(b.read().strip())
-        except (OSError, ValueError):
-            continue
-        if cap.isdigit() and int(cap) < 2**60:  # "max" or a huge number: no limit
-            found.append(max(0, int(cap) - used))
-    return min(found) if found else None
+def memory_needed(specs: Sequence[RunSpec], *, workers: int = 1) -> int:
+    """Bytes that :func:`simulate_runs` holds at its peak for ``specs``: every run's kept
+    trajectory (216 B per sample, until the study is written), plus what the engine holds
+    besides while building the results of the ``workers`` longest runs in flight
+    (:func:`ditsmc.batch.batch_memory` of a batch of one)."""
+    steps = sorted((_n_steps(spec.horizon) for spec in dict.fromkeys(specs)), reverse=True)
+    kept = sum(_RESULT_STEP * n for n in steps)
+    building = sum(batch_memory(1, n, keep_trajectories=True) - _RESULT_STEP * n for n in steps[:max(1, workers)])
+    return kept + building
 
 
 def _memory_problem(specs: Sequence[RunSpec], workers: int) -> str | None:
     """Why ``specs`` would not fit in memory, or None (also when the free memory is unknown)."""
-    avail = available_memory()
+    avail = available_bytes()
     need = memory_needed(specs, workers=workers)
-    if avail is None or need <= avail:
+    if avail is None or need <= avail[0]:
         return None
     unique = list(dict.fromkeys(specs))
     longest = max(spec.horizon for spec in unique)
-    kept, _ = _bytes_per_sample()
-    return (f"needs about {_bytes(need)} of memory for its {len(unique)} runs ({kept} B per sample kept, "
-            f"{longest / PAPER_TS:.3g} samples in the longest run); {_bytes(avail)} is available, enough "
-            f"for runs of about {longest * avail / need:.2g} s")
-
-
-def _bytes(n: float) -> str:
-    if not math.isfinite(n):
-        return "more than 1e308 B"
-    for unit in ("B", "kB", "MB", "GB", "TB", "PB"):
-        if n < 1000:
-            return f"{n:.3g} {unit}"
-        n /= 1000
-    return f"{n:.3g} EB"
+    return (f"needs about {format_bytes(need)} of memory for its {len(unique)} runs ({_RESULT_STEP} B per "
+            f"sample kept, {format_count(_n_steps(longest))} samples in the longest); {format_bytes(avail[0])} "
+            f"is available ({avail[1]}), enough for runs of about {longest * (avail[0] / need):.2g} s")
 
 
 # ====================================================================== simulation
