@@ -70,7 +70,7 @@ def test_reproduce_help_has_an_exit_status_table(capsys):
         main(["reproduce", "--help"])
     out = capsys.readouterr().out
     table = out[out.index("exit status:"):]
-    for status in ("0", "1", "2", "4", "130"):
+    for status in ("0", "1", "2", "4", "70", "130"):
         assert re.search(rf"^  {status} +\S", table, flags=re.M), status
     assert "``" not in out and "--quiet" in out
 

@@ -505,6 +505,7 @@ exit status:
        the figures and the report are written all the same
   2    bad arguments, or an --out that cannot be written (both checked before anything runs)
   4    writing the output failed (a full disk, say); the previous output is kept
+  70   an internal error (a bug), printed as one line (DITSMC_TRACEBACK=1 shows where)
   130  interrupted (Ctrl-C); the previous output is kept
 
 --out names a directory of its own: each run writes into a temporary sibling that takes the
