@@ -6,6 +6,7 @@ import io
 import json
 import os
 import re
+import shutil
 import signal
 import subprocess
 import sys
@@ -218,6 +219,7 @@ def _unprivileged(fn):
 
 @pytest.mark.parametrize("sub", ["", "new"])
 def test_a_read_only_out_is_refused(sub, no_simulation):
+    cwd = os.getcwd()
     base = Path(tempfile.mkdtemp())
     try:
         base.chmod(0o755)
@@ -238,10 +240,8 @@ def test_a_read_only_out_is_refused(sub, no_simulation):
         assert rc == 2 and "--out" in line and ("read-only" in line or "cannot create files" in line), line
         assert list(ro.iterdir()) == []
     finally:
-        os.chdir(SRC.parent)
+        os.chdir(cwd)
         (base / "ro").chmod(0o755)
-        import shutil
-
         shutil.rmtree(base)
 
 
