@@ -634,8 +634,6 @@ def run(args: argparse.Namespace) -> int:
         writing failed.  Ctrl-C raises KeyboardInterrupt once nothing is left half-written
         (:func:`ditsmc.cli.main` turns it into status 130).
     """
-    from tqdm import tqdm
-
     err = sys.stderr
     start = time.perf_counter()
     quiet = bool(getattr(args, "quiet", False))
@@ -648,6 +646,8 @@ def run(args: argparse.Namespace) -> int:
         plan, out = _checked(args)
     except ValueError as exc:
         return fail(str(exc))
+
+    from tqdm import tqdm
 
     tqdm.monitor_interval = 0  # no monitor thread: the figures fork only a single-threaded process
 
