@@ -382,6 +382,16 @@ def test_a_non_editable_install_reports_the_commit_it_was_built_from(tmp_path):
     assert done.returncode == 0, done.stderr
     assert (site / "ditsmc" / "_build_info.py").exists()
     assert _revision_in(site, tmp_path) == f"git {commit}"
+    # An sdist carries the commit too, for a wheel built from it where there is no .git.
+    done = subprocess.run([sys.executable, "setup.py", "-q", "sdist", "-d", str(tmp_path / "dist")], cwd=repo,
+                          capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    import tarfile
+
+    (sdist,) = (tmp_path / "dist").glob("ditsmc-*.tar.gz")
+    with tarfile.open(sdist) as tar:
+        member = next(m for m in tar.getmembers() if m.name.endswith("src/ditsmc/_build_info.py"))
+        assert f"GIT_REVISION = 'git {commit}'" in tar.extractfile(member).read().decode()
 
 
 @pytest.mark.skipif(shutil.which("git") is None, reason="needs git")
