@@ -26,6 +26,7 @@ from .discretize import DiscreteModel, discretize, zoh
 from .disturbances import Disturbance
 from .metrics import Metrics, evaluate, iafv, mse
 from .model import Arm, TwoLinkArm
+from .mujoco_plant import MujocoPlant
 from .references import (
     ComplexReference,
     FunctionReference,
@@ -65,6 +66,7 @@ __all__ = [
     "Disturbance",
     "FunctionReference",
     "Metrics",
+    "MujocoPlant",
     "PaperReference",
     "RigidBodyArm",
     "SampledReference",

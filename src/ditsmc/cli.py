@@ -18,6 +18,10 @@ import sys
 SUBCOMMANDS = {
     "reproduce": ("ditsmc.reproduce", "reproduce the paper's Section 4: Table 2, Figures 3-12, report"),
     "check": ("ditsmc.check", "predict whether a controller design is internally stable"),
+    "run": ("ditsmc.experiments.commands.run", "one run of an experiment file (TOML)"),
+    "sweep": ("ditsmc.experiments.commands.sweep", "every run of an experiment file into a resumable store"),
+    "summarize": ("ditsmc.experiments.commands.summarize", "mean, standard deviation and 95-percent confidence interval over seeds of a store"),
+    "plot": ("ditsmc.experiments.commands.plot", "box plots, heat maps and confidence bands of a store"),
 }
 
 #: Exit status of an interrupted command (128 + SIGINT), of one whose stdout was closed early

@@ -109,6 +109,9 @@ class SimulationResult:
     config : dict
         Everything that made the run (controller, plant, reference, disturbance, horizon).
     seed : int
+    saturation : ndarray, shape (n,), or None
+        Fraction of the samples whose torque the controller clipped to its model arm's torque
+        limits, per joint; ``None`` when the controller applies no limits.
     status : {"ok", "diverged"}
     diverged_at : int or None
         The step at which the run stopped.
@@ -124,6 +127,7 @@ class SimulationResult:
     internals: dict[str, np.ndarray] = field(default_factory=dict)
     config: dict[str, Any] = field(default_factory=dict)
     seed: int = 0
+    saturation: np.ndarray | None = None
     status: str = "ok"
     diverged_at: int | None = None
     cause: str | None = None
@@ -202,7 +206,8 @@ class SimulationResult:
 
     def _meta(self) -> dict[str, Any]:
         return {"format": _FORMAT, "config": self.config, "seed": self.seed, "status": self.status,
-                "diverged_at": self.diverged_at, "cause": self.cause}
+                "diverged_at": self.diverged_at, "cause": self.cause,
+                "saturation": None if self.saturation is None else np.asarray(self.saturation, float).tolist()}
 
     def _columns(self) -> tuple[np.ndarray, list[str], list[list[Any]]]:
         """The CSV table (N, columns), its header names and its layout: one ``[field, shape
@@ -301,8 +306,16 @@ class SimulationResult:
         for k, v in internals.items():
             if v.ndim < 1 or v.shape[0] != N:
                 raise bad(f"internals[{k!r}] has shape {v.shape}; expected {N} rows")
+        saturation = meta.get("saturation")  # absent in files written before torque limits
+        if saturation is not None:
+            try:
+                saturation = np.array(saturation, dtype=float)
+            except (TypeError, ValueError):
+                raise bad(f"saturation is {saturation!r}, not null or a list of numbers") from None
+            if saturation.shape != (n,):
+                raise bad(f"saturation has shape {saturation.shape}, expected ({n},)")
         return cls(t=t, x=x, xr=xr, u=u, d=d, internals=internals, config=meta["config"], seed=seed,
-                   status=meta["status"], diverged_at=at, cause=meta["cause"])
+                   saturation=saturation, status=meta["status"], diverged_at=at, cause=meta["cause"])
 
 
 _FORMAT = "ditsmc.SimulationResult"

@@ -15,6 +15,7 @@ from ._validation import NonFiniteResult, one_of, positive_float, seed_value, ve
 from .controllers.base import Controller, SlidingModeController
 from .disturbances import Disturbance
 from .model import Arm
+from .mujoco_plant import MujocoPlant
 from .plant import DEFAULT_SUBSTEPS, make_sample_map
 from .references import Reference, sample
 from .results import SimulationDiverged, SimulationResult, run_config
@@ -36,7 +37,7 @@ def simulate(
     reference: Reference,
     *,
     duration: float = 500.0,
-    plant: Arm | None = None,
+    plant: Arm | MujocoPlant | None = None,
     x0: np.ndarray | None = None,
     disturbance: Disturbance | None = None,
     seed: int = 0,
@@ -57,8 +58,11 @@ def simulate(
     duration : float
         Run length in s; the run has N = round(duration / Ts) samples.  Default 500 s (two
         periods of the paper's reference; the paper does not state its length).
-    plant : Arm, optional
-        The simulated arm.  Default: the controller's own model arm (no mismatch).
+    plant : Arm or MujocoPlant, optional
+        The simulated arm.  Default: the controller's own model arm (no mismatch).  A
+        :class:`~ditsmc.mujoco_plant.MujocoPlant` integrates with MuJoCo at its own timestep
+        (Ts must be a multiple of it) in the Python engine; ``substeps`` and ``integrator``
+        do not apply to it and are refused with it.
     x0 : array_like, shape (2n,), optional
         Initial state.  Default ``[q_r(0), 0]``: at the reference's start, at rest (§4.2:
         "initial positions set at 0 and 1").
@@ -85,6 +89,8 @@ def simulate(
     Returns
     -------
     SimulationResult
+        With ``saturation`` (fraction of samples whose torque was clipped, per joint) when
+        the controller applies torque limits.
 
     Raises
     ------
@@ -112,8 +118,9 @@ def simulate(
         if not isinstance(controller, SlidingModeController):
             raise ValueError("plant is required for a controller without a model arm")
         plant = controller.model.arm
-    if not isinstance(plant, Arm):
-        raise ValueError(f"plant must be an Arm (e.g. ditsmc.TwoLinkArm()), got {type(plant).__name__}")
+    mujoco_plant = isinstance(plant, MujocoPlant)
+    if not (mujoco_plant or isinstance(plant, Arm)):
+        raise ValueError(f"plant must be an Arm (e.g. ditsmc.TwoLinkArm()) or a MujocoPlant, got {type(plant).__name__}")
     if plant.n_joints != n:
         raise ValueError(f"plant has {plant.n_joints} joints, the controller {n}")
     disturbance = Disturbance() if disturbance is None else disturbance
@@ -121,8 +128,18 @@ def simulate(
         raise ValueError(f"disturbance must be a ditsmc.Disturbance, got {type(disturbance).__name__}")
     if integrator == "dop853" and substeps is not None:
         raise ValueError("substeps applies only to integrator='rk4'")
-    substeps = DEFAULT_SUBSTEPS if substeps is None else substeps
-    advance = make_sample_map(plant, Ts, substeps, integrator=integrator)  # validates both
+    if mujoco_plant:
+        if substeps is not None or integrator != "rk4":
+            raise ValueError("substeps and integrator do not apply to a MujocoPlant: MuJoCo integrates "
+                             "with its own integrator and timestep (MujocoPlant(integrator=, timestep=))")
+        substeps = plant.substeps(Ts)  # refuses a Ts that is not a multiple of the timestep
+        advance = plant.sample_map(Ts)
+    else:
+        substeps = DEFAULT_SUBSTEPS if substeps is None else substeps
+        arm_map = make_sample_map(plant, Ts, substeps, integrator=integrator)  # validates both
+
+        def advance(x: np.ndarray, u: np.ndarray, d: np.ndarray) -> np.ndarray:
+            return arm_map(x, u + d)
     from .engine import unsupported_reason
 
     why_not = unsupported_reason(controller, plant, state_bound=state_bound) or (
@@ -139,16 +156,18 @@ def simulate(
     x_init = x.copy()
     stream = disturbance.stream(n_joints=n, Ts=Ts, seed=seed)
 
+    saturation = None
     if engine_used == "python":
-        keep, X, U, D, internals, stop = _run_python(controller, advance, x, xr_all, stream, n_steps, state_bound)
+        keep, X, U, D, internals, stop, saturation = _run_python(
+            controller, advance, x, xr_all, stream, n_steps, state_bound)
     else:
         keep, X, U, D, internals, stop = _run_compiled(
             controller, plant, x, xr_all, stream, n_steps, substeps, state_bound)
 
     config = run_config(
-        controller=controller, plant=plant, reference=reference, disturbance=disturbance,
+        controller=controller, plant=plant.describe() if mujoco_plant else plant, reference=reference, disturbance=disturbance,
         duration=duration, n_steps=n_steps, substeps=substeps if integrator == "rk4" else None,
-        integrator=integrator, engine=engine_used, state_bound=state_bound, x0=x_init,
+        integrator=f"mujoco {plant.integrator}" if mujoco_plant else integrator, engine=engine_used, state_bound=state_bound, x0=x_init,
     )
     result = SimulationResult(
         t=t_all[:keep],  # views: every array here was made for this run
@@ -159,6 +178,7 @@ def simulate(
         internals={key: vals[:keep] for key, vals in internals.items()},
         config=config,
         seed=seed,
+        saturation=saturation,
         status="ok" if stop is None else "diverged",
         diverged_at=None if stop is None else stop[0],
         cause=None if stop is None else stop[1],
@@ -176,7 +196,9 @@ def simulate(
 
 
 def _run_python(controller, advance, x, xr_all, stream, n_steps, state_bound):
-    """The reference engine: the controller's own ``step`` and the plant map, one sample at a time."""
+    """The reference engine: the controller's own ``step`` and the plant map, one sample at a time.
+    Also returns the fraction of samples whose torque the controller clipped, per joint (None
+    when it reports no clipping)."""
     from .engine import state_bound_cause, state_nonfinite_cause
 
     n = controller.n_joints
@@ -184,6 +206,7 @@ def _run_python(controller, advance, x, xr_all, stream, n_steps, state_bound):
     X = np.empty((n_steps, 2 * n))
     U = np.empty((n_steps, n))
     rows: dict[str, list[np.ndarray]] = {key: [] for key in INTERNAL_KEYS}
+    clipped: list[np.ndarray] = []
     controller.reset()
     # The built-in laws' NumPy form, term by term (their step() runs the compiled kernel), as
     # the compiled engine runs it: any finite measurement (step() has a limit for a real arm);
@@ -209,11 +232,13 @@ def _run_python(controller, advance, x, xr_all, stream, n_steps, state_bound):
         if last is not None:
             for key in INTERNAL_KEYS:
                 rows[key].append(getattr(last, key))
+            if getattr(last, "saturated", None) is not None:
+                clipped.append(last.saturated)
         U[k] = u
         if not np.all(np.isfinite(u)):
             stop = (k, "torque u(k) is not finite")
             break
-        x = advance(x, u + dist.d[k])
+        x = advance(x, u, dist.d[k])
         if not np.all(np.isfinite(x)):
             stop = (k + 1, state_nonfinite_cause(u, dist.d[k]))
             break
@@ -228,7 +253,8 @@ def _run_python(controller, advance, x, xr_all, stream, n_steps, state_bound):
         if vals:
             width = np.size(vals[0])
             internals[key] = np.asarray(vals[:keep]).reshape(keep, width)
-    return keep, X[:keep], U[:keep], dist.d[:keep], internals, stop
+    saturation = np.asarray(clipped[:keep], dtype=float).mean(axis=0) if clipped and keep else None
+    return keep, X[:keep], U[:keep], dist.d[:keep], internals, stop, saturation
 
 
 def _run_compiled(controller, plant, x, xr_all, stream, n_steps, substeps, state_bound):

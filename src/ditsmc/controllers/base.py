@@ -46,19 +46,25 @@ import numpy as np
 
 from .._validation import (
     NonFiniteResult,
+    gain,
     odd_ratio,
     one_of,
+    plain_gain,
     positive_float,
     real_array,
     vector,
 )
 from ..discretize import DiscreteModel
+from ..model import TwoLinkArm
 from . import _compiled
 from ._compiled import MEASUREMENT_LIMIT
 
 __all__ = ["Controller", "IntegralTerminal", "SlidingModeController", "StepInternals", "SwitchingGain", "sig"]
 
 Formulation = Literal["corrected", "literal"]
+
+#: Start-up fade, s, for arms other than the paper's (measured: README "Your own arm").
+DEFAULT_STARTUP_TIME = 3.0
 
 
 def sig(x: np.ndarray, alpha: float) -> np.ndarray:
@@ -88,6 +94,9 @@ class StepInternals:
         The switching term subtracted from the target: J(k) (eq. 21) or beta sgn(s) (eq. 18, 62).
     D_hat : ndarray, shape (2n,)
         Delay estimate D_hat(k) = D(k-1) (eq. 16).
+    saturated : ndarray of bool, shape (n,), or None
+        Which joints' torque was clipped to the model arm's torque limits this step; ``None``
+        when the controller applies no limits.
     """
 
     sigma: np.ndarray
@@ -96,6 +105,7 @@ class StepInternals:
     beta_hat: np.ndarray
     switching: np.ndarray
     D_hat: np.ndarray
+    saturated: np.ndarray | None = None
 
 
 class Controller(ABC):
@@ -146,6 +156,9 @@ class SlidingModeController(Controller):
     """Shared machinery of DSMC, DITSMC and ADITSMC (see the module docstring).
 
     Subclasses take the gains their law uses (keyword-only) and implement :meth:`_target`.
+    The laws work on any :class:`~ditsmc.model.Arm` with n joints: every gain is a scalar or
+    one value per joint (shape ``(n,)``), S = [diag(c), I], and the re-linearization uses the
+    model arm's M(q_r(k)).
 
     Parameters
     ----------
@@ -153,17 +166,62 @@ class SlidingModeController(Controller):
         From :func:`ditsmc.discretize`; its arm is the controller's model of the plant.
     formulation : {"corrected", "literal"}
         See the module docstring.  Default ``"corrected"``.
-    c : float, optional
+    c : float or array_like (n,), optional
         Position weight of the corrected sliding error sigma = c e + e_dot, in 1/s (default 20).
         Not accepted with ``formulation="literal"``, which has no such weight.
     linearization : {"reference", "fixed"}, optional
         ``"reference"`` re-linearizes at q_r(k) every step; ``"fixed"`` uses ``model`` as given.
         Default: ``"reference"`` for corrected, ``"fixed"`` for literal.
+    saturate : bool
+        When the model arm has ``torque_limits`` (shape (n,), N*m), clip u(k) to them with
+        anti-windup (below).  Default ``True``; ``False`` returns the law's torque unclipped.
+        Without limits on the model arm this option changes nothing.
+    d_hat0 : {"zero", "gravity"}, optional
+        The delay estimate at the first sample, before any measurement of D exists.
+        ``"zero"``: D_hat(0) = 0, as the paper implies (eq. 16 needs x(-1)).  ``"gravity"``:
+        D_hat(0) = -B(q_r(0)) G(q(0)), the model arm's gravity over one sample at the first
+        measured angles -- the part of D that dominates at rest, so the first torque holds the
+        arm up instead of letting it drop.  Default: ``"zero"`` for a :class:`TwoLinkArm`
+        model (the paper's study), ``"gravity"`` for any other arm (see README, "Your own arm").
+        Needs a model linearized without gravity (``include_gravity=False``, the default).
+    startup_time : float, optional
+        Start-up from an offset, in s (>= 0; 0 switches it off).  Started away from the
+        reference, the sliding error sigma = c e + e_dot asks for a velocity of c |e| at once
+        (47 rad/s for 2.4 rad at c = 20): far beyond any torque limit.  With ``startup_time``
+        T > 0 the controller tracks x_r(k) + [p(t), p'(t)] instead, p(t) = h(t/T) (q(0) -
+        q_r(0)) with the first measurement's q(0) and the quintic smoothstep h(tau) = 1 -
+        10 tau^3 + 15 tau^4 - 6 tau^5 (h(0) = 1, h(1) = 0, h' and h'' zero at both ends); from
+        T on, x_r itself.  A velocity mismatch is left to the law, as when starting on the
+        reference (started at rest at q_r(0), p = 0 and nothing changes).  Default: 0 for a
+        :class:`TwoLinkArm` model (the paper starts on the reference), :data:`DEFAULT_STARTUP_TIME`
+        for any other arm.
+
+    Notes
+    -----
+    Torque limits and anti-windup.  With limits L, the torque applied is
+    u(k) = clip(u_law(k), -L, L) with u_law the torque of eq. 17-18, 20 or 61, and two
+    quantities use it instead of u_law:
+
+    * the delay estimate: D(k) = x(k+1) - A x(k) - B u(k) (eq. 16) uses the applied u(k), so
+      the clipped part is not mistaken for a disturbance;
+    * the discrete integral (eq. 12) integrates only on joints whose torque was applied as the
+      law computed it: where u_i(k) was clipped, E_i(k) = E_i(k-1) (conditional integration),
+      so E does not integrate an error the arm cannot remove (wind-up).  DSMC (eq. 61) has
+      no integral; only D uses u(k).
+
+    On the Panda started at rest at q = 0 with the fade off (``startup_time=0``), zeta = 0.1,
+    this rule recovers to 1.5e-3 rad within 10 s (``tests/test_arm_control.py``); winding E
+    back through S B instead (back-calculation, tried during development) did not recover:
+    clipping one joint of a coupled arm moves the others, and back-calculation feeds that
+    into every joint's integral.
+
+    A step that does not clip computes exactly what it computes without limits.
 
     Raises
     ------
     ValueError
-        Naming the argument, for a value out of range, an unknown option, or a singular S B.
+        Naming the argument, for a value out of range, a per-joint gain of the wrong length,
+        an unknown option, torque limits of the wrong shape, or a singular S B.
     """
 
     name: str = "SMC"
@@ -173,8 +231,11 @@ class SlidingModeController(Controller):
         model: DiscreteModel,
         *,
         formulation: Formulation = "corrected",
-        c: float | None = None,
+        c: float | np.ndarray | None = None,
         linearization: Literal["reference", "fixed"] | None = None,
+        saturate: bool = True,
+        d_hat0: Literal["zero", "gravity"] | None = None,
+        startup_time: float | None = None,
     ) -> None:
         if not isinstance(model, DiscreteModel):
             raise ValueError(
@@ -183,18 +244,30 @@ class SlidingModeController(Controller):
         self.model = model
         self.formulation = one_of("formulation", formulation, ("corrected", "literal"))
         literal = self.formulation == "literal"
+        self.n_joints = n = model.n_joints
         if c is not None and literal:
             raise ValueError(
                 "c applies only to formulation='corrected' (the literal sliding error is e = q - q_r)"
             )
-        self.c = None if literal else positive_float("c", 20.0 if c is None else c)
+        self.c = None if literal else gain("c", 20.0 if c is None else c, n)
         self.linearization = one_of(
             "linearization", linearization or ("fixed" if literal else "reference"), ("reference", "fixed")
         )
-        self.n_joints = n = model.n_joints
+        if not isinstance(saturate, (bool, np.bool_)):
+            raise ValueError(f"saturate must be True or False, got {saturate!r}")
+        self.saturate = bool(saturate)
+        self.torque_limits = _torque_limits(model.arm, n) if self.saturate else None
+        paper_arm = isinstance(model.arm, TwoLinkArm)
+        self.d_hat0 = one_of("d_hat0", d_hat0 or ("zero" if paper_arm else "gravity"), ("zero", "gravity"))
+        if self.d_hat0 == "gravity" and model.include_gravity:
+            raise ValueError("d_hat0='gravity' needs a model linearized without gravity "
+                             "(include_gravity=False): with it, G is not part of D")
+        self.startup_time = positive_float(
+            "startup_time", (0.0 if paper_arm else DEFAULT_STARTUP_TIME) if startup_time is None else startup_time,
+            allow_zero=True)
         self.Ts = model.Ts
         eye = np.eye(n)
-        # Literal: S = C = [I 0] (eq. 10, y = q); corrected: S = [c I, I].
+        # Literal: S = C = [I 0] (eq. 10, y = q); corrected: S = [diag(c), I].
         self.S = np.hstack([eye, np.zeros((n, n))]) if literal else np.hstack([self.c * eye, eye])
         if not np.array_equal(model.C, np.hstack([eye, np.zeros((n, n))])):
             raise ValueError("model.C must be [I 0]: the laws are written for the output y = q (§2.2)")
@@ -208,6 +281,8 @@ class SlidingModeController(Controller):
         self._prev: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
         self._last: StepInternals | None = None
         self._fast: _FastStep | None = None  # built at the first step(), after the subclass's gains
+        self._k = 0  # samples stepped since reset (for the start-up fade)
+        self._offset: np.ndarray | None = None  # x(0) - x_r(0) when startup_time > 0
 
     @property
     def last(self) -> StepInternals | None:
@@ -217,9 +292,10 @@ class SlidingModeController(Controller):
         return self._last
 
     def step(self, x: np.ndarray, xr: np.ndarray, xr_next: np.ndarray) -> np.ndarray:
-        """See :meth:`Controller.step`.  For the built-in laws on a TwoLinkArm model this runs
-        the compiled law of :mod:`ditsmc.controllers._compiled` (a few microseconds per call);
-        :meth:`step_reference` is the same law in NumPy, term by term."""
+        """See :meth:`Controller.step`.  For the built-in laws on a TwoLinkArm model (scalar
+        gains, no torque limits, D_hat(0) = 0, no start-up fade) this runs the compiled law of
+        :mod:`ditsmc.controllers._compiled` (a few microseconds per call); otherwise -- any other
+        arm, n != 2 -- it runs :meth:`step_reference`, the same law in NumPy, term by term."""
         if self._fast is None and self._prev is None:
             self._fast = _FastStep.build(self)
         if self._fast is not None:
@@ -230,7 +306,8 @@ class SlidingModeController(Controller):
         """The law in plain NumPy (eq. 11-21, 61-62): the reference the compiled paths are
         tested against.  Do not mix it with :meth:`step` between two ``reset()`` calls.
         Refuses what :meth:`step` refuses, with the controller untouched."""
-        n2 = 2 * self.n_joints
+        n = self.n_joints
+        n2 = 2 * n
         x = _measurement("x", x, n2)
         xr = _measurement("xr", xr, n2)
         xr_next = _measurement("xr_next", xr_next, n2)
@@ -240,19 +317,30 @@ class SlidingModeController(Controller):
         """:meth:`step_reference` on finite float arrays of shape (2n,), without the measurement
         limit (the simulator's Python engine, which must compute what the compiled engine does
         for any finite measurement).  Raises NonFiniteResult, the state untouched, on overflow."""
-        n2 = 2 * self.n_joints
+        n = self.n_joints
+        n2 = 2 * n
         # Everything is computed into locals and kept only once all of it is finite, so that
         # a refused call leaves no trace (the next call's D_hat reads the kept prediction).
+        offset = self._offset
         with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+            if self.startup_time > 0:
+                if offset is None:
+                    offset = x - xr  # the start-up fade's offset, from the first measurement
+                xr, xr_next = self._faded(offset, xr, xr_next)
             try:
                 A, B = self._model_at(xr)
             except ValueError as exc:  # xr passed its checks: the model cannot be formed there
                 raise _law_overflow(x, xr, xr_next, f"the model cannot be linearized at xr ({exc})") from None
-            if self._prev is None:
-                D_hat = np.zeros(n2)  # no measurement before k = 0: D_hat(0) = 0
-            else:
+            if self._prev is not None:
                 x_prev, u_prev, A_prev, B_prev = self._prev
                 D_hat = x - A_prev @ x_prev - B_prev @ u_prev  # eq. 16, with the model used at k-1
+            elif self.d_hat0 == "gravity":
+                try:
+                    D_hat = -B @ self.model.arm.gravity(x[:n])  # G over one sample, held (ZOH)
+                except ValueError as exc:  # the model arm refuses this q (e.g. overflow)
+                    raise _law_overflow(x, xr, xr_next, f"the model's gravity at q(0) ({exc})") from None
+            else:
+                D_hat = np.zeros(n2)  # no measurement before k = 0: D_hat(0) = 0
             S = self.S
             sigma = S @ (x - xr)
             target, s, E, beta_hat, switching = self._target(sigma)
@@ -260,16 +348,46 @@ class SlidingModeController(Controller):
                 u = np.linalg.solve(S @ B, target + S @ xr_next - S @ (A @ x) - S @ D_hat)
             except np.linalg.LinAlgError:  # S B singular in floating point at this xr
                 raise _law_overflow(x, xr, xr_next, "a singular S B (the law needs its inverse)") from None
+            saturated = None
+            if self.torque_limits is not None:
+                lim = self.torque_limits
+                applied = np.clip(u, -lim, lim)
+                saturated = applied != u
+                if saturated.any():
+                    E = np.where(saturated, self._E, E)  # anti-windup: no integration where clipped
+                    u = applied
             prediction = A @ x + B @ u  # what the next call's D_hat subtracts
         if not np.isfinite(np.concatenate((u, prediction, sigma, s, E, beta_hat, switching, D_hat))).all():
             raise _law_overflow(x, xr, xr_next)
+        self._offset = offset
         self._E = E
-        self._prev = (x, u, A, B)
+        self._prev = (x, u, A, B)  # the applied torque: D(k) of eq. 16 is measured against it
         self._last = StepInternals(
-            sigma=sigma, s=s, E=E, beta_hat=beta_hat, switching=switching, D_hat=D_hat
+            sigma=sigma, s=s, E=E, beta_hat=beta_hat, switching=switching, D_hat=D_hat,
+            saturated=saturated,
         )
         self._fast = None  # this episode is now on the reference path
+        self._k += 1
         return u
+
+    def _faded(self, offset: np.ndarray, xr: np.ndarray, xr_next: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The start-up reference x_r + [p, p'] at samples k and k+1 (see ``startup_time``),
+        for the offset x(0) - x_r(0) (only its position part is faded)."""
+        n = self.n_joints
+        T = self.startup_time
+        dq = offset[:n]
+
+        def shifted(k: int, ref: np.ndarray) -> np.ndarray:
+            tau = k * self.Ts / T
+            if tau >= 1.0:
+                return ref
+            # p = h(tau) dq with the quintic smoothstep h = 1 - 10 tau^3 + 15 tau^4 - 6 tau^5:
+            # h(0) = 1, h(1) = 0, h', h'' zero at both ends.
+            h = 1 - tau**3 * (10 - 15 * tau + 6 * tau**2)
+            hd = -30 * tau**2 * (1 - tau) ** 2
+            return ref + np.concatenate([h * dq, (hd / T) * dq])
+
+        return shifted(self._k, xr), shifted(self._k + 1, xr_next)
 
     @abstractmethod
     def _target(self, sigma: np.ndarray) -> tuple[np.ndarray, ...]:
@@ -296,8 +414,12 @@ class SlidingModeController(Controller):
         return {
             "controller": self.name,
             "formulation": self.formulation,
-            "c": self.c,
+            "c": None if self.c is None else plain_gain(self.c),
             "linearization": self.linearization,
+            "saturate": self.saturate,
+            "torque_limits": None if self.torque_limits is None else self.torque_limits.tolist(),
+            "d_hat0": self.d_hat0,
+            "startup_time": self.startup_time,
             "Ts": self.Ts,
             **({"q_op": self.model.x_op[: self.n_joints].tolist()} if self.linearization == "fixed" else {}),
             **self._gains(),
@@ -320,8 +442,8 @@ class SwitchingGain:
     moves the torque by hundreds of N*m (corrected) to 1e5 N*m (literal) per switch.
     """
 
-    def _init_beta(self, beta: float, beta_scaling: str | None) -> None:
-        self.beta = positive_float("beta", beta)
+    def _init_beta(self, beta: float | np.ndarray, beta_scaling: str | None) -> None:
+        self.beta = gain("beta", beta, self.n_joints)
         default = "none" if self.formulation == "literal" else "ts2"
         self.beta_scaling = one_of("beta_scaling", beta_scaling or default, ("ts2", "none"))
         # ts2: the switch moves s by beta Ts^2, so that the band kappa + beta is O(Ts^2) (eq. 22, 51).
@@ -332,9 +454,9 @@ class IntegralTerminal:
     """Mixin: the discrete integral terminal surface s(k) = lambda1 sigma(k) + lambda2 E(k-1)
     (eq. 11) with E(k) = E(k-1) + w sig(sigma(k))^alpha (eq. 12)."""
 
-    def _init_surface(self, lambda1: float, lambda2: float, alpha: Any) -> None:
-        self.lambda1 = positive_float("lambda1", lambda1)
-        self.lambda2 = positive_float("lambda2", lambda2)
+    def _init_surface(self, lambda1: float | np.ndarray, lambda2: float | np.ndarray, alpha: Any) -> None:
+        self.lambda1 = gain("lambda1", lambda1, self.n_joints)
+        self.lambda2 = gain("lambda2", lambda2, self.n_joints)
         self.alpha_ratio = odd_ratio("alpha", alpha)
         self.alpha = float(self.alpha_ratio)
         # Literal: w = 1 as printed (eq. 12); corrected: w = Ts (departure 2).
@@ -346,6 +468,25 @@ class IntegralTerminal:
         s = self.lambda1 * sigma + self.lambda2 * self._E
         E = self._E + self.integral_weight * sig(sigma, self.alpha)
         return s, E, (s - self.lambda2 * E) / self.lambda1
+
+
+def _torque_limits(arm: object, n: int) -> np.ndarray | None:
+    """The model arm's ``torque_limits`` as a read-only array (n,) of values > 0 (``inf`` for a
+    joint without a limit), or ``None`` when it has none."""
+    limits = getattr(arm, "torque_limits", None)
+    if limits is None:
+        return None
+    try:
+        arr = np.array(limits, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"model.arm.torque_limits must be {n} real numbers (N*m), got {limits!r}") from None
+    if arr.shape != (n,) or np.any(np.isnan(arr)) or np.any(arr <= 0):
+        raise ValueError(f"model.arm.torque_limits must have shape ({n},) with entries > 0 "
+                         f"(N*m; inf for no limit), got {arr!r}")
+    if np.all(np.isinf(arr)):
+        return None
+    arr.setflags(write=False)
+    return arr
 
 
 def _measurement(name: str, value: Any, size: int) -> np.ndarray:
