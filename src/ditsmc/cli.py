@@ -28,8 +28,9 @@ SUBCOMMANDS = {
 #: (128 + SIGPIPE) and of a bug (``EX_SOFTWARE`` of sysexits.h).
 EXIT_INTERRUPTED, EXIT_BROKEN_PIPE, EXIT_INTERNAL_ERROR = 130, 141, 70
 
-_DESCRIPTION = ("Discrete-time sliding-mode trajectory control of a two-joint arm (DSMC, DITSMC, "
-                "ADITSMC): reproduce the paper's simulation study, or check a controller design.")
+_DESCRIPTION = ("Discrete-time sliding-mode trajectory control of robot arms (DSMC, DITSMC, ADITSMC): "
+                "reproduce the paper's simulation study, check a controller design, run experiments "
+                "and sweeps.")
 _EPILOG = "Run 'ditsmc COMMAND --help' for the options and exit status of a command."
 
 
