@@ -529,3 +529,7 @@ def git_revision() -> str:
     from . import _revision
 
     return _revision.from_git() or _revision.NOT_A_CHECKOUT
+
+
+#: The former private name, still imported by :mod:`ditsmc.experiments.store`.
+_git_revision = git_revision
