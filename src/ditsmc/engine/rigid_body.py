@@ -1,0 +1,447 @@
+"""Compiled rigid-body dynamics over an exported kinematic tree (numba; pinocchio is the oracle).
+
+pinocchio cannot be called from numba-compiled code, so :meth:`ditsmc.arms.RigidBodyArm.tree`
+exports the tree as plain arrays and :func:`pack_tree` lays them out as one float64 table that
+the kernels below read.  The algorithms are Featherstone's (*Rigid Body Dynamics Algorithms*,
+2008), written with 3-vectors and 3x3 rotations instead of 6x6 matrices:
+
+* :func:`rnea` -- recursive Newton-Euler, tau = M(q) qdd + C(q, qd) qd + G(q) (paper eq. 1),
+  armature included as pinocchio's ``rnea`` includes it (``+ a * qdd``);
+* :func:`crba` -- composite-rigid-body algorithm, M(q) + diag(armature) (pinocchio ``crba``);
+* :func:`forward_dynamics` -- qdd of eq. 1 with damping and dry friction exactly as
+  :meth:`~ditsmc.arms.RigidBodyArm.forward_dynamics` defines them,
+  (M + diag a) qdd = tau - C qd - G - b qd - f sign(qd), solved by a Cholesky factorization of
+  M + diag a (CRBA + RNEA + Cholesky measured faster than the articulated-body algorithm on the
+  Panda: see ``benchmarks/RESULTS.md``).
+
+Conventions: body i's frame is joint i's frame after the joint's motion; ``R_i`` maps frame-i
+coordinates to the parent's, ``p_i`` is frame i's origin in the parent.  Spatial motion vectors
+are (angular, linear) at the frame origin in frame coordinates; gravity enters as a base
+acceleration -g (Featherstone §5.3).  Each joint's axis is a unit vector in its own frame.
+
+All kernels take a workspace (:func:`workspace`) so that a closed loop allocates nothing per
+evaluation.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+__all__ = ["NT", "pack_tree", "workspace", "kinematics", "rnea", "crba", "forward_dynamics",
+           "cholesky_solve", "CompiledDynamics"]
+
+# columns of the packed tree, one row per joint (then one row holding gravity in its first 3)
+(T_PARENT, T_TYPE) = (0, 1)
+T_AXIS = 2  # 3
+T_R0 = 5  # 9, row-major: the joint frame in its parent's at q = 0
+T_P0 = 14  # 3
+T_MASS = 17
+T_H = 18  # 3: first moment m * com, joint frame
+T_IO = 21  # 9: rotational inertia about the joint frame's origin
+T_ARM, T_DAMP, T_FRIC = 30, 31, 32
+NT = 33
+# workspace columns, one row per joint
+K_R, K_P = 0, 9  # rotation to parent (9), origin in parent (3)
+K_W, K_V, K_DW, K_DV = 12, 15, 18, 21  # angular/linear velocity, angular/linear acceleration
+K_N, K_F = 24, 27  # moment and force on the body from its parent
+K_CM, K_CH, K_CI = 30, 31, 34  # composite inertia: mass, first moment (3), rotational inertia (9)
+NK = 43
+
+
+def pack_tree(tree) -> np.ndarray:
+    """The packed table of an :class:`~ditsmc.arms.rigid_body.ArmTree`, shape (n + 1, NT).
+
+    Row i < n is joint i (parent, type 0 revolute / 1 prismatic, axis, placement, mass, first
+    moment, inertia about the joint origin, armature, damping, friction); row n holds gravity.
+    """
+    n = len(tree.masses)
+    T = np.zeros((n + 1, NT))
+    for i in range(n):
+        T[i, T_PARENT] = tree.parents[i]
+        kind = tree.joint_types[i]
+        if kind not in ("revolute", "prismatic"):
+            raise ValueError(f"tree.joint_types[{i}] must be 'revolute' or 'prismatic', got {kind!r}")
+        T[i, T_TYPE] = 0.0 if kind == "revolute" else 1.0
+        T[i, T_AXIS:T_AXIS + 3] = tree.axes[i]
+        T[i, T_R0:T_R0 + 9] = np.asarray(tree.placements[i])[:3, :3].ravel()
+        T[i, T_P0:T_P0 + 3] = np.asarray(tree.placements[i])[:3, 3]
+        m, c = float(tree.masses[i]), np.asarray(tree.coms[i], dtype=float)
+        T[i, T_MASS] = m
+        T[i, T_H:T_H + 3] = m * c
+        # parallel-axis theorem: I_o = I_c + m (|c|^2 1 - c c^T)
+        T[i, T_IO:T_IO + 9] = (np.asarray(tree.inertias[i]) + m * (c @ c * np.eye(3) - np.outer(c, c))).ravel()
+        T[i, T_ARM] = tree.armature[i]
+        T[i, T_DAMP] = tree.damping[i]
+        T[i, T_FRIC] = tree.friction[i]
+    T[n, :3] = tree.gravity
+    return T
+
+
+def workspace(n: int) -> np.ndarray:
+    """A workspace for the kernels below, shape (n, NK)."""
+    return np.zeros((n, NK))
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def kinematics(T, q, K):
+    """Fill K[:, K_R] and K[:, K_P]: each joint frame's rotation to and origin in its parent."""
+    n = T.shape[0] - 1
+    for i in range(n):
+        ax = T[i, T_AXIS]
+        ay = T[i, T_AXIS + 1]
+        az = T[i, T_AXIS + 2]
+        if T[i, T_TYPE] == 0.0:
+            # Rodrigues: Rj = c 1 + s [a]x + (1 - c) a a^T; R = R0 Rj
+            s = math.sin(q[i])
+            c = math.cos(q[i])
+            t = 1.0 - c
+            j00 = c + t * ax * ax
+            j01 = t * ax * ay - s * az
+            j02 = t * ax * az + s * ay
+            j10 = t * ax * ay + s * az
+            j11 = c + t * ay * ay
+            j12 = t * ay * az - s * ax
+            j20 = t * ax * az - s * ay
+            j21 = t * ay * az + s * ax
+            j22 = c + t * az * az
+            for r in range(3):
+                a0 = T[i, T_R0 + 3 * r]
+                a1 = T[i, T_R0 + 3 * r + 1]
+                a2 = T[i, T_R0 + 3 * r + 2]
+                K[i, K_R + 3 * r] = a0 * j00 + a1 * j10 + a2 * j20
+                K[i, K_R + 3 * r + 1] = a0 * j01 + a1 * j11 + a2 * j21
+                K[i, K_R + 3 * r + 2] = a0 * j02 + a1 * j12 + a2 * j22
+                K[i, K_P + r] = T[i, T_P0 + r]
+        else:
+            for r in range(3):
+                a0 = T[i, T_R0 + 3 * r]
+                a1 = T[i, T_R0 + 3 * r + 1]
+                a2 = T[i, T_R0 + 3 * r + 2]
+                K[i, K_R + 3 * r] = a0
+                K[i, K_R + 3 * r + 1] = a1
+                K[i, K_R + 3 * r + 2] = a2
+                K[i, K_P + r] = T[i, T_P0 + r] + (a0 * ax + a1 * ay + a2 * az) * q[i]
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _rnea_after_kinematics(T, qd, qdd, gravity, K, tau):
+    """RNEA with the rotations already in K: tau = M qdd + C qd + (G if gravity) + a qdd."""
+    n = T.shape[0] - 1
+    gx = T[n, 0] if gravity else 0.0
+    gy = T[n, 1] if gravity else 0.0
+    gz = T[n, 2] if gravity else 0.0
+    for i in range(n):
+        par = int(T[i, T_PARENT])
+        if par < 0:
+            pw0 = pw1 = pw2 = 0.0
+            pv0 = pv1 = pv2 = 0.0
+            pdw0 = pdw1 = pdw2 = 0.0
+            pdv0, pdv1, pdv2 = -gx, -gy, -gz  # base acceleration -g
+        else:
+            pw0, pw1, pw2 = K[par, K_W], K[par, K_W + 1], K[par, K_W + 2]
+            pv0, pv1, pv2 = K[par, K_V], K[par, K_V + 1], K[par, K_V + 2]
+            pdw0, pdw1, pdw2 = K[par, K_DW], K[par, K_DW + 1], K[par, K_DW + 2]
+            pdv0, pdv1, pdv2 = K[par, K_DV], K[par, K_DV + 1], K[par, K_DV + 2]
+        p0, p1, p2 = K[i, K_P], K[i, K_P + 1], K[i, K_P + 2]
+        # v at the child's origin: v + w x p (and the same for the acceleration)
+        lv0 = pv0 + (pw1 * p2 - pw2 * p1)
+        lv1 = pv1 + (pw2 * p0 - pw0 * p2)
+        lv2 = pv2 + (pw0 * p1 - pw1 * p0)
+        la0 = pdv0 + (pdw1 * p2 - pdw2 * p1)
+        la1 = pdv1 + (pdw2 * p0 - pdw0 * p2)
+        la2 = pdv2 + (pdw0 * p1 - pdw1 * p0)
+        # rotate into frame i: x_i = R^T x
+        r00, r01, r02 = K[i, K_R], K[i, K_R + 1], K[i, K_R + 2]
+        r10, r11, r12 = K[i, K_R + 3], K[i, K_R + 4], K[i, K_R + 5]
+        r20, r21, r22 = K[i, K_R + 6], K[i, K_R + 7], K[i, K_R + 8]
+        w0 = r00 * pw0 + r10 * pw1 + r20 * pw2
+        w1 = r01 * pw0 + r11 * pw1 + r21 * pw2
+        w2 = r02 * pw0 + r12 * pw1 + r22 * pw2
+        v0 = r00 * lv0 + r10 * lv1 + r20 * lv2
+        v1 = r01 * lv0 + r11 * lv1 + r21 * lv2
+        v2 = r02 * lv0 + r12 * lv1 + r22 * lv2
+        dw0 = r00 * pdw0 + r10 * pdw1 + r20 * pdw2
+        dw1 = r01 * pdw0 + r11 * pdw1 + r21 * pdw2
+        dw2 = r02 * pdw0 + r12 * pdw1 + r22 * pdw2
+        dv0 = r00 * la0 + r10 * la1 + r20 * la2
+        dv1 = r01 * la0 + r11 * la1 + r21 * la2
+        dv2 = r02 * la0 + r12 * la1 + r22 * la2
+        ax, ay, az = T[i, T_AXIS], T[i, T_AXIS + 1], T[i, T_AXIS + 2]
+        sd0, sd1, sd2 = ax * qd[i], ay * qd[i], az * qd[i]
+        sa0, sa1, sa2 = ax * qdd[i], ay * qdd[i], az * qdd[i]
+        if T[i, T_TYPE] == 0.0:  # S = (a, 0)
+            w0 += sd0
+            w1 += sd1
+            w2 += sd2
+            # + S qdd + v x (S qd) = (w x sd, v x sd)
+            dw0 += sa0 + (w1 * sd2 - w2 * sd1)
+            dw1 += sa1 + (w2 * sd0 - w0 * sd2)
+            dw2 += sa2 + (w0 * sd1 - w1 * sd0)
+            dv0 += v1 * sd2 - v2 * sd1
+            dv1 += v2 * sd0 - v0 * sd2
+            dv2 += v0 * sd1 - v1 * sd0
+        else:  # S = (0, a)
+            v0 += sd0
+            v1 += sd1
+            v2 += sd2
+            dv0 += sa0 + (w1 * sd2 - w2 * sd1)
+            dv1 += sa1 + (w2 * sd0 - w0 * sd2)
+            dv2 += sa2 + (w0 * sd1 - w1 * sd0)
+        K[i, K_W], K[i, K_W + 1], K[i, K_W + 2] = w0, w1, w2
+        K[i, K_V], K[i, K_V + 1], K[i, K_V + 2] = v0, v1, v2
+        K[i, K_DW], K[i, K_DW + 1], K[i, K_DW + 2] = dw0, dw1, dw2
+        K[i, K_DV], K[i, K_DV + 1], K[i, K_DV + 2] = dv0, dv1, dv2
+        # f = I a + v x* (I v), with I x = (Io w + h x v, m v - h x w)
+        m = T[i, T_MASS]
+        h0, h1, h2 = T[i, T_H], T[i, T_H + 1], T[i, T_H + 2]
+        i00, i01, i02 = T[i, T_IO], T[i, T_IO + 1], T[i, T_IO + 2]
+        i10, i11, i12 = T[i, T_IO + 3], T[i, T_IO + 4], T[i, T_IO + 5]
+        i20, i21, i22 = T[i, T_IO + 6], T[i, T_IO + 7], T[i, T_IO + 8]
+        # I a
+        an0 = i00 * dw0 + i01 * dw1 + i02 * dw2 + (h1 * dv2 - h2 * dv1)
+        an1 = i10 * dw0 + i11 * dw1 + i12 * dw2 + (h2 * dv0 - h0 * dv2)
+        an2 = i20 * dw0 + i21 * dw1 + i22 * dw2 + (h0 * dv1 - h1 * dv0)
+        af0 = m * dv0 - (h1 * dw2 - h2 * dw1)
+        af1 = m * dv1 - (h2 * dw0 - h0 * dw2)
+        af2 = m * dv2 - (h0 * dw1 - h1 * dw0)
+        # I v
+        bn0 = i00 * w0 + i01 * w1 + i02 * w2 + (h1 * v2 - h2 * v1)
+        bn1 = i10 * w0 + i11 * w1 + i12 * w2 + (h2 * v0 - h0 * v2)
+        bn2 = i20 * w0 + i21 * w1 + i22 * w2 + (h0 * v1 - h1 * v0)
+        bf0 = m * v0 - (h1 * w2 - h2 * w1)
+        bf1 = m * v1 - (h2 * w0 - h0 * w2)
+        bf2 = m * v2 - (h0 * w1 - h1 * w0)
+        # v x* (n, f) = (w x n + v x f, w x f)
+        K[i, K_N] = an0 + (w1 * bn2 - w2 * bn1) + (v1 * bf2 - v2 * bf1)
+        K[i, K_N + 1] = an1 + (w2 * bn0 - w0 * bn2) + (v2 * bf0 - v0 * bf2)
+        K[i, K_N + 2] = an2 + (w0 * bn1 - w1 * bn0) + (v0 * bf1 - v1 * bf0)
+        K[i, K_F] = af0 + (w1 * bf2 - w2 * bf1)
+        K[i, K_F + 1] = af1 + (w2 * bf0 - w0 * bf2)
+        K[i, K_F + 2] = af2 + (w0 * bf1 - w1 * bf0)
+    for i in range(n - 1, -1, -1):
+        ax, ay, az = T[i, T_AXIS], T[i, T_AXIS + 1], T[i, T_AXIS + 2]
+        n0, n1, n2 = K[i, K_N], K[i, K_N + 1], K[i, K_N + 2]
+        f0, f1, f2 = K[i, K_F], K[i, K_F + 1], K[i, K_F + 2]
+        if T[i, T_TYPE] == 0.0:
+            tau[i] = ax * n0 + ay * n1 + az * n2 + T[i, T_ARM] * qdd[i]
+        else:
+            tau[i] = ax * f0 + ay * f1 + az * f2 + T[i, T_ARM] * qdd[i]
+        par = int(T[i, T_PARENT])
+        if par >= 0:
+            # to the parent: f' = R f, n' = R n + p x f'
+            r00, r01, r02 = K[i, K_R], K[i, K_R + 1], K[i, K_R + 2]
+            r10, r11, r12 = K[i, K_R + 3], K[i, K_R + 4], K[i, K_R + 5]
+            r20, r21, r22 = K[i, K_R + 6], K[i, K_R + 7], K[i, K_R + 8]
+            p0, p1, p2 = K[i, K_P], K[i, K_P + 1], K[i, K_P + 2]
+            g0 = r00 * f0 + r01 * f1 + r02 * f2
+            g1 = r10 * f0 + r11 * f1 + r12 * f2
+            g2 = r20 * f0 + r21 * f1 + r22 * f2
+            K[par, K_F] += g0
+            K[par, K_F + 1] += g1
+            K[par, K_F + 2] += g2
+            K[par, K_N] += r00 * n0 + r01 * n1 + r02 * n2 + (p1 * g2 - p2 * g1)
+            K[par, K_N + 1] += r10 * n0 + r11 * n1 + r12 * n2 + (p2 * g0 - p0 * g2)
+            K[par, K_N + 2] += r20 * n0 + r21 * n1 + r22 * n2 + (p0 * g1 - p1 * g0)
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _crba_after_kinematics(T, K, M):
+    """CRBA with the rotations already in K: M = M(q) + diag(armature), full (symmetric)."""
+    n = T.shape[0] - 1
+    for i in range(n):
+        K[i, K_CM] = T[i, T_MASS]
+        for j in range(3):
+            K[i, K_CH + j] = T[i, T_H + j]
+        for j in range(9):
+            K[i, K_CI + j] = T[i, T_IO + j]
+    for i in range(n - 1, -1, -1):
+        par = int(T[i, T_PARENT])
+        if par < 0:
+            continue
+        # composite inertia of i in the parent's frame: rotate (h' = R h, I' = R I R^T), then
+        # move the origin by p: h'' = h' + m p, I'' = I' + (2 h'.p + m|p|^2) 1 - h'p^T - p h'^T - m p p^T
+        m = K[i, K_CM]
+        p0, p1, p2 = K[i, K_P], K[i, K_P + 1], K[i, K_P + 2]
+        hr = np.empty(3)
+        for r in range(3):
+            hr[r] = (K[i, K_R + 3 * r] * K[i, K_CH] + K[i, K_R + 3 * r + 1] * K[i, K_CH + 1]
+                     + K[i, K_R + 3 * r + 2] * K[i, K_CH + 2])
+        RI = np.empty((3, 3))
+        for r in range(3):
+            for c in range(3):
+                RI[r, c] = (K[i, K_R + 3 * r] * K[i, K_CI + c] + K[i, K_R + 3 * r + 1] * K[i, K_CI + 3 + c]
+                            + K[i, K_R + 3 * r + 2] * K[i, K_CI + 6 + c])
+        hp = hr[0] * p0 + hr[1] * p1 + hr[2] * p2
+        pp = p0 * p0 + p1 * p1 + p2 * p2
+        diag = 2.0 * hp + m * pp
+        pv = (p0, p1, p2)
+        for r in range(3):
+            for c in range(3):
+                val = (RI[r, 0] * K[i, K_R + 3 * c] + RI[r, 1] * K[i, K_R + 3 * c + 1]
+                       + RI[r, 2] * K[i, K_R + 3 * c + 2])
+                val -= hr[r] * pv[c] + pv[r] * hr[c] + m * pv[r] * pv[c]
+                if r == c:
+                    val += diag
+                K[par, K_CI + 3 * r + c] += val
+        K[par, K_CM] += m
+        for r in range(3):
+            K[par, K_CH + r] += hr[r] + m * pv[r]
+    for i in range(n):
+        ax, ay, az = T[i, T_AXIS], T[i, T_AXIS + 1], T[i, T_AXIS + 2]
+        m = K[i, K_CM]
+        h0, h1, h2 = K[i, K_CH], K[i, K_CH + 1], K[i, K_CH + 2]
+        if T[i, T_TYPE] == 0.0:  # F = Ic (a, 0) = (Io a, a x h)
+            n0 = K[i, K_CI] * ax + K[i, K_CI + 1] * ay + K[i, K_CI + 2] * az
+            n1 = K[i, K_CI + 3] * ax + K[i, K_CI + 4] * ay + K[i, K_CI + 5] * az
+            n2 = K[i, K_CI + 6] * ax + K[i, K_CI + 7] * ay + K[i, K_CI + 8] * az
+            f0 = ay * h2 - az * h1
+            f1 = az * h0 - ax * h2
+            f2 = ax * h1 - ay * h0
+            M[i, i] = ax * n0 + ay * n1 + az * n2 + T[i, T_ARM]
+        else:  # F = Ic (0, a) = (h x a, m a)
+            n0 = h1 * az - h2 * ay
+            n1 = h2 * ax - h0 * az
+            n2 = h0 * ay - h1 * ax
+            f0, f1, f2 = m * ax, m * ay, m * az
+            M[i, i] = ax * f0 + ay * f1 + az * f2 + T[i, T_ARM]
+        j = i
+        par = int(T[j, T_PARENT])
+        while par >= 0:
+            r00, r01, r02 = K[j, K_R], K[j, K_R + 1], K[j, K_R + 2]
+            r10, r11, r12 = K[j, K_R + 3], K[j, K_R + 4], K[j, K_R + 5]
+            r20, r21, r22 = K[j, K_R + 6], K[j, K_R + 7], K[j, K_R + 8]
+            p0, p1, p2 = K[j, K_P], K[j, K_P + 1], K[j, K_P + 2]
+            g0 = r00 * f0 + r01 * f1 + r02 * f2
+            g1 = r10 * f0 + r11 * f1 + r12 * f2
+            g2 = r20 * f0 + r21 * f1 + r22 * f2
+            m0 = r00 * n0 + r01 * n1 + r02 * n2 + (p1 * g2 - p2 * g1)
+            m1 = r10 * n0 + r11 * n1 + r12 * n2 + (p2 * g0 - p0 * g2)
+            m2 = r20 * n0 + r21 * n1 + r22 * n2 + (p0 * g1 - p1 * g0)
+            f0, f1, f2, n0, n1, n2 = g0, g1, g2, m0, m1, m2
+            j = par
+            bx, by, bz = T[j, T_AXIS], T[j, T_AXIS + 1], T[j, T_AXIS + 2]
+            if T[j, T_TYPE] == 0.0:
+                val = bx * n0 + by * n1 + bz * n2
+            else:
+                val = bx * f0 + by * f1 + bz * f2
+            M[i, j] = val
+            M[j, i] = val
+            par = int(T[j, T_PARENT])
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def rnea(T, q, qd, qdd, gravity, K, tau):
+    """Inverse dynamics into ``tau`` (n,): M(q) qdd + C(q, qd) qd + G(q) + armature * qdd
+    (pinocchio ``rnea``); ``gravity=False`` leaves G out.  No damping or friction."""
+    kinematics(T, q, K)
+    _rnea_after_kinematics(T, qd, qdd, gravity, K, tau)
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def crba(T, q, K, M):
+    """M(q) + diag(armature) into ``M`` (n, n), both triangles (pinocchio ``crba``)."""
+    kinematics(T, q, K)
+    _crba_after_kinematics(T, K, M)
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def cholesky_solve(M, b):
+    """Solve M y = b in place (b becomes y) for a symmetric positive-definite M, which is
+    overwritten by its Cholesky factor L (lower triangle, M = L L^T).  Returns False when M is
+    not positive definite in floating point (b is then meaningless)."""
+    n = M.shape[0]
+    for j in range(n):
+        d = M[j, j]
+        for k in range(j):
+            d -= M[j, k] * M[j, k]
+        if not d > 0.0:
+            return False
+        d = math.sqrt(d)
+        M[j, j] = d
+        for i in range(j + 1, n):
+            s = M[i, j]
+            for k in range(j):
+                s -= M[i, k] * M[j, k]
+            M[i, j] = s / d
+    for i in range(n):
+        s = b[i]
+        for k in range(i):
+            s -= M[i, k] * b[k]
+        b[i] = s / M[i, i]
+    for i in range(n - 1, -1, -1):
+        s = b[i]
+        for k in range(i + 1, n):
+            s -= M[k, i] * b[k]
+        b[i] = s / M[i, i]
+    return True
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def forward_dynamics(T, q, qd, tau, K, M, zero, qdd):
+    """qdd of eq. 1 into ``qdd`` (n,): (M + diag a) qdd = tau - C qd - G - b qd - f sign(qd)
+    (as :meth:`~ditsmc.arms.RigidBodyArm.forward_dynamics`).  ``zero`` is an (n,) array of
+    zeros (scratch for the RNEA's qdd), ``M`` (n, n) scratch.  Returns False when M + diag a
+    is not positive definite (qdd is then meaningless)."""
+    n = T.shape[0] - 1
+    kinematics(T, q, K)
+    _rnea_after_kinematics(T, qd, zero, True, K, qdd)  # qdd holds the bias C qd + G for now
+    _crba_after_kinematics(T, K, M)
+    for i in range(n):
+        w = qd[i]
+        sgn = (w > 0.0) - (w < 0.0)
+        qdd[i] = tau[i] - qdd[i] - T[i, T_DAMP] * w - T[i, T_FRIC] * sgn
+    return cholesky_solve(M, qdd)
+
+
+class CompiledDynamics:
+    """The compiled kernels for one arm, called from Python (tests, benchmarks).
+
+    Parameters
+    ----------
+    arm : RigidBodyArm
+        Anything with a ``tree()`` returning an :class:`~ditsmc.arms.rigid_body.ArmTree`.
+    """
+
+    def __init__(self, arm) -> None:
+        self.T = pack_tree(arm.tree())
+        self.n_joints = n = self.T.shape[0] - 1
+        self._K = workspace(n)
+        self._M = np.zeros((n, n))
+        self._zero = np.zeros(n)
+
+    def mass_matrix(self, q: np.ndarray) -> np.ndarray:
+        """M(q) + diag(armature), shape (n, n)."""
+        M = np.zeros((self.n_joints, self.n_joints))
+        crba(self.T, np.asarray(q, dtype=float), self._K, M)
+        return M
+
+    def inverse_dynamics(self, q, qd, qdd, *, gravity: bool = True) -> np.ndarray:
+        """M qdd + C qd + G (+ armature qdd), shape (n,); ``gravity=False`` leaves G out."""
+        tau = np.zeros(self.n_joints)
+        rnea(self.T, np.asarray(q, dtype=float), np.asarray(qd, dtype=float),
+             np.asarray(qdd, dtype=float), gravity, self._K, tau)
+        return tau
+
+    def bias(self, q, qd) -> np.ndarray:
+        """C(q, qd) qd + G(q), shape (n,)."""
+        return self.inverse_dynamics(q, qd, self._zero)
+
+    def gravity(self, q) -> np.ndarray:
+        """G(q), shape (n,)."""
+        return self.inverse_dynamics(q, self._zero, self._zero)
+
+    def forward_dynamics(self, x: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        """``[qd, qdd]``, shape (2n,), as :meth:`~ditsmc.arms.RigidBodyArm.forward_dynamics`."""
+        n = self.n_joints
+        x = np.asarray(x, dtype=float)
+        out = np.empty(2 * n)
+        out[:n] = x[n:]
+        qdd = np.empty(n)
+        if not forward_dynamics(self.T, x[:n].copy(), x[n:].copy(), np.asarray(tau, dtype=float),
+                                self._K, self._M, self._zero, qdd):
+            raise ValueError("the mass matrix is not positive definite at this q")
+        out[n:] = qdd
+        return out
