@@ -15,10 +15,10 @@ from ._validation import positive_float, positive_int, seed_value, vector
 from .controllers.base import SlidingModeController
 from .disturbances import Disturbance
 from .engine import _kernel as K
-from .engine import (BlockOutput, cause_text, default_workers, map_blocks, pack_params, run_block,
-                     split_record, unsupported_reason)
+from .engine import (BlockOutput, cause_text, compiled_route, default_workers, map_blocks, pack_params,
+                     run_block, split_record)
 from .metrics import Metrics
-from .model import TwoLinkArm
+from .model import Arm
 from .plant import DEFAULT_SUBSTEPS
 from .references import Reference, sample
 from .results import SimulationResult, run_config
@@ -35,18 +35,19 @@ class Scenario:
     ----------
     controller : SlidingModeController
         A built DSMC, DITSMC or ADITSMC (its settings are read; it is not stepped).
-    plant : TwoLinkArm, optional
-        Default: the controller's model arm (no mismatch).
+    plant : TwoLinkArm or RigidBodyArm, optional
+        Default: the controller's model arm (no mismatch).  A TwoLinkArm runs on the paper's
+        specialised kernel, a loaded arm (:func:`ditsmc.load_arm`) on the n-joint one.
     disturbance : Disturbance, optional
     seed : int
-    x0 : tuple of 4 floats, optional
+    x0 : tuple of 2n floats, optional
         Default ``[q_r(0), 0]``.
     label : str
         Free text carried into the results.
     """
 
     controller: SlidingModeController
-    plant: TwoLinkArm | None = None
+    plant: Arm | None = None
     disturbance: Disturbance | None = None
     seed: int = 0
     x0: tuple[float, ...] | None = None
@@ -61,7 +62,7 @@ class BatchResult:
     ----------
     mse, iafv : ndarray (R,)
         Eq. 65 and 66 over the samples each run kept, rad^2 and N*m.
-    max_abs_error, rms_error : ndarray (R, 2)
+    max_abs_error, rms_error : ndarray (R, n)
         After ``transient``, rad; NaN for a run that stopped before the transient ended.
     status : tuple of str
         ``"ok"`` or ``"diverged"``.
@@ -165,17 +166,22 @@ def simulate_batch(
         workers = default_workers()
     elif isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) or workers < 1:
         raise ValueError(f"workers must be an integer >= 1, got {workers!r}")
-    if getattr(reference, "n_joints", 2) != 2:
-        raise ValueError(f"reference has {reference.n_joints} joints; the batch engine runs two-joint arms")
     Ts = None
+    route = None
     for i, sc in enumerate(scenarios):
         if not isinstance(sc, Scenario):
             raise ValueError(f"scenarios[{i}] must be a Scenario, got {type(sc).__name__}")
         if not isinstance(sc.controller, SlidingModeController):
             raise ValueError(f"scenarios[{i}].controller must be DSMC, DITSMC or ADITSMC")
-        why = unsupported_reason(sc.controller, sc.plant or sc.controller.model.arm, state_bound=state_bound)
+        plant = sc.plant or sc.controller.model.arm
+        this, why = compiled_route(sc.controller, plant, state_bound=state_bound)
         if why:
             raise ValueError(f"scenarios[{i}]: {why}")
+        if route is None:
+            route, n = this, sc.controller.n_joints
+        elif this != route or sc.controller.n_joints != n:
+            raise ValueError(f"scenarios[{i}] runs a {sc.controller.n_joints}-joint {type(plant).__name__}, "
+                             f"scenarios[0] a {n}-joint arm of the other kind: one batch, one kind of arm")
         if Ts is None:
             Ts = sc.controller.Ts
         elif sc.controller.Ts != Ts:
@@ -183,24 +189,41 @@ def simulate_batch(
         seed_value(f"scenarios[{i}].seed", sc.seed)
         if sc.disturbance is not None and not isinstance(sc.disturbance, Disturbance):
             raise ValueError(f"scenarios[{i}].disturbance must be a Disturbance, got {type(sc.disturbance).__name__}")
+    ref_n = getattr(reference, "n_joints", n)
+    if ref_n != n:
+        raise ValueError(f"reference has {ref_n} joints; the scenarios' arms have {n}")
     n_steps = int(round(duration / Ts))
     if n_steps < 1:
         raise ValueError(f"duration={duration} s is shorter than one sample (Ts={Ts} s)")
-    t_all, xr_all = sample(reference, Ts, n_steps, n_joints=2)
+    t_all, xr_all = sample(reference, Ts, n_steps, n_joints=n)
     late = np.flatnonzero(t_all >= transient - 1e-9)  # the samples evaluate() counts as late
     late_step = int(late[0]) if late.size else n_steps + 1
 
-    params = np.empty((K.N_PARAMS, len(scenarios)))
-    x0 = np.empty((len(scenarios), 4))
+    R = len(scenarios)
+    x0 = np.empty((R, 2 * n))
     streams = []
+    for i, sc in enumerate(scenarios):
+        x0[i] = (np.r_[xr_all[0, :n], np.zeros(n)] if sc.x0 is None else vector(f"scenarios[{i}].x0", sc.x0, 2 * n))
+        try:  # built here, so that a bad disturbance is named by its scenario
+            streams.append((sc.disturbance or Disturbance()).stream(n_joints=n, Ts=Ts, seed=int(sc.seed)))
+        except ValueError as exc:
+            raise ValueError(f"scenarios[{i}].disturbance: {exc}") from None
+    run = dict(reference=reference, duration=duration, transient=transient, substeps=substeps,
+               state_bound=state_bound, keep_trajectories=keep_trajectories, workers=workers,
+               block_size=block_size, t_all=t_all, xr_all=xr_all, late_step=late_step, n_steps=n_steps,
+               Ts=Ts, x0=x0, streams=streams)
+    if route == "arm":
+        return _batch_arm(scenarios, n, **run)
+    return _batch_two_link(scenarios, **run)
+
+
+def _batch_two_link(scenarios, *, reference, duration, transient, substeps, state_bound, keep_trajectories,
+                    workers, block_size, t_all, xr_all, late_step, n_steps, Ts, x0, streams):
+    """The paper's arm on the specialised kernel (eq. 57-60 unrolled, vectorized across runs)."""
+    params = np.empty((K.N_PARAMS, len(scenarios)))
     for i, sc in enumerate(scenarios):
         plant = sc.plant or sc.controller.model.arm
         params[:, i] = pack_params(sc.controller, plant, state_bound=state_bound, late_step=late_step)
-        x0[i] = (np.r_[xr_all[0, :2], 0.0, 0.0] if sc.x0 is None else vector(f"scenarios[{i}].x0", sc.x0, 4))
-        try:  # built here, so that a bad disturbance is named by its scenario
-            streams.append((sc.disturbance or Disturbance()).stream(n_joints=2, Ts=Ts, seed=int(sc.seed)))
-        except ValueError as exc:
-            raise ValueError(f"scenarios[{i}].disturbance: {exc}") from None
 
     starts = list(range(0, len(scenarios), block_size))
 
@@ -228,8 +251,9 @@ def simulate_batch(
         recs = [r for o in outs for r in o.rec]
         ds = [d for o in outs for d in o.d]
         results = tuple(
-            _as_result(scenarios[i], recs[i], ds[i], t_all, xr_all, x0[i], int(n_kept[i]), status[i],
-                       causes[i], duration, n_steps, substeps, state_bound, reference)
+            _as_result(scenarios[i], *split_record(recs[i][:int(n_kept[i])]), ds[i], t_all, xr_all, x0[i],
+                       int(n_kept[i]), status[i] == K.OK, causes[i], duration, n_steps, substeps, state_bound,
+                       reference)
             for i in range(len(scenarios))
         )
     return BatchResult(
@@ -240,8 +264,67 @@ def simulate_batch(
     )
 
 
-def _as_result(sc, rec, d, t_all, xr_all, x0, keep, code, cause, duration, n_steps, substeps, state_bound, reference):
-    x, u, internals = split_record(rec[:keep])
+def _batch_arm(scenarios, n, *, reference, duration, transient, substeps, state_bound, keep_trajectories,
+               workers, block_size, t_all, xr_all, late_step, n_steps, Ts, x0, streams):
+    """Any loaded arm on the n-joint kernel (:mod:`ditsmc.engine.arm`): one run after another
+    within a block, blocks on the threads."""
+    from .engine import _arm_kernel as AK
+    from .engine import arm as EA
+
+    R = len(scenarios)
+    P = np.empty((R, AK.n_params(n)))
+    TM = np.empty((R, n + 1, EA.rb.NT))
+    TP = np.empty((R, n + 1, EA.rb.NT))
+    for i, sc in enumerate(scenarios):
+        plant = sc.plant or sc.controller.model.arm
+        P[i], TM[i], TP[i] = EA.pack_arm(sc.controller, plant, state_bound=state_bound, late_step=late_step)
+    # a run costs the same in any block: split evenly over the workers (at most block_size each)
+    size = max(1, min(block_size, -(-R // max(1, workers))))
+    starts = list(range(0, R, size))
+
+    def work(a: int) -> EA.ArmBlockOutput:
+        b = min(a + size, R)
+        return EA.run_arm_block(P[a:b], TM[a:b], TP[a:b], x0[a:b], streams[a:b], xr_all, n_steps=n_steps,
+                                Ts=Ts, substeps=substeps, record=keep_trajectories)
+
+    outs = map_blocks(work, starts, workers)
+    status = np.concatenate([o.status for o in outs])
+    stop = np.concatenate([o.stop for o in outs])
+    aux = np.concatenate([o.aux for o in outs])
+    acc = np.concatenate([o.acc for o in outs])
+    last_u = np.concatenate([o.last_u for o in outs])
+    n_kept = np.where(status == AK.OK, n_steps, stop)
+    causes = tuple(EA.arm_cause_text(int(c), aux[i], last_u[i], state_bound, n) for i, c in enumerate(status))
+    a_max, a_lse = AK.A_END, AK.A_END + n
+    with np.errstate(invalid="ignore", divide="ignore"):
+        mse = acc[:, AK.A_SE2] / (n * n_kept)
+        nlate = acc[:, AK.A_NLATE]
+        late_ok = nlate > 0
+        max_e = np.where(late_ok[:, None], acc[:, a_max:a_max + n], np.nan)
+        rms = np.where(late_ok[:, None], np.sqrt(acc[:, a_lse:a_lse + n] / nlate[:, None]), np.nan)
+    results = None
+    if keep_trajectories:
+        recs = [r for o in outs for r in o.rec]
+        ds = [d for o in outs for d in o.d]
+        out = []
+        for i in range(R):
+            keep = int(n_kept[i])
+            x, u, cols = EA.split_arm_record(recs[i][:keep], n)
+            clipped = cols.pop("saturated")
+            sat = clipped.mean(axis=0) if scenarios[i].controller.torque_limits is not None and keep else None
+            out.append(_as_result(scenarios[i], x, u, cols, ds[i], t_all, xr_all, x0[i], keep, status[i] == AK.OK,
+                                  causes[i], duration, n_steps, substeps, state_bound, reference, saturation=sat))
+        results = tuple(out)
+    return BatchResult(
+        mse=mse, iafv=acc[:, AK.A_IAFV].copy(), max_abs_error=max_e, rms_error=rms,
+        status=tuple("ok" if c == AK.OK else "diverged" for c in status),
+        diverged_at=np.where(status == AK.OK, -1, stop), cause=causes, n_kept=n_kept,
+        transient=transient, scenarios=scenarios, results=results,
+    )
+
+
+def _as_result(sc, x, u, internals, d, t_all, xr_all, x0, keep, ok, cause, duration, n_steps, substeps,
+               state_bound, reference, saturation=None):
     return SimulationResult(
         t=t_all[:keep].copy(), x=x.copy(), xr=xr_all[:keep].copy(), u=u.copy(), d=d[:keep].copy(),
         internals={k: v.copy() for k, v in internals.items()},
@@ -251,6 +334,6 @@ def _as_result(sc, rec, d, t_all, xr_all, x0, keep, code, cause, duration, n_ste
             substeps=substeps, integrator="rk4", engine="compiled", state_bound=state_bound, x0=x0,
             label=sc.label,
         ),
-        seed=int(sc.seed), status="ok" if code == K.OK else "diverged",
-        diverged_at=None if code == K.OK else keep, cause=cause,
+        seed=int(sc.seed), saturation=saturation, status="ok" if ok else "diverged",
+        diverged_at=None if ok else keep, cause=cause,
     )

@@ -74,8 +74,9 @@ def simulate(
         ``"raise"`` raises :class:`SimulationDiverged` (carrying the partial result);
         ``"return"`` returns the partial result with ``status="diverged"``.
     engine : {"auto", "compiled", "python"}
-        ``"compiled"``: the numba kernel of :mod:`ditsmc.engine` (built-in laws, TwoLinkArm,
-        RK4); ``"python"``: the reference loop that calls ``controller.step`` each sample (any
+        ``"compiled"``: the numba kernels of :mod:`ditsmc.engine` (built-in laws, RK4; a
+        TwoLinkArm by eq. 57-60 unrolled, any loaded :class:`~ditsmc.arms.RigidBodyArm` by
+        compiled rigid-body dynamics over its exported tree); ``"python"``: the reference loop that calls ``controller.step`` each sample (any
         controller, any :class:`~ditsmc.model.Arm`); ``"auto"`` (default) takes the compiled
         one where it applies.  The two agree to 1e-12 rad over 500 s (``tests/test_engine.py``).
 
@@ -136,10 +137,14 @@ def simulate(
     x_init = x.copy()
     stream = disturbance.stream(n_joints=n, Ts=Ts, seed=seed)
 
-    from .engine import unsupported_reason
+    from .engine import compiled_route
 
-    why_not = unsupported_reason(controller, plant, state_bound=state_bound) or (
-        "the compiled engine integrates with RK4 only" if integrator != "rk4" else None)
+    if mujoco_plant:
+        route, why_not = None, "a MujocoPlant runs in the Python engine"
+    else:
+        route, why_not = compiled_route(controller, plant, state_bound=state_bound)
+        if integrator != "rk4":
+            route, why_not = None, "the compiled engine integrates with RK4 only"
     if engine == "compiled" and why_not:
         raise ValueError(f"engine='compiled' cannot run this: {why_not}")
     engine_used = "python" if (engine == "python" or why_not) else "compiled"
@@ -147,6 +152,9 @@ def simulate(
     if engine_used == "python":
         keep, X, U, D, internals, stop, saturation = _run_python(
             controller, advance, x, xr_all, stream, n_steps, state_bound)
+    elif route == "arm":
+        keep, X, U, D, internals, stop, saturation = _run_compiled_arm(
+            controller, plant, x, xr_all, stream, n_steps, substeps, state_bound)
     else:
         keep, X, U, D, internals, stop = _run_compiled(
             controller, plant, x, xr_all, stream, n_steps, substeps, state_bound)
@@ -245,3 +253,23 @@ def _run_compiled(controller, plant, x, xr_all, stream, n_steps, substeps, state
     x_rec, u_rec, internals = split_record(out.rec[0, :keep])
     controller.reset()  # the controller object was not stepped; leave it as a fresh one
     return keep, x_rec, u_rec, out.d[0, :keep], internals, stop
+
+
+def _run_compiled_arm(controller, plant, x, xr_all, stream, n_steps, substeps, state_bound):
+    """The compiled engine for a loaded arm as a batch of one, every step recorded."""
+    from .engine import arm as EA
+
+    n = controller.n_joints
+    P, TM, TP = EA.pack_arm(controller, plant, state_bound=state_bound, late_step=n_steps)
+    out = EA.run_arm_block(P[None], TM[None], TP[None], x[None, :], [stream], xr_all, n_steps=n_steps,
+                           Ts=controller.Ts, substeps=substeps, record=True)
+    code = int(out.status[0])
+    stop = None if code == 0 else (int(out.stop[0]), EA.arm_cause_text(code, out.aux[0], out.last_u[0], state_bound, n))
+    keep = n_steps if stop is None else stop[0]
+    x_rec, u_rec, cols = EA.split_arm_record(out.rec[0, :keep], n)
+    clipped = cols.pop("saturated")
+    saturation = None
+    if controller.torque_limits is not None and keep:
+        saturation = clipped.mean(axis=0)
+    controller.reset()  # the controller object was not stepped; leave it as a fresh one
+    return keep, x_rec, u_rec, out.d[0, :keep], cols, stop, saturation

@@ -19,7 +19,8 @@ from ..disturbances import Disturbance, DisturbanceStream
 from . import _kernel as K
 from .pack import pack_params, unsupported_reason
 
-__all__ = ["BlockOutput", "CHUNK", "pack_params", "run_block", "split_record", "unsupported_reason"]
+__all__ = ["BlockOutput", "CHUNK", "compiled_route", "pack_params", "run_block", "split_record",
+           "unsupported_reason"]
 
 CHUNK = 2048  # samples per kernel call: bounds the noise and record buffers of a block
 
@@ -148,6 +149,22 @@ def cause_text(code: int, aux: np.ndarray, last_u: np.ndarray, state_bound: floa
     j = int(aux[0])
     label = f"q{j + 1}" if j < 2 else f"qd{j - 1}"
     return f"|{label}| = {aux[1]:.3g} passed the state bound {state_bound:g}"
+
+
+def compiled_route(controller: object, plant: object, *, state_bound: float) -> tuple[str | None, str | None]:
+    """Which compiled path runs this pair: ``("two_link", None)`` (the paper's arm, eq. 57-60
+    unrolled), ``("arm", None)`` (any loaded arm, :mod:`.arm`), or ``(None, why not)``."""
+    from ..model import is_stock_two_link
+    from .arm import arm_unsupported_reason
+
+    why_two = unsupported_reason(controller, plant, state_bound=state_bound)
+    if why_two is None:
+        return "two_link", None
+    why_arm = arm_unsupported_reason(controller, plant, state_bound=state_bound)
+    if why_arm is None:
+        return "arm", None
+    model_arm = getattr(getattr(controller, "model", None), "arm", None)
+    return None, (why_two if is_stock_two_link(model_arm) or is_stock_two_link(plant) else why_arm)
 
 
 def default_workers() -> int:

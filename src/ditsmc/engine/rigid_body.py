@@ -265,30 +265,45 @@ def _crba_after_kinematics(T, K, M):
         # move the origin by p: h'' = h' + m p, I'' = I' + (2 h'.p + m|p|^2) 1 - h'p^T - p h'^T - m p p^T
         m = K[i, K_CM]
         p0, p1, p2 = K[i, K_P], K[i, K_P + 1], K[i, K_P + 2]
-        hr = np.empty(3)
-        for r in range(3):
-            hr[r] = (K[i, K_R + 3 * r] * K[i, K_CH] + K[i, K_R + 3 * r + 1] * K[i, K_CH + 1]
-                     + K[i, K_R + 3 * r + 2] * K[i, K_CH + 2])
-        RI = np.empty((3, 3))
-        for r in range(3):
-            for c in range(3):
-                RI[r, c] = (K[i, K_R + 3 * r] * K[i, K_CI + c] + K[i, K_R + 3 * r + 1] * K[i, K_CI + 3 + c]
-                            + K[i, K_R + 3 * r + 2] * K[i, K_CI + 6 + c])
-        hp = hr[0] * p0 + hr[1] * p1 + hr[2] * p2
-        pp = p0 * p0 + p1 * p1 + p2 * p2
-        diag = 2.0 * hp + m * pp
-        pv = (p0, p1, p2)
-        for r in range(3):
-            for c in range(3):
-                val = (RI[r, 0] * K[i, K_R + 3 * c] + RI[r, 1] * K[i, K_R + 3 * c + 1]
-                       + RI[r, 2] * K[i, K_R + 3 * c + 2])
-                val -= hr[r] * pv[c] + pv[r] * hr[c] + m * pv[r] * pv[c]
-                if r == c:
-                    val += diag
-                K[par, K_CI + 3 * r + c] += val
+        r00, r01, r02 = K[i, K_R], K[i, K_R + 1], K[i, K_R + 2]
+        r10, r11, r12 = K[i, K_R + 3], K[i, K_R + 4], K[i, K_R + 5]
+        r20, r21, r22 = K[i, K_R + 6], K[i, K_R + 7], K[i, K_R + 8]
+        c0, c1, c2 = K[i, K_CH], K[i, K_CH + 1], K[i, K_CH + 2]
+        h0 = r00 * c0 + r01 * c1 + r02 * c2
+        h1 = r10 * c0 + r11 * c1 + r12 * c2
+        h2 = r20 * c0 + r21 * c1 + r22 * c2
+        # A = R I (I symmetric), then R I R^T
+        i00, i01, i02 = K[i, K_CI], K[i, K_CI + 1], K[i, K_CI + 2]
+        i11, i12, i22 = K[i, K_CI + 4], K[i, K_CI + 5], K[i, K_CI + 8]
+        a00 = r00 * i00 + r01 * i01 + r02 * i02
+        a01 = r00 * i01 + r01 * i11 + r02 * i12
+        a02 = r00 * i02 + r01 * i12 + r02 * i22
+        a10 = r10 * i00 + r11 * i01 + r12 * i02
+        a11 = r10 * i01 + r11 * i11 + r12 * i12
+        a12 = r10 * i02 + r11 * i12 + r12 * i22
+        a20 = r20 * i00 + r21 * i01 + r22 * i02
+        a21 = r20 * i01 + r21 * i11 + r22 * i12
+        a22 = r20 * i02 + r21 * i12 + r22 * i22
+        diag = 2.0 * (h0 * p0 + h1 * p1 + h2 * p2) + m * (p0 * p0 + p1 * p1 + p2 * p2)
+        b00 = a00 * r00 + a01 * r01 + a02 * r02 - (2.0 * h0 * p0 + m * p0 * p0) + diag
+        b11 = a10 * r10 + a11 * r11 + a12 * r12 - (2.0 * h1 * p1 + m * p1 * p1) + diag
+        b22 = a20 * r20 + a21 * r21 + a22 * r22 - (2.0 * h2 * p2 + m * p2 * p2) + diag
+        b01 = a00 * r10 + a01 * r11 + a02 * r12 - (h0 * p1 + p0 * h1 + m * p0 * p1)
+        b02 = a00 * r20 + a01 * r21 + a02 * r22 - (h0 * p2 + p0 * h2 + m * p0 * p2)
+        b12 = a10 * r20 + a11 * r21 + a12 * r22 - (h1 * p2 + p1 * h2 + m * p1 * p2)
+        K[par, K_CI] += b00
+        K[par, K_CI + 1] += b01
+        K[par, K_CI + 2] += b02
+        K[par, K_CI + 3] += b01
+        K[par, K_CI + 4] += b11
+        K[par, K_CI + 5] += b12
+        K[par, K_CI + 6] += b02
+        K[par, K_CI + 7] += b12
+        K[par, K_CI + 8] += b22
         K[par, K_CM] += m
-        for r in range(3):
-            K[par, K_CH + r] += hr[r] + m * pv[r]
+        K[par, K_CH] += h0 + m * p0
+        K[par, K_CH + 1] += h1 + m * p1
+        K[par, K_CH + 2] += h2 + m * p2
     for i in range(n):
         ax, ay, az = T[i, T_AXIS], T[i, T_AXIS + 1], T[i, T_AXIS + 2]
         m = K[i, K_CM]
