@@ -17,7 +17,18 @@ class NonFiniteResult(ValueError):
     """
 
 
-def _real(name: str, value: Any) -> float:
+def overflow(what: str, args: dict[str, Any], detail: str) -> NonFiniteResult:
+    """The refusal of finite ``args`` whose result ``what`` is not finite, naming the argument
+    that holds the largest entry (the likeliest cause): "``name = value`` makes ``what``
+    overflow (``detail``)"."""
+    def size(kv: tuple[str, Any]) -> float:
+        return float(np.max(np.abs(np.asarray(kv[1], dtype=float)), initial=0.0))
+
+    name, value = max(args.items(), key=size)
+    return NonFiniteResult(f"{name} = {value} makes {what} overflow ({detail})")
+
+
+def real_number(name: str, value: Any) -> float:
     """``value`` as a float; bools, complex numbers and non-numbers refused, naming ``name``.
 
     A numeric string ("0.01") is read as the number it spells (documented on TwoLinkArm);
@@ -39,7 +50,7 @@ def positive_float(name: str, value: Any, *, allow_zero: bool = False) -> float:
 
     Bools and complex numbers are refused (``True`` is not a 1 s sampling period).
     """
-    out = _real(name, value)
+    out = real_number(name, value)
     if not np.isfinite(out):
         raise ValueError(f"{name} must be finite, got {out!r}")
     if out < 0 or (out == 0 and not allow_zero):
@@ -51,7 +62,7 @@ def positive_float(name: str, value: Any, *, allow_zero: bool = False) -> float:
 def finite_float(name: str, value: Any) -> float:
     """Return ``value`` as a finite float, else raise ValueError naming ``name`` (bools and
     complex numbers refused)."""
-    out = _real(name, value)
+    out = real_number(name, value)
     if not np.isfinite(out):
         raise ValueError(f"{name} must be finite, got {out!r}")
     return out
@@ -110,11 +121,11 @@ def real_array(name: str, value: Any) -> np.ndarray:
             arr = np.asarray(value)
         except (TypeError, ValueError):  # ragged nesting
             pass
-    kind = None if arr is None else arr.dtype.kind
+    kind = "U" if isinstance(value, (str, bytes)) else None if arr is None else arr.dtype.kind
     if kind in ("i", "u", "f") and arr is not value and _holds_bool(value):
         kind = "b"  # np.asarray([1.0, True]) is a float array
     if kind not in ("i", "u", "f"):
-        what = {"b": "bools", "c": "complex numbers", "U": "strings", "S": "strings"}.get(kind, "not real numbers")
+        what = {"b": "bools", "c": "complex numbers", "U": "strings", "S": "strings"}.get(kind, "non-numbers")
         raise ValueError(f"{name} must be an array of real numbers, got {what}: {value!r}")
     return arr.astype(np.float64, copy=False)
 
@@ -155,7 +166,7 @@ def odd_ratio(name: str, value: Any) -> Fraction:
         elif isinstance(value, (Fraction, str, int)):
             frac = Fraction(value)
         else:
-            fv = _real(name, value)
+            fv = real_number(name, value)
             if not np.isfinite(fv):
                 raise ValueError(f"{name} must be a ratio of odd integers p/q in (0, 1), got {fv!r}")
             frac = Fraction(fv).limit_denominator(999)

@@ -11,20 +11,21 @@ from typing import Sequence
 
 import numpy as np
 
-from ._validation import positive_float, positive_int, seed_value, vector
+from ._memory import check_memory, format_count
+from ._validation import flag, positive_float, positive_int, seed_value, vector
 from .controllers.base import SlidingModeController
 from .disturbances import Disturbance
 from .engine import _kernel as K
-from .engine import (BlockOutput, cause_text, compiled_route, default_workers, map_blocks, pack_params,
+from .engine import (CHUNK, BlockOutput, cause_text, compiled_route, default_workers, map_blocks, pack_params,
                      run_block, split_record)
-from .metrics import Metrics
+from .metrics import MIN_SCORED_SAMPLES, Metrics
 from .model import Arm
 from .plant import DEFAULT_SUBSTEPS
 from .references import Reference, sample
 from .results import SimulationResult, run_config
 from .simulation import DEFAULT_STATE_BOUND
 
-__all__ = ["BatchResult", "Scenario", "simulate_batch"]
+__all__ = ["BatchResult", "Scenario", "batch_memory", "simulate_batch"]
 
 
 @dataclass(frozen=True)
@@ -61,7 +62,8 @@ class BatchResult:
     Attributes
     ----------
     mse, iafv : ndarray (R,)
-        Eq. 65 and 66 over the samples each run kept, rad^2 and N*m.
+        Eq. 65 and 66 over the samples each run kept, rad^2 and N*m; NaN for a run that kept
+        fewer than two (see :class:`~ditsmc.metrics.Metrics`).
     max_abs_error, rms_error : ndarray (R, n)
         After ``transient``, rad; NaN for a run that stopped before the transient ended.
     status : tuple of str
@@ -139,7 +141,11 @@ def simulate_batch(
     state_bound : float
         rad and rad/s; a run past it is stopped as diverged, the others go on.
     keep_trajectories : bool
-        Also return every run as a :class:`SimulationResult` (about 1 MB per 10,000 steps).
+        Also return every run as a :class:`SimulationResult`: 2.16 MB kept per run per 10,000
+        steps, 3.9 MB per run per 10,000 steps at the peak, while the engine's record and the
+        results coexist (measured with tracemalloc, 100 runs x 10,000 steps; see
+        :func:`batch_memory`).  Without it, memory does not grow with the runs, only the shared
+        reference samples grow with the horizon (about 80 B per step).
     workers : int, optional
         Threads; default all cores.
     block_size : int
@@ -152,7 +158,9 @@ def simulate_batch(
     Raises
     ------
     ValueError
-        Naming the scenario (by index) or argument that cannot be run.
+        Naming the scenario (by index) or argument that cannot be run, or, before anything
+        runs, if the batch would need more memory than is available (runs x steps, bytes
+        needed and available).
     """
     scenarios = tuple(scenarios)
     if not scenarios:
@@ -162,6 +170,7 @@ def simulate_batch(
     state_bound = positive_float("state_bound", state_bound)
     substeps = positive_int("substeps", substeps)
     block_size = positive_int("block_size", block_size)
+    keep_trajectories = flag("keep_trajectories", keep_trajectories)
     if workers is None:
         workers = default_workers()
     elif isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) or workers < 1:
@@ -181,7 +190,7 @@ def simulate_batch(
             route, n = this, sc.controller.n_joints
         elif this != route or sc.controller.n_joints != n:
             raise ValueError(f"scenarios[{i}] runs a {sc.controller.n_joints}-joint {type(plant).__name__}, "
-                             f"scenarios[0] a {n}-joint arm of the other kind: one batch, one kind of arm")
+                             f"scenarios[0] a {n}-joint arm of another kind: one batch, one kind of arm")
         if Ts is None:
             Ts = sc.controller.Ts
         elif sc.controller.Ts != Ts:
@@ -195,11 +204,19 @@ def simulate_batch(
     n_steps = int(round(duration / Ts))
     if n_steps < 1:
         raise ValueError(f"duration={duration} s is shorter than one sample (Ts={Ts} s)")
+    R = len(scenarios)
+    need = batch_memory(R, n_steps, keep_trajectories=bool(keep_trajectories), workers=workers,
+                        block_size=block_size, n_joints=n)
+    if keep_trajectories:
+        check_memory(need, f"keep_trajectories=True for {R:,} runs × {format_count(n_steps)} steps",
+                     "shorten duration, pass fewer scenarios per call, or keep_trajectories=False")
+    else:
+        check_memory(need, f"duration={duration:g} s ({R:,} runs × {format_count(n_steps)} steps of Ts={Ts:g} s)",
+                     "shorten duration")
     t_all, xr_all = sample(reference, Ts, n_steps, n_joints=n)
     late = np.flatnonzero(t_all >= transient - 1e-9)  # the samples evaluate() counts as late
     late_step = int(late[0]) if late.size else n_steps + 1
 
-    R = len(scenarios)
     x0 = np.empty((R, 2 * n))
     streams = []
     for i, sc in enumerate(scenarios):
@@ -238,10 +255,12 @@ def _batch_two_link(scenarios, *, reference, duration, transient, substeps, stat
     aux = np.concatenate([o.aux for o in outs], axis=1)
     acc = np.concatenate([o.acc for o in outs], axis=1)
     last_u = np.concatenate([o.last_u for o in outs])
+    last_d = np.concatenate([o.last_d for o in outs])
     n_kept = np.where(status == K.OK, n_steps, stop)
-    causes = tuple(cause_text(int(c), aux[:, i], last_u[i], state_bound) for i, c in enumerate(status))
+    causes = tuple(cause_text(int(c), aux[:, i], last_u[i], state_bound, last_d[i]) for i, c in enumerate(status))
+    scored = n_kept >= MIN_SCORED_SAMPLES  # else NaN, as evaluate() gives: see Metrics
     with np.errstate(invalid="ignore", divide="ignore"):
-        mse = acc[K.M_SE2] / (2.0 * n_kept)
+        mse = np.where(scored, acc[K.M_SE2] / (2.0 * n_kept), np.nan)
         nlate = acc[K.M_NLATE]
         late_ok = nlate > 0
         max_e = np.where(late_ok[:, None], acc[[K.M_MAX1, K.M_MAX2]].T, np.nan)
@@ -251,13 +270,12 @@ def _batch_two_link(scenarios, *, reference, duration, transient, substeps, stat
         recs = [r for o in outs for r in o.rec]
         ds = [d for o in outs for d in o.d]
         results = tuple(
-            _as_result(scenarios[i], *split_record(recs[i][:int(n_kept[i])]), ds[i], t_all, xr_all, x0[i],
-                       int(n_kept[i]), status[i] == K.OK, causes[i], duration, n_steps, substeps, state_bound,
-                       reference)
+            _as_result(scenarios[i], recs[i], ds[i], t_all, xr_all, x0[i], int(n_kept[i]), status[i],
+                       causes[i], duration, n_steps, substeps, state_bound, reference)
             for i in range(len(scenarios))
         )
     return BatchResult(
-        mse=mse, iafv=acc[K.M_IAFV].copy(), max_abs_error=max_e, rms_error=rms,
+        mse=mse, iafv=np.where(scored, acc[K.M_IAFV], np.nan), max_abs_error=max_e, rms_error=rms,
         status=tuple("ok" if c == K.OK else "diverged" for c in status),
         diverged_at=np.where(status == K.OK, -1, stop), cause=causes, n_kept=n_kept,
         transient=transient, scenarios=scenarios, results=results,
@@ -267,7 +285,7 @@ def _batch_two_link(scenarios, *, reference, duration, transient, substeps, stat
 def _batch_arm(scenarios, n, *, reference, duration, transient, substeps, state_bound, keep_trajectories,
                workers, block_size, t_all, xr_all, late_step, n_steps, Ts, x0, streams):
     """Any loaded arm on the n-joint kernel (:mod:`ditsmc.engine.arm`): one run after another
-    within a block, blocks on the threads."""
+    within a block, the blocks on the threads."""
     from .engine import _arm_kernel as AK
     from .engine import arm as EA
 
@@ -278,8 +296,8 @@ def _batch_arm(scenarios, n, *, reference, duration, transient, substeps, state_
     for i, sc in enumerate(scenarios):
         plant = sc.plant or sc.controller.model.arm
         P[i], TM[i], TP[i] = EA.pack_arm(sc.controller, plant, state_bound=state_bound, late_step=late_step)
-    # a run costs the same in any block: split evenly over the workers (at most block_size each)
-    size = max(1, min(block_size, -(-R // max(1, workers))))
+    # every run costs about the same: split evenly over the workers (at most block_size per block)
+    size = max(1, min(block_size, -(-R // workers)))
     starts = list(range(0, R, size))
 
     def work(a: int) -> EA.ArmBlockOutput:
@@ -293,11 +311,14 @@ def _batch_arm(scenarios, n, *, reference, duration, transient, substeps, state_
     aux = np.concatenate([o.aux for o in outs])
     acc = np.concatenate([o.acc for o in outs])
     last_u = np.concatenate([o.last_u for o in outs])
+    last_d = np.concatenate([o.last_d for o in outs])
     n_kept = np.where(status == AK.OK, n_steps, stop)
-    causes = tuple(EA.arm_cause_text(int(c), aux[i], last_u[i], state_bound, n) for i, c in enumerate(status))
+    causes = tuple(EA.arm_cause_text(int(c), aux[i], last_u[i], state_bound, n, last_d[i])
+                   for i, c in enumerate(status))
+    scored = n_kept >= MIN_SCORED_SAMPLES  # else NaN, as evaluate() gives: see Metrics
     a_max, a_lse = AK.A_END, AK.A_END + n
     with np.errstate(invalid="ignore", divide="ignore"):
-        mse = acc[:, AK.A_SE2] / (n * n_kept)
+        mse = np.where(scored, acc[:, AK.A_SE2] / (n * n_kept), np.nan)
         nlate = acc[:, AK.A_NLATE]
         late_ok = nlate > 0
         max_e = np.where(late_ok[:, None], acc[:, a_max:a_max + n], np.nan)
@@ -312,19 +333,72 @@ def _batch_arm(scenarios, n, *, reference, duration, transient, substeps, state_
             x, u, cols = EA.split_arm_record(recs[i][:keep], n)
             clipped = cols.pop("saturated")
             sat = clipped.mean(axis=0) if scenarios[i].controller.torque_limits is not None and keep else None
-            out.append(_as_result(scenarios[i], x, u, cols, ds[i], t_all, xr_all, x0[i], keep, status[i] == AK.OK,
-                                  causes[i], duration, n_steps, substeps, state_bound, reference, saturation=sat))
+            out.append(_result(scenarios[i], x, u, cols, ds[i], t_all, xr_all, x0[i], keep, status[i] == AK.OK,
+                               causes[i], duration, n_steps, substeps, state_bound, reference, saturation=sat))
         results = tuple(out)
     return BatchResult(
-        mse=mse, iafv=acc[:, AK.A_IAFV].copy(), max_abs_error=max_e, rms_error=rms,
+        mse=mse, iafv=np.where(scored, acc[:, AK.A_IAFV], np.nan), max_abs_error=max_e, rms_error=rms,
         status=tuple("ok" if c == AK.OK else "diverged" for c in status),
         diverged_at=np.where(status == AK.OK, -1, stop), cause=causes, n_kept=n_kept,
         transient=transient, scenarios=scenarios, results=results,
     )
 
 
-def _as_result(sc, x, u, internals, d, t_all, xr_all, x0, keep, ok, cause, duration, n_steps, substeps,
-               state_bound, reference, saturation=None):
+# Bytes per run-step, from the arrays the batch holds (REC_WIDTH = 20 floats): while the kernel
+# runs, every run's record and disturbance (22 floats); then each SimulationResult copies t, x,
+# x_r, u, d and the internals out of them (27 floats: 2.16 MB per 10,000 steps) while the record
+# is still held.  Shared by the runs: t, x_r, cos(q_r2), the late-sample index and masks (10).
+_RUN_STEP = 8 * (K.REC_WIDTH + 2)
+_RESULT_STEP = 8 * (K.REC_WIDTH + 2 + 5)
+_SHARED_STEP = 8 * 10
+
+
+def batch_memory(n_runs: int, n_steps: int, *, keep_trajectories: bool, workers: int = 1,
+                 block_size: int = 256, n_joints: int = 2) -> int:
+    """Peak bytes :func:`simulate_batch` holds for ``n_runs`` runs of ``n_steps`` samples.
+
+    With ``keep_trajectories`` the peak comes as the results are built: 392 B per run-step
+    (3.92 MB per run per 10,000 steps), of which 216 B (2.16 MB) stay in the results.  Without
+    it, only the per-chunk buffers of the blocks in flight and the shared reference samples
+    (80 B per step).  Measured with tracemalloc (ADITSMC, PaperReference, torque noise, 100 runs
+    x 10,000 steps): 3.93 MB peak and 2.165 MB kept per run per 10,000 steps; the peak RSS of
+    20 runs x 100,000 steps grew by 3.95 MB per run per 10,000 steps.  ``tests/test_results.py``
+    holds the estimate to a tracemalloc measurement.  An arm of ``n_joints`` > 2 (the n-joint
+    engine) holds about n/2 times as much per run-step.
+    """
+    in_flight = min(n_runs, workers * block_size)
+    # d, noise and (kept) record of one chunk; a last, shorter chunk gets fresh buffers while
+    # the full-size ones are still held
+    steps = min(CHUNK, n_steps) + (n_steps % CHUNK if n_steps > CHUNK else 0)
+    per_joint = max(n_joints, 2) / 2  # an n-joint arm's channels are n/2 times the paper's arm's
+    chunk = int(8 * steps * (6 + (K.REC_WIDTH if keep_trajectories else 0)) * per_joint)
+    shared = _SHARED_STEP * (n_steps + 1)
+    run_step = int(_RUN_STEP * per_joint)
+    result_step = int(_RESULT_STEP * per_joint)
+    running = in_flight * chunk + shared + (n_runs * run_step * n_steps if keep_trajectories else 0)
+    building = n_runs * (run_step + result_step) * n_steps + shared if keep_trajectories else 0
+    return max(running, building)
+
+
+def _as_result(sc, rec, d, t_all, xr_all, x0, keep, code, cause, duration, n_steps, substeps, state_bound, reference):
+    x, u, internals = split_record(rec[:keep])
+    return SimulationResult(
+        t=t_all[:keep].copy(), x=x.copy(), xr=xr_all[:keep].copy(), u=u.copy(), d=d[:keep].copy(),
+        internals={k: v.copy() for k, v in internals.items()},
+        config=run_config(
+            controller=sc.controller, plant=sc.plant or sc.controller.model.arm, reference=reference,
+            disturbance=sc.disturbance or Disturbance(), duration=duration, n_steps=n_steps,
+            substeps=substeps, integrator="rk4", engine="compiled", state_bound=state_bound, x0=x0,
+            label=sc.label,
+        ),
+        seed=int(sc.seed), status="ok" if code == K.OK else "diverged",
+        diverged_at=None if code == K.OK else keep, cause=cause,
+    )
+
+
+def _result(sc, x, u, internals, d, t_all, xr_all, x0, keep, ok, cause, duration, n_steps, substeps,
+            state_bound, reference, saturation=None):
+    """A :class:`SimulationResult` from one run's recorded channels (the n-joint engine's)."""
     return SimulationResult(
         t=t_all[:keep].copy(), x=x.copy(), xr=xr_all[:keep].copy(), u=u.copy(), d=d[:keep].copy(),
         internals={k: v.copy() for k, v in internals.items()},

@@ -10,7 +10,8 @@ from typing import Any, Literal
 
 import numpy as np
 
-from ._validation import one_of, positive_float, seed_value, vector
+from ._memory import check_memory, format_count
+from ._validation import NonFiniteResult, one_of, positive_float, seed_value, vector
 from .controllers.base import Controller, SlidingModeController
 from .disturbances import Disturbance
 from .model import Arm
@@ -23,6 +24,12 @@ __all__ = ["simulate", "DEFAULT_STATE_BOUND"]
 
 DEFAULT_STATE_BOUND = 1e3  # rad and rad/s: far past anything an arm tracks, short of overflow
 INTERNAL_KEYS = ("sigma", "s", "E", "beta_hat", "switching", "D_hat")
+# Peak bytes per sample of a two-joint run, measured with tracemalloc (ADITSMC, PaperReference,
+# torque noise): compiled 225-232 over 10,000 and 100,000 steps (the 20-float record, d, t and
+# x_r are kept: 2.16 MB per 10,000 steps); Python 1126 over 2,000 steps, 1163 over 300 (each
+# step's internals as small arrays before they are stacked).  Rounded up; tests/test_simulation.py
+# holds them to a measurement.
+BYTES_PER_STEP = {"compiled": 240, "python": 1200}
 
 
 def simulate(
@@ -92,7 +99,9 @@ def simulate(
         Naming the step, the controller and the cause, with ``.result`` holding all samples
         before that step.
     ValueError
-        For bad arguments, naming them.
+        For bad arguments, naming them; or, before anything runs, if the run would need more
+        memory than is available (the steps, the bytes needed and available: the compiled
+        engine keeps 2.16 MB per 10,000 steps).
     """
     if not isinstance(controller, Controller):
         raise ValueError(f"controller must be a ditsmc Controller, got {type(controller).__name__}")
@@ -132,11 +141,6 @@ def simulate(
 
         def advance(x: np.ndarray, u: np.ndarray, d: np.ndarray) -> np.ndarray:
             return arm_map(x, u + d)
-    t_all, xr_all = sample(reference, Ts, n_steps, n_joints=n)
-    x = np.concatenate([xr_all[0, :n], np.zeros(n)]) if x0 is None else vector("x0", x0, 2 * n)
-    x_init = x.copy()
-    stream = disturbance.stream(n_joints=n, Ts=Ts, seed=seed)
-
     from .engine import compiled_route
 
     if mujoco_plant:
@@ -148,6 +152,15 @@ def simulate(
     if engine == "compiled" and why_not:
         raise ValueError(f"engine='compiled' cannot run this: {why_not}")
     engine_used = "python" if (engine == "python" or why_not) else "compiled"
+    check_memory(n_steps * BYTES_PER_STEP[engine_used] * max(n, 2) // 2,  # before the first allocation
+                 f"duration={duration:g} s ({format_count(n_steps)} steps of Ts={Ts:g} s, {engine_used} engine)",
+                 "shorten duration (simulate keeps every sample; for metrics alone over a long "
+                 "horizon, simulate_batch keeps none)")
+    t_all, xr_all = sample(reference, Ts, n_steps, n_joints=n)
+    x = np.concatenate([xr_all[0, :n], np.zeros(n)]) if x0 is None else vector("x0", x0, 2 * n)
+    x_init = x.copy()
+    stream = disturbance.stream(n_joints=n, Ts=Ts, seed=seed)
+
     saturation = None
     if engine_used == "python":
         keep, X, U, D, internals, stop, saturation = _run_python(
@@ -194,6 +207,8 @@ def _run_python(controller, advance, x, xr_all, stream, n_steps, state_bound):
     """The reference engine: the controller's own ``step`` and the plant map, one sample at a time.
     Also returns the fraction of samples whose torque the controller clipped, per joint (None
     when it reports no clipping)."""
+    from .engine import state_bound_cause, state_nonfinite_cause
+
     n = controller.n_joints
     dist = stream.draw(0, n_steps)
     X = np.empty((n_steps, 2 * n))
@@ -201,12 +216,23 @@ def _run_python(controller, advance, x, xr_all, stream, n_steps, state_bound):
     rows: dict[str, list[np.ndarray]] = {key: [] for key in INTERNAL_KEYS}
     clipped: list[np.ndarray] = []
     controller.reset()
-    # the built-in laws' NumPy form, term by term (their step() runs the compiled kernel)
-    step = controller.step_reference if isinstance(controller, SlidingModeController) else controller.step
+    # The built-in laws' NumPy form, term by term (their step() runs the compiled kernel), as
+    # the compiled engine runs it: any finite measurement (step() has a limit for a real arm);
+    # a non-finite one, or a law that overflows, is a NaN torque, which stops the run.
+    ours = isinstance(controller, SlidingModeController)
+    step = controller._reference_law if ours else controller.step
     stop: tuple[int, str] | None = None
+    nan_u = np.full(n, np.nan)
     for k in range(n_steps):
         X[k] = x
-        u = np.asarray(step(x + dist.noise[k], xr_all[k], xr_all[k + 1]), dtype=float)
+        measured = x + dist.noise[k]
+        if ours and not np.isfinite(measured).all():
+            u = nan_u
+        else:
+            try:
+                u = np.asarray(step(measured, xr_all[k], xr_all[k + 1]), dtype=float)
+            except NonFiniteResult:  # the law overflowed (refused by step): the run diverged here
+                u = nan_u
         if u.shape != (n,):
             raise ValueError(f"{type(controller).__name__}.step returned shape {u.shape}; the "
                              f"contract is a torque of shape ({n},)")
@@ -222,12 +248,12 @@ def _run_python(controller, advance, x, xr_all, stream, n_steps, state_bound):
             break
         x = advance(x, u, dist.d[k])
         if not np.all(np.isfinite(x)):
-            stop = (k + 1, f"state is not finite after torque {u} N*m")
+            stop = (k + 1, state_nonfinite_cause(u, dist.d[k]))
             break
         if np.max(np.abs(x)) > state_bound:
             j = int(np.argmax(np.abs(x)))
             label = f"q{j + 1}" if j < n else f"qd{j - n + 1}"
-            stop = (k + 1, f"|{label}| = {abs(x[j]):.3g} passed the state bound {state_bound:g}")
+            stop = (k + 1, state_bound_cause(label, abs(x[j]), state_bound, u, dist.d[k]))
             break
     keep = n_steps if stop is None else stop[0]
     internals = {}
@@ -248,7 +274,8 @@ def _run_compiled(controller, plant, x, xr_all, stream, n_steps, substeps, state
     out = run_block(params, x[None, :], [stream], xr_all, n_steps=n_steps, Ts=controller.Ts,
                     substeps=substeps, record=True)
     code = int(out.status[0])
-    stop = None if code == K.OK else (int(out.stop[0]), cause_text(code, out.aux[:, 0], out.last_u[0], state_bound))
+    stop = None if code == K.OK else (int(out.stop[0]), cause_text(code, out.aux[:, 0], out.last_u[0], state_bound,
+                                                                    out.last_d[0]))
     keep = n_steps if stop is None else stop[0]
     x_rec, u_rec, internals = split_record(out.rec[0, :keep])
     controller.reset()  # the controller object was not stepped; leave it as a fresh one
@@ -264,7 +291,8 @@ def _run_compiled_arm(controller, plant, x, xr_all, stream, n_steps, substeps, s
     out = EA.run_arm_block(P[None], TM[None], TP[None], x[None, :], [stream], xr_all, n_steps=n_steps,
                            Ts=controller.Ts, substeps=substeps, record=True)
     code = int(out.status[0])
-    stop = None if code == 0 else (int(out.stop[0]), EA.arm_cause_text(code, out.aux[0], out.last_u[0], state_bound, n))
+    stop = None if code == 0 else (int(out.stop[0]), EA.arm_cause_text(code, out.aux[0], out.last_u[0], state_bound,
+                                                                        n, out.last_d[0]))
     keep = n_steps if stop is None else stop[0]
     x_rec, u_rec, cols = EA.split_arm_record(out.rec[0, :keep], n)
     clipped = cols.pop("saturated")

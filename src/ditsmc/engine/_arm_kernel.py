@@ -5,7 +5,7 @@ One implementation of the three laws, generic in n (the arithmetic form of
 conditional-integration anti-windup, D_hat(0) from gravity and the start-up fade, as
 :meth:`SlidingModeController.step_reference` computes them term by term):
 
-    x_r, x_r'  -> faded by the quintic offset p(k) while k Ts < T        (startup_time)
+    x_r, x_r'  -> + [p, p'], p = h(k Ts / T) (q(0) - q_r(0)) while k Ts < T  (startup_time)
     sigma  = cS (q - q_r) + vS (qd - qd_r)                               (departure 1 / eq. 10)
     s      = l1 sigma + l2 E(k-1)                                        (eq. 11)
     E(k)   = E(k-1) + w sig(sigma)^alpha                                 (eq. 12)
@@ -128,13 +128,12 @@ def _faded(k, Ts, Tf, off, ref, out):
         for i in range(m):
             out[i] = ref[i]
         return
-    h0 = 1 - tau**3 * (10 - 15 * tau + 6 * tau**2)
-    h0d = -30 * tau**2 * (1 - tau) ** 2
-    h1 = tau - tau**3 * (6 - 8 * tau + 3 * tau**2)
-    h1d = 1 - tau**2 * (18 - 32 * tau + 15 * tau**2)
+    # p = h(tau) dq, the quintic smoothstep (only the position offset is faded)
+    h = 1 - tau**3 * (10 - 15 * tau + 6 * tau**2)
+    hd = -30 * tau**2 * (1 - tau) ** 2
     for i in range(n):
-        out[i] = ref[i] + (h0 * off[i] + Tf * h1 * off[n + i])
-        out[n + i] = ref[n + i] + (h0d / Tf * off[i] + h1d * off[n + i])
+        out[i] = ref[i] + h * off[i]
+        out[n + i] = ref[n + i] + (hd / Tf) * off[i]
 
 
 @njit(cache=True, nogil=True, error_model="numpy")

@@ -121,6 +121,8 @@ class ArmBlockOutput:
     last_u : ndarray (R, n)
     rec : ndarray (R, N, 11 n) or None
     d : ndarray (R, N, n) or None
+    last_d : ndarray (R, n)
+        The disturbance held over the sample after which a run's state stopped (zeros otherwise).
     """
 
     status: np.ndarray
@@ -130,6 +132,7 @@ class ArmBlockOutput:
     last_u: np.ndarray
     rec: np.ndarray | None = None
     d: np.ndarray | None = None
+    last_d: np.ndarray | None = None
 
 
 def run_arm_block(P: np.ndarray, TM: np.ndarray, TP: np.ndarray, x0: np.ndarray,
@@ -161,6 +164,7 @@ def run_arm_block(P: np.ndarray, TM: np.ndarray, TP: np.ndarray, x0: np.ndarray,
     rec_all = np.empty((R, n_steps, width)) if record else None
     d_all = np.zeros((R, n_steps, n)) if record else None
     empty = np.zeros((0, 0, 0))
+    last_d = np.zeros((R, n))
     P = np.ascontiguousarray(P)
     TM = np.ascontiguousarray(TM)
     TP = np.ascontiguousarray(TP)
@@ -173,19 +177,22 @@ def run_arm_block(P: np.ndarray, TM: np.ndarray, TP: np.ndarray, x0: np.ndarray,
             stream.draw_into(k0, D[r], NZ[r] if noisy else None)
         if not record:
             rec = empty
-        elif R == 1 and count == n_steps:
-            rec = rec_all  # contiguous already: the kernel writes in place
+        elif R == 1:
+            rec = rec_all[:, k0:k0 + count]  # contiguous already: the kernel writes in place
         else:
             rec = np.zeros((R, count, width))
+        live = status == AK.OK
         AK.advance(k0, k0 + count, P, TM, TP, S, status, stop, aux, acc, xr, D, NZ, Ts, substeps, rec)
+        for r in np.flatnonzero(live & ((status == AK.STATE_NONFINITE) | (status == AK.STATE_BOUND))):
+            last_d[r] = D[r, stop[r] - 1 - k0]  # the state stops at k + 1 after sample k's torque
         if record:
-            if rec is not rec_all:
+            if R > 1:
                 rec_all[:, k0:k0 + count] = rec
             d_all[:, k0:k0 + count] = D
         if not (status == AK.OK).any():
             break
     return ArmBlockOutput(status=status, stop=stop, aux=aux, acc=acc, last_u=S[:, 5 * n:6 * n].copy(),
-                          rec=rec_all, d=d_all)
+                          rec=rec_all, d=d_all, last_d=last_d)
 
 
 def split_arm_record(rec: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray, dict[str, np.ndarray]]:
@@ -194,14 +201,17 @@ def split_arm_record(rec: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray, d
     return cols.pop("x"), cols.pop("u"), cols
 
 
-def arm_cause_text(code: int, aux: np.ndarray, last_u: np.ndarray, state_bound: float, n: int) -> str | None:
+def arm_cause_text(code: int, aux: np.ndarray, last_u: np.ndarray, state_bound: float, n: int,
+                   last_d: np.ndarray) -> str | None:
     """The words for a kernel status code (the Python engine's wording)."""
+    from . import state_bound_cause, state_nonfinite_cause
+
     if code == AK.OK:
         return None
     if code == AK.TORQUE_NONFINITE:
         return "torque u(k) is not finite"
     if code == AK.STATE_NONFINITE:
-        return f"state is not finite after torque {last_u} N*m"
+        return state_nonfinite_cause(last_u, last_d)
     j = int(aux[0])
     label = f"q{j + 1}" if j < n else f"qd{j - n + 1}"
-    return f"|{label}| = {aux[1]:.3g} passed the state bound {state_bound:g}"
+    return state_bound_cause(label, float(aux[1]), state_bound, last_u, last_d)
