@@ -1,0 +1,325 @@
+"""The compiled engine for loaded arms (issue 10), side by side in one process.
+
+    python benchmarks/arm_bench.py          # full run (a few minutes on 2 cores), writes its section of RESULTS.md
+    python benchmarks/arm_bench.py --quick  # small sizes, prints only
+
+Panda (the shipped 7-joint URDF), default ADITSMC (per-joint limits, D_hat(0) from G, start-up
+fade), q_r = q_home + 0.3 sin(w_i t), w_i in [0.2, 0.6] rad/s, torque noise 0.02 N*m,
+Ts = 10 ms, RK4 x 2 substeps.  Each way is timed ``--repeats`` times; the median is reported.
+Wall time and process CPU time are both given: the machine is shared, and CPU time is the
+closer estimate of what the code costs when it has a core to itself.  The load average is
+recorded.  The section of RESULTS.md between the ``arm-engine`` markers is replaced; the
+rest of the file is left as it is.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+import ditsmc
+from ditsmc import ADITSMC, Disturbance, FunctionReference, robots
+
+HERE = Path(__file__).resolve().parent
+TS = 0.01
+HOME = np.array([0.0, -np.pi / 4, 0.0, -3 * np.pi / 4, 0.0, np.pi / 2, np.pi / 4])
+NOISE = Disturbance(torque_noise_std=0.02)
+BEGIN, END = "<!-- arm-engine: written by benchmarks/arm_bench.py -->", "<!-- /arm-engine -->"
+
+
+def sines(home: np.ndarray) -> FunctionReference:
+    w = np.linspace(0.2, 0.6, home.size)
+    return FunctionReference(lambda t: (home + 0.3 * np.sin(w * t[:, None]), 0.3 * w * np.cos(w * t[:, None])),
+                             n_joints=home.size)
+
+
+def timed(fn, repeats: int) -> tuple[float, float]:
+    """Median (wall, process CPU) seconds of ``fn()`` over ``repeats`` calls."""
+    wall, cpu = [], []
+    for _ in range(repeats):
+        t0, c0 = time.perf_counter(), time.process_time()
+        fn()
+        wall.append(time.perf_counter() - t0)
+        cpu.append(time.process_time() - c0)
+    return statistics.median(wall), statistics.median(cpu)
+
+
+# ---------------------------------------------------------------- Panda single run
+def panda_compiled(n: int) -> None:
+    arm = robots.load("panda")
+    ditsmc.simulate(ADITSMC(ditsmc.discretize(arm, TS)), sines(HOME), duration=n * TS, disturbance=NOISE)
+
+
+def panda_python_loop(n: int) -> None:
+    """The package's own pieces in a Python loop: ctrl.step and arm.forward_dynamics (pinocchio
+    aba) in RK4 x 2."""
+    arm = robots.load("panda")
+    ctrl = ADITSMC(ditsmc.discretize(arm, TS))
+    t = np.arange(n + 1) * TS
+    q, qd = sines(HOME)(t)
+    xr = np.hstack([q, qd])
+    d = NOISE.sample(n_steps=n, n_joints=7, Ts=TS, seed=0).d
+    x = np.concatenate([xr[0, :7], np.zeros(7)])
+    h = TS / 2
+    f = arm.forward_dynamics
+    for k in range(n):
+        tau = ctrl.step(x, xr[k], xr[k + 1]) + d[k]
+        for _ in range(2):
+            k1 = f(x, tau)
+            k2 = f(x + 0.5 * h * k1, tau)
+            k3 = f(x + 0.5 * h * k2, tau)
+            k4 = f(x + h * k3, tau)
+            x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+
+
+def panda_mujoco_loop(n: int) -> None:
+    """MuJoCo as the plant (the Panda MJCF, RK4 at its 2 ms timestep: 5 mj_step per sample)
+    with ctrl.step as the controller."""
+    import mujoco
+
+    m = mujoco.MjModel.from_xml_path(str(robots.path("panda", "mjcf")))
+    dat = mujoco.MjData(m)
+    ctrl = ADITSMC(ditsmc.discretize(robots.load("panda"), TS))
+    t = np.arange(n + 1) * TS
+    q, qd = sines(HOME)(t)
+    xr = np.hstack([q, qd])
+    d = NOISE.sample(n_steps=n, n_joints=7, Ts=TS, seed=0).d
+    dat.qpos[:] = xr[0, :7]
+    nstep = int(round(TS / m.opt.timestep))
+    x = np.empty(14)
+    for k in range(n):
+        x[:7] = dat.qpos
+        x[7:] = dat.qvel
+        dat.qfrc_applied[:] = ctrl.step(x, xr[k], xr[k + 1]) + d[k]
+        mujoco.mj_step(m, dat, nstep=nstep)
+
+
+def ctrl_step_us(calls: int) -> float:
+    ctrl = ADITSMC(ditsmc.discretize(robots.load("panda"), TS))
+    q, qd = sines(HOME)(np.array([0.0, TS]))
+    xr = np.hstack([q, qd])
+    x = xr[0].copy()
+    ctrl.step(x, xr[0], xr[1])
+    t0 = time.process_time()
+    for _ in range(calls):
+        ctrl.step(x, xr[0], xr[1])
+    return (time.process_time() - t0) / calls * 1e6
+
+
+def dynamics_floor_us(evals: int) -> dict[str, float]:
+    """CPU µs per compiled evaluation (forward dynamics, CRBA, RNEA) in a compiled loop, and
+    pinocchio's aba called from Python."""
+    import pinocchio as pin
+    from numba import njit
+
+    from ditsmc.engine import rigid_body as rb
+
+    @njit(cache=False)
+    def fd_loop(T, q, qd, tau, K, M, z, qdd, n):
+        for _ in range(n):
+            q[0] += 1e-12
+            rb.forward_dynamics(T, q, qd, tau, K, M, z, qdd)
+
+    @njit(cache=False)
+    def crba_loop(T, q, K, M, n):
+        for _ in range(n):
+            q[0] += 1e-12
+            rb.crba(T, q, K, M)
+
+    arm = robots.load("panda")
+    T = rb.pack_tree(arm.tree())
+    rng = np.random.default_rng(0)
+    q, qd, tau = rng.uniform(-1, 1, 7), rng.uniform(-1, 1, 7), rng.uniform(-5, 5, 7)
+    K, M, z, qdd = rb.workspace(7), np.zeros((7, 7)), np.zeros(7), np.zeros(7)
+    fd_loop(T, q, qd, tau, K, M, z, qdd, 10)
+    crba_loop(T, q, K, M, 10)
+    out = {}
+    c0 = time.process_time()
+    fd_loop(T, q, qd, tau, K, M, z, qdd, evals)
+    out["fd"] = (time.process_time() - c0) / evals * 1e6
+    c0 = time.process_time()
+    crba_loop(T, q, K, M, evals)
+    out["crba"] = (time.process_time() - c0) / evals * 1e6
+    model = arm.pinocchio_model
+    data = model.createData()
+    c0 = time.process_time()
+    for _ in range(evals // 10):
+        pin.aba(model, data, q, qd, tau)
+    out["pin_aba"] = (time.process_time() - c0) / (evals // 10) * 1e6
+    return out
+
+
+# ---------------------------------------------------------------- batches
+def panda_batch(runs: int, n: int) -> None:
+    model = ditsmc.discretize(robots.load("panda"), TS)
+    ctrl = ADITSMC(model)
+    scenarios = [ditsmc.Scenario(ctrl, disturbance=NOISE, seed=i) for i in range(runs)]
+    ditsmc.simulate_batch(scenarios, sines(HOME), duration=n * TS, transient=0.0)
+
+
+def paper_batch(runs: int, n: int, substeps: int = 2) -> None:
+    from ditsmc.paper import PAPER_TORQUE_NOISE_STD, make_controller
+
+    ctrl = make_controller("ADITSMC")
+    dist = Disturbance(torque_noise_std=PAPER_TORQUE_NOISE_STD)
+    scenarios = [ditsmc.Scenario(ctrl, disturbance=dist, seed=i) for i in range(runs)]
+    ditsmc.simulate_batch(scenarios, ditsmc.PaperReference(), duration=n * TS, substeps=substeps)
+
+
+def paper_setup_us(runs: int) -> float:
+    """Set-up per scenario: simulate_batch of one sample (validation, packing, noise streams)."""
+    from ditsmc.paper import PAPER_TORQUE_NOISE_STD, make_controller
+
+    ctrl = make_controller("ADITSMC")
+    dist = Disturbance(torque_noise_std=PAPER_TORQUE_NOISE_STD)
+    scenarios = [ditsmc.Scenario(ctrl, disturbance=dist, seed=i) for i in range(runs)]
+    ditsmc.simulate_batch(scenarios[:2], ditsmc.PaperReference(), duration=TS)
+    t0 = time.perf_counter()
+    ditsmc.simulate_batch(scenarios, ditsmc.PaperReference(), duration=TS)
+    return (time.perf_counter() - t0) / runs * 1e6
+
+
+def paper_single(arm_kind: str, n: int) -> None:
+    from ditsmc.paper import PAPER_TORQUE_NOISE_STD
+
+    arm = ditsmc.TwoLinkArm() if arm_kind == "two_link" else robots.load("paper")
+    opts = {} if arm_kind == "two_link" else dict(zeta=100.0, d_hat0="zero", startup_time=0.0, saturate=False)
+    ctrl = ADITSMC(ditsmc.discretize(arm, TS), **opts)
+    ditsmc.simulate(ctrl, ditsmc.PaperReference(), duration=n * TS,
+                    disturbance=Disturbance(torque_noise_std=PAPER_TORQUE_NOISE_STD))
+
+
+# ---------------------------------------------------------------- cold start
+COLD = """
+import time
+t0 = time.perf_counter()
+import numpy as np, ditsmc
+from ditsmc import ADITSMC, robots
+arm = robots.load("panda")
+home = np.array([0.0, -np.pi / 4, 0.0, -3 * np.pi / 4, 0.0, np.pi / 2, np.pi / 4])
+w = np.linspace(0.2, 0.6, 7)
+ref = ditsmc.FunctionReference(lambda t: (home + 0.3 * np.sin(w * t[:, None]), 0.3 * w * np.cos(w * t[:, None])), n_joints=7)
+res = ditsmc.simulate(ADITSMC(ditsmc.discretize(arm, 0.01)), ref, duration=1.0)
+assert res.config["engine"] == "compiled"
+print(time.perf_counter() - t0)
+"""
+
+
+def first_panda_run(cache_dir: str) -> float:
+    env = dict(os.environ, NUMBA_CACHE_DIR=cache_dir)
+    out = subprocess.run([sys.executable, "-c", COLD], env=env, check=True, capture_output=True, text=True)
+    return float(out.stdout.split()[-1])
+
+
+def write_section(text: str) -> None:
+    path = HERE / "RESULTS.md"
+    old = path.read_text() if path.exists() else "# Benchmark results\n"
+    block = f"{BEGIN}\n{text.rstrip()}\n{END}\n"
+    if BEGIN in old and END in old:
+        a, b = old.index(BEGIN), old.index(END) + len(END)
+        new = old[:a] + block.rstrip("\n") + old[b:]
+    else:
+        new = old.rstrip("\n") + "\n\n" + block
+    tmp = path.with_suffix(".md.tmp")
+    tmp.write_text(new)
+    os.replace(tmp, path)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="small sizes; print only")
+    ap.add_argument("--repeats", type=int, default=3)
+    args = ap.parse_args()
+    quick = args.quick
+    reps = 1 if quick else args.repeats
+    n_single = 5_000 if quick else 50_000  # 500 s
+    n_py = 200 if quick else 2_000
+    load0 = os.getloadavg()
+
+    panda_compiled(10)
+    panda_batch(2, 10)
+    paper_batch(2, 10)
+    paper_single("paper_urdf", 10)
+    paper_single("two_link", 10)
+    lines: list[str] = []
+
+    def row(name: str, steps: int, wall_cpu: tuple[float, float], unit: str = "step") -> tuple[float, float]:
+        w, c = wall_cpu[0] / steps * 1e6, wall_cpu[1] / steps * 1e6
+        lines.append(f"| {name} | {w:.3f} | {c:.3f} | {1e6 / w:,.0f} |")
+        print(f"{name:70s} {w:9.3f} us/{unit} wall {c:9.3f} cpu", flush=True)
+        return w, c
+
+    lines += ["### Panda, one run (ADITSMC default, RK4 x2, Ts = 10 ms)", "",
+              "| way | µs per step (wall) | µs per step (CPU) | steps per second (wall) |", "|---|---:|---:|---:|"]
+    single = row(f"ditsmc compiled, `simulate` ({n_single * TS:.0f} s, every step recorded)", n_single,
+                 timed(lambda: panda_compiled(n_single), reps))
+    py = row("Python loop: `ctrl.step` + `arm.forward_dynamics` (pinocchio aba), RK4 x2", n_py,
+             timed(lambda: panda_python_loop(n_py), reps))
+    try:
+        mj = row("MuJoCo loop: `ctrl.step` + `mj_step` (Panda MJCF, RK4 at 2 ms, 5 per sample)", n_py,
+                 timed(lambda: panda_mujoco_loop(n_py), reps))
+    except ImportError:
+        mj = None
+    step_us = statistics.median(ctrl_step_us(500 if quick else 5_000) for _ in range(reps))
+    lines.append(f"| `ctrl.step` alone on the Panda (one call, NumPy law) | — | {step_us:.2f} | — |")
+    floor = dynamics_floor_us(20_000 if quick else 200_000)
+    lines += ["", f"Floor of the compiled single run: one forward-dynamics evaluation (kinematics, RNEA, CRBA, "
+              f"Cholesky over the exported tree) costs **{floor['fd']:.2f} µs** CPU, the controller's CRBA "
+              f"{floor['crba']:.2f} µs; RK4 x2 needs 8 evaluations and the law one CRBA per step: "
+              f"{8 * floor['fd'] + floor['crba']:.1f} µs of the {single[1]:.1f} µs CPU per step. "
+              f"(pinocchio's `aba` called from Python: {floor['pin_aba']:.2f} µs per call.) "
+              f"Compiled vs Python loop: {py[1] / single[1]:.0f}× less CPU"
+              + (f"; vs MuJoCo loop: {mj[1] / single[1]:.1f}×." if mj else "."), ""]
+
+    runs_panda = 100 if quick else 1_000
+    n_batch = 100 if quick else 1_000
+    lines += ["### Batches", "", "| batch | run-steps per second (wall) | µs per run-step (CPU, both threads) |",
+              "|---|---:|---:|"]
+    w, c = timed(lambda: panda_batch(runs_panda, n_batch), reps)
+    rs = runs_panda * n_batch
+    lines.append(f"| Panda, {runs_panda:,} runs × {n_batch:,} steps, 2 threads | {rs / w:,.0f} | {c / rs * 1e6:.2f} |")
+    print(f"panda batch {rs / w:,.0f} run-steps/s", flush=True)
+    n_paper = 5_000 if quick else 50_000
+    for runs in ((50, 200) if quick else (200, 1_000, 2_000)):
+        w, c = timed(lambda runs=runs: paper_batch(runs, n_paper), reps)
+        rs = runs * n_paper
+        lines.append(f"| paper's arm (TwoLinkArm kernel), {runs:,} runs × {n_paper:,} steps, RK4 x2, 2 threads "
+                     f"| {rs / w:,.0f} | {c / rs * 1e6:.3f} |")
+        print(f"paper batch {runs}: {rs / w:,.0f} run-steps/s", flush=True)
+    setup = statistics.median(paper_setup_us(500 if quick else 2_000) for _ in range(reps))
+    lines += ["", f"Set-up per scenario of the paper's arm (a batch of one sample: validation, packing, noise "
+              f"streams): **{setup:.0f} µs**.", ""]
+    lines += ["### The paper's arm: specialised kernel beside the n-joint one", "",
+              "| single run, 50,000 steps recorded | µs per step (wall) | µs per step (CPU) | steps per second |",
+              "|---|---:|---:|---:|"]
+    row("TwoLinkArm, specialised kernel (eq. 57-60 unrolled)", n_paper, timed(lambda: paper_single("two_link", n_paper), reps))
+    row("`robots.load('paper')` (URDF), n-joint kernel", n_paper, timed(lambda: paper_single("paper_urdf", n_paper), reps))
+    if not quick:
+        with tempfile.TemporaryDirectory() as cold:
+            t_cold = first_panda_run(cold)
+            t_warm = first_panda_run(cold)
+        lines += ["", f"Cold start, a first Panda run in a fresh process (import, load, 1 s simulated): "
+                  f"**{t_cold:.1f} s** with an empty numba cache (compilation included), **{t_warm:.1f} s** "
+                  f"with the cache filled."]
+    load1 = os.getloadavg()
+    head = [f"## Arms of n joints: the compiled engine (issue 10)", "",
+            f"Produced by `python benchmarks/arm_bench.py` on {time.strftime('%Y-%m-%d %H:%M')} UTC; "
+            f"load average (1, 5, 15 min) {load0[0]:.1f}, {load0[1]:.1f}, {load0[2]:.1f} at the start, "
+            f"{load1[0]:.1f}, {load1[1]:.1f}, {load1[2]:.1f} at the end (2 cores, shared with other work: "
+            f"wall times are pessimistic, CPU times closer to an idle machine's). Median of {reps}.", ""]
+    text = "\n".join(head + lines) + "\n"
+    print("\n" + text)
+    if not quick:
+        write_section(text)
+
+
+if __name__ == "__main__":
+    main()
