@@ -187,6 +187,16 @@ def paper_setup_us(runs: int) -> float:
     return (time.perf_counter() - t0) / runs * 1e6
 
 
+def seeding_us(count: int) -> float:
+    """CPU µs to seed one run's generators as DisturbanceStream does (the set-up floor while the
+    noise comes from NumPy's generators)."""
+    c0 = time.process_time()
+    for seed in range(count):
+        a, b = np.random.SeedSequence(seed).spawn(2)
+        np.random.default_rng(a)
+    return (time.process_time() - c0) / count * 1e6
+
+
 def paper_single(arm_kind: str, n: int) -> None:
     from ditsmc.paper import PAPER_TORQUE_NOISE_STD
 
@@ -295,8 +305,12 @@ def main() -> None:
                      f"| {rs / w:,.0f} | {c / rs * 1e6:.3f} |")
         print(f"paper batch {runs}: {rs / w:,.0f} run-steps/s", flush=True)
     setup = statistics.median(paper_setup_us(500 if quick else 2_000) for _ in range(reps))
-    lines += ["", f"Set-up per scenario of the paper's arm (a batch of one sample: validation, packing, noise "
-              f"streams): **{setup:.0f} µs**.", ""]
+    seed_floor = statistics.median(seeding_us(2_000) for _ in range(reps))
+    lines += ["", f"Set-up per scenario of the paper's arm, 2,000 scenarios sharing one controller and one "
+              f"Disturbance (a batch of one sample: validation, packing, noise streams): **{setup:.0f} µs** "
+              f"wall. Of it, seeding each run's NumPy generator (`SeedSequence(seed).spawn(2)`, "
+              f"`default_rng`) alone costs {seed_floor:.0f} µs CPU: the floor while the noise comes from "
+              f"NumPy's generators.", ""]
     lines += ["### The paper's arm: specialised kernel beside the n-joint one", "",
               "| single run, 50,000 steps recorded | µs per step (wall) | µs per step (CPU) | steps per second |",
               "|---|---:|---:|---:|"]

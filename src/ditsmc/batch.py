@@ -6,6 +6,7 @@ scenario's result depends only on the scenario: the same bits alone, in any batc
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass
 from typing import Sequence
 
@@ -14,7 +15,7 @@ import numpy as np
 from ._memory import check_memory, format_count
 from ._validation import flag, positive_float, positive_int, seed_value, vector
 from .controllers.base import SlidingModeController
-from .disturbances import Disturbance
+from .disturbances import Disturbance, DisturbanceStream
 from .engine import _kernel as K
 from .engine import (CHUNK, BlockOutput, cause_text, compiled_route, default_workers, map_blocks, pack_params,
                      run_block, split_record)
@@ -177,13 +178,17 @@ def simulate_batch(
         raise ValueError(f"workers must be an integer >= 1, got {workers!r}")
     Ts = None
     route = None
+    routes: dict[tuple[int, int], tuple[str | None, str | None]] = {}  # scenarios share controllers
     for i, sc in enumerate(scenarios):
         if not isinstance(sc, Scenario):
             raise ValueError(f"scenarios[{i}] must be a Scenario, got {type(sc).__name__}")
         if not isinstance(sc.controller, SlidingModeController):
             raise ValueError(f"scenarios[{i}].controller must be DSMC, DITSMC or ADITSMC")
         plant = sc.plant or sc.controller.model.arm
-        this, why = compiled_route(sc.controller, plant, state_bound=state_bound)
+        key = (id(sc.controller), id(plant))
+        if key not in routes:
+            routes[key] = compiled_route(sc.controller, plant, state_bound=state_bound)
+        this, why = routes[key]
         if why:
             raise ValueError(f"scenarios[{i}]: {why}")
         if route is None:
@@ -219,10 +224,11 @@ def simulate_batch(
 
     x0 = np.empty((R, 2 * n))
     streams = []
+    templates: dict[int, DisturbanceStream] = {}
     for i, sc in enumerate(scenarios):
         x0[i] = (np.r_[xr_all[0, :n], np.zeros(n)] if sc.x0 is None else vector(f"scenarios[{i}].x0", sc.x0, 2 * n))
         try:  # built here, so that a bad disturbance is named by its scenario
-            streams.append((sc.disturbance or Disturbance()).stream(n_joints=n, Ts=Ts, seed=int(sc.seed)))
+            streams.append(_stream(sc.disturbance or _NO_DISTURBANCE, n, Ts, int(sc.seed), templates))
         except ValueError as exc:
             raise ValueError(f"scenarios[{i}].disturbance: {exc}") from None
     run = dict(reference=reference, duration=duration, transient=transient, substeps=substeps,
@@ -234,13 +240,36 @@ def simulate_batch(
     return _batch_two_link(scenarios, **run)
 
 
+_NO_DISTURBANCE = Disturbance()
+
+
+def _stream(dist: Disturbance, n: int, Ts: float, seed: int, templates: dict[int, DisturbanceStream]) -> DisturbanceStream:
+    """``dist.stream(n_joints=n, Ts=Ts, seed=seed)``, validating each distinct Disturbance once:
+    later scenarios sharing it get a copy of the first stream with their own generators, seeded
+    exactly as :class:`DisturbanceStream` seeds them (``SeedSequence(seed).spawn(2)``)."""
+    first = templates.get(id(dist))
+    if first is None:
+        first = templates[id(dist)] = dist.stream(n_joints=n, Ts=Ts, seed=seed)
+        return first
+    out = copy.copy(first)
+    torque_ss, meas_ss = np.random.SeedSequence(seed).spawn(2)
+    out._torque = np.random.default_rng(torque_ss) if first._torque is not None else None
+    out._meas = np.random.default_rng(meas_ss) if first._meas is not None else None
+    out._next = 0
+    return out
+
+
 def _batch_two_link(scenarios, *, reference, duration, transient, substeps, state_bound, keep_trajectories,
                     workers, block_size, t_all, xr_all, late_step, n_steps, Ts, x0, streams):
     """The paper's arm on the specialised kernel (eq. 57-60 unrolled, vectorized across runs)."""
     params = np.empty((K.N_PARAMS, len(scenarios)))
+    packed: dict[tuple[int, int], np.ndarray] = {}
     for i, sc in enumerate(scenarios):
         plant = sc.plant or sc.controller.model.arm
-        params[:, i] = pack_params(sc.controller, plant, state_bound=state_bound, late_step=late_step)
+        key = (id(sc.controller), id(plant))
+        if key not in packed:  # one packing per distinct controller and plant
+            packed[key] = pack_params(sc.controller, plant, state_bound=state_bound, late_step=late_step)
+        params[:, i] = packed[key]
 
     starts = list(range(0, len(scenarios), block_size))
 
@@ -293,9 +322,13 @@ def _batch_arm(scenarios, n, *, reference, duration, transient, substeps, state_
     P = np.empty((R, AK.n_params(n)))
     TM = np.empty((R, n + 1, EA.rb.NT))
     TP = np.empty((R, n + 1, EA.rb.NT))
+    packed: dict[tuple[int, int], tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
     for i, sc in enumerate(scenarios):
         plant = sc.plant or sc.controller.model.arm
-        P[i], TM[i], TP[i] = EA.pack_arm(sc.controller, plant, state_bound=state_bound, late_step=late_step)
+        key = (id(sc.controller), id(plant))
+        if key not in packed:  # one packing per distinct controller and plant
+            packed[key] = EA.pack_arm(sc.controller, plant, state_bound=state_bound, late_step=late_step)
+        P[i], TM[i], TP[i] = packed[key]
     # every run costs about the same: split evenly over the workers (at most block_size per block)
     size = max(1, min(block_size, -(-R // workers)))
     starts = list(range(0, R, size))
