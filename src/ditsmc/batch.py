@@ -150,7 +150,8 @@ def simulate_batch(
     workers : int, optional
         Threads; default all cores.
     block_size : int
-        Runs advanced together by one kernel call.
+        Most runs advanced together by one kernel call; a batch is split so that every worker
+        gets a block (runs are independent: the split never changes a bit).
 
     Returns
     -------
@@ -271,10 +272,13 @@ def _batch_two_link(scenarios, *, reference, duration, transient, substeps, stat
             packed[key] = pack_params(sc.controller, plant, state_bound=state_bound, late_step=late_step)
         params[:, i] = packed[key]
 
-    starts = list(range(0, len(scenarios), block_size))
+    # at most block_size runs per block, and at least one block per worker: 200 runs in one block
+    # of 256 kept one core idle (7.6 M run-steps/s against 11.9 M for 1,000 runs)
+    size = max(1, min(block_size, -(-len(scenarios) // workers)))
+    starts = list(range(0, len(scenarios), size))
 
     def work(a: int) -> BlockOutput:
-        b = min(a + block_size, len(scenarios))
+        b = min(a + size, len(scenarios))
         return run_block(params[:, a:b], x0[a:b], streams[a:b], xr_all, n_steps=n_steps, Ts=Ts,
                          substeps=substeps, record=keep_trajectories)
 
