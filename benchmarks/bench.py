@@ -290,7 +290,12 @@ def main() -> None:
     ])
     print("\n" + text)
     if not quick:
-        (HERE / "RESULTS.md").write_text(text)
+        path = HERE / "RESULTS.md"
+        old = path.read_text() if path.exists() else ""
+        begin, end = "<!-- arm-engine: written by benchmarks/arm_bench.py -->", "<!-- /arm-engine -->"
+        if begin in old and end in old:  # arm_bench.py's section is kept as it is
+            text = text.rstrip("\n") + "\n\n" + old[old.index(begin):old.index(end) + len(end)] + "\n"
+        path.write_text(text)
 
 
 if __name__ == "__main__":
