@@ -24,6 +24,10 @@ With ``"fixed"`` A, B and (S B)^-1 come with the parameters.
 The plant is RK4 x substeps of (M + diag a) qdd = tau - C qd - G - b qd - f sign(qd) over the
 plant's tree (:mod:`ditsmc.engine.rigid_body`), torque u(k) + d(k) held over the sample.
 
+Numba's cache keys a compiled function on its own file only (numba/numba#1833), and
+:func:`advance` compiles the kernels of :mod:`.rigid_body` into itself: after editing
+``rigid_body.py``, clear the ``__pycache__`` directories or ``advance`` keeps the old dynamics.
+
 Runs are independent: the loop is over runs, then samples, and each run reads only its own
 row of every array, so a run's bits do not depend on the batch it is in.
 """
