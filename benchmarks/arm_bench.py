@@ -93,7 +93,7 @@ def panda_mujoco_loop(n: int) -> None:
     xr = np.hstack([q, qd])
     d = NOISE.sample(n_steps=n, n_joints=7, Ts=TS, seed=0).d
     dat.qpos[:] = xr[0, :7]
-    nstep = int(round(TS / m.opt.timestep))
+    nstep = round(TS / m.opt.timestep)
     x = np.empty(14)
     for k in range(n):
         x[:7] = dat.qpos
@@ -192,7 +192,7 @@ def seeding_us(count: int) -> float:
     noise comes from NumPy's generators)."""
     c0 = time.process_time()
     for seed in range(count):
-        a, b = np.random.SeedSequence(seed).spawn(2)
+        a, _b = np.random.SeedSequence(seed).spawn(2)
         np.random.default_rng(a)
     return (time.process_time() - c0) / count * 1e6
 
@@ -201,7 +201,7 @@ def paper_single(arm_kind: str, n: int) -> None:
     from ditsmc.paper import PAPER_TORQUE_NOISE_STD
 
     arm = ditsmc.TwoLinkArm() if arm_kind == "two_link" else robots.load("paper")
-    opts = {} if arm_kind == "two_link" else dict(zeta=100.0, d_hat0="zero", startup_time=0.0, saturate=False)
+    opts = {} if arm_kind == "two_link" else {"zeta": 100.0, "d_hat0": "zero", "startup_time": 0.0, "saturate": False}
     ctrl = ADITSMC(ditsmc.discretize(arm, TS), **opts)
     ditsmc.simulate(ctrl, ditsmc.PaperReference(), duration=n * TS,
                     disturbance=Disturbance(torque_noise_std=PAPER_TORQUE_NOISE_STD))
@@ -219,14 +219,16 @@ w = np.linspace(0.2, 0.6, 7)
 ref = ditsmc.FunctionReference(lambda t: (home + 0.3 * np.sin(w * t[:, None]), 0.3 * w * np.cos(w * t[:, None])), n_joints=7)
 res = ditsmc.simulate(ADITSMC(ditsmc.discretize(arm, 0.01)), ref, duration=1.0)
 assert res.config["engine"] == "compiled"
-print(time.perf_counter() - t0)
+print(time.process_time(), time.perf_counter() - t0)
 """
 
 
-def first_panda_run(cache_dir: str) -> float:
+def first_panda_run(cache_dir: str) -> tuple[float, float]:
+    """(wall, CPU) seconds of a fresh process's first Panda run."""
     env = dict(os.environ, NUMBA_CACHE_DIR=cache_dir)
     out = subprocess.run([sys.executable, "-c", COLD], env=env, check=True, capture_output=True, text=True)
-    return float(out.stdout.split()[-1])
+    cpu, wall = out.stdout.split()[-2:]
+    return float(wall), float(cpu)
 
 
 def write_section(text: str) -> None:
@@ -306,11 +308,11 @@ def main() -> None:
         print(f"paper batch {runs}: {rs / w:,.0f} run-steps/s", flush=True)
     setup = statistics.median(paper_setup_us(500 if quick else 2_000) for _ in range(reps))
     seed_floor = statistics.median(seeding_us(2_000) for _ in range(reps))
-    lines += ["", f"Set-up per scenario of the paper's arm, 2,000 scenarios sharing one controller and one "
+    lines += ["", (f"Set-up per scenario of the paper's arm, 2,000 scenarios sharing one controller and one "
               f"Disturbance (a batch of one sample: validation, packing, noise streams): **{setup:.0f} µs** "
               f"wall. Of it, seeding each run's NumPy generator (`SeedSequence(seed).spawn(2)`, "
               f"`default_rng`) alone costs {seed_floor:.0f} µs CPU: the floor while the noise comes from "
-              f"NumPy's generators.", ""]
+              f"NumPy's generators."), ""]
     lines += ["### The paper's arm: specialised kernel beside the n-joint one", "",
               "| single run, 50,000 steps recorded | µs per step (wall) | µs per step (CPU) | steps per second |",
               "|---|---:|---:|---:|"]
@@ -320,15 +322,15 @@ def main() -> None:
         with tempfile.TemporaryDirectory() as cold:
             t_cold = first_panda_run(cold)
             t_warm = first_panda_run(cold)
-        lines += ["", f"Cold start, a first Panda run in a fresh process (import, load, 1 s simulated): "
-                  f"**{t_cold:.1f} s** with an empty numba cache (compilation included), **{t_warm:.1f} s** "
-                  f"with the cache filled."]
+        lines += ["", (f"Cold start, a first Panda run in a fresh process (import, load, 1 s simulated): "
+                  f"**{t_cold[0]:.1f} s** wall ({t_cold[1]:.1f} s CPU) with an empty numba cache (compilation "
+                  f"included), **{t_warm[0]:.1f} s** wall ({t_warm[1]:.1f} s CPU) with the cache filled.")]
     load1 = os.getloadavg()
-    head = [f"## Arms of n joints: the compiled engine (issue 10)", "",
-            f"Produced by `python benchmarks/arm_bench.py` on {time.strftime('%Y-%m-%d %H:%M')} UTC; "
+    head = ["## Arms of n joints: the compiled engine (issue 10)", "",
+            (f"Produced by `python benchmarks/arm_bench.py` on {time.strftime('%Y-%m-%d %H:%M')} UTC; "
             f"load average (1, 5, 15 min) {load0[0]:.1f}, {load0[1]:.1f}, {load0[2]:.1f} at the start, "
             f"{load1[0]:.1f}, {load1[1]:.1f}, {load1[2]:.1f} at the end (2 cores, shared with other work: "
-            f"wall times are pessimistic, CPU times closer to an idle machine's). Median of {reps}.", ""]
+            f"wall times are pessimistic, CPU times closer to an idle machine's). Median of {reps}."), ""]
     text = "\n".join(head + lines) + "\n"
     print("\n" + text)
     if not quick:

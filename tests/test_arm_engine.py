@@ -18,7 +18,17 @@ import numpy as np
 import pytest
 
 import ditsmc
-from ditsmc import ADITSMC, DITSMC, DSMC, Disturbance, FunctionReference, Scenario, robots, simulate, simulate_batch
+from ditsmc import (
+    ADITSMC,
+    DITSMC,
+    DSMC,
+    Disturbance,
+    FunctionReference,
+    Scenario,
+    robots,
+    simulate,
+    simulate_batch,
+)
 
 TOL = 1e-12
 PANDA_HOME = np.array([0.0, -np.pi / 4, 0.0, -3 * np.pi / 4, 0.0, np.pi / 2, np.pi / 4])
@@ -136,7 +146,7 @@ def test_divergence_is_named_and_the_samples_before_it_kept(arms):
     """A state bound the run passes: the same step and cause on both paths."""
     arm = arms["planar3"]
     ctrl = ADITSMC(ditsmc.discretize(arm, 0.01), startup_time=0.0, saturate=False)
-    kw = dict(duration=5.0, x0=np.zeros(6), state_bound=1.5, on_divergence="return")
+    kw = {"duration": 5.0, "x0": np.zeros(6), "state_bound": 1.5, "on_divergence": "return"}
     fast, slow = both(ctrl, sines_about(PLANAR3_HOME), **kw)
     assert fast.status == "diverged" and fast.diverged_at == slow.diverged_at and fast.cause == slow.cause
     assert "passed the state bound 1.5" in fast.cause

@@ -16,9 +16,18 @@ from ._memory import check_memory, format_count
 from ._validation import flag, positive_float, positive_int, seed_value, vector
 from .controllers.base import SlidingModeController
 from .disturbances import Disturbance, DisturbanceStream
+from .engine import (
+    CHUNK,
+    BlockOutput,
+    cause_text,
+    compiled_route,
+    default_workers,
+    map_blocks,
+    pack_params,
+    run_block,
+    split_record,
+)
 from .engine import _kernel as K
-from .engine import (CHUNK, BlockOutput, cause_text, compiled_route, default_workers, map_blocks, pack_params,
-                     run_block, split_record)
 from .metrics import MIN_SCORED_SAMPLES, Metrics
 from .model import Arm
 from .plant import DEFAULT_SUBSTEPS

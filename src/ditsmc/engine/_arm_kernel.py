@@ -154,7 +154,7 @@ def _control(k, P, Tm, S, xm, xr, xn, Ts, K, Mm, Mw, zero, out_u, out_rec, ax, b
     alpha = P[H_ALPHA]
     wE = P[H_W]
     linref = P[H_LINREF] != 0.0
-    S_E, S_XP, S_UP, S_OFF = 2 * n, 3 * n, 5 * n, 6 * n
+    S_E, S_XP, S_OFF = 2 * n, 3 * n, 6 * n
     S_HASPREV, S_HASOFF = 8 * n, 8 * n + 1
     Tf = P[H_FADE]
     xr_f = tmp[:m]

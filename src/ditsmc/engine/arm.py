@@ -7,8 +7,8 @@ import the engine.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 import numpy as np
 
@@ -19,7 +19,6 @@ from . import rigid_body as rb
 
 __all__ = ["ArmBlockOutput", "arm_unsupported_reason", "is_stock_rigid_body", "pack_arm", "run_arm_block"]
 
-MAX_STATE_BOUND = 1e5  # as the two-link engine's: far past anything an arm tracks
 _DYNAMICS = ("mass_matrix", "coriolis_matrix", "gravity", "forward_dynamics", "tree", "passive_torque")
 
 
@@ -32,7 +31,9 @@ def is_stock_rigid_body(arm: object) -> bool:
 
 
 def arm_unsupported_reason(controller: object, plant: object, *, state_bound: float = 0.0) -> str | None:
-    """Why the compiled arm engine cannot run this pair (``None`` if it can)."""
+    """Why the compiled arm engine cannot run this pair (``None`` if it can).  ``state_bound``
+    sets no limit here (the arm engine uses libm's sin and cos, accurate at any angle); it is
+    accepted for symmetry with the two-link engine's check."""
     if "_compiled_form" not in type(controller).__dict__:
         return f"the compiled engine runs DSMC, DITSMC and ADITSMC, not {type(controller).__name__}"
     model = controller.model
@@ -47,8 +48,6 @@ def arm_unsupported_reason(controller: object, plant: object, *, state_bound: fl
     if controller.linearization == "reference" and not model._closed_form:
         return ("linearization='reference' with gravity, qd_op or u_op re-linearizes by a matrix "
                 "exponential each step; the compiled engine supports the closed form only")
-    if state_bound > MAX_STATE_BOUND:
-        return f"state_bound above {MAX_STATE_BOUND:g}"
     return None
 
 

@@ -35,8 +35,17 @@ from numba import njit
 
 _FM = {"contract", "reassoc", "nsz", "arcp"}  # no nnan/ninf: NaN and inf must still propagate
 
-__all__ = ["NT", "pack_tree", "workspace", "kinematics", "rnea", "crba", "forward_dynamics",
-           "cholesky_solve", "CompiledDynamics"]
+__all__ = [
+    "NT",
+    "CompiledDynamics",
+    "cholesky_solve",
+    "crba",
+    "forward_dynamics",
+    "kinematics",
+    "pack_tree",
+    "rnea",
+    "workspace",
+]
 
 # columns of the packed tree, one row per joint (then one row holding gravity in its first 3)
 (T_PARENT, T_TYPE) = (0, 1)
