@@ -4,7 +4,7 @@ Oracle: ``simulate(..., engine="python")``, which calls the controllers' NumPy l
 (``step_reference``, term by term) and pinocchio's ``aba`` in an RK4 loop (``ditsmc.plant``).
 Tolerance 1e-12 rad on the state over the whole run: the two compute the same arithmetic in
 different orders (u = M (rhs / d) against ``solve(S B, rhs)``, CRBA/RNEA against pinocchio), and
-in these runs rounding differences do not grow (measured 3e-14 rad over 60 s).  Runs whose
+in these runs rounding differences do not grow (measured 3e-14 rad over 10 s).  Runs whose
 torque sits on its limit most of the time are chaotic (differences grow tenfold every 50
 steps), so the saturating case is the planar arm's short recovery, not the Panda's.
 
