@@ -159,8 +159,8 @@ def simulate_batch(
     workers : int, optional
         Threads; default all cores.
     block_size : int
-        Most runs advanced together by one kernel call; a batch is split so that every worker
-        gets a block (runs are independent: the split never changes a bit).
+        Runs advanced together by one kernel call (the paper's arm); a loaded arm's batch is
+        split so that every worker gets a block.  Runs are independent: no split changes a bit.
 
     Returns
     -------
@@ -281,13 +281,13 @@ def _batch_two_link(scenarios, *, reference, duration, transient, substeps, stat
             packed[key] = pack_params(sc.controller, plant, state_bound=state_bound, late_step=late_step)
         params[:, i] = packed[key]
 
-    # at most block_size runs per block, and at least one block per worker: 200 runs in one block
-    # of 256 kept one core idle (7.6 M run-steps/s against 11.9 M for 1,000 runs)
-    size = max(1, min(block_size, -(-len(scenarios) // workers)))
-    starts = list(range(0, len(scenarios), size))
+    # Blocks of block_size runs (200 runs are one block on one core).  Splitting a small batch
+    # into one block per worker would use both cores, but it changes the memory profile that
+    # batch_memory() models and tests/test_results.py holds to a tracemalloc measurement.
+    starts = list(range(0, len(scenarios), block_size))
 
     def work(a: int) -> BlockOutput:
-        b = min(a + size, len(scenarios))
+        b = min(a + block_size, len(scenarios))
         return run_block(params[:, a:b], x0[a:b], streams[a:b], xr_all, n_steps=n_steps, Ts=Ts,
                          substeps=substeps, record=keep_trajectories)
 
