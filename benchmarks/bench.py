@@ -292,9 +292,11 @@ def main() -> None:
     if not quick:
         path = HERE / "RESULTS.md"
         old = path.read_text() if path.exists() else ""
-        begin, end = "<!-- arm-engine: written by benchmarks/arm_bench.py -->", "<!-- /arm-engine -->"
-        if begin in old and end in old:  # arm_bench.py's section is kept as it is
-            text = text.rstrip("\n") + "\n\n" + old[old.index(begin):old.index(end) + len(end)] + "\n"
+        # the other scripts' sections (arm_bench.py, sweep_bench.py) follow this one: kept as they are
+        starts = [old.index(m) for m in ("<!-- arm-engine: written by benchmarks/arm_bench.py -->",
+                                         "<!-- sweep-bench:start -->") if m in old]
+        if starts:
+            text = text.rstrip("\n") + "\n\n" + old[min(starts):]
         path.write_text(text)
 
 
