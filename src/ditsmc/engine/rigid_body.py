@@ -11,8 +11,9 @@ the kernels below read.  The algorithms are Featherstone's (*Rigid Body Dynamics
 * :func:`forward_dynamics` -- qdd of eq. 1 with damping and dry friction exactly as
   :meth:`~ditsmc.arms.RigidBodyArm.forward_dynamics` defines them,
   (M + diag a) qdd = tau - C qd - G - b qd - f sign(qd), solved by a Cholesky factorization of
-  M + diag a (CRBA + RNEA + Cholesky measured faster than the articulated-body algorithm on the
-  Panda: see ``benchmarks/RESULTS.md``).
+  M + diag a.  (An articulated-body algorithm was not written, so the two were not compared;
+  on the Panda one evaluation here costs 1.0-1.3 us against 2.7-3.7 us for pinocchio's ``aba``
+  called from Python: ``benchmarks/RESULTS.md``.)
 
 Conventions: body i's frame is joint i's frame after the joint's motion; ``R_i`` maps frame-i
 coordinates to the parent's, ``p_i`` is frame i's origin in the parent.  Spatial motion vectors
