@@ -290,7 +290,14 @@ def main() -> None:
     ])
     print("\n" + text)
     if not quick:
-        (HERE / "RESULTS.md").write_text(text)
+        path = HERE / "RESULTS.md"
+        old = path.read_text() if path.exists() else ""
+        # the other scripts' sections (arm_bench.py, sweep_bench.py) follow this one: kept as they are
+        starts = [old.index(m) for m in ("<!-- arm-engine: written by benchmarks/arm_bench.py -->",
+                                         "<!-- sweep-bench:start -->") if m in old]
+        if starts:
+            text = text.rstrip("\n") + "\n\n" + old[min(starts):]
+        path.write_text(text)
 
 
 if __name__ == "__main__":

@@ -6,6 +6,7 @@ scenario's result depends only on the scenario: the same bits alone, in any batc
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass
 from typing import Sequence
 
@@ -14,12 +15,21 @@ import numpy as np
 from ._memory import check_memory, format_count
 from ._validation import flag, positive_float, positive_int, seed_value, vector
 from .controllers.base import SlidingModeController
-from .disturbances import Disturbance
+from .disturbances import Disturbance, DisturbanceStream
+from .engine import (
+    CHUNK,
+    BlockOutput,
+    cause_text,
+    compiled_route,
+    default_workers,
+    map_blocks,
+    pack_params,
+    run_block,
+    split_record,
+)
 from .engine import _kernel as K
-from .engine import (CHUNK, BlockOutput, cause_text, default_workers, map_blocks, pack_params, run_block,
-                     split_record, unsupported_reason)
 from .metrics import MIN_SCORED_SAMPLES, Metrics
-from .model import TwoLinkArm
+from .model import Arm
 from .plant import DEFAULT_SUBSTEPS
 from .references import Reference, sample
 from .results import SimulationResult, run_config
@@ -36,18 +46,19 @@ class Scenario:
     ----------
     controller : SlidingModeController
         A built DSMC, DITSMC or ADITSMC (its settings are read; it is not stepped).
-    plant : TwoLinkArm, optional
-        Default: the controller's model arm (no mismatch).
+    plant : TwoLinkArm or RigidBodyArm, optional
+        Default: the controller's model arm (no mismatch).  A TwoLinkArm runs on the paper's
+        specialised kernel, a loaded arm (:func:`ditsmc.load_arm`) on the n-joint one.
     disturbance : Disturbance, optional
     seed : int
-    x0 : tuple of 4 floats, optional
+    x0 : tuple of 2n floats, optional
         Default ``[q_r(0), 0]``.
     label : str
         Free text carried into the results.
     """
 
     controller: SlidingModeController
-    plant: TwoLinkArm | None = None
+    plant: Arm | None = None
     disturbance: Disturbance | None = None
     seed: int = 0
     x0: tuple[float, ...] | None = None
@@ -63,7 +74,7 @@ class BatchResult:
     mse, iafv : ndarray (R,)
         Eq. 65 and 66 over the samples each run kept, rad^2 and N*m; NaN for a run that kept
         fewer than two (see :class:`~ditsmc.metrics.Metrics`).
-    max_abs_error, rms_error : ndarray (R, 2)
+    max_abs_error, rms_error : ndarray (R, n)
         After ``transient``, rad; NaN for a run that stopped before the transient ended.
     status : tuple of str
         ``"ok"`` or ``"diverged"``.
@@ -148,7 +159,8 @@ def simulate_batch(
     workers : int, optional
         Threads; default all cores.
     block_size : int
-        Runs advanced together by one kernel call.
+        Runs advanced together by one kernel call (the paper's arm); a loaded arm's batch is
+        split so that every worker gets a block.  Runs are independent: no split changes a bit.
 
     Returns
     -------
@@ -174,17 +186,26 @@ def simulate_batch(
         workers = default_workers()
     elif isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) or workers < 1:
         raise ValueError(f"workers must be an integer >= 1, got {workers!r}")
-    if getattr(reference, "n_joints", 2) != 2:
-        raise ValueError(f"reference has {reference.n_joints} joints; the batch engine runs two-joint arms")
     Ts = None
+    route = None
+    routes: dict[tuple[int, int], tuple[str | None, str | None]] = {}  # scenarios share controllers
     for i, sc in enumerate(scenarios):
         if not isinstance(sc, Scenario):
             raise ValueError(f"scenarios[{i}] must be a Scenario, got {type(sc).__name__}")
         if not isinstance(sc.controller, SlidingModeController):
             raise ValueError(f"scenarios[{i}].controller must be DSMC, DITSMC or ADITSMC")
-        why = unsupported_reason(sc.controller, sc.plant or sc.controller.model.arm, state_bound=state_bound)
+        plant = sc.plant or sc.controller.model.arm
+        key = (id(sc.controller), id(plant))
+        if key not in routes:
+            routes[key] = compiled_route(sc.controller, plant, state_bound=state_bound)
+        this, why = routes[key]
         if why:
             raise ValueError(f"scenarios[{i}]: {why}")
+        if route is None:
+            route, n = this, sc.controller.n_joints
+        elif this != route or sc.controller.n_joints != n:
+            raise ValueError(f"scenarios[{i}] runs a {sc.controller.n_joints}-joint {type(plant).__name__}, "
+                             f"scenarios[0] a {n}-joint arm of another kind: one batch, one kind of arm")
         if Ts is None:
             Ts = sc.controller.Ts
         elif sc.controller.Ts != Ts:
@@ -192,34 +213,77 @@ def simulate_batch(
         seed_value(f"scenarios[{i}].seed", sc.seed)
         if sc.disturbance is not None and not isinstance(sc.disturbance, Disturbance):
             raise ValueError(f"scenarios[{i}].disturbance must be a Disturbance, got {type(sc.disturbance).__name__}")
+    ref_n = getattr(reference, "n_joints", n)
+    if ref_n != n:
+        raise ValueError(f"reference has {ref_n} joints; the scenarios' arms have {n}")
     n_steps = int(round(duration / Ts))
     if n_steps < 1:
         raise ValueError(f"duration={duration} s is shorter than one sample (Ts={Ts} s)")
     R = len(scenarios)
     need = batch_memory(R, n_steps, keep_trajectories=bool(keep_trajectories), workers=workers,
-                        block_size=block_size)
+                        block_size=block_size, n_joints=n)
     if keep_trajectories:
         check_memory(need, f"keep_trajectories=True for {R:,} runs × {format_count(n_steps)} steps",
                      "shorten duration, pass fewer scenarios per call, or keep_trajectories=False")
     else:
         check_memory(need, f"duration={duration:g} s ({R:,} runs × {format_count(n_steps)} steps of Ts={Ts:g} s)",
                      "shorten duration")
-    t_all, xr_all = sample(reference, Ts, n_steps, n_joints=2)
+    t_all, xr_all = sample(reference, Ts, n_steps, n_joints=n)
     late = np.flatnonzero(t_all >= transient - 1e-9)  # the samples evaluate() counts as late
     late_step = int(late[0]) if late.size else n_steps + 1
 
-    params = np.empty((K.N_PARAMS, len(scenarios)))
-    x0 = np.empty((len(scenarios), 4))
+    x0 = np.empty((R, 2 * n))
     streams = []
+    templates: dict[int, DisturbanceStream] = {}
     for i, sc in enumerate(scenarios):
-        plant = sc.plant or sc.controller.model.arm
-        params[:, i] = pack_params(sc.controller, plant, state_bound=state_bound, late_step=late_step)
-        x0[i] = (np.r_[xr_all[0, :2], 0.0, 0.0] if sc.x0 is None else vector(f"scenarios[{i}].x0", sc.x0, 4))
+        x0[i] = (np.r_[xr_all[0, :n], np.zeros(n)] if sc.x0 is None else vector(f"scenarios[{i}].x0", sc.x0, 2 * n))
         try:  # built here, so that a bad disturbance is named by its scenario
-            streams.append((sc.disturbance or Disturbance()).stream(n_joints=2, Ts=Ts, seed=int(sc.seed)))
+            streams.append(_stream(sc.disturbance or _NO_DISTURBANCE, n, Ts, int(sc.seed), templates))
         except ValueError as exc:
             raise ValueError(f"scenarios[{i}].disturbance: {exc}") from None
+    run = dict(reference=reference, duration=duration, transient=transient, substeps=substeps,
+               state_bound=state_bound, keep_trajectories=keep_trajectories, workers=workers,
+               block_size=block_size, t_all=t_all, xr_all=xr_all, late_step=late_step, n_steps=n_steps,
+               Ts=Ts, x0=x0, streams=streams)
+    if route == "arm":
+        return _batch_arm(scenarios, n, **run)
+    return _batch_two_link(scenarios, **run)
 
+
+_NO_DISTURBANCE = Disturbance()
+
+
+def _stream(dist: Disturbance, n: int, Ts: float, seed: int, templates: dict[int, DisturbanceStream]) -> DisturbanceStream:
+    """``dist.stream(n_joints=n, Ts=Ts, seed=seed)``, validating each distinct Disturbance once:
+    later scenarios sharing it get a copy of the first stream with their own generators, seeded
+    exactly as :class:`DisturbanceStream` seeds them (``SeedSequence(seed).spawn(2)``)."""
+    first = templates.get(id(dist))
+    if first is None:
+        first = templates[id(dist)] = dist.stream(n_joints=n, Ts=Ts, seed=seed)
+        return first
+    out = copy.copy(first)
+    torque_ss, meas_ss = np.random.SeedSequence(seed).spawn(2)
+    out._torque = np.random.default_rng(torque_ss) if first._torque is not None else None
+    out._meas = np.random.default_rng(meas_ss) if first._meas is not None else None
+    out._next = 0
+    return out
+
+
+def _batch_two_link(scenarios, *, reference, duration, transient, substeps, state_bound, keep_trajectories,
+                    workers, block_size, t_all, xr_all, late_step, n_steps, Ts, x0, streams):
+    """The paper's arm on the specialised kernel (eq. 57-60 unrolled, vectorized across runs)."""
+    params = np.empty((K.N_PARAMS, len(scenarios)))
+    packed: dict[tuple[int, int], np.ndarray] = {}
+    for i, sc in enumerate(scenarios):
+        plant = sc.plant or sc.controller.model.arm
+        key = (id(sc.controller), id(plant))
+        if key not in packed:  # one packing per distinct controller and plant
+            packed[key] = pack_params(sc.controller, plant, state_bound=state_bound, late_step=late_step)
+        params[:, i] = packed[key]
+
+    # Blocks of block_size runs (200 runs are one block on one core).  Splitting a small batch
+    # into one block per worker would use both cores, but it changes the memory profile that
+    # batch_memory() models and tests/test_results.py holds to a tracemalloc measurement.
     starts = list(range(0, len(scenarios), block_size))
 
     def work(a: int) -> BlockOutput:
@@ -260,6 +324,72 @@ def simulate_batch(
     )
 
 
+def _batch_arm(scenarios, n, *, reference, duration, transient, substeps, state_bound, keep_trajectories,
+               workers, block_size, t_all, xr_all, late_step, n_steps, Ts, x0, streams):
+    """Any loaded arm on the n-joint kernel (:mod:`ditsmc.engine.arm`): one run after another
+    within a block, the blocks on the threads."""
+    from .engine import _arm_kernel as AK
+    from .engine import arm as EA
+
+    R = len(scenarios)
+    P = np.empty((R, AK.n_params(n)))
+    TM = np.empty((R, n + 1, EA.rb.NT))
+    TP = np.empty((R, n + 1, EA.rb.NT))
+    packed: dict[tuple[int, int], tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+    for i, sc in enumerate(scenarios):
+        plant = sc.plant or sc.controller.model.arm
+        key = (id(sc.controller), id(plant))
+        if key not in packed:  # one packing per distinct controller and plant
+            packed[key] = EA.pack_arm(sc.controller, plant, state_bound=state_bound, late_step=late_step)
+        P[i], TM[i], TP[i] = packed[key]
+    # every run costs about the same: split evenly over the workers (at most block_size per block)
+    size = max(1, min(block_size, -(-R // workers)))
+    starts = list(range(0, R, size))
+
+    def work(a: int) -> EA.ArmBlockOutput:
+        b = min(a + size, R)
+        return EA.run_arm_block(P[a:b], TM[a:b], TP[a:b], x0[a:b], streams[a:b], xr_all, n_steps=n_steps,
+                                Ts=Ts, substeps=substeps, record=keep_trajectories)
+
+    outs = map_blocks(work, starts, workers)
+    status = np.concatenate([o.status for o in outs])
+    stop = np.concatenate([o.stop for o in outs])
+    aux = np.concatenate([o.aux for o in outs])
+    acc = np.concatenate([o.acc for o in outs])
+    last_u = np.concatenate([o.last_u for o in outs])
+    last_d = np.concatenate([o.last_d for o in outs])
+    n_kept = np.where(status == AK.OK, n_steps, stop)
+    causes = tuple(EA.arm_cause_text(int(c), aux[i], last_u[i], state_bound, n, last_d[i])
+                   for i, c in enumerate(status))
+    scored = n_kept >= MIN_SCORED_SAMPLES  # else NaN, as evaluate() gives: see Metrics
+    a_max, a_lse = AK.A_END, AK.A_END + n
+    with np.errstate(invalid="ignore", divide="ignore"):
+        mse = np.where(scored, acc[:, AK.A_SE2] / (n * n_kept), np.nan)
+        nlate = acc[:, AK.A_NLATE]
+        late_ok = nlate > 0
+        max_e = np.where(late_ok[:, None], acc[:, a_max:a_max + n], np.nan)
+        rms = np.where(late_ok[:, None], np.sqrt(acc[:, a_lse:a_lse + n] / nlate[:, None]), np.nan)
+    results = None
+    if keep_trajectories:
+        recs = [r for o in outs for r in o.rec]
+        ds = [d for o in outs for d in o.d]
+        out = []
+        for i in range(R):
+            keep = int(n_kept[i])
+            x, u, cols = EA.split_arm_record(recs[i][:keep], n)
+            clipped = cols.pop("saturated")
+            sat = clipped.mean(axis=0) if scenarios[i].controller.torque_limits is not None and keep else None
+            out.append(_result(scenarios[i], x, u, cols, ds[i], t_all, xr_all, x0[i], keep, status[i] == AK.OK,
+                               causes[i], duration, n_steps, substeps, state_bound, reference, saturation=sat))
+        results = tuple(out)
+    return BatchResult(
+        mse=mse, iafv=np.where(scored, acc[:, AK.A_IAFV], np.nan), max_abs_error=max_e, rms_error=rms,
+        status=tuple("ok" if c == AK.OK else "diverged" for c in status),
+        diverged_at=np.where(status == AK.OK, -1, stop), cause=causes, n_kept=n_kept,
+        transient=transient, scenarios=scenarios, results=results,
+    )
+
+
 # Bytes per run-step, from the arrays the batch holds (REC_WIDTH = 20 floats): while the kernel
 # runs, every run's record and disturbance (22 floats); then each SimulationResult copies t, x,
 # x_r, u, d and the internals out of them (27 floats: 2.16 MB per 10,000 steps) while the record
@@ -270,7 +400,7 @@ _SHARED_STEP = 8 * 10
 
 
 def batch_memory(n_runs: int, n_steps: int, *, keep_trajectories: bool, workers: int = 1,
-                 block_size: int = 256) -> int:
+                 block_size: int = 256, n_joints: int = 2) -> int:
     """Peak bytes :func:`simulate_batch` holds for ``n_runs`` runs of ``n_steps`` samples.
 
     With ``keep_trajectories`` the peak comes as the results are built: 392 B per run-step
@@ -279,16 +409,20 @@ def batch_memory(n_runs: int, n_steps: int, *, keep_trajectories: bool, workers:
     (80 B per step).  Measured with tracemalloc (ADITSMC, PaperReference, torque noise, 100 runs
     x 10,000 steps): 3.93 MB peak and 2.165 MB kept per run per 10,000 steps; the peak RSS of
     20 runs x 100,000 steps grew by 3.95 MB per run per 10,000 steps.  ``tests/test_results.py``
-    holds the estimate to a tracemalloc measurement.
+    holds the estimate to a tracemalloc measurement.  An arm of ``n_joints`` > 2 (the n-joint
+    engine) holds about n/2 times as much per run-step.
     """
     in_flight = min(n_runs, workers * block_size)
     # d, noise and (kept) record of one chunk; a last, shorter chunk gets fresh buffers while
     # the full-size ones are still held
     steps = min(CHUNK, n_steps) + (n_steps % CHUNK if n_steps > CHUNK else 0)
-    chunk = 8 * steps * (6 + (K.REC_WIDTH if keep_trajectories else 0))
+    per_joint = max(n_joints, 2) / 2  # an n-joint arm's channels are n/2 times the paper's arm's
+    chunk = int(8 * steps * (6 + (K.REC_WIDTH if keep_trajectories else 0)) * per_joint)
     shared = _SHARED_STEP * (n_steps + 1)
-    running = in_flight * chunk + shared + (n_runs * _RUN_STEP * n_steps if keep_trajectories else 0)
-    building = n_runs * (_RUN_STEP + _RESULT_STEP) * n_steps + shared if keep_trajectories else 0
+    run_step = int(_RUN_STEP * per_joint)
+    result_step = int(_RESULT_STEP * per_joint)
+    running = in_flight * chunk + shared + (n_runs * run_step * n_steps if keep_trajectories else 0)
+    building = n_runs * (run_step + result_step) * n_steps + shared if keep_trajectories else 0
     return max(running, building)
 
 
@@ -305,4 +439,21 @@ def _as_result(sc, rec, d, t_all, xr_all, x0, keep, code, cause, duration, n_ste
         ),
         seed=int(sc.seed), status="ok" if code == K.OK else "diverged",
         diverged_at=None if code == K.OK else keep, cause=cause,
+    )
+
+
+def _result(sc, x, u, internals, d, t_all, xr_all, x0, keep, ok, cause, duration, n_steps, substeps,
+            state_bound, reference, saturation=None):
+    """A :class:`SimulationResult` from one run's recorded channels (the n-joint engine's)."""
+    return SimulationResult(
+        t=t_all[:keep].copy(), x=x.copy(), xr=xr_all[:keep].copy(), u=u.copy(), d=d[:keep].copy(),
+        internals={k: v.copy() for k, v in internals.items()},
+        config=run_config(
+            controller=sc.controller, plant=sc.plant or sc.controller.model.arm, reference=reference,
+            disturbance=sc.disturbance or Disturbance(), duration=duration, n_steps=n_steps,
+            substeps=substeps, integrator="rk4", engine="compiled", state_bound=state_bound, x0=x0,
+            label=sc.label,
+        ),
+        seed=int(sc.seed), saturation=saturation, status="ok" if ok else "diverged",
+        diverged_at=None if ok else keep, cause=cause,
     )

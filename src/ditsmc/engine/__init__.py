@@ -19,7 +19,7 @@ from ..disturbances import Disturbance, DisturbanceStream
 from . import _kernel as K
 from .pack import pack_params, unsupported_reason
 
-__all__ = ["CHUNK", "BlockOutput", "cause_text", "pack_params", "run_block", "split_record", "state_bound_cause",
+__all__ = ["CHUNK", "BlockOutput", "cause_text", "compiled_route", "pack_params", "run_block", "split_record", "state_bound_cause",
            "state_nonfinite_cause", "unsupported_reason"]
 
 CHUNK = 2048  # samples per kernel call: bounds the noise and record buffers of a block
@@ -185,6 +185,22 @@ def state_bound_cause(label: str, value: float, state_bound: float, u: np.ndarra
     if _disturbance_to_blame(u, d):
         text += f" after the torque disturbance d(k) = {d} N*m (controller torque u(k) = {u} N*m)"
     return text
+
+
+def compiled_route(controller: object, plant: object, *, state_bound: float) -> tuple[str | None, str | None]:
+    """Which compiled path runs this pair: ``("two_link", None)`` (the paper's arm, eq. 57-60
+    unrolled), ``("arm", None)`` (any loaded arm, :mod:`.arm`), or ``(None, why not)``."""
+    from ..model import is_stock_two_link
+    from .arm import arm_unsupported_reason
+
+    why_two = unsupported_reason(controller, plant, state_bound=state_bound)
+    if why_two is None:
+        return "two_link", None
+    why_arm = arm_unsupported_reason(controller, plant, state_bound=state_bound)
+    if why_arm is None:
+        return "arm", None
+    model_arm = getattr(getattr(controller, "model", None), "arm", None)
+    return None, (why_two if is_stock_two_link(model_arm) or is_stock_two_link(plant) else why_arm)
 
 
 def default_workers() -> int:
