@@ -347,6 +347,9 @@ def render(study: "Study", figures: Mapping[str, Path]) -> str:
         cmd += f" --seed {s.seed}"
     if s.noise != PAPER_TORQUE_NOISE_STD:
         cmd += f" --noise {s.noise:g}"
+    n_seeds = 0 if study.seeds is None else len(study.seeds.seeds)
+    if n_seeds != 100:  # ditsmc.reproduce.DEFAULT_SEEDS (report stands below reproduce)
+        cmd += f" --seeds {n_seeds}"
     w(f"- **Command:** `{cmd}`")
     if not s.is_default:
         w(f"- **Note:** these are not the default settings (corrected, {PAPER_DURATION:g} s, seed 0, "
@@ -357,7 +360,12 @@ def render(study: "Study", figures: Mapping[str, Path]) -> str:
     # ------------------------------------------------------------------ verdict
     w("## 1. Do the paper's claims hold?")
     w("")
-    w(claims_statement(claims, s))
+    if study.seeds is None:
+        w(claims_statement(claims, s))
+    else:
+        from .seed_stats import paired_claims
+
+        w(claims_statement(claims, s, paired=paired_claims(study.seeds), n_seeds=len(study.seeds.seeds)))
     w("")
     startup = _startup_text(study, HEADLINE_BOUND)
     if startup:
@@ -390,6 +398,8 @@ def render(study: "Study", figures: Mapping[str, Path]) -> str:
         w("Beside it, section 9 extends this table with baselines (computed torque, a PID, DSMC without "
           "an estimator) and with encoder noise and other disturbance estimators.")
         w("")
+    if study.seeds is not None:
+        out.extend(_seeds_section(study))
     c = study.complex
     if c.ok:
         w(f"Complex reference (§4.3, Figures 11-12), ADITSMC: MSE {_g(c.metrics.mse)} rad², "
@@ -695,6 +705,37 @@ def render(study: "Study", figures: Mapping[str, Path]) -> str:
     w("- `figures/*.png`: section 3 and 6.")
     w("")
     return "\n".join(out)
+
+
+def _seeds_section(study: "Study") -> list[str]:
+    """Section 2's table over the seeds and how its orderings were judged."""
+    from .seed_stats import ALPHA, CONFIDENCE, PAIRED_TEST, format_seed_table, paired_claims
+
+    t = study.seeds
+    out = [f"### Table 2 over {len(t.seeds)} seeds", "",
+           f"{t.describe()}; the settings above, only the noise seed changes (seed {t.seeds[0]} is the "
+           f"table above). Each cell: mean ± half-width of the {100 * CONFIDENCE:g} % confidence interval "
+           "of the mean (Student t, n - 1 degrees of freedom).", "",
+           format_seed_table(t, markdown=True), ""]
+    out += [f"Each ordering claim is judged over the seeds by paired comparisons: the same seed gives every "
+            f"controller the same noise, so each pair of controllers is compared by the {PAIRED_TEST} on "
+            f"the per-seed differences. A claim holds when each of its two pairs is significant in the "
+            f"claimed direction (p < {ALPHA:g}; both must hold, so no multiplicity correction is owed), "
+            "does not hold when one is significant in the opposite direction, and is otherwise not "
+            "established. The fraction of seeds in the claimed order (sign consistency) is given beside.",
+            ""]
+    for c in paired_claims(t):
+        out.append(f"- {c.paper}: **{c.verdict}** -- {c.evidence}.")
+    out.append("")
+    if t.n_finished >= 2:
+        keep = t.finished
+        a, d = t.mse["ADITSMC"][keep], t.mse["DITSMC"][keep]
+        gap = 100 * (d - a) / d
+        out += [f"How far apart ADITSMC and DITSMC are: (DITSMC's MSE - ADITSMC's) / DITSMC's ranges from "
+                f"{np.min(gap):.3g} % to {np.max(gap):.3g} % over the seeds (mean {np.mean(gap):.3g} %); "
+                f"ADITSMC's IAFV is below DITSMC's in {100 * np.mean(t.iafv['ADITSMC'][keep] < t.iafv['DITSMC'][keep]):.0f} % "
+                "of them.", ""]
+    return out
 
 
 def _beyond_section(b: Any) -> list[str]:

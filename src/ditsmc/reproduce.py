@@ -31,7 +31,7 @@ from collections.abc import Callable, Sequence
 from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -73,9 +73,13 @@ from .study import (
     table2_rows,
 )
 
+if TYPE_CHECKING:
+    from .seed_stats import SeedTable
+
 __all__ = [
     "Claim",
     "DEFAULT_NOISE_LEVELS",
+    "DEFAULT_SEEDS",
     "HEADLINE_BOUND",
     "Machine",
     "OUTPUT_LAYOUT",
@@ -93,16 +97,20 @@ __all__ = [
     "memory_needed",
     "plan_study",
     "run",
+    "run_seeds",
     "run_study",
     "simulate_plan",
     "simulate_runs",
     "summary_text",
     "table2_rows",
+    "with_seeds",
     "write_outputs",
 ]
 
 
 ProgressCallback = Callable[[int, int, Run], None]
+#: Seeds of ``ditsmc reproduce``'s Table 2 statistics (``--seeds``).
+DEFAULT_SEEDS = 100
 
 
 # ====================================================================== memory
@@ -362,6 +370,7 @@ def run_study(
     compare_beta: bool = True,
     compare_formulations: bool = True,
     beyond: bool = True,
+    seeds: int = 0,
     progress: ProgressCallback | None = None,
     workers: int | None = None,
 ) -> Study:
@@ -388,6 +397,9 @@ def run_study(
     beyond : bool
         Also run the short comparison of estimators and baselines for the report's section
         "Beyond the paper" (:func:`with_beyond`; the full one is ``ditsmc compare``).
+    seeds : int
+        Also run Table 2 at this many seeds from ``seed`` (:func:`with_seeds`; 0, the default
+        here, for none, else >= 2; ``ditsmc reproduce`` runs 100).
     progress : callable, optional
         Passed to :func:`simulate_runs`.
     workers : int, optional
@@ -405,8 +417,69 @@ def run_study(
     """
     plan = plan_study(variant=variant, horizon=horizon, seed=seed, noise=noise, noise_levels=noise_levels,
                       compare_beta=compare_beta, compare_formulations=compare_formulations)
+    n_seeds = _n_seeds("seeds", seeds, plan.settings.seed)
     study = simulate_plan(plan, progress=progress, workers=workers)
+    if n_seeds:
+        study = with_seeds(study, n_seeds, workers=workers)
     return with_beyond(study) if beyond else study
+
+
+def _n_seeds(name: str, n: Any, first: int) -> int:
+    """``n`` checked as a number of seeds: 0 (none) or >= 2 (a confidence interval needs two),
+    with the last seed ``first + n - 1`` a valid seed."""
+    n = seed_value(name, n)
+    if n == 1:
+        raise ValueError(f"{name} must be 0 (no statistics) or at least 2 (a confidence interval needs two "
+                         f"seeds), got 1")
+    if n and first + n - 1 > 2**63 - 1:
+        raise ValueError(f"{name} {n} from seed {first} runs past the largest seed 2**63 - 1")
+    return n
+
+
+def run_seeds(settings: Settings, n_seeds: int, *, workers: int | None = None) -> "SeedTable":
+    """Table 2's three runs at seeds ``settings.seed`` .. ``settings.seed + n_seeds - 1``.
+
+    Every run is Table 2's run (``settings``' variant, horizon, noise and transient, §4.2's
+    reference) at another seed; the same seed gives the three controllers the same noise, so the
+    seeds pair them.  All 3 x ``n_seeds`` runs go through one :func:`ditsmc.simulate_batch`
+    (metrics only: ``keep_trajectories=False``); a scenario scores the same bits alone or in any
+    batch, and its trajectory is a lone :func:`ditsmc.simulate`'s, so seed ``settings.seed``'s
+    row is Table 2's: max |e| bit for bit, MSE and IAFV to about 1e-14 relative (the engine sums
+    eq. 65-66 as it runs, :func:`ditsmc.evaluate` pairwise over the kept trajectory).
+
+    Raises
+    ------
+    ValueError
+        For ``n_seeds`` below 2, or running past the largest seed.
+    """
+    from .seed_stats import SeedTable
+
+    n_seeds = _n_seeds("n_seeds", n_seeds, settings.seed)
+    if not n_seeds:
+        raise ValueError("n_seeds must be at least 2 (0 means no seed statistics: do not call run_seeds)")
+    seeds = tuple(range(settings.seed, settings.seed + n_seeds))
+    specs = [RunSpec(controller=name, formulation=settings.variant, noise=settings.noise, horizon=settings.horizon,
+                     seed=seed) for seed in seeds for name in TABLE2_ORDER]
+    start = time.perf_counter()
+    batch = simulate_batch([_scenario(spec) for spec in specs], setup("paper").reference, duration=settings.horizon,
+                           transient=settings.transient, keep_trajectories=False, workers=workers)
+    elapsed = time.perf_counter() - start
+    k = len(TABLE2_ORDER)
+    ok = np.array([st == "ok" for st in batch.status])
+    return SeedTable(
+        seeds=seeds,
+        mse={name: batch.mse[i::k].copy() for i, name in enumerate(TABLE2_ORDER)},
+        iafv={name: batch.iafv[i::k].copy() for i, name in enumerate(TABLE2_ORDER)},
+        max_abs_error={name: batch.max_abs_error[i::k].copy() for i, name in enumerate(TABLE2_ORDER)},
+        ok={name: ok[i::k].copy() for i, name in enumerate(TABLE2_ORDER)},
+        transient=settings.transient, horizon=settings.horizon, elapsed=elapsed)
+
+
+def with_seeds(study: Study, n_seeds: int, *, workers: int | None = None) -> Study:
+    """``study`` with Table 2 over ``n_seeds`` seeds from the study's own (:func:`run_seeds`)."""
+    from dataclasses import replace
+
+    return replace(study, seeds=run_seeds(study.settings, n_seeds, workers=workers))
 
 
 def with_beyond(study: Study) -> Study:
@@ -552,6 +625,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-beyond", action="store_true",
                         help="skip the report's section 'Beyond the paper' (estimators and baselines, "
                              "a few seconds; the full comparison is 'ditsmc compare')")
+    parser.add_argument("--seeds", type=int, default=DEFAULT_SEEDS, metavar="N",
+                        help=f"also run Table 2 at N seeds from --seed, for the report's mean ± 95 %% CI "
+                             f"per cell and paired tests of the paper's orderings (default: {DEFAULT_SEEDS}; "
+                             "0 for none, else at least 2)")
     parser.add_argument("--jobs", type=int, default=min(_cpu_count(), 4), metavar="N",
                         help="processes drawing the figures (default: the CPUs available, at most 4)")
     parser.add_argument("--quiet", action="store_true", help="no progress on stderr (errors still show)")
@@ -582,6 +659,7 @@ def _checked(args: argparse.Namespace) -> tuple[StudyPlan, Path]:
     for level in args.noise_levels:
         positive_float("--noise-levels", level, allow_zero=True)
     seed_value("--seed", args.seed)
+    _n_seeds("--seeds", getattr(args, "seeds", 0), args.seed)
     positive_int("--jobs", args.jobs)
     plan = plan_study(variant=args.variant, horizon=horizon, seed=args.seed, noise=args.noise,
                       noise_levels=args.noise_levels)
@@ -633,11 +711,26 @@ def summary_text(study: Study, *, n_files: int, out: str, total: float, times: d
         e = ", ".join(f"{v:.3g}" for v in c.metrics.max_abs_error)
         lines.append(f"Complex reference (Figs 11-12), ADITSMC: MSE {_g(c.metrics.mse)}, "
                      f"IAFV {_g(c.metrics.iafv)}, max |e| after {c.metrics.transient:g} s ({e}) rad")
-    lines += ["", claims_statement(check_claims(study.table2, study.complex)), "",
+    if study.seeds is not None:
+        from .seed_stats import format_seed_table
+
+        lines += ["", f"Table 2 over {study.seeds.describe()}: mean ± half-width of the 95 % CI (Student t)",
+                  format_seed_table(study.seeds)]
+    lines += ["", _claims_text(study), "",
               f"Wrote {n_files} files to {out} (report: {Path(out) / 'report.md'})",
               f"Total time {total:.1f} s (simulations {study.elapsed:.1f} s, figures {times['figures']:.2f} s, "
               f"report {times['report']:.2f} s, data files {times['data']:.2f} s)"]
     return "\n".join(lines)
+
+
+def _claims_text(study: Study) -> str:
+    claims = check_claims(study.table2, study.complex)
+    if study.seeds is None:
+        return claims_statement(claims)
+    from .seed_stats import paired_claims
+
+    return claims_statement(claims, paired=paired_claims(study.seeds), n_seeds=len(study.seeds.seeds),
+                            seed=study.settings.seed)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -693,6 +786,11 @@ def run(args: argparse.Namespace) -> int:
     with bar:
         study = simulate_plan(plan, progress=progress)
     log(f"simulations done in {study.elapsed:.1f} s")
+    n_seeds = getattr(args, "seeds", 0)
+    if n_seeds:
+        log(f"Table 2 at {n_seeds} seeds: {3 * n_seeds} runs, metrics only")
+        study = with_seeds(study, n_seeds)
+        log(f"Table 2 over {study.seeds.describe()}")
     if not getattr(args, "no_beyond", False):
         study = with_beyond(study)
         log(f"beyond the paper (estimators and baselines): {study.beyond.elapsed:.1f} s")

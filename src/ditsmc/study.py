@@ -243,6 +243,8 @@ class Study:
         Wall time of all simulations, s.
     beyond : ditsmc.comparison.Beyond or None
         The report's section "Beyond the paper" (estimators and baselines), when it ran.
+    seeds : ditsmc.seed_stats.SeedTable or None
+        Table 2 over many seeds (:func:`ditsmc.reproduce.with_seeds`), when it ran.
     """
 
     settings: Settings
@@ -255,6 +257,7 @@ class Study:
     corrected: dict[str, Run] = field(default_factory=dict)
     elapsed: float = 0.0
     beyond: Any = None
+    seeds: Any = None
 
     @property
     def ok(self) -> bool:
@@ -465,10 +468,25 @@ def check_claims(
     return tuple(claims)
 
 
-def claims_statement(claims: Sequence[Claim], settings: Settings | None = None) -> str:
+def claims_statement(claims: Sequence[Claim], settings: Settings | None = None, *,
+                     paired: Sequence[Any] | None = None, n_seeds: int | None = None,
+                     seed: int | None = None) -> str:
     """The report's statement of which of the paper's claims hold, generated from ``claims``.
 
     One summary sentence, then one line per claim: verdict, the paper's claim, our numbers.
+
+    Parameters
+    ----------
+    claims : sequence of Claim
+        At the study's seed (:func:`check_claims`).
+    settings : Settings, optional
+    paired : sequence of ditsmc.seed_stats.PairedClaim, optional
+        The ordering claims judged over many seeds (:func:`ditsmc.seed_stats.paired_claims`):
+        a second summary sentence, and each ordering claim's line gains the paired verdict.
+    n_seeds : int, optional
+        Seeds behind ``paired`` (for the text).
+    seed : int, optional
+        The seed of ``claims`` (for the text; default ``settings.seed``).
     """
     by = {c.key: c for c in claims}
     ctx = f" ({settings.describe()})" if settings is not None else ""
@@ -492,8 +510,33 @@ def claims_statement(claims: Sequence[Claim], settings: Settings | None = None) 
         f"(|e| <= {HEADLINE_BOUND:g} rad per joint after the start-up, on both references) {head}.",
         "",
     ]
+    over = {c.key: c for c in paired or ()}
+    if over:
+        from .seed_stats import PAIRED_TEST
+
+        def pv(a: str, b: str) -> str:
+            va, vb = over[a].holds, over[b].holds
+            if va and vb:
+                return "holds"
+            if va is False and vb is False:
+                return "does not hold"
+            if va is None and vb is None:
+                return "is not established"
+            return "holds only in part"
+
+        seeds = f"{n_seeds} seeds" if n_seeds is not None else "the seeds"
+        seed = seed if seed is not None else (settings.seed if settings is not None else None)
+        at = f"at seed {seed}" if seed is not None else "at Table 2's seed"
+        lines.insert(1, f"Over {seeds} ({PAIRED_TEST}, α = 0.05 per pair): the MSE ordering "
+                        f"{pv('mse_aditsmc_best', 'mse_dsmc_worst')}; the IAFV ordering "
+                        f"{pv('iafv_aditsmc_best', 'iafv_dsmc_worst')}.")
     for c in claims:
-        lines.append(f"- {c.paper}: **{c.verdict}** -- {c.evidence}.")
+        line = f"- {c.paper}: **{c.verdict}** -- {c.evidence}"
+        if c.key in over:
+            p = over[c.key]
+            line = f"- {c.paper}: {at} **{c.verdict}** -- {c.evidence}; "
+            line += f"over the seeds **{p.verdict}** -- {p.evidence}"
+        lines.append(line + ".")
     return "\n".join(lines)
 
 
