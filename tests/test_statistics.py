@@ -7,6 +7,7 @@ them, and for the seeds the single runs of ``ditsmc.simulate`` of the same seeds
 
 from __future__ import annotations
 
+import csv
 import math
 
 import numpy as np
@@ -183,7 +184,14 @@ def test_cli_seeds(tmp_path, capsys):
     assert "Table 2 over 3 seeds (0-2)" in printed and "Over 3 seeds (Wilcoxon signed-rank" in printed
     report = (out / "report.md").read_text()
     assert "### Table 2 over 3 seeds" in report and "`ditsmc reproduce --horizon 1 --seeds 3`" in report
+    rows = list(csv.DictReader((out / "table2_seeds.csv").open()))
+    assert [(int(r["seed"]), r["controller"]) for r in rows] == [(s, n) for s in range(3) for n in TABLE2_ORDER]
+    # the CSV holds repr(float): the numbers round-trip exactly to a rerun of those seeds
+    again = run_seeds(run_study(horizon=1.0, noise_levels=(), compare_beta=False, compare_formulations=False,
+                                beyond=False).settings, 3)
+    assert [float(r["iafv"]) for r in rows] == [float(again.iafv[n][s]) for s in range(3) for n in TABLE2_ORDER]
     assert main(["reproduce", "--horizon", "1", "--noise-levels", "", "--no-beyond", "--seeds", "0", "--quiet",
                  "--out", str(out)]) == 0
     assert "over the seeds" not in capsys.readouterr().out
     assert "### Table 2 over" not in (out / "report.md").read_text()
+    assert not (out / "table2_seeds.csv").exists()

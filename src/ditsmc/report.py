@@ -337,7 +337,9 @@ def render(study: "Study", figures: Mapping[str, Path]) -> str:
     w(f"- **Machine:** {m.describe()}")
     w(f"- **Settings:** {s.describe()}; plant: the nonlinear arm (eq. 57-60) integrated by RK4 with "
       f"{DEFAULT_SUBSTEPS} substeps per sample, torque held over each sample")
-    w(f"- **Simulations:** {len(_all_runs(study))} runs in {study.elapsed:.1f} s wall time")
+    w(f"- **Simulations:** {len(_all_runs(study))} runs in {study.elapsed:.1f} s wall time"
+      + (f", and {3 * len(study.seeds.seeds)} runs of Table 2 over seeds in {study.seeds.elapsed:.1f} s"
+         if study.seeds is not None else ""))
     cmd = "ditsmc reproduce"
     if s.variant != "corrected":
         cmd += f" --variant {s.variant}"
@@ -698,6 +700,8 @@ def render(study: "Study", figures: Mapping[str, Path]) -> str:
     w("## 10. Files")
     w("")
     w("- `table2.csv`: Table 2, ours beside the paper's, one row per controller.")
+    if study.seeds is not None:
+        w("- `table2_seeds.csv`: section 2's runs over the seeds, one row per seed and controller.")
     if study.noise_sweep:
         w("- `noise_sweep.csv`: section 8's numbers.")
     w("- `runs/*.npz`: the runs of Table 2, the complex reference and the literal formulation "

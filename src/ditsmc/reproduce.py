@@ -496,7 +496,7 @@ def with_beyond(study: Study) -> Study:
 #: What :func:`write_outputs` writes at the top of its directory: file -> None, subdirectory ->
 #: the suffix of its files.  A directory holding anything else is not replaced.
 OUTPUT_LAYOUT: dict[str, str | None] = {
-    "table2.csv": None, "noise_sweep.csv": None, "report.md": None, "runs": ".npz", "figures": ".png",
+    "table2.csv": None, "table2_seeds.csv": None, "noise_sweep.csv": None, "report.md": None, "runs": ".npz", "figures": ".png",
 }
 
 
@@ -526,7 +526,8 @@ def write_outputs(
 ) -> dict[str, Any]:
     """Write everything the reproduction produces into ``out_dir``, which holds one run, whole.
 
-    Files: ``table2.csv``, ``noise_sweep.csv`` (if a sweep ran), ``runs/<label>.npz`` (Table 2's
+    Files: ``table2.csv``, ``table2_seeds.csv`` (if Table 2 ran over seeds), ``noise_sweep.csv``
+    (if a sweep ran), ``runs/<label>.npz`` (Table 2's
     runs, the complex-reference run and the literal runs, diverged ones partial),
     ``figures/*.png`` (:func:`ditsmc.figures.write_figures`, drawn in ``jobs`` processes) and
     ``report.md``.  They are written into a temporary sibling of ``out_dir`` that then takes its
@@ -556,6 +557,11 @@ def write_outputs(
         t0 = time.perf_counter()
         files.append(atomic_write(stage / "table2.csv",
                                   lambda fh: fh.write(csv_text(TABLE2_COLUMNS, table2_rows(study))), mode="w"))
+        if study.seeds is not None:
+            from .seed_stats import SEED_COLUMNS
+
+            files.append(atomic_write(stage / "table2_seeds.csv",
+                                      lambda fh: fh.write(csv_text(SEED_COLUMNS, study.seeds.rows())), mode="w"))
         if study.noise_sweep:
             files.append(atomic_write(stage / "noise_sweep.csv",
                                       lambda fh: fh.write(csv_text(NOISE_SWEEP_COLUMNS, noise_sweep_rows(study))),

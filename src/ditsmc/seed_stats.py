@@ -29,10 +29,12 @@ import numpy as np
 from .study import TABLE2_ORDER, _g, md_cell
 
 __all__ = [
-    "ALPHA", "CONFIDENCE", "PAIRED_TEST", "PairedClaim", "PairedTest", "SeedTable", "format_seed_table",
+    "ALPHA", "CONFIDENCE", "PAIRED_TEST", "PairedClaim", "PairedTest", "SEED_COLUMNS", "SeedTable", "format_seed_table",
     "mean_ci", "paired_claims", "paired_test",
 ]
 
+#: Columns of ``table2_seeds.csv``.
+SEED_COLUMNS = ("seed", "controller", "status", "mse", "iafv", "max_abs_e1", "max_abs_e2")
 #: Confidence level of the intervals.
 CONFIDENCE = 0.95
 #: Significance level of the paired tests (one-sided).
@@ -173,6 +175,18 @@ class SeedTable:
                f"{3 * len(self.seeds)} runs in {self.elapsed:.1f} s")
         if left:
             out += f"; {left} seed{'s' if left > 1 else ''} left out (a run diverged)"
+        return out
+
+    def rows(self) -> list[dict[str, object]]:
+        """One dict per (seed, controller) with :data:`SEED_COLUMNS` (``table2_seeds.csv``)."""
+        out: list[dict[str, object]] = []
+        for i, seed in enumerate(self.seeds):
+            for name in TABLE2_ORDER:
+                ok = bool(self.ok[name][i])
+                e = self.max_abs_error[name][i]
+                out.append({"seed": seed, "controller": name, "status": "ok" if ok else "diverged",
+                            "mse": float(self.mse[name][i]), "iafv": float(self.iafv[name][i]),
+                            "max_abs_e1": float(e[0]) if ok else None, "max_abs_e2": float(e[1]) if ok else None})
         return out
 
     def cells(self, name: str) -> dict[str, tuple[float, float, float] | None]:
