@@ -417,22 +417,19 @@ def run_study(
     """
     plan = plan_study(variant=variant, horizon=horizon, seed=seed, noise=noise, noise_levels=noise_levels,
                       compare_beta=compare_beta, compare_formulations=compare_formulations)
-    n_seeds = _n_seeds("seeds", seeds, plan.settings.seed)
+    n_seeds = _n_seeds("seeds", seeds)
     study = simulate_plan(plan, progress=progress, workers=workers)
     if n_seeds:
         study = with_seeds(study, n_seeds, workers=workers)
     return with_beyond(study) if beyond else study
 
 
-def _n_seeds(name: str, n: Any, first: int) -> int:
-    """``n`` checked as a number of seeds: 0 (none) or >= 2 (a confidence interval needs two),
-    with the last seed ``first + n - 1`` a valid seed."""
+def _n_seeds(name: str, n: Any) -> int:
+    """``n`` checked as a number of seeds: 0 (none) or >= 2 (a confidence interval needs two)."""
     n = seed_value(name, n)
     if n == 1:
         raise ValueError(f"{name} must be 0 (no statistics) or at least 2 (a confidence interval needs two "
                          f"seeds), got 1")
-    if n and first + n - 1 > 2**63 - 1:
-        raise ValueError(f"{name} {n} from seed {first} runs past the largest seed 2**63 - 1")
     return n
 
 
@@ -450,11 +447,11 @@ def run_seeds(settings: Settings, n_seeds: int, *, workers: int | None = None) -
     Raises
     ------
     ValueError
-        For ``n_seeds`` below 2, or running past the largest seed.
+        For ``n_seeds`` below 2.
     """
     from .seed_stats import SeedTable
 
-    n_seeds = _n_seeds("n_seeds", n_seeds, settings.seed)
+    n_seeds = _n_seeds("n_seeds", n_seeds)
     if not n_seeds:
         raise ValueError("n_seeds must be at least 2 (0 means no seed statistics: do not call run_seeds)")
     seeds = tuple(range(settings.seed, settings.seed + n_seeds))
@@ -665,7 +662,7 @@ def _checked(args: argparse.Namespace) -> tuple[StudyPlan, Path]:
     for level in args.noise_levels:
         positive_float("--noise-levels", level, allow_zero=True)
     seed_value("--seed", args.seed)
-    _n_seeds("--seeds", getattr(args, "seeds", 0), args.seed)
+    _n_seeds("--seeds", getattr(args, "seeds", 0))
     positive_int("--jobs", args.jobs)
     plan = plan_study(variant=args.variant, horizon=horizon, seed=args.seed, noise=args.noise,
                       noise_levels=args.noise_levels)
