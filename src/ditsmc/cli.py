@@ -15,6 +15,8 @@ import importlib
 import os
 import sys
 
+from threadpoolctl import threadpool_limits
+
 SUBCOMMANDS = {
     "reproduce": ("ditsmc.reproduce", "reproduce the paper's Section 4: Table 2, Figures 3-12, report"),
     "check": ("ditsmc.check", "predict whether a controller design is internally stable"),
@@ -60,7 +62,10 @@ def main(argv: list[str] | None = None) -> int:
         parser.print_help(sys.stderr)
         return 2
     try:
-        return int(args._run(args) or 0)
+        # The package's matrices are small (2n x 2n): BLAS threads only cost time there
+        # (an 8 x 8 expm took 57 us on one OpenBLAS thread and 700 us on two, here).
+        with threadpool_limits(limits=1, user_api="blas"):
+            return int(args._run(args) or 0)
     except KeyboardInterrupt:
         # The subcommand has removed what it had half-written; say so in one line.
         print(f"ditsmc {args.command}: interrupted", file=sys.stderr, flush=True)

@@ -6,6 +6,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from .._validation import positive_float, vector
 from ..controllers.base import SlidingModeController
@@ -104,6 +105,9 @@ class DesignCheck:
         return format_check(self)
 
 
+# The matrices here are 2n x 2n: BLAS threads only cost time (an 8 x 8 expm took 57 us on one
+# OpenBLAS thread, 700 us on two, on this project's 2-core machine); the report spends its time here.
+@threadpool_limits.wrap(limits=1, user_api="blas")
 def check_design(
     controller: SlidingModeController,
     reference: Reference,
