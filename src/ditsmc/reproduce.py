@@ -626,6 +626,7 @@ def summary_text(study: Study, *, n_files: int, out: str, total: float, times: d
     times : dict
         ``write_outputs(...)["times"]``.
     """
+    beyond = f", beyond the paper {study.beyond.elapsed:.1f} s" if study.beyond is not None else ""
     lines = ["", f"Table 2 -- ours beside the paper's: {study.settings.describe()}",
              f"Machine: {study.machine.describe()}", format_table2(study)]
     c = study.complex
@@ -635,7 +636,7 @@ def summary_text(study: Study, *, n_files: int, out: str, total: float, times: d
                      f"IAFV {_g(c.metrics.iafv)}, max |e| after {c.metrics.transient:g} s ({e}) rad")
     lines += ["", claims_statement(check_claims(study.table2, study.complex)), "",
               f"Wrote {n_files} files to {out} (report: {Path(out) / 'report.md'})",
-              f"Total time {total:.1f} s (simulations {study.elapsed:.1f} s, figures {times['figures']:.2f} s, "
+              f"Total time {total:.1f} s (simulations {study.elapsed:.1f} s{beyond}, figures {times['figures']:.2f} s, "
               f"report {times['report']:.2f} s, data files {times['data']:.2f} s)"]
     return "\n".join(lines)
 
