@@ -707,6 +707,7 @@ def summary_text(study: Study, *, n_files: int, out: str, total: float, times: d
     times : dict
         ``write_outputs(...)["times"]``.
     """
+    beyond = f", beyond the paper {study.beyond.elapsed:.1f} s" if study.beyond is not None else ""
     lines = ["", f"Table 2 -- ours beside the paper's: {study.settings.describe()}",
              f"Machine: {study.machine.describe()}", format_table2(study)]
     c = study.complex
@@ -721,7 +722,7 @@ def summary_text(study: Study, *, n_files: int, out: str, total: float, times: d
                   format_seed_table(study.seeds)]
     lines += ["", _claims_text(study), "",
               f"Wrote {n_files} files to {out} (report: {Path(out) / 'report.md'})",
-              f"Total time {total:.1f} s (simulations {study.elapsed:.1f} s, figures {times['figures']:.2f} s, "
+              f"Total time {total:.1f} s (simulations {study.elapsed:.1f} s{beyond}, figures {times['figures']:.2f} s, "
               f"report {times['report']:.2f} s, data files {times['data']:.2f} s)"]
     return "\n".join(lines)
 
