@@ -388,7 +388,9 @@ def test_the_readmes_sample_output_is_what_the_code_prints_now(default_study):
     numbers (it fails when they move); only the machine, the timings and the file count are
     free.  The quoted commit is a clean one of this repository."""
     sample = _readme_sample()
-    expected = reproduce.summary_text(default_study, n_files=21, out="results/paper", total=1.0,
+    # ``ditsmc reproduce`` adds Table 2 over the default number of seeds (one batch, about 3 s)
+    study = reproduce.with_seeds(default_study, reproduce.DEFAULT_SEEDS)
+    expected = reproduce.summary_text(study, n_files=22, out="results/paper", total=1.0,
                                       times={"figures": 1.0, "report": 1.0, "data": 1.0}).split("\n")
     assert expected[0] == ""  # the blank line between the progress on stderr and the summary
     expected = expected[1:]
@@ -396,7 +398,7 @@ def test_the_readmes_sample_output_is_what_the_code_prints_now(default_study):
     for got, want in zip(sample, expected):
         if want.startswith("Machine: "):
             assert re.fullmatch(_machine_pattern(), got), got
-        elif want.startswith(("Wrote ", "Total time ")):
+        elif want.startswith(("Wrote ", "Total time ", "Table 2 over ")):  # these carry timings
             assert _skeleton(got) == _skeleton(want), got
         else:
             assert got == want
