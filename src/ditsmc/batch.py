@@ -427,24 +427,15 @@ def batch_memory(n_runs: int, n_steps: int, *, keep_trajectories: bool, workers:
 
 
 def _as_result(sc, rec, d, t_all, xr_all, x0, keep, code, cause, duration, n_steps, substeps, state_bound, reference):
+    """A :class:`SimulationResult` from one run's kernel record (the two-link engine's)."""
     x, u, internals = split_record(rec[:keep])
-    return SimulationResult(
-        t=t_all[:keep].copy(), x=x.copy(), xr=xr_all[:keep].copy(), u=u.copy(), d=d[:keep].copy(),
-        internals={k: v.copy() for k, v in internals.items()},
-        config=run_config(
-            controller=sc.controller, plant=sc.plant or sc.controller.model.arm, reference=reference,
-            disturbance=sc.disturbance or Disturbance(), duration=duration, n_steps=n_steps,
-            substeps=substeps, integrator="rk4", engine="compiled", state_bound=state_bound, x0=x0,
-            label=sc.label,
-        ),
-        seed=int(sc.seed), status="ok" if code == K.OK else "diverged",
-        diverged_at=None if code == K.OK else keep, cause=cause,
-    )
+    return _result(sc, x, u, internals, d, t_all, xr_all, x0, keep, code == K.OK, cause, duration, n_steps,
+                   substeps, state_bound, reference)
 
 
 def _result(sc, x, u, internals, d, t_all, xr_all, x0, keep, ok, cause, duration, n_steps, substeps,
             state_bound, reference, saturation=None):
-    """A :class:`SimulationResult` from one run's recorded channels (the n-joint engine's)."""
+    """A :class:`SimulationResult` from one run's recorded channels (both engines)."""
     return SimulationResult(
         t=t_all[:keep].copy(), x=x.copy(), xr=xr_all[:keep].copy(), u=u.copy(), d=d[:keep].copy(),
         internals={k: v.copy() for k, v in internals.items()},
