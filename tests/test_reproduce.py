@@ -547,6 +547,9 @@ def test_run_study_validates_its_arguments():
         run_study(variant="printed")
     with pytest.raises(ValueError, match="horizon"):
         run_study(horizon=0.005)
+    for option in ("compare_beta", "compare_formulations", "beyond"):  # "no" is not False
+        with pytest.raises(ValueError, match=f"^{option} must be True or False, got 'no'"):
+            run_study(horizon=0.05, noise_levels=(), **{option: "no"})
 
 
 def test_envelope_keeps_every_bins_extremes():

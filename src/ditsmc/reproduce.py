@@ -37,7 +37,7 @@ import numpy as np
 
 from . import _outdir
 from ._memory import available_bytes, format_bytes, format_count
-from ._validation import one_of, positive_float, positive_int, seed_value
+from ._validation import flag, one_of, positive_float, positive_int, seed_value
 from .batch import _RESULT_STEP, Scenario, batch_memory, simulate_batch
 from .metrics import Metrics, evaluate
 from .paper import (
@@ -299,13 +299,15 @@ def plan_study(
     if horizon < 2 * PAPER_TS:
         raise ValueError(f"horizon must be at least two samples ({2 * PAPER_TS} s), got {horizon}")
     seed = seed_value("seed", seed)
+    compare_beta = flag("compare_beta", compare_beta)
+    compare_formulations = flag("compare_formulations", compare_formulations)
     noise = positive_float("noise", noise, allow_zero=True)
     levels = tuple(sorted({positive_float("noise_levels", v, allow_zero=True) for v in noise_levels}))
     if levels:
         levels = tuple(sorted({*levels, noise}))
     transient = min(TRANSIENT, horizon / 2)
     settings = Settings(variant=variant, horizon=horizon, seed=seed, noise=noise, noise_levels=levels,
-                        transient=transient, compare_beta=bool(compare_beta) and variant == "corrected")
+                        transient=transient, compare_beta=compare_beta and variant == "corrected")
 
     def spec(name: str, **kw: Any) -> RunSpec:
         base = dict(controller=name, formulation=variant, noise=noise, horizon=horizon, seed=seed)
@@ -418,6 +420,7 @@ def run_study(
     plan = plan_study(variant=variant, horizon=horizon, seed=seed, noise=noise, noise_levels=noise_levels,
                       compare_beta=compare_beta, compare_formulations=compare_formulations)
     n_seeds = _n_seeds("seeds", seeds)
+    beyond = flag("beyond", beyond)
     study = simulate_plan(plan, progress=progress, workers=workers)
     if n_seeds:
         study = with_seeds(study, n_seeds, workers=workers)
