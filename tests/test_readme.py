@@ -33,8 +33,9 @@ def assert_same_text_and_numbers(got: str, quoted: str) -> None:
 def readme_table_row(name: str) -> list[str]:
     """The printed Table 2 row of ``name`` in the README's "What `ditsmc reproduce` printed"."""
     block = TEXT.split("$ ditsmc reproduce", 1)[1].split("```", 1)[0]
-    (row,) = [line.split() for line in block.splitlines() if line.startswith(name + " ")]
-    return row
+    rows = [line.split() for line in block.splitlines() if line.startswith(name + " ")]
+    assert len(rows) == 2, rows  # Table 2 at seed 0, then Table 2 over the seeds
+    return rows[0]
 
 
 def test_the_readme_has_examples():
@@ -48,7 +49,7 @@ def test_readme_example_runs(code, tmp_path, monkeypatch, capsys):
     exec(compile(code, str(README), "exec"), ns)
     out = capsys.readouterr().out
     assert out  # each example prints what it computed
-    if "claims_statement" in code:
+    if "claims_text" in code:
         check_claims_example(out)
     elif "MujocoPlant" in code:
         check_own_arm_example(ns, out, tmp_path)
@@ -63,8 +64,11 @@ def check_claims_example(out):
     and every bullet, word for word, numbers to the README's digits."""
     quoted = TEXT.split("$ ditsmc reproduce", 1)[1].split("```", 1)[0]
     verdict = re.search(r"^For our implementation: (.*)$", quoted, flags=re.MULTILINE).group(1)
-    printed = re.search(r"^For our implementation \(.*?\): (.*)$", out, flags=re.MULTILINE).group(1)
+    printed = re.search(r"^For our implementation: (.*)$", out, flags=re.MULTILINE).group(1)
     assert_same_text_and_numbers(printed, verdict)
+    over_quoted = re.search(r"^Over \d+ seeds .*$", quoted, flags=re.MULTILINE).group(0)
+    over_printed = re.search(r"^Over \d+ seeds .*$", out, flags=re.MULTILINE).group(0)
+    assert_same_text_and_numbers(over_printed, over_quoted)
     bullets_quoted = re.findall(r"^- .*$", quoted, flags=re.MULTILINE)
     bullets_printed = re.findall(r"^- .*$", out, flags=re.MULTILINE)
     assert len(bullets_quoted) == 6 and len(bullets_printed) == len(bullets_quoted)

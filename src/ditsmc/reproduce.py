@@ -93,6 +93,7 @@ __all__ = [
     "check_claims",
     "check_output_dir",
     "claims_statement",
+    "claims_text",
     "format_table2",
     "memory_needed",
     "plan_study",
@@ -725,14 +726,17 @@ def summary_text(study: Study, *, n_files: int, out: str, total: float, times: d
 
         lines += ["", f"Table 2 over {study.seeds.describe()}: mean ± half-width of the 95 % CI (Student t)",
                   format_seed_table(study.seeds)]
-    lines += ["", _claims_text(study), "",
+    lines += ["", claims_text(study), "",
               f"Wrote {n_files} files to {out} (report: {Path(out) / 'report.md'})",
               f"Total time {total:.1f} s (simulations {study.elapsed:.1f} s{beyond}, figures {times['figures']:.2f} s, "
               f"report {times['report']:.2f} s, data files {times['data']:.2f} s)"]
     return "\n".join(lines)
 
 
-def _claims_text(study: Study) -> str:
+def claims_text(study: Study) -> str:
+    """The statement of the paper's claims that ``ditsmc reproduce`` prints: the verdicts at
+    ``study.settings.seed`` and, when the study ran Table 2 over seeds, the paired tests beside
+    them."""
     claims = check_claims(study.table2, study.complex)
     if study.seeds is None:
         return claims_statement(claims)
