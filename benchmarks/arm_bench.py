@@ -120,7 +120,7 @@ def dynamics_floor_us(evals: int) -> dict[str, float]:
     import pinocchio as pin
     from numba import njit
 
-    from ditsmc.engine import rigid_body as rb
+    from ditsmc.arms import _compiled as rb
 
     @njit(cache=False)
     def fd_loop(T, q, qd, tau, K, M, z, qdd, n):

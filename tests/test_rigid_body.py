@@ -1,4 +1,4 @@
-"""The compiled rigid-body dynamics (ditsmc.engine.rigid_body) against pinocchio.
+"""The compiled rigid-body dynamics (ditsmc.arms._compiled) against pinocchio.
 
 Oracle: pinocchio (``crba``, ``rnea``, ``computeGeneralizedGravity``, ``aba`` through
 ``RigidBodyArm``), at 1,000 random states per arm, for every shipped arm and for random spatial
@@ -18,7 +18,7 @@ import pytest
 
 import ditsmc
 from ditsmc.arms import Body, ChainSpec, JointSpec, load_arm, write_mjcf
-from ditsmc.engine import rigid_body as rb
+from ditsmc.arms import _compiled as rb
 
 N_STATES = 1000
 TOL = 1e-10

@@ -42,6 +42,8 @@ from abc import ABC, abstractmethod
 from dataclasses import dataclass
 from typing import Any, Literal
 
+import sys
+
 import numpy as np
 
 from .._validation import (
@@ -296,7 +298,7 @@ class SlidingModeController(Controller):
         self._prev: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
         self._estimator.reset()
         self._last: StepInternals | None = None
-        self._fast: _FastStep | None = None  # built at the first step(), after the subclass's gains
+        self._fast: _FastStep | _ArmFastStep | None = None  # built at the first step(), after the subclass's gains
         self._k = 0  # samples stepped since reset (for the start-up fade)
         self._offset: np.ndarray | None = None  # x(0) - x_r(0) when startup_time > 0
 
@@ -308,12 +310,15 @@ class SlidingModeController(Controller):
         return self._last
 
     def step(self, x: np.ndarray, xr: np.ndarray, xr_next: np.ndarray) -> np.ndarray:
-        """See :meth:`Controller.step`.  For the built-in laws on a TwoLinkArm model (scalar
-        gains, no torque limits, D_hat(0) = 0, no start-up fade) this runs the compiled law of
-        :mod:`ditsmc.controllers._compiled` (a few microseconds per call); otherwise -- any other
-        arm, n != 2 -- it runs :meth:`step_reference`, the same law in NumPy, term by term."""
+        """See :meth:`Controller.step`.  For the built-in laws with the delay estimate
+        (``estimator="tde"``) this runs a compiled law (a few microseconds per call): on a
+        TwoLinkArm model with scalar gains, no torque limits, D_hat(0) = 0 and no start-up fade,
+        :mod:`ditsmc.controllers._compiled`; on a stock RigidBodyArm model (``ditsmc.load_arm``,
+        ``ditsmc.robots``) linearized in closed form, with any gains and options,
+        :mod:`ditsmc.controllers._compiled_arm`.  Otherwise it runs :meth:`step_reference`, the
+        same law in NumPy, term by term."""
         if self._fast is None and self._prev is None:
-            self._fast = _FastStep.build(self)
+            self._fast = _FastStep.build(self) or _ArmFastStep.build(self)
         if self._fast is not None:
             return self._fast.step(x, xr, xr_next)
         return self.step_reference(x, xr, xr_next)
@@ -533,9 +538,33 @@ def _law_overflow(x: np.ndarray, xr: np.ndarray, xr_next: np.ndarray, why: str =
     return NonFiniteResult(f"x, xr, xr_next give {why} (x = {x}, xr = {xr}, xr_next = {xr_next}): {tail}")
 
 
+def _step_arguments(x: Any, xr: Any, xr_next: Any, size: int) -> list[np.ndarray]:
+    """The three measurements as float64 C arrays of shape (size,), for a compiled step.
+
+    Float64 arrays go straight to the kernel, which checks the entries and refuses (state
+    untouched) in compiled code; anything else is checked here first."""
+    args = []
+    for name, v in (("x", x), ("xr", xr), ("xr_next", xr_next)):
+        if not (type(v) is np.ndarray and v.dtype == np.float64 and v.flags.c_contiguous):
+            v = np.ascontiguousarray(real_array(name, v))
+        if v.shape != (size,):
+            raise ValueError(f"{name} must have shape ({size},), got shape {v.shape}")
+        args.append(v)
+    return args
+
+
+def _refusal(code: int, args: list[np.ndarray]) -> ValueError:
+    """The error for a compiled step's refusal ``code`` (a ``_compiled.STEP_*``)."""
+    if code == _compiled.STEP_OVERFLOW:
+        return _law_overflow(*args)
+    name = ("x", "xr", "xr_next")[code - 1]
+    _measurement(name, args[code - 1], args[code - 1].size)  # raises the message for the refused entry
+    return AssertionError(f"the compiled step refused {name} = {args[code - 1]}")  # pragma: no cover
+
+
 class _FastStep:
-    """The compiled ``step`` of a built-in law (:mod:`._compiled`): its parameter column and
-    memory as arrays."""
+    """The compiled ``step`` of a built-in law on the paper's arm (:mod:`._compiled`): its
+    parameter column and memory as arrays."""
 
     __slots__ = ("P", "S", "W", "O", "work", "Ts")
 
@@ -553,23 +582,11 @@ class _FastStep:
         return self
 
     def step(self, x: np.ndarray, xr: np.ndarray, xr_next: np.ndarray) -> np.ndarray:
-        # Fast path: float64 (4,) arrays go straight to the kernel, which checks the entries
-        # and refuses (state untouched) in compiled code; anything else is checked here first.
-        args = []
-        for name, v in (("x", x), ("xr", xr), ("xr_next", xr_next)):
-            if not (type(v) is np.ndarray and v.dtype == np.float64 and v.flags.c_contiguous):
-                v = np.ascontiguousarray(real_array(name, v))
-            if v.shape != (4,):
-                raise ValueError(f"{name} must have shape (4,), got shape {v.shape}")
-            args.append(v)
+        args = _step_arguments(x, xr, xr_next, 4)
         code, u = _compiled.contract_step(args[0], args[1], args[2], self.P, self.S, self.W, self.O,
                                           self.work, self.Ts)
         if code:
-            if code == _compiled.STEP_OVERFLOW:
-                raise _law_overflow(*args)
-            name = ("x", "xr", "xr_next")[code - 1]
-            _measurement(name, args[code - 1], 4)  # raises the message for the refused entry
-            raise AssertionError(f"contract_step refused {name} = {args[code - 1]}")  # pragma: no cover
+            raise _refusal(code, args)
         return u
 
     def internals(self) -> StepInternals | None:
@@ -581,4 +598,54 @@ class _FastStep:
             sigma=W[C.W_SG:C.W_SG + 2].copy(), s=O[C.O_S:C.O_S + 2].copy(), E=O[C.O_E:C.O_E + 2].copy(),
             beta_hat=O[C.O_BH:C.O_BH + 2].copy(), switching=O[C.O_J:C.O_J + 2].copy(),
             D_hat=O[C.O_D:C.O_D + 4].copy(),
+        )
+
+
+def _rigid_body_model(ctrl: "SlidingModeController") -> bool:
+    """Whether the model arm is a RigidBodyArm, without importing pinocchio when it cannot be
+    one (the module defining RigidBodyArm is then not loaded)."""
+    module = sys.modules.get("ditsmc.arms.rigid_body")
+    return module is not None and isinstance(ctrl.model.arm, module.RigidBodyArm)
+
+
+class _ArmFastStep:
+    """The compiled ``step`` of a built-in law on a RigidBodyArm model (:mod:`._compiled_arm`):
+    its parameters, the model's packed tree, memory and scratch in one array."""
+
+    __slots__ = ("B", "n", "saturates", "kernel", "layout")
+
+    @classmethod
+    def build(cls, ctrl: "SlidingModeController") -> "_ArmFastStep | None":
+        if not _rigid_body_model(ctrl):
+            return None
+        from . import _compiled_arm as law
+
+        if law.unsupported_reason(ctrl):
+            return None
+        self = cls()
+        self.n = ctrl.n_joints
+        self.B = law.step_array(ctrl)
+        self.layout = law.blob_layout(self.n)
+        self.saturates = ctrl.torque_limits is not None
+        self.kernel = law.contract_step
+        return self
+
+    def step(self, x: np.ndarray, xr: np.ndarray, xr_next: np.ndarray) -> np.ndarray:
+        args = _step_arguments(x, xr, xr_next, 2 * self.n)
+        code, u = self.kernel(args[0], args[1], args[2], self.B)
+        if code:
+            raise _refusal(code, args)
+        return u
+
+    def internals(self) -> StepInternals | None:
+        from ._compiled_arm import B_K
+
+        if self.B[B_K] == 0.0:
+            return None
+        n, o_I = self.n, self.layout[3]
+        rec = self.B[o_I:o_I + 8 * n]
+        return StepInternals(
+            sigma=rec[:n].copy(), s=rec[n:2 * n].copy(), E=rec[2 * n:3 * n].copy(),
+            beta_hat=rec[3 * n:4 * n].copy(), switching=rec[4 * n:5 * n].copy(),
+            D_hat=rec[5 * n:7 * n].copy(), saturated=(rec[7 * n:] != 0.0) if self.saturates else None,
         )

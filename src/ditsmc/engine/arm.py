@@ -12,81 +12,38 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..arms.rigid_body import RigidBodyArm
+from ..arms import _compiled as rb
+from ..arms._compiled import is_stock_rigid_body
+from ..controllers import _compiled_arm as law
 from ..disturbances import DisturbanceStream
 from . import _arm_kernel as AK
-from . import rigid_body as rb
 
 __all__ = ["ArmBlockOutput", "arm_unsupported_reason", "is_stock_rigid_body", "pack_arm", "run_arm_block"]
 
-_DYNAMICS = ("mass_matrix", "coriolis_matrix", "gravity", "forward_dynamics", "tree", "passive_torque")
-
-
-def is_stock_rigid_body(arm: object) -> bool:
-    """A RigidBodyArm (or subclass) whose dynamics are RigidBodyArm's own, so that the exported
-    tree is exactly what it computes with."""
-    if not isinstance(arm, RigidBodyArm):
-        return False
-    return all(getattr(type(arm), name) is getattr(RigidBodyArm, name) for name in _DYNAMICS)
-
 
 def arm_unsupported_reason(controller: object, plant: object, *, state_bound: float = 0.0) -> str | None:
-    """Why the compiled arm engine cannot run this pair (``None`` if it can).  ``state_bound``
-    sets no limit here (the arm engine uses libm's sin and cos, accurate at any angle); it is
-    accepted for symmetry with the two-link engine's check."""
-    if "_compiled_form" not in type(controller).__dict__:
-        return f"the compiled engine runs DSMC, DITSMC and ADITSMC, not {type(controller).__name__}"
-    if getattr(controller, "estimator", "tde") != "tde":
-        return (f"the compiled engine runs the one-step delay estimate (eq. 16) only, not "
-                f"estimator={controller.estimator!r}")
-    model = controller.model
-    if not is_stock_rigid_body(model.arm):
-        return (f"the compiled arm engine needs a RigidBodyArm model (ditsmc.load_arm) with its own "
-                f"dynamics, not {type(model.arm).__name__}")
+    """Why the compiled arm engine cannot run this pair (``None`` if it can): the law's reasons
+    (:func:`ditsmc.controllers._compiled_arm.unsupported_reason`), then the plant's.
+    ``state_bound`` sets no limit here (the arm engine uses libm's sin and cos, accurate at any
+    angle); it is accepted for symmetry with the two-link engine's check."""
+    reason = law.unsupported_reason(controller)
+    if reason:
+        return reason
     if not is_stock_rigid_body(plant):
         return (f"the compiled arm engine integrates a RigidBodyArm plant (ditsmc.load_arm) with its "
                 f"own dynamics, not {type(plant).__name__}")
-    if plant.n_joints != model.arm.n_joints:
-        return f"the plant has {plant.n_joints} joints, the controller's model {model.arm.n_joints}"
-    if controller.linearization == "reference" and not model._closed_form:
-        return ("linearization='reference' with gravity, qd_op or u_op re-linearizes by a matrix "
-                "exponential each step; the compiled engine supports the closed form only")
+    if plant.n_joints != controller.model.arm.n_joints:
+        return f"the plant has {plant.n_joints} joints, the controller's model {controller.model.arm.n_joints}"
     return None
 
 
-def _per_joint(value, n: int) -> np.ndarray:
-    return np.broadcast_to(np.asarray(value, dtype=float), (n,))
-
-
 def pack_law(controller, *, state_bound: float, late_step: int) -> np.ndarray:
-    """The parameter row (n_params(n),) of :func:`._arm_kernel.advance` for a built controller."""
-    model = controller.model
-    n = model.n_joints
-    p = np.zeros(AK.n_params(n))
-    o_cs, o_l1, o_l2, o_kz, o_beta, o_lim, o_A, o_B, o_SBi = AK.offsets(n)
-    literal = controller.formulation == "literal"
-    form = controller._compiled_form()
-    p[AK.H_VS] = 0.0 if literal else 1.0
-    p[AK.H_ALPHA] = form["alpha"]
-    p[AK.H_W] = form["w"]
-    ref = controller.linearization == "reference"
-    p[AK.H_LINREF] = 1.0 if ref else 0.0
-    limits = controller.torque_limits
-    p[AK.H_SAT] = 0.0 if limits is None else 1.0
-    p[AK.H_DGRAV] = 1.0 if controller.d_hat0 == "gravity" else 0.0
-    p[AK.H_FADE] = controller.startup_time
+    """The parameter row (n_params(n),) of :func:`._arm_kernel.advance` for a built controller:
+    the law's (:func:`ditsmc.controllers._compiled_arm.law_params`) with the run's state bound
+    and late-metrics sample."""
+    p = law.law_params(controller)
     p[AK.H_BOUND] = state_bound
     p[AK.H_LATE] = late_step
-    p[o_cs:o_cs + n] = 1.0 if literal else _per_joint(controller.c, n)
-    p[o_l1:o_l1 + n] = _per_joint(form["l1"], n)
-    p[o_l2:o_l2 + n] = _per_joint(form["l2"], n)
-    p[o_kz:o_kz + n] = _per_joint(form["kz"], n)
-    p[o_beta:o_beta + n] = _per_joint(form["beta"], n)
-    p[o_lim:o_lim + n] = np.inf if limits is None else limits
-    if not ref:
-        p[o_A:o_B] = model.A.ravel()
-        p[o_B:o_SBi] = model.B.ravel()
-        p[o_SBi:] = np.linalg.inv(controller.S @ model.B).ravel()
     return p
 
 
@@ -96,17 +53,7 @@ def pack_arm(controller, plant, *, state_bound: float, late_step: int) -> tuple[
     if reason:
         raise ValueError(reason)
     return (pack_law(controller, state_bound=state_bound, late_step=late_step),
-            _packed_tree(controller.model.arm), _packed_tree(plant))
-
-
-def _packed_tree(arm: RigidBodyArm) -> np.ndarray:
-    """The packed tree of ``arm``, kept on the arm (its joints are immutable once built)."""
-    T = getattr(arm, "_ditsmc_packed_tree", None)
-    if T is None:
-        T = rb.pack_tree(arm.tree())
-        T.setflags(write=False)
-        arm._ditsmc_packed_tree = T
-    return T
+            rb.packed_tree(controller.model.arm), rb.packed_tree(plant))
 
 
 @dataclass(frozen=True)
@@ -135,6 +82,14 @@ class ArmBlockOutput:
     rec: np.ndarray | None = None
     d: np.ndarray | None = None
     last_d: np.ndarray | None = None
+
+
+def _kernel_array(a: np.ndarray) -> np.ndarray:
+    """``a`` as a writable C-contiguous float64 array (copied only if it is not one): a
+    read-only array is another numba type, which would compile ``advance`` a second time."""
+    if a.dtype == np.float64 and a.flags.c_contiguous and a.flags.writeable:
+        return a
+    return np.array(a, dtype=np.float64, order="C")
 
 
 def run_arm_block(P: np.ndarray, TM: np.ndarray, TP: np.ndarray, x0: np.ndarray,
@@ -167,10 +122,7 @@ def run_arm_block(P: np.ndarray, TM: np.ndarray, TP: np.ndarray, x0: np.ndarray,
     d_all = np.zeros((R, n_steps, n)) if record else None
     empty = np.zeros((0, 0, 0))
     last_d = np.zeros((R, n))
-    P = np.ascontiguousarray(P)
-    TM = np.ascontiguousarray(TM)
-    TP = np.ascontiguousarray(TP)
-    xr = np.ascontiguousarray(xr)
+    P, TM, TP, xr = (_kernel_array(a) for a in (P, TM, TP, xr))
     for k0 in range(0, n_steps, chunk):
         count = min(chunk, n_steps - k0)
         D = np.empty((R, count, n))

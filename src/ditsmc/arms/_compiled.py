@@ -2,7 +2,9 @@
 
 pinocchio cannot be called from numba-compiled code, so :meth:`ditsmc.arms.RigidBodyArm.tree`
 exports the tree as plain arrays and :func:`pack_tree` lays them out as one float64 table that
-the kernels below read.  The algorithms are Featherstone's (*Rigid Body Dynamics Algorithms*,
+the kernels below read.  They belong to the model stage (beside the loader that exports the
+tree): the controllers' compiled n-joint law (``controllers/_compiled_arm.py``) computes the
+model's M(q_r) with them, the engine (``engine/_arm_kernel.py``) the plant's forward dynamics.  The algorithms are Featherstone's (*Rigid Body Dynamics Algorithms*,
 2008), written with 3-vectors and 3x3 rotations instead of 6x6 matrices:
 
 * :func:`rnea` -- recursive Newton-Euler, tau = M(q) qdd + C(q, qd) qd + G(q) (paper eq. 1),
@@ -34,11 +36,15 @@ import math
 import numpy as np
 from numba import njit
 
+from .rigid_body import RigidBodyArm
+
 _FM = {"contract", "reassoc", "nsz", "arcp"}  # no nnan/ninf: NaN and inf must still propagate
 
 __all__ = [
     "NT",
     "CompiledDynamics",
+    "is_stock_rigid_body",
+    "packed_tree",
     "cholesky_solve",
     "crba",
     "forward_dynamics",
@@ -92,6 +98,27 @@ def pack_tree(tree) -> np.ndarray:
         T[i, T_DAMP] = tree.damping[i]
         T[i, T_FRIC] = tree.friction[i]
     T[n, :3] = tree.gravity
+    return T
+
+
+_DYNAMICS = ("mass_matrix", "coriolis_matrix", "gravity", "forward_dynamics", "tree", "passive_torque")
+
+
+def is_stock_rigid_body(arm: object) -> bool:
+    """A RigidBodyArm (or subclass) whose dynamics are RigidBodyArm's own, so that the exported
+    tree is exactly what it computes with."""
+    if not isinstance(arm, RigidBodyArm):
+        return False
+    return all(getattr(type(arm), name) is getattr(RigidBodyArm, name) for name in _DYNAMICS)
+
+
+def packed_tree(arm: RigidBodyArm) -> np.ndarray:
+    """The packed tree of ``arm`` (read-only), kept on the arm (its joints are immutable once built)."""
+    T = getattr(arm, "_ditsmc_packed_tree", None)
+    if T is None:
+        T = pack_tree(arm.tree())
+        T.setflags(write=False)
+        arm._ditsmc_packed_tree = T
     return T
 
 
