@@ -346,9 +346,11 @@ class SlidingModeController(Controller):
             if self.startup_time > 0:
                 if offset is None:
                     offset = x - xr  # the start-up fade's offset, from the first measurement
-                xr, xr_next = self._faded(offset, xr, xr_next)
+                xr_f, xn_f = self._faded(offset, xr, xr_next)
+            else:
+                xr_f, xn_f = xr, xr_next  # (refusals below name the caller's xr, xr_next)
             try:
-                A, B = self._model_at(xr)
+                A, B = self._model_at(xr_f)
             except ValueError as exc:  # xr passed its checks: the model cannot be formed there
                 raise _law_overflow(x, xr, xr_next, f"the model cannot be linearized at xr ({exc})") from None
             # D_hat(k): eq. 16 with the model used at k-1 ("tde"), or another estimator.  It
@@ -358,10 +360,10 @@ class SlidingModeController(Controller):
             except ValueError as exc:  # the model arm refuses this q (e.g. overflow)
                 raise _law_overflow(x, xr, xr_next, str(exc)) from None
             S = self.S
-            sigma = S @ (x - xr)
+            sigma = S @ (x - xr_f)
             target, s, E, beta_hat, switching = self._target(sigma)
             try:
-                u = np.linalg.solve(S @ B, target + S @ xr_next - S @ (A @ x) - S @ D_hat)
+                u = np.linalg.solve(S @ B, target + S @ xn_f - S @ (A @ x) - S @ D_hat)
             except np.linalg.LinAlgError:  # S B singular in floating point at this xr
                 raise _law_overflow(x, xr, xr_next, "a singular S B (the law needs its inverse)") from None
             saturated = None
