@@ -127,7 +127,7 @@ def workspace(n: int) -> np.ndarray:
     return np.zeros((n, NK))
 
 
-@njit(cache=True, nogil=True, error_model="numpy", fastmath=_FM)
+@njit(cache=True, nogil=True, error_model="numpy", fastmath=_FM, no_cfunc_wrapper=True, no_cpython_wrapper=True)
 def kinematics(T, q, K):
     """Fill K[:, K_R] and K[:, K_P]: each joint frame's rotation to and origin in its parent."""
     n = T.shape[0] - 1
@@ -168,7 +168,7 @@ def kinematics(T, q, K):
                 K[i, K_P + r] = T[i, T_P0 + r] + (a0 * ax + a1 * ay + a2 * az) * q[i]
 
 
-@njit(cache=True, nogil=True, error_model="numpy", fastmath=_FM)
+@njit(cache=True, nogil=True, error_model="numpy", fastmath=_FM, no_cfunc_wrapper=True, no_cpython_wrapper=True)
 def _rnea_after_kinematics(T, qd, qdd, gravity, K, tau):
     """RNEA with the rotations already in K: tau = M qdd + C qd + (G if gravity) + a qdd."""
     n = T.shape[0] - 1
@@ -289,7 +289,7 @@ def _rnea_after_kinematics(T, qd, qdd, gravity, K, tau):
             K[par, K_N + 2] += r20 * n0 + r21 * n1 + r22 * n2 + (p0 * g1 - p1 * g0)
 
 
-@njit(cache=True, nogil=True, error_model="numpy", fastmath=_FM)
+@njit(cache=True, nogil=True, error_model="numpy", fastmath=_FM, no_cfunc_wrapper=True, no_cpython_wrapper=True)
 def _crba_after_kinematics(T, K, M):
     """CRBA with the rotations already in K: M = M(q) + diag(armature), full (symmetric)."""
     n = T.shape[0] - 1
@@ -389,7 +389,7 @@ def _crba_after_kinematics(T, K, M):
             par = int(T[j, T_PARENT])
 
 
-@njit(cache=True, nogil=True, error_model="numpy", fastmath=_FM)
+@njit(cache=True, nogil=True, error_model="numpy", fastmath=_FM, no_cfunc_wrapper=True)
 def rnea(T, q, qd, qdd, gravity, K, tau):
     """Inverse dynamics into ``tau`` (n,): M(q) qdd + C(q, qd) qd + G(q) + armature * qdd
     (pinocchio ``rnea``); ``gravity=False`` leaves G out.  No damping or friction."""
@@ -397,14 +397,14 @@ def rnea(T, q, qd, qdd, gravity, K, tau):
     _rnea_after_kinematics(T, qd, qdd, gravity, K, tau)
 
 
-@njit(cache=True, nogil=True, error_model="numpy", fastmath=_FM)
+@njit(cache=True, nogil=True, error_model="numpy", fastmath=_FM, no_cfunc_wrapper=True)
 def crba(T, q, K, M):
     """M(q) + diag(armature) into ``M`` (n, n), both triangles (pinocchio ``crba``)."""
     kinematics(T, q, K)
     _crba_after_kinematics(T, K, M)
 
 
-@njit(cache=True, nogil=True, error_model="numpy", fastmath=_FM)
+@njit(cache=True, nogil=True, error_model="numpy", fastmath=_FM, no_cfunc_wrapper=True)
 def cholesky_solve(M, b):
     """Solve M y = b in place (b becomes y) for a symmetric positive-definite M, which is
     overwritten by its Cholesky factor L (lower triangle, M = L L^T).  Returns False when M is
@@ -436,7 +436,7 @@ def cholesky_solve(M, b):
     return True
 
 
-@njit(cache=True, nogil=True, error_model="numpy", fastmath=_FM)
+@njit(cache=True, nogil=True, error_model="numpy", fastmath=_FM, no_cfunc_wrapper=True)
 def forward_dynamics(T, q, qd, tau, K, M, zero, qdd):
     """qdd of eq. 1 into ``qdd`` (n,): (M + diag a) qdd = tau - C qd - G - b qd - f sign(qd)
     (as :meth:`~ditsmc.arms.RigidBodyArm.forward_dynamics`).  ``zero`` is an (n,) array of

@@ -41,7 +41,16 @@ import math
 import numpy as np
 from numba import njit
 
-from ..arms._compiled import NK, NT, cholesky_solve, crba, is_stock_rigid_body, packed_tree, rnea
+from ..arms._compiled import (
+    NK,
+    NT,
+    _crba_after_kinematics,
+    _rnea_after_kinematics,
+    cholesky_solve,
+    is_stock_rigid_body,
+    kinematics,
+    packed_tree,
+)
 from ._compiled import MEASUREMENT_LIMIT, STEP_BAD_X, STEP_BAD_XN, STEP_BAD_XR, STEP_OK, STEP_OVERFLOW
 
 __all__ = ["contract_step", "control", "law_params", "n_params", "n_state", "offsets", "step_array", "unsupported_reason"]
@@ -68,7 +77,7 @@ def offsets(n: int) -> tuple[int, ...]:
     return _offsets.py_func(n)
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy", no_cfunc_wrapper=True, no_cpython_wrapper=True)
 def _offsets(n):
     """Start of each per-joint block of the parameter row: cS, l1, l2, kz, beta, limit, A, B, SB^-1."""
     c = H_END
@@ -132,25 +141,7 @@ def law_params(controller) -> np.ndarray:
     return p
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
-def _faded(k, Ts, Tf, off, ref, out):
-    """out = ref + [p, p'] at sample k: the start-up fade of ``SlidingModeController._faded``."""
-    m = ref.shape[0]
-    n = m // 2
-    tau = k * Ts / Tf
-    if tau >= 1.0:
-        for i in range(m):
-            out[i] = ref[i]
-        return
-    # p = h(tau) dq, the quintic smoothstep (only the position offset is faded)
-    h = 1 - tau**3 * (10 - 15 * tau + 6 * tau**2)
-    hd = -30 * tau**2 * (1 - tau) ** 2
-    for i in range(n):
-        out[i] = ref[i] + h * off[i]
-        out[n + i] = ref[n + i] + (hd / Tf) * off[i]
-
-
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy", no_cfunc_wrapper=True, no_cpython_wrapper=True)
 def control(k, P, Tm, S, xm, xr, xn, Ts, K, Mm, Mw, zero, out_u, out_rec, ax, bu, y, tmp):
     """u(k) of the law in the module docstring for one run; S (memory) updated.
 
@@ -185,16 +176,26 @@ def control(k, P, Tm, S, xm, xr, xn, Ts, K, Mm, Mw, zero, out_u, out_rec, ax, bu
             for i in range(m):
                 S[S_OFF + i] = xm[i] - xr[i]
             S[S_HASOFF] = 1.0
-        _faded(k, Ts, Tf, S[S_OFF:S_OFF + m], xr, xr_f)
-        _faded(k + 1, Ts, Tf, S[S_OFF:S_OFF + m], xn, xn_f)
-    else:
-        for i in range(m):
-            xr_f[i] = xr[i]
-            xn_f[i] = xn[i]
+    # x_r(k), x_r(k+1) + [p, p'] (SlidingModeController._faded): p = h(tau) dq with the quintic
+    # smoothstep, only the position offset faded; the two samples in one loop (one copy of the code)
+    for j in range(2):
+        ref = xr if j == 0 else xn
+        out = xr_f if j == 0 else xn_f
+        tau = (k + j) * Ts / Tf if Tf > 0.0 else 1.0
+        if tau >= 1.0:
+            for i in range(m):
+                out[i] = ref[i]
+        else:
+            h = 1 - tau**3 * (10 - 15 * tau + 6 * tau**2)
+            hd = -30 * tau**2 * (1 - tau) ** 2
+            for i in range(n):
+                out[i] = ref[i] + h * S[S_OFF + i]
+                out[n + i] = ref[n + i] + (hd / Tf) * S[S_OFF + i]
     half_ts2 = 0.5 * Ts * Ts
     # A x: double integrator (reference) or the fixed A
     if linref:
-        crba(Tm, xr_f[:n], K, Mm)
+        kinematics(Tm, xr_f[:n], K)
+        _crba_after_kinematics(Tm, K, Mm)
         for i in range(n):
             ax[i] = xm[i] + Ts * xm[n + i]
             ax[n + i] = xm[n + i]
@@ -216,7 +217,8 @@ def control(k, P, Tm, S, xm, xr, xn, Ts, K, Mm, Mw, zero, out_u, out_rec, ax, bu
         for i in range(m):
             D_[i] = xm[i] - S[S_XP + i]
     elif P[H_DGRAV] != 0.0:
-        rnea(Tm, xm[:n], zero, zero, True, K, y)  # y = G(q(0))
+        kinematics(Tm, xm[:n], K)  # (M(q_r) is in Mm already)
+        _rnea_after_kinematics(Tm, zero, zero, True, K, y)  # y = G(q(0))
         if linref:  # -B G = -[Ts^2/2; Ts] M^-1 G
             for i in range(n):
                 for j in range(n):
@@ -306,7 +308,7 @@ def control(k, P, Tm, S, xm, xr, xn, Ts, K, Mm, Mw, zero, out_u, out_rec, ax, bu
         S[S_E + i] = E_[i]
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy", no_cfunc_wrapper=True, no_cpython_wrapper=True)
 def _measured(a):
     for v in a:
         if not abs(v) <= MEASUREMENT_LIMIT:  # false for NaN too
@@ -324,7 +326,7 @@ def blob_layout(n: int) -> tuple[int, ...]:
     return _blob_layout.py_func(n)
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy", no_cfunc_wrapper=True, no_cpython_wrapper=True)
 def _blob_layout(n):
     o_T = B_P + H_END + 6 * n + 7 * n * n
     o_S = o_T + (n + 1) * NT
@@ -346,7 +348,7 @@ def step_array(controller) -> np.ndarray:
     return B
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy", no_cfunc_wrapper=True)
 def contract_step(x, xr, xn, B):
     """One ``Controller.step`` of an n-joint law: :func:`control` on a copy of the memory.
 

@@ -46,6 +46,7 @@ import sys
 
 import numpy as np
 
+from .._compile_notice import announce_compile
 from .._validation import (
     NonFiniteResult,
     gain,
@@ -630,6 +631,7 @@ class _ArmFastStep:
         self.layout = law.blob_layout(self.n)
         self.saturates = ctrl.torque_limits is not None
         self.kernel = law.contract_step
+        announce_compile(law.contract_step, "the n-joint control law for step()", "about 5 s")
         return self
 
     def step(self, x: np.ndarray, xr: np.ndarray, xr_next: np.ndarray) -> np.ndarray:

@@ -64,39 +64,7 @@ def n_acc(n: int) -> int:
     return A_END + 3 * n
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
-def _rhs(T, x, tau, K, Mw, zero, out):
-    """out = [qd, qdd] of the plant's eq. 1; False if M + diag a is not positive definite."""
-    n = T.shape[0] - 1
-    q = x[:n]
-    qd = x[n:]
-    for i in range(n):
-        out[i] = qd[i]
-    return rb.forward_dynamics(T, q, qd, tau, K, Mw, zero, out[n:])
-
-
-@njit(cache=True, nogil=True, error_model="numpy")
-def _rk4(T, x, tau, h, K, Mw, zero, k1, k2, k3, k4, xs):
-    """One RK4 step of the plant, x updated in place; NaN state where the dynamics fail."""
-    m = x.shape[0]
-    ok = _rhs(T, x, tau, K, Mw, zero, k1)
-    for i in range(m):
-        xs[i] = x[i] + 0.5 * h * k1[i]
-    ok &= _rhs(T, xs, tau, K, Mw, zero, k2)
-    for i in range(m):
-        xs[i] = x[i] + 0.5 * h * k2[i]
-    ok &= _rhs(T, xs, tau, K, Mw, zero, k3)
-    for i in range(m):
-        xs[i] = x[i] + h * k3[i]
-    ok &= _rhs(T, xs, tau, K, Mw, zero, k4)
-    for i in range(m):
-        x[i] = x[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
-    if not ok:
-        for i in range(m):
-            x[i] = np.nan
-
-
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy", no_cfunc_wrapper=True)
 def advance(k0, k1, P, TM, TP, S, status, stop, aux, acc, XR, D, NZ, Ts, substeps, rec):
     """Advance every live run from sample k0 to k1 (the chunk's arrays hold samples k0..k1-1).
 
@@ -129,10 +97,7 @@ def advance(k0, k1, P, TM, TP, S, status, stop, aux, acc, XR, D, NZ, Ts, substep
     bu = np.zeros(n)
     y = np.zeros(n)
     tmp = np.zeros(2 * m)
-    k1_ = np.zeros(m)
-    k2_ = np.zeros(m)
-    k3_ = np.zeros(m)
-    k4_ = np.zeros(m)
+    ks = np.zeros((4, m))
     xs = np.zeros(m)
     inner = np.zeros(8 * n)
     S_UP, S_HASPREV = 5 * n, 8 * n
@@ -188,8 +153,28 @@ def advance(k0, k1, P, TM, TP, S, status, stop, aux, acc, XR, D, NZ, Ts, substep
             for i in range(n):
                 Sr[S_UP + i] = u[i]
                 tau[i] = u[i] + D[r, j, i]
+            # RK4 x substeps of the plant's eq. 1, the torque held; NaN state where M + diag a is
+            # not positive definite.  One call of the dynamics in a loop over the stages (each
+            # call site of a compiled function is compiled again: numba links and LLVM inlines it)
+            Tr = TP[r]
             for _ in range(substeps):
-                _rk4(TP[r], x, tau, h, K, Mw, zero, k1_, k2_, k3_, k4_, xs)
+                ok = True
+                for i in range(m):
+                    xs[i] = x[i]
+                for st in range(4):
+                    ksi = ks[st]
+                    for i in range(n):
+                        ksi[i] = xs[n + i]
+                    ok &= rb.forward_dynamics(Tr, xs[:n], xs[n:], tau, K, Mw, zero, ksi[n:])
+                    if st < 3:
+                        c = h if st == 2 else 0.5 * h
+                        for i in range(m):
+                            xs[i] = x[i] + c * ksi[i]
+                for i in range(m):
+                    x[i] = x[i] + h / 6.0 * (ks[0, i] + 2.0 * ks[1, i] + 2.0 * ks[2, i] + ks[3, i])
+                if not ok:
+                    for i in range(m):
+                        x[i] = np.nan
             big = 0
             val = 0.0
             nonfinite = False

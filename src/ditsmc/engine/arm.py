@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .._compile_notice import announce_compile
 from ..arms import _compiled as rb
 from ..arms._compiled import is_stock_rigid_body
 from ..controllers import _compiled_arm as law
@@ -123,6 +124,7 @@ def run_arm_block(P: np.ndarray, TM: np.ndarray, TP: np.ndarray, x0: np.ndarray,
     empty = np.zeros((0, 0, 0))
     last_d = np.zeros((R, n))
     P, TM, TP, xr = (_kernel_array(a) for a in (P, TM, TP, xr))
+    announce_compile(AK.advance, "the arm engine", "about 10 s")
     for k0 in range(0, n_steps, chunk):
         count = min(chunk, n_steps - k0)
         D = np.empty((R, count, n))
