@@ -24,14 +24,18 @@ N_STATES = 1000
 TOL = 1e-10
 
 
-def random_spec(seed: int, n: int) -> ChainSpec:
+PRINCIPAL = np.vstack([np.eye(3), -np.eye(3)])
+
+
+def random_spec(seed: int, n: int, *, principal_axes: bool = False) -> ChainSpec:
     """A random chain of n joints (revolute or prismatic, random axes) with armature, damping and
-    dry friction, and random gravity."""
+    dry friction, and random gravity.  ``principal_axes``: every axis one of +-e_x, +-e_y, +-e_z (the
+    kinematics' specialised path for revolute joints)."""
     rng = np.random.default_rng(seed)
     bodies, parent = [], None
     for i in range(n):
         kind = "prismatic" if rng.random() < 0.3 else "revolute"
-        axis = rng.normal(size=3)
+        axis = PRINCIPAL[i % 6] if principal_axes else rng.normal(size=3)
         lim = (-2.5, 2.5) if kind == "revolute" else (-0.3, 0.3)
         joint = JointSpec(f"j{i}", kind, axis=tuple(axis / np.linalg.norm(axis)), lower=lim[0], upper=lim[1],
                           damping=float(rng.uniform(0, 0.5)), friction=float(rng.uniform(0, 0.3)),
@@ -53,20 +57,23 @@ def shipped(name):
     return ditsmc.robots.load(name)
 
 
-def random_arm(tmp_path_factory, n):
-    spec = random_spec(100 + n, n)
+def random_arm(tmp_path_factory, n, *, principal=False):
+    spec = random_spec(100 + n, n, principal_axes=principal)
     path = tmp_path_factory.mktemp("chains") / f"{spec.name}.xml"
     path.write_text(write_mjcf(spec))
     return load_arm(path)
 
 
-ARMS = [("shipped", name) for name in ("paper", "planar3", "panda")] + [("chain", n) for n in range(1, 9)]
+ARMS = ([("shipped", name) for name in ("paper", "planar3", "panda")] + [("chain", n) for n in range(1, 9)]
+        + [("principal", 6)])
 
 
 @pytest.fixture(scope="module", params=ARMS, ids=[f"{k}-{v}" for k, v in ARMS])
 def arm(request, tmp_path_factory):
     kind, arg = request.param
-    return shipped(arg) if kind == "shipped" else random_arm(tmp_path_factory, arg)
+    if kind == "shipped":
+        return shipped(arg)
+    return random_arm(tmp_path_factory, arg, principal=kind == "principal")
 
 
 def close(a, b):
@@ -104,6 +111,23 @@ def test_random_chains_exercise_armature_damping_friction_and_both_joint_types(t
     for t in trees:
         assert np.all(t.armature > 0) and np.all(t.damping > 0) and np.all(t.friction > 0)
         assert np.all(np.abs(np.abs(t.axes) - 1) > 1e-3)  # not aligned with a frame axis
+
+
+def test_principal_axes_take_the_specialised_kinematics(tmp_path_factory):
+    """The packed tree marks a revolute joint about +-e_k (the specialised rotation) and nothing
+    else: every joint of the Panda, the principal chain's revolute joints with their signs, no
+    joint of a random chain."""
+    T = rb.pack_tree(shipped("panda").tree())
+    assert np.all(T[:-1, rb.T_PRINC] == 3.0)  # all about +z
+    tree = random_arm(tmp_path_factory, 6, principal=True).tree()
+    T = rb.pack_tree(tree)
+    for i, kind in enumerate(tree.joint_types):
+        k = int(np.argmax(np.abs(tree.axes[i])))
+        expected = (k + 1) * np.sign(tree.axes[i][k]) if kind == "revolute" else 0.0
+        assert T[i, rb.T_PRINC] == expected
+    assert {abs(v) for v in T[:-1, rb.T_PRINC]} - {0.0} == {1.0, 2.0, 3.0}
+    assert (T[:-1, rb.T_PRINC] < 0).any()
+    assert np.all(rb.pack_tree(random_arm(tmp_path_factory, 5).tree())[:-1, rb.T_PRINC] == 0.0)
 
 
 def test_forward_dynamics_inverts_inverse_dynamics_without_passive_terms(arm):

@@ -63,7 +63,8 @@ T_MASS = 17
 T_H = 18  # 3: first moment m * com, joint frame
 T_IO = 21  # 9: rotational inertia about the joint frame's origin
 T_ARM, T_DAMP, T_FRIC = 30, 31, 32
-NT = 33
+T_PRINC = 33  # revolute about a principal axis: +-(k + 1) for +-e_k exactly, 0 otherwise
+NT = 34
 # workspace columns, one row per joint
 K_R, K_P = 0, 9  # rotation to parent (9), origin in parent (3)
 K_W, K_V, K_DW, K_DV = 12, 15, 18, 21  # angular/linear velocity, angular/linear acceleration
@@ -87,6 +88,10 @@ def pack_tree(tree) -> np.ndarray:
             raise ValueError(f"tree.joint_types[{i}] must be 'revolute' or 'prismatic', got {kind!r}")
         T[i, T_TYPE] = 0.0 if kind == "revolute" else 1.0
         T[i, T_AXIS:T_AXIS + 3] = tree.axes[i]
+        axis = np.asarray(tree.axes[i], dtype=float)
+        k = int(np.argmax(np.abs(axis)))
+        if kind == "revolute" and abs(axis[k]) == 1.0 and np.count_nonzero(axis) == 1:
+            T[i, T_PRINC] = (k + 1) * np.sign(axis[k])
         T[i, T_R0:T_R0 + 9] = np.asarray(tree.placements[i])[:3, :3].ravel()
         T[i, T_P0:T_P0 + 3] = np.asarray(tree.placements[i])[:3, 3]
         m, c = float(tree.masses[i]), np.asarray(tree.coms[i], dtype=float)
@@ -127,7 +132,7 @@ def workspace(n: int) -> np.ndarray:
     return np.zeros((n, NK))
 
 
-@njit(cache=True, nogil=True, error_model="numpy", fastmath=_FM, no_cfunc_wrapper=True, no_cpython_wrapper=True)
+@njit(cache=True, nogil=True, error_model="numpy", fastmath=_FM, no_cfunc_wrapper=True)
 def kinematics(T, q, K):
     """Fill K[:, K_R] and K[:, K_P]: each joint frame's rotation to and origin in its parent."""
     n = T.shape[0] - 1
@@ -135,7 +140,23 @@ def kinematics(T, q, K):
         ax = T[i, T_AXIS]
         ay = T[i, T_AXIS + 1]
         az = T[i, T_AXIS + 2]
-        if T[i, T_TYPE] == 0.0:
+        princ = T[i, T_PRINC]
+        if princ != 0.0:
+            # about +-e_k (the Panda's joints, about local z): R = R0 Rk(+-q) changes two
+            # columns of R0, (i, j) the axes after k in cyclic order -- 12 products, not 45
+            k = int(abs(princ)) - 1
+            ci = (k + 1) % 3
+            cj = (k + 2) % 3
+            s = math.sin(q[i]) if princ > 0.0 else -math.sin(q[i])
+            c = math.cos(q[i])
+            for r in range(3):
+                a_i = T[i, T_R0 + 3 * r + ci]
+                a_j = T[i, T_R0 + 3 * r + cj]
+                K[i, K_R + 3 * r + ci] = c * a_i + s * a_j
+                K[i, K_R + 3 * r + cj] = c * a_j - s * a_i
+                K[i, K_R + 3 * r + k] = T[i, T_R0 + 3 * r + k]
+                K[i, K_P + r] = T[i, T_P0 + r]
+        elif T[i, T_TYPE] == 0.0:
             # Rodrigues: Rj = c 1 + s [a]x + (1 - c) a a^T; R = R0 Rj
             s = math.sin(q[i])
             c = math.cos(q[i])
@@ -168,7 +189,7 @@ def kinematics(T, q, K):
                 K[i, K_P + r] = T[i, T_P0 + r] + (a0 * ax + a1 * ay + a2 * az) * q[i]
 
 
-@njit(cache=True, nogil=True, error_model="numpy", fastmath=_FM, no_cfunc_wrapper=True, no_cpython_wrapper=True)
+@njit(cache=True, nogil=True, error_model="numpy", fastmath=_FM, no_cfunc_wrapper=True)
 def _rnea_after_kinematics(T, qd, qdd, gravity, K, tau):
     """RNEA with the rotations already in K: tau = M qdd + C qd + (G if gravity) + a qdd."""
     n = T.shape[0] - 1
@@ -289,7 +310,7 @@ def _rnea_after_kinematics(T, qd, qdd, gravity, K, tau):
             K[par, K_N + 2] += r20 * n0 + r21 * n1 + r22 * n2 + (p0 * g1 - p1 * g0)
 
 
-@njit(cache=True, nogil=True, error_model="numpy", fastmath=_FM, no_cfunc_wrapper=True, no_cpython_wrapper=True)
+@njit(cache=True, nogil=True, error_model="numpy", fastmath=_FM, no_cfunc_wrapper=True)
 def _crba_after_kinematics(T, K, M):
     """CRBA with the rotations already in K: M = M(q) + diag(armature), full (symmetric)."""
     n = T.shape[0] - 1
@@ -418,11 +439,12 @@ def cholesky_solve(M, b):
             return False
         d = math.sqrt(d)
         M[j, j] = d
+        inv = 1.0 / d  # one division per column, not one per entry
         for i in range(j + 1, n):
             s = M[i, j]
             for k in range(j):
                 s -= M[i, k] * M[j, k]
-            M[i, j] = s / d
+            M[i, j] = s * inv
     for i in range(n):
         s = b[i]
         for k in range(i):

@@ -77,7 +77,7 @@ def offsets(n: int) -> tuple[int, ...]:
     return _offsets.py_func(n)
 
 
-@njit(cache=True, nogil=True, error_model="numpy", no_cfunc_wrapper=True, no_cpython_wrapper=True)
+@njit(cache=True, nogil=True, error_model="numpy", no_cfunc_wrapper=True)
 def _offsets(n):
     """Start of each per-joint block of the parameter row: cS, l1, l2, kz, beta, limit, A, B, SB^-1."""
     c = H_END
@@ -141,7 +141,7 @@ def law_params(controller) -> np.ndarray:
     return p
 
 
-@njit(cache=True, nogil=True, error_model="numpy", no_cfunc_wrapper=True, no_cpython_wrapper=True)
+@njit(cache=True, nogil=True, error_model="numpy", no_cfunc_wrapper=True)
 def control(k, P, Tm, S, xm, xr, xn, Ts, K, Mm, Mw, zero, out_u, out_rec, ax, bu, y, tmp):
     """u(k) of the law in the module docstring for one run; S (memory) updated.
 
@@ -308,7 +308,7 @@ def control(k, P, Tm, S, xm, xr, xn, Ts, K, Mm, Mw, zero, out_u, out_rec, ax, bu
         S[S_E + i] = E_[i]
 
 
-@njit(cache=True, nogil=True, error_model="numpy", no_cfunc_wrapper=True, no_cpython_wrapper=True)
+@njit(cache=True, nogil=True, error_model="numpy", no_cfunc_wrapper=True)
 def _measured(a):
     for v in a:
         if not abs(v) <= MEASUREMENT_LIMIT:  # false for NaN too
@@ -326,7 +326,7 @@ def blob_layout(n: int) -> tuple[int, ...]:
     return _blob_layout.py_func(n)
 
 
-@njit(cache=True, nogil=True, error_model="numpy", no_cfunc_wrapper=True, no_cpython_wrapper=True)
+@njit(cache=True, nogil=True, error_model="numpy", no_cfunc_wrapper=True)
 def _blob_layout(n):
     o_T = B_P + H_END + 6 * n + 7 * n * n
     o_S = o_T + (n + 1) * NT
