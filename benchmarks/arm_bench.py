@@ -102,15 +102,18 @@ def panda_mujoco_loop(n: int) -> None:
         mujoco.mj_step(m, dat, nstep=nstep)
 
 
-def ctrl_step_us(calls: int) -> float:
+def ctrl_step_us(calls: int, method: str = "step") -> float:
+    """CPU µs per call of ``ctrl.step`` (the compiled n-joint law) or ``ctrl.step_reference``
+    (the NumPy law) on the Panda, ADITSMC defaults."""
     ctrl = ADITSMC(ditsmc.discretize(robots.load("panda"), TS))
     q, qd = sines(HOME)(np.array([0.0, TS]))
     xr = np.hstack([q, qd])
     x = xr[0].copy()
-    ctrl.step(x, xr[0], xr[1])
+    step = getattr(ctrl, method)
+    step(x, xr[0], xr[1])
     t0 = time.process_time()
     for _ in range(calls):
-        ctrl.step(x, xr[0], xr[1])
+        step(x, xr[0], xr[1])
     return (time.process_time() - t0) / calls * 1e6
 
 
@@ -219,16 +222,23 @@ w = np.linspace(0.2, 0.6, 7)
 ref = ditsmc.FunctionReference(lambda t: (home + 0.3 * np.sin(w * t[:, None]), 0.3 * w * np.cos(w * t[:, None])), n_joints=7)
 res = ditsmc.simulate(ADITSMC(ditsmc.discretize(arm, 0.01)), ref, duration=1.0)
 assert res.config["engine"] == "compiled"
-print(time.process_time(), time.perf_counter() - t0)
+cpu, wall = time.process_time(), time.perf_counter() - t0
+ctrl = ADITSMC(ditsmc.discretize(arm, 0.01))
+x = np.concatenate([home, np.zeros(7)])
+t1, c1 = time.perf_counter(), time.process_time()
+ctrl.step(x, x, x)
+print(cpu, wall, time.process_time() - c1, time.perf_counter() - t1)
 """
+NOTICE = "ditsmc: compiling the arm engine"
 
 
-def first_panda_run(cache_dir: str) -> tuple[float, float]:
-    """(wall, CPU) seconds of a fresh process's first Panda run."""
+def first_panda_run(cache_dir: str) -> tuple[float, float, float, float, bool]:
+    """(wall, CPU) seconds of a fresh process's first Panda run, (wall, CPU) of its first
+    ``ctrl.step`` after it, and whether it said on stderr that it was compiling the engine."""
     env = dict(os.environ, NUMBA_CACHE_DIR=cache_dir)
     out = subprocess.run([sys.executable, "-c", COLD], env=env, check=True, capture_output=True, text=True)
-    cpu, wall = out.stdout.split()[-2:]
-    return float(wall), float(cpu)
+    cpu, wall, step_cpu, step_wall = map(float, out.stdout.split()[-4:])
+    return wall, cpu, step_wall, step_cpu, NOTICE in out.stderr
 
 
 def write_section(text: str) -> None:
@@ -280,8 +290,10 @@ def main() -> None:
                  timed(lambda: panda_mujoco_loop(n_py), reps))
     except ImportError:
         mj = None
-    step_us = statistics.median(ctrl_step_us(500 if quick else 5_000) for _ in range(reps))
-    lines.append(f"| `ctrl.step` alone on the Panda (one call, NumPy law) | — | {step_us:.2f} | — |")
+    step_us = statistics.median(ctrl_step_us(5_000 if quick else 50_000) for _ in range(reps))
+    lines.append(f"| `ctrl.step` alone on the Panda (one call, compiled n-joint law) | — | {step_us:.2f} | — |")
+    ref_us = statistics.median(ctrl_step_us(200 if quick else 2_000, "step_reference") for _ in range(reps))
+    lines.append(f"| `ctrl.step_reference` alone on the Panda (one call, NumPy law) | — | {ref_us:.2f} | — |")
     floor = dynamics_floor_us(20_000 if quick else 200_000)
     lines += ["", f"Floor of the compiled single run: one forward-dynamics evaluation (kinematics, RNEA, CRBA, "
               f"Cholesky over the exported tree) costs **{floor['fd']:.2f} µs** CPU, the controller's CRBA "
@@ -322,9 +334,12 @@ def main() -> None:
         with tempfile.TemporaryDirectory() as cold:
             t_cold = first_panda_run(cold)
             t_warm = first_panda_run(cold)
+        said = "said so on stderr" if t_cold[4] else "did NOT say so on stderr"
         lines += ["", (f"Cold start, a first Panda run in a fresh process (import, load, 1 s simulated): "
                   f"**{t_cold[0]:.1f} s** wall ({t_cold[1]:.1f} s CPU) with an empty numba cache (compilation "
-                  f"included), **{t_warm[0]:.1f} s** wall ({t_warm[1]:.1f} s CPU) with the cache filled.")]
+                  f"included; it {said}), **{t_warm[0]:.1f} s** wall ({t_warm[1]:.1f} s CPU) with the cache "
+                  f"filled. The first `ctrl.step` after it (compiling the n-joint step): {t_cold[2]:.1f} s "
+                  f"wall ({t_cold[3]:.1f} s CPU) cold, {t_warm[2] * 1e3:.0f} ms with the cache filled.")]
     load1 = os.getloadavg()
     head = ["## Arms of n joints: the compiled engine (issue 10)", "",
             (f"Produced by `python benchmarks/arm_bench.py` on {time.strftime('%Y-%m-%d %H:%M')} UTC; "
