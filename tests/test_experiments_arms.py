@@ -34,18 +34,29 @@ seeds = 2
 """
 
 
-def _check_equal_to_simulate(store: Path, controller, reference, plant=None, dist=None) -> None:
+def _check_equal_to_simulate(store: Path, controller, reference, plant=None, dist=None, *, batched: bool) -> None:
+    """Every stored trajectory is ditsmc.simulate's, bit for bit.  A run off the batch engine is
+    scored by ditsmc.evaluate: the same bits.  A batched run (``batched``) is scored by the
+    kernel's accumulators: the same bits as simulate_batch's metrics of the same scenario alone,
+    and evaluate's to 1e-13 relative (another summation order)."""
     for rec in Store.read(store).records().values():
+        disturbance = dist or ditsmc.Disturbance(torque_noise_std=0.01)
         res = ditsmc.simulate(controller, reference, duration=0.5, seed=rec["seed"], plant=plant,
-                              disturbance=dist or ditsmc.Disturbance(torque_noise_std=0.01))
+                              disturbance=disturbance)
         kept = ditsmc.SimulationResult.load(store / rec["trajectory"])
         assert rec["status"] == "ok"
         for name in ("x", "u", "d"):
             assert np.array_equal(getattr(kept, name), getattr(res, name)), name
         m = ditsmc.evaluate(res, transient=0.1)
-        assert rec["metrics"]["mse"] == m.mse and rec["metrics"]["iafv"] == m.iafv  # same summation
         n = len(m.max_abs_error)
-        assert [rec["metrics"][f"max_abs_e{j + 1}"] for j in range(n)] == m.max_abs_error.tolist()
+        got = [rec["metrics"][k] for k in ("mse", "iafv")] + [rec["metrics"][f"max_abs_e{j + 1}"] for j in range(n)]
+        if batched:
+            one = ditsmc.simulate_batch([ditsmc.Scenario(controller, plant=plant, disturbance=disturbance,
+                                                         seed=rec["seed"])], reference, duration=0.5, transient=0.1)
+            assert got == [one.mse[0], one.iafv[0], *one.max_abs_error[0]]
+            np.testing.assert_allclose(got, [m.mse, m.iafv, *m.max_abs_error], rtol=1e-13)
+        else:
+            assert got == [m.mse, m.iafv, *m.max_abs_error]  # the same summation
 
 
 @pytest.mark.parametrize("how", ["name", "path"])
@@ -64,7 +75,7 @@ def test_a_three_joint_arm_by_name_or_path(tmp_path: Path, how: str) -> None:
     from ditsmc.experiments.build import SinusoidReference
 
     ref = SinusoidReference(amplitude=(0.3, 0.2, 0.1), omega=(0.5,) * 3, offset=(0.0, 0.5, 0.0), phase=(0.0,) * 3)
-    _check_equal_to_simulate(tmp_path / "s", ctrl, ref)
+    _check_equal_to_simulate(tmp_path / "s", ctrl, ref, batched=True)
     header = (tmp_path / "s" / "metrics.csv").read_text().splitlines()[0]
     assert header.endswith("max_abs_e3,rms_e3,diverged_at,cause")
 
@@ -79,7 +90,7 @@ def test_the_mujoco_plant(tmp_path: Path) -> None:
     path.write_text(text)
     assert main(["run", str(path), "--out", str(tmp_path / "s")]) == 0
     ctrl = ditsmc.ADITSMC(ditsmc.discretize(ditsmc.TwoLinkArm(), 0.01))
-    _check_equal_to_simulate(tmp_path / "s", ctrl, ditsmc.PaperReference(), plant=ditsmc.MujocoPlant(xml))
+    _check_equal_to_simulate(tmp_path / "s", ctrl, ditsmc.PaperReference(), plant=ditsmc.MujocoPlant(xml), batched=False)
 
 
 def test_n_joint_arm_with_the_paper_reference_is_refused(tmp_path: Path, capsys) -> None:
@@ -98,9 +109,10 @@ def test_payload_on_an_arm_without_one(tmp_path: Path, capsys) -> None:
     assert "plant.payload: RigidBodyArm cannot carry a payload" in capsys.readouterr().err
 
 
-def test_a_diverged_run_off_the_batch_engine(tmp_path: Path) -> None:
-    """The printed scheme on planar3 (run one by one through ditsmc.simulate) passes the state
-    bound: recorded as diverged with its step, cause and scores as simulate and evaluate say."""
+def test_a_diverged_run_of_a_loaded_arm(tmp_path: Path) -> None:
+    """The printed scheme on planar3 (on the batch engine's n-joint kernel) passes the state
+    bound: recorded as diverged with the step and cause simulate gives, and scores as evaluate
+    gives to 1e-13 relative (the kernel's accumulators sum in another order)."""
     text = PLANAR3.format(arm='name = "planar3"').replace('law = "ADITSMC"', 'law = "ADITSMC"\nformulation = "literal"')
     text = text.replace("keep_trajectories = true", "keep_trajectories = false\nstate_bound = 50.0")
     path = tmp_path / "exp.toml"
@@ -118,4 +130,5 @@ def test_a_diverged_run_off_the_batch_engine(tmp_path: Path) -> None:
         assert (rec["status"], rec["diverged_at"], rec["cause"]) == ("diverged", res.diverged_at, res.cause)
         assert 0 < res.diverged_at < 50 and "passed the state bound 50" in rec["cause"]
         m = ditsmc.evaluate(res, transient=0.1)
-        assert (rec["metrics"]["mse"], rec["metrics"]["max_abs_e3"]) == (m.mse, m.max_abs_error[2])
+        np.testing.assert_allclose([rec["metrics"]["mse"], rec["metrics"]["max_abs_e3"]], [m.mse, m.max_abs_error[2]],
+                                   rtol=1e-13)

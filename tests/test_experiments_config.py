@@ -53,7 +53,7 @@ MALFORMED = [
     ('arm = "paper"\n[controller]\nlaw = "DSMC"\n', "arm must be a table"),
     # the controller
     (GOOD.replace('law = "ADITSMC"\n', ""), "controller.law is required"),
-    (GOOD.replace('"ADITSMC"', '"ADITSM"'), "controller.law must be one of 'ADITSMC', 'DITSMC', 'DSMC'; got 'ADITSM' (did you mean 'ADITSMC'?)"),
+    (GOOD.replace('"ADITSMC"', '"ADITSM"'), "controller.law must be one of 'ADITSMC', 'DITSMC', 'DSMC', 'ComputedTorque', 'PID'; got 'ADITSM' (did you mean 'ADITSMC'?)"),
     (GOOD.replace('law = "ADITSMC"', 'law = "ADITSMC"\nlambda1 = "0.975"'), "controller.lambda1 must be a number or an array of numbers (one per joint), got a string '0.975'"),
     (GOOD.replace('law = "ADITSMC"', 'law = "ADITSMC"\nlambda1 = -1'), "controller.lambda1 must be > 0, got -1.0"),
     (GOOD.replace('law = "ADITSMC"', 'law = "ADITSMC"\nzeta = true'), "controller.zeta must be a number or an array of numbers (one per joint), got a boolean True"),
@@ -104,6 +104,44 @@ MALFORMED = [
     (GOOD + '[sweep]\ngrid = { "controller.alpha" = ["17/19", "1/2"] }\n', "sweep point controller.alpha = '1/2': controller.alpha must be a ratio of odd integers"),
     (GOOD.replace('law = "ADITSMC"', 'law = "ADITSMC"\nzeta = 50.0') + '[sweep]\ngrid = { "controller.law" = ["ADITSMC", "DSMC"] }\n',
      "sweep.grid.controller.law[1]: unknown key controller.zeta"),
+    # the sensor
+    (GOOD + "[sensors]\nangle_noise_std = 1e-4\n", "unknown section sensors (did you mean sensor?)"),
+    (GOOD + "[sensor]\nangle_noise = 1e-4\n", "unknown key sensor.angle_noise (did you mean sensor.angle_noise_std?)"),
+    (GOOD + "[sensor]\nangle_noise_std = -1e-4\n", "sensor.angle_noise_std must be >= 0, got -0.0001"),
+    (GOOD + "[sensor]\nangle_noise_std = [1e-4, 1e-4, 1e-4]\n", "sensor.angle_noise_std must be a scalar or have shape (2,)"),
+    (GOOD + '[sensor]\nvelocity = "differenced"\n', "sensor.velocity must be one of 'measured', 'difference'; got 'differenced' (did you mean 'difference'?)"),
+    (GOOD + "[sensor]\ncounts_per_rev = 0\n", "sensor.counts_per_rev must be an integer >= 1, got 0"),
+    (GOOD + "[sensor]\ncounts_per_rev = 4096.0\n", "sensor.counts_per_rev must be an integer, got 4096.0"),
+    (GOOD + "[sensor]\nvelocity_filter_bandwidth = 100.0\n", 'sensor.velocity_filter_bandwidth applies only to sensor.velocity = "difference"'),
+    (GOOD + '[sensor]\nvelocity = "difference"\nvelocity_filter_bandwidth = 0.0\n', "sensor.velocity_filter_bandwidth must be > 0, got 0.0"),
+    (GOOD + '[sensor]\nvelocity = "difference"\nvelocity_noise_std = 0.1\n', 'sensor.velocity_noise_std does not apply with sensor.velocity = "difference"'),
+    (GOOD + '[disturbance]\nvelocity_noise_std = 0.1\n[sensor]\nvelocity = "difference"\n', 'disturbance.velocity_noise_std does not apply with sensor.velocity = "difference"'),
+    (GOOD + "[sensor]\nvelocity = true\n", "sensor.velocity must be a string, got a boolean True"),
+    (GOOD + '[sweep]\ngrid = { "sensor.angle_nois_std" = [0.0] }\n', "unknown key sweep.grid.sensor.angle_nois_std (did you mean sensor.angle_noise_std?)"),
+    (GOOD + '[sweep]\ngrid = { "sensor.angle_noise_std" = [0.0, -1e-4] }\n', "sweep.grid.sensor.angle_noise_std[1]: sensor.angle_noise_std must be >= 0"),
+    (GOOD + '[sweep]\ngrid = { "sensor.counts_per_rev" = [4096, 0] }\n', "sweep.grid.sensor.counts_per_rev[1]: sensor.counts_per_rev must be an integer >= 1, got 0"),
+    # the estimator
+    (GOOD.replace('law = "ADITSMC"', 'law = "ADITSMC"\nestimator = "esso"'), "controller.estimator must be one of 'tde', 'filtered-tde', 'momentum', 'eso', 'none'; got 'esso' (did you mean 'eso'?)"),
+    (GOOD.replace('law = "ADITSMC"', 'law = "ADITSMC"\nestimator = 3'), "controller.estimator must be a string, got 3"),
+    (GOOD.replace('law = "ADITSMC"', 'law = "ADITSMC"\nestimator_bandwith = 30.0'), "unknown key controller.estimator_bandwith (did you mean controller.estimator_bandwidth?)"),
+    (GOOD.replace('law = "ADITSMC"', 'law = "ADITSMC"\nestimator_bandwidth = 30.0'), "controller.estimator_bandwidth applies only to controller.estimator = 'filtered-tde', 'momentum', 'eso'; 'tde' has no bandwidth"),
+    (GOOD.replace('law = "ADITSMC"', 'law = "ADITSMC"\nestimator = "eso"\nestimator_bandwidth = -1'), "controller.estimator_bandwidth must be > 0, got -1.0"),
+    (GOOD.replace('law = "ADITSMC"', 'law = "ADITSMC"\nestimator = "eso"\nestimator_bandwidth = [30.0, 30.0]'), "controller.estimator_bandwidth must be a number, got an array"),
+    (GOOD + '[sweep]\ngrid = { "controller.estimator" = ["tde", "ESO"] }\n', "sweep.grid.controller.estimator[1]: controller.estimator must be one of"),
+    (GOOD.replace('law = "ADITSMC"', 'law = "ADITSMC"\nestimator = "eso"\nestimator_bandwidth = 30.0') + '[sweep]\ngrid = { "controller.estimator" = ["momentum", "tde"] }\n',
+     "sweep.grid.controller.estimator[1]: controller.estimator_bandwidth applies only to"),
+    # the baselines
+    (GOOD.replace('"ADITSMC"', '"PID"'), "controller.kp is required by PID (or controller.bandwidth, rad/s, for all three gains)"),
+    (GOOD.replace('"ADITSMC"', '"PID"\nkp = 100.0'), "controller.kd is required by PID"),
+    (GOOD.replace('"ADITSMC"', '"PID"\nbandwidth = 10.0\nki = 1.0'), "controller.ki and controller.bandwidth exclude each other"),
+    (GOOD.replace('"ADITSMC"', '"PID"\nbandwidth = 0'), "controller.bandwidth must be > 0, got 0.0"),
+    (GOOD.replace('"ADITSMC"', '"PID"\nkp = 100.0\nkd = -1.0'), "controller.kd must be > 0, got -1.0"),
+    (GOOD.replace('"ADITSMC"', '"ComputedTorque"\nlambda1 = 0.9'), "unknown key controller.lambda1"),
+    (GOOD.replace('"ADITSMC"', '"ComputedTorque"\nestimator = "eso"'), "unknown key controller.estimator"),
+    (GOOD.replace('"ADITSMC"', '"ComputedTorque"\nkp = 0.0'), "controller.kp must be"),
+    (GOOD.replace('"ADITSMC"', '"Computed"'), "got 'Computed' (did you mean 'ComputedTorque'?)"),
+    (GOOD.replace('"ADITSMC"', '"PID"\nbandwidth = 10.0') + '[sweep]\ngrid = { "controller.law" = ["PID", "ComputedTorque"] }\n',
+     "sweep.grid.controller.law[1]: unknown key controller.bandwidth"),
 ]
 
 
@@ -167,6 +205,7 @@ def test_defaults_are_filled_in_and_resolved(tmp_path: Path) -> None:
     assert exp.base["run"] == {"duration": 2.0, "transient": 0.5, "seed": 0, "Ts": 0.01, "substeps": 2,
                                "state_bound": 1e3, "keep_trajectories": False}
     assert exp.base["reference"] == {"kind": "paper", "omega": 0.008 * math.pi}
+    assert exp.base["sensor"] == {"angle_noise_std": 0.0, "velocity": "measured", "velocity_noise_std": 0.0}
     # resolved from the built controller: Table 1 and the corrected formulation's defaults
     assert exp.resolved["controller"] == {"law": "ADITSMC", "lambda1": 0.975, "lambda2": 1.135, "alpha": "17/19",
                                           "zeta": 100.0, "formulation": "corrected", "c": 20.0,
@@ -188,6 +227,30 @@ def test_a_grid_may_switch_the_law_or_the_reference_kind() -> None:
     exp = parse_text(text)
     assert exp.point_config({"controller.law": "DSMC", "reference.kind": "complex"})["reference"] == {
         "kind": "complex", "a": 3.0, "w1": 0.035, "b": 2.0, "w2": 0.087}
+
+
+def test_sensor_keys_are_the_fields_of_sensor() -> None:
+    import dataclasses
+
+    import ditsmc
+    from ditsmc.experiments.config import SENSOR_KEYS
+
+    assert list(SENSOR_KEYS) == [f.name for f in dataclasses.fields(ditsmc.Sensor)]
+    exp = parse_text(GOOD)  # default: every field at Sensor's default (the ideal sensor)
+    assert ditsmc.Sensor(**exp.base["sensor"]) == ditsmc.Sensor()
+
+
+def test_baseline_keys_and_estimators() -> None:
+    from ditsmc.controllers.estimators import ESTIMATORS
+
+    assert set(law_keys(laws()["ComputedTorque"])) == {"kp", "kd", "saturate"}
+    keys = law_keys(laws()["PID"])
+    assert set(keys) == {"kp", "kd", "ki", "gravity_compensation", "saturate", "bandwidth"}
+    assert keys["kp"].required and keys["kd"].required and not keys["ki"].required
+    assert parse_text(GOOD.replace('"ADITSMC"', '"PID"\nbandwidth = 10.0')).base["controller"] == {
+        "law": "PID", "bandwidth": 10.0}
+    exp = parse_text(GOOD + '[sweep]\ngrid = { "controller.estimator" = ' + str(list(ESTIMATORS)).replace("'", '"') + " }\n")
+    assert exp.grid["controller.estimator"] == ["tde", "filtered-tde", "momentum", "eso", "none"]
 
 
 def test_law_keys_follow_the_constructors() -> None:

@@ -1,5 +1,5 @@
 """From a checked experiment to the objects a run needs: arm, plant, controller, reference,
-disturbance -- and :func:`load`, which builds every point of a sweep's grid once before anything
+disturbance, sensor -- and :func:`load`, which builds every point of a sweep's grid once before anything
 runs, so that a bad combination is a one-line :class:`ConfigError`, not a failure mid-sweep.
 
 Arms are resolved by one function, :func:`resolve_arm`: through ``ditsmc.robots`` (arms by name)
@@ -25,6 +25,7 @@ from ..disturbances import Disturbance
 from ..model import TwoLinkArm
 from ..references import ComplexReference, PaperReference, SampledReference, sample
 from ..results import plain
+from ..sensors import Sensor
 from .config import ConfigError, Experiment, canonical_json, law_keys, laws, parse
 
 __all__ = ["Builder", "Point", "SinusoidReference", "load", "resolve_arm", "resolve_plant"]
@@ -191,15 +192,18 @@ class Point:
 
     Attributes
     ----------
-    controller : SlidingModeController
+    controller : SlidingModeController or a baseline (ComputedTorque, PID)
     plant : Arm or None
     disturbance : Disturbance
+    sensor : Sensor or None
+        ``None``: the ideal sensor (the state measured exactly), as :func:`ditsmc.simulate`
+        treats one.
     reference : Reference
     run : dict
         The point's ``[run]`` section.
     group : str
         Runs of one group can share one :func:`ditsmc.simulate_batch` call (same reference,
-        duration, Ts and engine settings).
+        number of joints, duration, Ts and engine settings).
     n_joints : int
     """
 
@@ -210,6 +214,7 @@ class Point:
     run: dict[str, Any]
     group: str
     n_joints: int
+    sensor: Sensor | None = None
 
 
 class Builder:
@@ -257,6 +262,9 @@ class Builder:
 
         def controller() -> Any:
             try:
+                if "bandwidth" in ctrl_cfg:  # PID's gains from a closed-loop bandwidth
+                    opts = dict(ctrl_cfg)
+                    return law.from_bandwidth(mdl, opts.pop("bandwidth"), **opts)
                 return law(mdl, **ctrl_cfg)
             except ValueError as exc:
                 raise _named("controller", exc, law_keys(law)) from None
@@ -266,6 +274,7 @@ class Builder:
         ref = self._get("reference", f"{j['reference']}|{n}", lambda: self._reference(cfg["reference"], n))
         dist = self._get("disturbance", f"{j['disturbance']}|{n}|{Ts!r}",
                          lambda: self._disturbance(cfg["disturbance"], n, Ts))
+        sensor = self._get("sensor", f"{j['sensor']}|{n}|{Ts!r}", lambda: self._sensor(cfg["sensor"], n, Ts))
         if "x0" in run and len(run["x0"]) != 2 * n:
             raise ConfigError(f"run.x0 has {len(run['x0'])} values; the arm has {n} joints, so give 2 x {n} = "
                               f"{2 * n} ([q, qd] in rad and rad/s)")
@@ -279,9 +288,10 @@ class Builder:
             return True
 
         self._get("sampled", f"{j['reference']}|{n}|{Ts!r}|{n_steps}", sampled)
-        group = j["reference"] + "|" + repr([run[k] for k in
-                                             ("duration", "transient", "Ts", "substeps", "state_bound", "keep_trajectories")])
-        return Point(controller=ctrl, plant=plant, disturbance=dist, reference=ref, run=run, group=group, n_joints=n)
+        group = f"{j['reference']}|{n}|" + repr([run[k] for k in ("duration", "transient", "Ts", "substeps",
+                                                                   "state_bound", "keep_trajectories")])
+        return Point(controller=ctrl, plant=plant, disturbance=dist, reference=ref, run=run, group=group, n_joints=n,
+                     sensor=sensor)
 
     def _reference(self, sec: Mapping[str, Any], n: int) -> Any:
         kind = sec["kind"]
@@ -313,6 +323,17 @@ class Builder:
         except ValueError as exc:
             raise _named("disturbance", exc, sec) from None
         return dist
+
+
+    @staticmethod
+    def _sensor(sec: Mapping[str, Any], n: int, Ts: float) -> Sensor | None:
+        args = {k: tuple(v) if isinstance(v, list) else v for k, v in sec.items()}
+        try:
+            sensor = Sensor(**args)
+            sensor.stream(n_joints=n, Ts=Ts, seed=0)  # per-joint lengths against the arm
+        except ValueError as exc:
+            raise _named("sensor", exc, sec) from None
+        return None if sensor.ideal else sensor
 
 
 def grid_points(exp: Experiment) -> list[dict[str, Any]]:
@@ -373,15 +394,26 @@ def resolve(exp: Experiment, first: Point, builder: Builder) -> dict[str, Any]:
     if reference["kind"] == "csv":
         reference["sha256"] = builder.csv_sha256.get(reference["path"])
     arm_obj = builder._get("arm", base["arm"], lambda: None)
+    arm = {**base["arm"], "resolved": plain(arm_obj)}
+    plant = dict(base["plant"])
+    for sec in (arm, plant):  # the files a worker builds the arm and the MuJoCo model from
+        if "path" in sec:
+            sec["sha256"] = _file_sha256(sec["path"], exp.base_dir)
     return {
-        "arm": {**base["arm"], "resolved": plain(arm_obj)},
-        "plant": dict(base["plant"]),
+        "arm": arm,
+        "plant": plant,
         "controller": _jsonable(controller),
         "reference": reference,
         "disturbance": dict(base["disturbance"]),
+        "sensor": dict(base["sensor"]),
         "run": dict(base["run"]),
         "sweep": {"grid": exp.grid, "seeds": exp.seeds, "seed_scope": exp.seed_scope},
     }
+
+
+def _file_sha256(path: str, base_dir: Path) -> str:
+    p = Path(path)
+    return hashlib.sha256((p if p.is_absolute() else base_dir / p).read_bytes()).hexdigest()
 
 
 def _jsonable(d: Mapping[str, Any]) -> dict[str, Any]:

@@ -1,7 +1,7 @@
 """The experiment file: TOML, its schema, and validation that names what is wrong and where.
 
 An experiment file has the sections ``[arm]``, ``[plant]``, ``[controller]``, ``[reference]``,
-``[disturbance]``, ``[run]`` and, for a sweep, ``[sweep]`` (see the README's "Experiments and
+``[disturbance]``, ``[sensor]``, ``[run]`` and, for a sweep, ``[sweep]`` (see the README's "Experiments and
 sweeps").  :func:`parse` reads and checks the file *as data*: every key known, every value of
 the right type and range.  Whether the objects it describes can be built together (a law's
 gains, an arm by name) is checked by :func:`ditsmc.experiments.build.load`, which also checks
@@ -23,7 +23,7 @@ import math
 import re
 import tomllib
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -170,6 +170,15 @@ DISTURBANCE_KEYS = {
     "load": per_joint(default=0.0),
     "load_time": number(lo=0.0, default=0.0),
 }
+#: The fields of :class:`ditsmc.Sensor`, by name (``tests/test_experiments_config.py`` holds the
+#: two to the same names).  Default: the ideal sensor (the state measured exactly).
+SENSOR_KEYS = {
+    "angle_noise_std": per_joint(lo=0.0, default=0.0),
+    "counts_per_rev": integer(lo=1),
+    "velocity": string(choices=("measured", "difference"), default="measured"),
+    "velocity_noise_std": per_joint(lo=0.0, default=0.0),
+    "velocity_filter_bandwidth": number(lo=0.0, lo_open=True),
+}
 RUN_KEYS = {
     "duration": number(lo=0.0, lo_open=True, default=500.0),
     "seed": integer(lo=0, default=0),
@@ -182,22 +191,44 @@ RUN_KEYS = {
 }
 SWEEP_KEYS = {"grid": Kind(lambda p, v: v, None), "seeds": integer(lo=1, default=1),
               "seed_scope": string(choices=("replica", "run"), default="replica")}
-SECTIONS = ("arm", "plant", "controller", "reference", "disturbance", "run", "sweep")
+SECTIONS = ("arm", "plant", "controller", "reference", "disturbance", "sensor", "run", "sweep")
 #: Keys a grid may not sweep: the seeds have their own mechanism; a sweep cannot sweep itself.
 UNSWEEPABLE = ("run.seed", "run.keep_trajectories")
 
 
 def laws() -> dict[str, type]:
-    """The control laws an experiment may name (``controller.law``)."""
+    """The control laws an experiment may name (``controller.law``): the paper's three and the
+    baselines of :mod:`ditsmc.controllers.baselines`."""
+    from ..controllers.baselines import PID, ComputedTorque
     from ..paper import CONTROLLERS
 
-    return dict(CONTROLLERS)
+    return {**CONTROLLERS, "ComputedTorque": ComputedTorque, "PID": PID}
+
+
+def estimator_names() -> tuple[str, ...]:
+    """``controller.estimator``'s values (:data:`ditsmc.controllers.estimators.ESTIMATORS`)."""
+    from ..controllers.estimators import ESTIMATORS
+
+    return tuple(ESTIMATORS)
+
+
+def estimators_with_bandwidth() -> tuple[str, ...]:
+    """The estimators ``controller.estimator_bandwidth`` applies to (all but "tde" and "none")."""
+    from ..controllers.estimators import ESTIMATORS
+
+    return tuple(name for name, cls in ESTIMATORS.items() if cls.has_bandwidth)
+
+
+#: Keys of a law beyond its constructor's: PID's gains from a closed-loop bandwidth
+#: (:meth:`ditsmc.PID.from_bandwidth`), instead of kp and kd.
+EXTRA_LAW_KEYS = {"PID": {"bandwidth": number(lo=0.0, lo_open=True)}}
 
 
 @functools.cache
 def law_keys(law: type) -> dict[str, Kind]:
     """The keywords of a law's constructor (its own and the shared ``formulation``, ``c``,
-    ``linearization``), each with the kind of value its annotation says."""
+    ``linearization``, ``estimator``...), each with the kind of value its annotation says
+    (required when it has no default), and the law's :data:`EXTRA_LAW_KEYS`."""
     out: dict[str, Kind] = {}
     for cls in law.__mro__:
         init = cls.__dict__.get("__init__")
@@ -207,7 +238,12 @@ def law_keys(law: type) -> dict[str, Kind]:
             if par.kind is not inspect.Parameter.KEYWORD_ONLY or name in out:
                 continue
             ann = par.annotation if isinstance(par.annotation, str) else getattr(par.annotation, "__name__", "")
-            if "Any" in ann:
+            required = par.default is inspect.Parameter.empty
+            if name == "estimator":  # an Estimator object cannot be written in a file: a name
+                out[name] = string(choices=estimator_names())
+            elif name == "estimator_bandwidth":
+                out[name] = number(lo=0.0, lo_open=True)
+            elif "Any" in ann:
                 out[name] = scalar()
             elif "float" in ann or "ndarray" in ann:  # gains: one value, or one per joint
                 out[name] = per_joint()
@@ -215,6 +251,9 @@ def law_keys(law: type) -> dict[str, Kind]:
                 out[name] = Kind(boolean(default=False).check)
             else:  # str, Literal[...], Formulation: a name
                 out[name] = string()
+            if required:
+                out[name] = replace(out[name], required=True)
+    out.update(EXTRA_LAW_KEYS.get(law.__name__, {}))
     return out
 
 
@@ -381,6 +420,7 @@ def validate_sections(cfg: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
             err = _unknown("controller", key, list(keys) + ["law"])
             raise ConfigError(f"{err} -- {law} takes: law, {', '.join(keys)}")
         checked[key] = keys[key].check(f"controller.{key}", value)
+    _check_law_options(law, checked, keys)
     out["controller"] = checked
 
     ref = dict(_table("reference", cfg.get("reference", {"kind": "paper"})))
@@ -389,6 +429,16 @@ def validate_sections(cfg: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
 
     out["disturbance"] = _check_keys("disturbance", _table("disturbance", cfg.get("disturbance", {})),
                                      DISTURBANCE_KEYS)
+    sensor = _check_keys("sensor", _table("sensor", cfg.get("sensor", {})), SENSOR_KEYS)
+    if sensor["velocity"] == "measured" and "velocity_filter_bandwidth" in sensor:
+        raise ConfigError('sensor.velocity_filter_bandwidth applies only to sensor.velocity = "difference" '
+                          "(a measured velocity is not filtered)")
+    if sensor["velocity"] == "difference":
+        for sec, key in (("sensor", "velocity_noise_std"), ("disturbance", "velocity_noise_std")):
+            if _nonzero(out[sec][key] if sec == "disturbance" else sensor[key]):
+                raise ConfigError(f'{sec}.{key} does not apply with sensor.velocity = "difference": the velocity '
+                                  f"is differenced from the measured angles (their noise: sensor.angle_noise_std)")
+    out["sensor"] = sensor
     run_in = _table("run", cfg.get("run", {}))
     if plant["kind"] == "mujoco" and "substeps" in run_in:
         raise ConfigError('run.substeps does not apply to plant.kind = "mujoco": MuJoCo integrates with its own '
@@ -405,6 +455,28 @@ def validate_sections(cfg: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
     return out
 
 
+def _nonzero(v: Any) -> bool:
+    return any(x != 0 for x in v) if isinstance(v, list) else v != 0
+
+
+def _check_law_options(law: str, ctrl: Mapping[str, Any], keys: Mapping[str, Kind]) -> None:
+    """What the keys of one law need together (beyond each key's own check)."""
+    if law == "PID" and "bandwidth" in ctrl:
+        given = [k for k in ("kp", "kd", "ki") if k in ctrl]
+        if given:
+            raise ConfigError(f"controller.{given[0]} and controller.bandwidth exclude each other: give the gains "
+                              "kp, kd (and ki), or bandwidth (rad/s) to set all three (PID.from_bandwidth)")
+    else:
+        for key, kind in keys.items():
+            if kind.required and key not in ctrl:
+                alt = " (or controller.bandwidth, rad/s, for all three gains)" if law == "PID" else ""
+                raise ConfigError(f"controller.{key} is required by {law}{alt}")
+    est = ctrl.get("estimator", "tde")
+    if "estimator_bandwidth" in ctrl and est not in estimators_with_bandwidth():
+        raise ConfigError(f"controller.estimator_bandwidth applies only to controller.estimator = "
+                          f"{', '.join(map(repr, estimators_with_bandwidth()))}; {est!r} has no bandwidth")
+
+
 def _all_dotted(base: Mapping[str, Mapping[str, Any]]) -> list[str]:
     """Every dotted key a grid may name, for the given base (the law's keys, the reference kind's)."""
     keys = [f"arm.{k}" for k in ARM_KEYS] + [f"plant.{k}" for k in PLANT_KEYS]
@@ -413,7 +485,8 @@ def _all_dotted(base: Mapping[str, Mapping[str, Any]]) -> list[str]:
     for ref in REFERENCE_KEYS.values():
         keys += [f"reference.{k}" for k in ref if f"reference.{k}" not in keys]
     keys += ["reference.kind"]
-    keys += [f"disturbance.{k}" for k in DISTURBANCE_KEYS] + [f"run.{k}" for k in RUN_KEYS]
+    keys += [f"disturbance.{k}" for k in DISTURBANCE_KEYS] + [f"sensor.{k}" for k in SENSOR_KEYS]
+    keys += [f"run.{k}" for k in RUN_KEYS]
     return [k for k in keys if k not in UNSWEEPABLE]
 
 

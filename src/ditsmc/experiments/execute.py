@@ -1,10 +1,14 @@
 """Running blocks of runs: :func:`execute_block` (the same code on every executor) and the
 local executor.
 
-A block is runs that share a reference, a duration and the engine settings.  Runs the compiled
-engine supports go to one :func:`ditsmc.simulate_batch` call (all cores, threads); any other
-(an n-joint arm, a MuJoCo plant) runs through :func:`ditsmc.simulate` one by one.  Either way a
-run's numbers depend only on the run, so a block gives the same bits on any executor.
+A block is runs that share a reference, a duration and the engine settings.  Each run goes the
+way its own settings allow, whatever else is in its block: the runs the compiled engine
+supports -- the paper's arm on its two-link kernel, a loaded :class:`~ditsmc.RigidBodyArm`
+(a shipped robot, a URDF or MJCF file) on the n-joint kernel -- go to one
+:func:`ditsmc.simulate_batch` call per kernel (all cores, threads); the others (a MuJoCo plant,
+a sensor model, an estimator other than "tde", a baseline law) run through
+:func:`ditsmc.simulate` one by one.  So a run's numbers depend only on the run: the same bits
+in any block, on any executor.
 """
 
 from __future__ import annotations
@@ -17,13 +21,14 @@ from typing import Any
 import numpy as np
 
 from ..batch import Scenario, simulate_batch
-from ..engine import default_workers, unsupported_reason
+from ..controllers.base import SlidingModeController
+from ..engine import compiled_route, default_workers
 from ..metrics import evaluate
 from ..results import SimulationResult
 from ..simulation import simulate
 from .plan import RunSpec
 
-__all__ = ["Block", "BlockDone", "execute_block", "run_local"]
+__all__ = ["Block", "BlockDone", "batch_route", "execute_block", "run_local"]
 
 
 @dataclass(frozen=True)
@@ -41,6 +46,9 @@ class Block:
     specs : tuple of RunSpec
     scenarios : tuple of Scenario
         ``scenarios[i]`` is ``specs[i]``'s run.
+    sensors : tuple of (Sensor or None)
+        ``sensors[i]`` measures ``specs[i]``'s run (``None``: the ideal sensor); empty: every
+        run's sensor is ideal.
     """
 
     key: str
@@ -48,6 +56,7 @@ class Block:
     run: dict[str, Any]
     specs: tuple[RunSpec, ...]
     scenarios: tuple[Scenario, ...]
+    sensors: tuple[Any, ...] = ()
 
     def __len__(self) -> int:
         return len(self.specs)
@@ -77,39 +86,59 @@ def _record(spec: RunSpec, status: str, cause: str | None, diverged_at: int | No
     }
 
 
+def batch_route(scenario: Scenario, sensor: Any, *, state_bound: float) -> str | None:
+    """The compiled kernel that runs this run in :func:`ditsmc.simulate_batch` (``"two_link"``
+    or ``"arm"``), or ``None``: it runs through :func:`ditsmc.simulate`."""
+    if sensor is not None or not isinstance(scenario.controller, SlidingModeController):
+        return None  # simulate_batch has no sensor model and runs the sliding-mode laws only
+    route, _ = compiled_route(scenario.controller, scenario.plant or scenario.controller.model.arm,
+                              state_bound=state_bound)
+    return route
+
+
 def execute_block(block: Block, workers: int | None = None) -> BlockDone:
-    """Run a block (see the module docstring); ``workers`` threads (default all cores)."""
+    """Run a block (see the module docstring); ``workers`` threads (default all cores).
+    Records come in the order of ``block.specs``."""
     workers = default_workers() if workers is None else workers
     run = block.run
     keep = bool(run["keep_trajectories"])
-    batchable = all(
-        unsupported_reason(sc.controller, sc.plant or sc.controller.model.arm, state_bound=run["state_bound"]) is None
-        for sc in block.scenarios
-    )
-    if batchable:
-        return _batch(block, workers, keep)
-    return _one_by_one(block, keep)
+    sensors = block.sensors or (None,) * len(block)
+    seen: dict[tuple[int, int, int], str | None] = {}  # runs share controllers, plants, sensors
+    by_route: dict[str | None, list[int]] = {}
+    for i, (sc, sensor) in enumerate(zip(block.scenarios, sensors)):
+        key = (id(sc.controller), id(sc.plant), id(sensor))
+        if key not in seen:
+            seen[key] = batch_route(sc, sensor, state_bound=run["state_bound"])
+        by_route.setdefault(seen[key], []).append(i)
+    records: list[dict[str, Any] | None] = [None] * len(block)
+    trajectories: dict[str, SimulationResult] = {}
+    for route, idx in by_route.items():
+        if route is None:
+            _one_by_one(block, idx, sensors, keep, records, trajectories)
+        else:
+            _batch(block, idx, workers, keep, records, trajectories)
+    return BlockDone(key=block.key, records=records, trajectories=trajectories)  # type: ignore[arg-type]
 
 
-def _batch(block: Block, workers: int, keep: bool) -> BlockDone:
+def _batch(block: Block, idx: list[int], workers: int, keep: bool, records: list, trajectories: dict) -> None:
     run = block.run
-    R = len(block.scenarios)
+    R = len(idx)
     res = simulate_batch(
-        block.scenarios, block.reference, duration=run["duration"], transient=run["transient"],
+        [block.scenarios[i] for i in idx], block.reference, duration=run["duration"], transient=run["transient"],
         substeps=run["substeps"], state_bound=run["state_bound"], keep_trajectories=keep,
         workers=workers, block_size=max(1, min(256, -(-R // workers))),
     )
-    records = []
     n = res.max_abs_error.shape[1]
-    for i, spec in enumerate(block.specs):
-        metrics = {"mse": _f(res.mse[i]), "iafv": _f(res.iafv[i])}
+    for r, i in enumerate(idx):
+        spec = block.specs[i]
+        metrics = {"mse": _f(res.mse[r]), "iafv": _f(res.iafv[r])}
         for j in range(n):
-            metrics[f"max_abs_e{j + 1}"] = _f(res.max_abs_error[i, j])
-            metrics[f"rms_e{j + 1}"] = _f(res.rms_error[i, j])
-        at = int(res.diverged_at[i])
-        records.append(_record(spec, res.status[i], res.cause[i], None if at < 0 else at, metrics, keep))
-    trajectories = {s.run_key: r for s, r in zip(block.specs, res.results)} if keep else {}
-    return BlockDone(key=block.key, records=records, trajectories=trajectories)
+            metrics[f"max_abs_e{j + 1}"] = _f(res.max_abs_error[r, j])
+            metrics[f"rms_e{j + 1}"] = _f(res.rms_error[r, j])
+        at = int(res.diverged_at[r])
+        records[i] = _record(spec, res.status[r], res.cause[r], None if at < 0 else at, metrics, keep)
+        if keep:
+            trajectories[spec.run_key] = res.results[r]
 
 
 def score(result: SimulationResult, transient: float) -> dict[str, float | None]:
@@ -123,18 +152,18 @@ def score(result: SimulationResult, transient: float) -> dict[str, float | None]
     return out
 
 
-def _one_by_one(block: Block, keep: bool) -> BlockDone:
+def _one_by_one(block: Block, idx: list[int], sensors: tuple[Any, ...], keep: bool, records: list,
+                trajectories: dict) -> None:
     run = block.run
-    records, trajectories = [], {}
-    for spec, sc in zip(block.specs, block.scenarios):
+    for i in idx:
+        spec, sc = block.specs[i], block.scenarios[i]
         res = simulate(sc.controller, block.reference, duration=run["duration"], plant=sc.plant,
                        x0=None if sc.x0 is None else np.asarray(sc.x0), disturbance=sc.disturbance,
                        seed=sc.seed, substeps=run["substeps"], state_bound=run["state_bound"],
-                       on_divergence="return")
-        records.append(_record(spec, res.status, res.cause, res.diverged_at, score(res, run["transient"]), keep))
+                       on_divergence="return", sensor=sensors[i])
+        records[i] = _record(spec, res.status, res.cause, res.diverged_at, score(res, run["transient"]), keep)
         if keep:
             trajectories[spec.run_key] = res
-    return BlockDone(key=block.key, records=records, trajectories=trajectories)
 
 
 def run_local(blocks: Iterable[Block], *, workers: int | None, on_done: Callable[[BlockDone], None]) -> None:

@@ -115,7 +115,7 @@ class Store:
         if store.root.exists() and not store.root.is_dir():
             raise StoreError(f"{store.root}: exists and is not a directory")
         if store.manifest_path.exists():
-            old = store.manifest.get("resolved", {})
+            old = _upgrade(store.manifest.get("resolved", {}), exp.resolved)
             diff = differing_keys(old, exp.resolved)
             if diff:
                 shown = ", ".join(diff[:8]) + (f" and {len(diff) - 8} more" if len(diff) > 8 else "")
@@ -249,6 +249,23 @@ class Store:
                         *(_cell(m.get(c)) for c in metric_cols), r["diverged_at"], r["cause"] or ""])
         text = buf.getvalue()
         return atomic_write(self.csv_path, lambda fh: fh.write(text), mode="w")
+
+
+def _upgrade(old: Mapping[str, Any], new: Mapping[str, Any]) -> dict[str, Any]:
+    """A store's resolved experiment as this ditsmc resolves it: stores written before the
+    ``[sensor]`` section had the ideal sensor, and before the files' hashes, no ``sha256`` of
+    ``arm.path`` / ``plant.path`` (then taken as given: those stores cannot tell)."""
+    from .config import SENSOR_KEYS, _check_keys
+
+    out = {k: dict(v) if isinstance(v, Mapping) else v for k, v in old.items()}
+    if out and "sensor" not in out:
+        out["sensor"] = _check_keys("sensor", {}, SENSOR_KEYS)
+    for sec in ("arm", "plant"):
+        was, now = out.get(sec), new.get(sec, {})
+        if (isinstance(was, dict) and "path" in was and "sha256" not in was and was["path"] == now.get("path")
+                and "sha256" in now):
+            was["sha256"] = now["sha256"]
+    return out
 
 
 def _sha(text: str) -> str:

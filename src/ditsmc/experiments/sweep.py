@@ -14,7 +14,7 @@ import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Literal
+from typing import Literal
 
 from ..batch import Scenario
 from ..engine import default_workers
@@ -24,7 +24,7 @@ from .execute import Block, BlockDone, run_local
 from .plan import RunSpec, make_plan
 from .store import Store
 
-__all__ = ["SweepSummary", "make_blocks", "run_sweep"]
+__all__ = ["SweepSummary", "block_specs", "build_block", "make_blocks", "run_sweep"]
 
 #: Run-steps per local block (about 1.5 s of the compiled batch on two cores): large enough to
 #: keep both cores busy, small enough that an interruption loses little and progress moves.
@@ -73,26 +73,40 @@ def default_block_size(n_steps: int, n_runs: int, *, executor: str, workers: int
     return max(1, min(local, -(-n_runs // (4 * workers))))  # a few tasks per worker at least
 
 
+def block_specs(builder: Builder, specs: list[RunSpec], *, block_size: int | None, executor: str,
+                workers: int) -> Iterator[tuple[str, tuple[RunSpec, ...]]]:
+    """``(block key, runs)`` of the blocks: runs that share a reference and run settings, in plan
+    order within a group."""
+    groups: dict[str, list[RunSpec]] = {}
+    for spec in specs:
+        groups.setdefault(builder.point(spec.point).group, []).append(spec)
+    for items in groups.values():
+        run = builder.point(items[0].point).run
+        n_steps = int(round(run["duration"] / run["Ts"]))
+        size = block_size or default_block_size(n_steps, len(items), executor=executor, workers=workers)
+        for a in range(0, len(items), size):
+            chunk = tuple(items[a:a + size])
+            yield f"{chunk[0].run_key}-{len(chunk)}", chunk
+
+
+def build_block(builder: Builder, key: str, specs: tuple[RunSpec, ...]) -> Block:
+    """The block of ``specs`` (one group's runs) with its built objects."""
+    points = [builder.point(spec.point) for spec in specs]
+    scenarios = tuple(
+        Scenario(controller=pt.controller, plant=pt.plant, disturbance=pt.disturbance, seed=spec.seed,
+                 x0=tuple(pt.run["x0"]) if "x0" in pt.run else None, label=spec.run_key)
+        for spec, pt in zip(specs, points)
+    )
+    sensors = tuple(pt.sensor for pt in points)
+    return Block(key=key, reference=points[0].reference, run=points[0].run, specs=specs, scenarios=scenarios,
+                 sensors=sensors if any(s is not None for s in sensors) else ())
+
+
 def make_blocks(builder: Builder, specs: list[RunSpec], *, block_size: int | None, executor: str,
                 workers: int) -> Iterator[Block]:
     """Blocks of runs that share a reference and run settings, in plan order within a group."""
-    groups: dict[str, list[tuple[RunSpec, Any]]] = {}
-    for spec in specs:
-        pt = builder.point(spec.point)
-        groups.setdefault(pt.group, []).append((spec, pt))
-    for items in groups.values():
-        pt0 = items[0][1]
-        n_steps = int(round(pt0.run["duration"] / pt0.run["Ts"]))
-        size = block_size or default_block_size(n_steps, len(items), executor=executor, workers=workers)
-        for a in range(0, len(items), size):
-            chunk = items[a:a + size]
-            scenarios = tuple(
-                Scenario(controller=pt.controller, plant=pt.plant, disturbance=pt.disturbance, seed=spec.seed,
-                         x0=tuple(pt.run["x0"]) if "x0" in pt.run else None, label=spec.run_key)
-                for spec, pt in chunk
-            )
-            yield Block(key=f"{chunk[0][0].run_key}-{len(chunk)}", reference=pt0.reference, run=pt0.run,
-                        specs=tuple(s for s, _ in chunk), scenarios=scenarios)
+    for key, chunk in block_specs(builder, specs, block_size=block_size, executor=executor, workers=workers):
+        yield build_block(builder, key, chunk)
 
 
 def run_sweep(
@@ -172,16 +186,20 @@ def run_sweep(
         if on_block is not None:
             on_block(done, len(records))
 
-    blocks = make_blocks(builder, todo, block_size=block_size, executor=executor, workers=n_workers)
     try:
         if not todo:
             pass
         elif executor == "local":
+            blocks = make_blocks(builder, todo, block_size=block_size, executor=executor, workers=n_workers)
             run_local(blocks, workers=n_workers, on_done=record)
         elif executor == "dask":
-            from .dask_executor import run_dask
+            from .dask_executor import Task, run_dask
 
-            run_dask(blocks, scheduler=scheduler, workers=workers, on_done=record)
+            # a task is the experiment (plain data) and its runs: workers build arms, MuJoCo models
+            # and controllers from the files themselves; no built object is pickled
+            tasks = (Task(key=key, exp=exp, specs=chunk) for key, chunk in
+                     block_specs(builder, todo, block_size=block_size, executor=executor, workers=n_workers))
+            run_dask(tasks, scheduler=scheduler, workers=workers, on_done=record, builder=builder)
         else:
             raise ValueError(f"executor must be 'local' or 'dask', got {executor!r}")
     finally:
