@@ -439,7 +439,9 @@ def validate_sections(cfg: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
                 raise ConfigError(f'{sec}.{key} does not apply with sensor.velocity = "difference": the velocity '
                                   f"is differenced from the measured angles (their noise: sensor.angle_noise_std)")
     out["sensor"] = sensor
-    run_in = _table("run", cfg.get("run", {}))
+    run_in = dict(_table("run", cfg.get("run", {})))
+    if plant["kind"] == "mujoco" and "substeps" in run_in and run_in["substeps"] is None:
+        del run_in["substeps"]  # a section checked before (a grid point is the base with its values)
     if plant["kind"] == "mujoco" and "substeps" in run_in:
         raise ConfigError('run.substeps does not apply to plant.kind = "mujoco": MuJoCo integrates with its own '
                           "timestep (set plant.timestep)")
