@@ -22,6 +22,8 @@ EXPECTED = {
     "payload.toml": (100, ["plant.payload"], ["iafv_box.png", "mse_box.png"]),
     "estimators.toml": (20, ["controller.estimator", "disturbance.position_noise_std"],
                         ["iafv_heatmap.png", "iafv_lines.png", "mse_heatmap.png", "mse_lines.png"]),
+    "encoder.toml": (30, ["sensor.counts_per_rev", "controller.estimator"],
+                     ["iafv_heatmap.png", "iafv_lines.png", "mse_heatmap.png", "mse_lines.png"]),
 }
 
 

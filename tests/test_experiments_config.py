@@ -278,3 +278,15 @@ def test_help_texts(argv: list[str], capsys) -> None:
     if argv == ["--help"]:
         for name in ("run", "sweep", "summarize", "plot"):
             assert f"    {name} " in out or f"    {name}\n" in out
+
+
+def test_the_readme_experiment_file_is_valid() -> None:
+    """The README's annotated experiment file (section "Experiments and sweeps") is one that
+    parses, every key it shows included."""
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    section = readme.split("## Experiments and sweeps", 1)[1]
+    block = section.split("```toml\n", 1)[1].split("```", 1)[0]
+    exp = parse_text(block)
+    assert exp.base["controller"]["estimator"] == "tde" and exp.base["sensor"]["angle_noise_std"] == 0.0
+    assert exp.grid == {"controller.lambda1": [0.95, 0.975], "disturbance.torque_noise_std": [0.02, 0.05]}
+    assert exp.seeds == 20
