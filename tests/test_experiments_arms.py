@@ -132,3 +132,42 @@ def test_a_diverged_run_of_a_loaded_arm(tmp_path: Path) -> None:
         m = ditsmc.evaluate(res, transient=0.1)
         np.testing.assert_allclose([rec["metrics"]["mse"], rec["metrics"]["max_abs_e3"]], [m.mse, m.max_abs_error[2]],
                                    rtol=1e-13)
+
+
+def test_loaded_arm_sweep_same_bits_in_any_blocks_and_after_an_interruption(tmp_path: Path) -> None:
+    """planar3 runs on the batch engine and, with the sensor's angle noise, through simulate, in
+    the same blocks: the records do not depend on the blocks, and a sweep interrupted after its
+    first block resumes to the uninterrupted store, each run key once."""
+    import json
+
+    from ditsmc.experiments import make_plan
+    from ditsmc.experiments.execute import execute_block
+    from ditsmc.experiments.sweep import make_blocks
+
+    text = PLANAR3.format(arm='name = "planar3"').replace("keep_trajectories = true", "keep_trajectories = false")
+    text = text.replace("seeds = 2", 'grid = { "sensor.angle_noise_std" = [0.0, 1e-4], "controller.lambda1" = [0.95, 0.975] }\nseeds = 2')
+    path = tmp_path / "exp.toml"
+    path.write_text(text)
+    exp, builder = load(path)
+    assert run_sweep(exp, builder, tmp_path / "whole").ran == 8
+    stored = {k: json.dumps(v, sort_keys=True) for k, v in Store.read(tmp_path / "whole").records().items()}
+    for size in (3, 1):
+        got = {}
+        for block in make_blocks(builder, make_plan(exp)[::-1], block_size=size, executor="local", workers=2):
+            got.update({r["run_key"]: json.dumps(r, sort_keys=True) for r in execute_block(block, 1).records})
+        assert got == stored
+
+    class Stop(Exception):
+        pass
+
+    def stop(done, recorded) -> None:
+        raise Stop
+
+    with pytest.raises(Stop):
+        run_sweep(exp, builder, tmp_path / "resumed", block_size=3, on_block=stop)
+    assert len(Store.read(tmp_path / "resumed").records()) == 3
+    again = run_sweep(exp, builder, tmp_path / "resumed", block_size=3)
+    assert (again.already, again.ran) == (3, 5)
+    assert (tmp_path / "resumed" / "metrics.csv").read_bytes() == (tmp_path / "whole" / "metrics.csv").read_bytes()
+    lines = (tmp_path / "resumed" / "runs.jsonl").read_text().splitlines()
+    assert len(lines) == len({json.loads(x)["run_key"] for x in lines}) == 8
