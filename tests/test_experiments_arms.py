@@ -78,6 +78,17 @@ def test_a_three_joint_arm_by_name_or_path(tmp_path: Path, how: str) -> None:
     _check_equal_to_simulate(tmp_path / "s", ctrl, ref, batched=True)
     header = (tmp_path / "s" / "metrics.csv").read_text().splitlines()[0]
     assert header.endswith("max_abs_e3,rms_e3,diverged_at,cause")
+    if how == "path":  # the file's hash is in the manifest; a store from before the hashes resumes
+        import hashlib
+        import json
+
+        manifest = tmp_path / "s" / "manifest.json"
+        data = json.loads(manifest.read_text())
+        assert data["resolved"]["arm"]["sha256"] == hashlib.sha256((tmp_path / "my_arm.urdf").read_bytes()).hexdigest()
+        del data["resolved"]["arm"]["sha256"]
+        manifest.write_text(json.dumps(data))
+        exp, builder = load(path)
+        assert run_sweep(exp, builder, tmp_path / "s").already == 2
 
 
 def test_the_mujoco_plant(tmp_path: Path) -> None:
