@@ -33,6 +33,9 @@ from ditsmc.experiments import Store, load, run_sweep
 
 HERE = Path(__file__).resolve().parent
 START, END = "<!-- sweep-arms-bench:start -->", "<!-- sweep-arms-bench:end -->"
+NOTE = ("Both ways run the same compiled n-joint kernel, one run after another, so the CPU per run barely "
+        "changes; what blocks add is the second core (simulate_batch's threads): up to 2x wall on an idle 2-core "
+        "machine, less the more of it other jobs take (load average above).")
 CASES = {  # arm: (amplitude per joint, rad)
     "planar3": "[0.3, 0.2, 0.1]",
     "panda": "[0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2]",
@@ -123,6 +126,8 @@ def main(argv: list[str] | None = None) -> int:
         "| case | one by one: wall, CPU (s) | blocks on simulate_batch: wall, CPU (s) | wall ratio | CPU ratio |",
         "|---|---:|---:|---:|---:|",
         *(f"| {k} | {a:.3f}, {ac:.3f} | {b:.3f}, {bc:.3f} | {r} | {rc} |" for k, a, ac, b, bc, r, rc in rows),
+        "",
+        NOTE,
         END,
     ]
     section = "\n".join(lines)
