@@ -34,8 +34,8 @@ from ditsmc.experiments import Store, load, run_sweep
 HERE = Path(__file__).resolve().parent
 START, END = "<!-- sweep-arms-bench:start -->", "<!-- sweep-arms-bench:end -->"
 NOTE = ("Both ways run the same compiled n-joint kernel, one run after another, so the CPU per run barely "
-        "changes; what blocks add is the second core (simulate_batch's threads): up to 2x wall on an idle 2-core "
-        "machine, less the more of it other jobs take (load average above).")
+        "changes; what blocks add is the second core (simulate_batch's threads), which shows in wall time only as "
+        "far as other jobs leave it free (load average above; not measured on an idle machine).")
 CASES = {  # arm: (amplitude per joint, rad)
     "planar3": "[0.3, 0.2, 0.1]",
     "panda": "[0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2]",
