@@ -104,8 +104,8 @@ def test_saturating_per_joint_gains_on_the_panda(arms):
     off, every sample clips and the two loops part by rounding (1e-9 rad after 1 s)."""
     arm = arms["panda"]
     n = arm.n_joints
-    gains = dict(c=np.linspace(10.0, 30.0, n), lambda1=np.linspace(1.0, 2.0, n), lambda2=np.linspace(0.5, 1.5, n),
-                 zeta=np.linspace(0.05, 0.15, n))
+    gains = {"c": np.linspace(10.0, 30.0, n), "lambda1": np.linspace(1.0, 2.0, n),
+             "lambda2": np.linspace(0.5, 1.5, n), "zeta": np.linspace(0.05, 0.15, n)}
     x0 = np.concatenate([PANDA_HOME + 0.6, np.zeros(n)])
     result = twin_loops(lambda: ADITSMC(ditsmc.discretize(arm, TS), startup_time=0.0, **gains), arm, PANDA_HOME,
                         n_steps=100, x0=x0)

@@ -4,8 +4,9 @@ pinocchio cannot be called from numba-compiled code, so :meth:`ditsmc.arms.Rigid
 exports the tree as plain arrays and :func:`pack_tree` lays them out as one float64 table that
 the kernels below read.  They belong to the model stage (beside the loader that exports the
 tree): the controllers' compiled n-joint law (``controllers/_compiled_arm.py``) computes the
-model's M(q_r) with them, the engine (``engine/_arm_kernel.py``) the plant's forward dynamics.  The algorithms are Featherstone's (*Rigid Body Dynamics Algorithms*,
-2008), written with 3-vectors and 3x3 rotations instead of 6x6 matrices:
+model's M(q_r) with them, the engine (``engine/_arm_kernel.py``) the plant's forward dynamics.
+The algorithms are Featherstone's (*Rigid Body Dynamics Algorithms*, 2008), written with
+3-vectors and 3x3 rotations instead of 6x6 matrices:
 
 * :func:`rnea` -- recursive Newton-Euler, tau = M(q) qdd + C(q, qd) qd + G(q) (paper eq. 1),
   armature included as pinocchio's ``rnea`` includes it (``+ a * qdd``);
@@ -43,13 +44,13 @@ _FM = {"contract", "reassoc", "nsz", "arcp"}  # no nnan/ninf: NaN and inf must s
 __all__ = [
     "NT",
     "CompiledDynamics",
-    "is_stock_rigid_body",
-    "packed_tree",
     "cholesky_solve",
     "crba",
     "forward_dynamics",
+    "is_stock_rigid_body",
     "kinematics",
     "pack_tree",
+    "packed_tree",
     "rnea",
     "workspace",
 ]

@@ -51,7 +51,14 @@ from ..arms._compiled import (
     kinematics,
     packed_tree,
 )
-from ._compiled import MEASUREMENT_LIMIT, STEP_BAD_X, STEP_BAD_XN, STEP_BAD_XR, STEP_OK, STEP_OVERFLOW
+from ._compiled import (
+    MEASUREMENT_LIMIT,
+    STEP_BAD_X,
+    STEP_BAD_XN,
+    STEP_BAD_XR,
+    STEP_OK,
+    STEP_OVERFLOW,
+)
 
 __all__ = ["contract_step", "control", "law_params", "n_params", "n_state", "offsets", "step_array", "unsupported_reason"]
 
@@ -171,11 +178,10 @@ def control(k, P, Tm, S, xm, xr, xn, Ts, K, Mm, Mw, zero, out_u, out_rec, ax, bu
     Tf = P[H_FADE]
     xr_f = tmp[:m]
     xn_f = tmp[m:2 * m]
-    if Tf > 0.0:
-        if S[S_HASOFF] == 0.0:
-            for i in range(m):
-                S[S_OFF + i] = xm[i] - xr[i]
-            S[S_HASOFF] = 1.0
+    if Tf > 0.0 and S[S_HASOFF] == 0.0:
+        for i in range(m):
+            S[S_OFF + i] = xm[i] - xr[i]
+        S[S_HASOFF] = 1.0
     # x_r(k), x_r(k+1) + [p, p'] (SlidingModeController._faded): p = h(tau) dq with the quintic
     # smoothstep, only the position offset faded; the two samples in one loop (one copy of the code)
     for j in range(2):
@@ -340,7 +346,7 @@ def _blob_layout(n):
 def step_array(controller) -> np.ndarray:
     """:func:`contract_step`'s array for a controller, as after ``reset()``."""
     n = controller.n_joints
-    o_P, o_T, o_S, o_I, o_W, o_K, o_M, end = blob_layout(n)
+    o_P, o_T, o_S, _, _, _, _, end = blob_layout(n)
     B = np.zeros(end)
     B[B_TS] = controller.Ts
     B[o_P:o_T] = law_params(controller)

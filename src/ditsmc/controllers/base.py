@@ -38,11 +38,10 @@ Two formulations (keyword ``formulation``):
 
 from __future__ import annotations
 
+import sys
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
 from typing import Any, Literal
-
-import sys
 
 import numpy as np
 
@@ -604,7 +603,7 @@ class _FastStep:
         )
 
 
-def _rigid_body_model(ctrl: "SlidingModeController") -> bool:
+def _rigid_body_model(ctrl: SlidingModeController) -> bool:
     """Whether the model arm is a RigidBodyArm, without importing pinocchio when it cannot be
     one (the module defining RigidBodyArm is then not loaded)."""
     module = sys.modules.get("ditsmc.arms.rigid_body")
@@ -615,10 +614,10 @@ class _ArmFastStep:
     """The compiled ``step`` of a built-in law on a RigidBodyArm model (:mod:`._compiled_arm`):
     its parameters, the model's packed tree, memory and scratch in one array."""
 
-    __slots__ = ("B", "n", "saturates", "kernel", "layout")
+    __slots__ = ("B", "kernel", "layout", "n", "saturates")
 
     @classmethod
-    def build(cls, ctrl: "SlidingModeController") -> "_ArmFastStep | None":
+    def build(cls, ctrl: SlidingModeController) -> _ArmFastStep | None:
         if not _rigid_body_model(ctrl):
             return None
         from . import _compiled_arm as law
