@@ -232,3 +232,28 @@ def test_which_controllers_step_compiled(arms):
     assert ctrl.last is None
     np.testing.assert_array_equal(ctrl.step(x, x, x), ADITSMC(model).step(x, x, x))
     np.testing.assert_array_equal(ctrl.last.D_hat, before.D_hat)
+
+
+def test_step_and_step_reference_refuse_with_the_same_words(arms):
+    """The compiled step's refusals are the NumPy law's, word for word (bad entries, shapes and
+    types; the overflow of the law's arithmetic)."""
+    model = ditsmc.discretize(arms["planar3"], TS)
+    x = np.concatenate([PLANAR3_HOME, np.zeros(3)])
+    for i in range(3):
+        for bad in BAD.values():
+            words = []
+            for method in ("step", "step_reference"):
+                args = [x, x, x]
+                args[i] = bad(x)
+                with pytest.raises(ValueError) as info:
+                    getattr(ADITSMC(model), method)(*args)
+                words.append(str(info.value))
+            assert words[0] == words[1]
+    tiny = ditsmc.discretize(arms["planar3"], 1e-157)
+    huge = np.full(6, 1e150)
+    words = []
+    for method in ("step", "step_reference"):
+        with pytest.raises(ValueError) as info:
+            getattr(ADITSMC(tiny, saturate=False), method)(x, -huge, huge)
+        words.append(str(info.value))
+    assert words[0] == words[1]
