@@ -24,9 +24,12 @@ from collections.abc import Iterator, Mapping
 from contextlib import contextmanager
 from pathlib import Path
 
-__all__ = ["check", "staged"]
+__all__ = ["PARTIAL_SUFFIX", "STORES", "check", "staged"]
 
 _SUFFIX = ".partial"
+#: The suffix of a staged sibling; a sibling named ``.<out name>.<pid>.*<suffix>`` whose process no
+#: longer runs is removed by the next :func:`staged` of the same directory.
+PARTIAL_SUFFIX = _SUFFIX
 
 
 def check(path: str | os.PathLike[str], *, name: str, ours: Mapping[str, str | None]) -> Path:
@@ -41,7 +44,8 @@ def check(path: str | os.PathLike[str], *, name: str, ours: Mapping[str, str | N
         How the caller calls it, for the messages (``"--out"``, ``"out_dir"``).
     ours : mapping of str to str or None
         What a run writes at the top of the directory: a file name -> None, a subdirectory ->
-        the suffix of its files.  An existing directory holding anything else is refused rather
+        the suffix of its files, or :data:`STORES` for a subdirectory of experiment files and
+        results stores.  An existing directory holding anything else is refused rather
         than replaced, so that no file the package did not write is ever deleted.
 
     Returns
@@ -95,10 +99,43 @@ def _foreign_entry(out: Path, ours: Mapping[str, str | None]) -> str | None:
         kind = ours[entry.name]
         if (kind is None) != (entry.is_file() and not entry.is_symlink()):
             return repr(entry.name)
-        if kind is not None:
+        if kind == STORES:
+            stranger = _foreign_in_stores(entry)
+            if stranger is not None:
+                return repr(stranger)
+        elif kind is not None:
             for sub in sorted(entry.iterdir()):
                 if not (_is_temporary(sub.name) or (sub.suffix == kind and sub.is_file() and not sub.is_symlink())):
                     return repr(f"{entry.name}/{sub.name}")
+    return None
+
+
+#: The kind of a subdirectory of experiment files and results stores (``ours[name] = STORES``):
+#: ``NAME.toml`` files and ``NAME/`` directories, each a store (``manifest.json``,
+#: ``runs.jsonl``, ``metrics.csv`` and ``runs/*.npz``), nothing else.
+STORES = "stores"
+_STORE_FILES = ("manifest.json", "runs.jsonl", "metrics.csv")
+
+
+def _foreign_in_stores(folder: Path) -> str | None:
+    def regular(p: Path) -> bool:
+        return p.is_file() and not p.is_symlink()
+
+    for sub in sorted(folder.iterdir()):
+        name = f"{folder.name}/{sub.name}"
+        if _is_temporary(sub.name) or (sub.suffix == ".toml" and regular(sub)):
+            continue
+        if not sub.is_dir() or sub.is_symlink() or not (sub / "manifest.json").is_file():
+            return name
+        for item in sorted(sub.iterdir()):
+            if _is_temporary(item.name) or (item.name in _STORE_FILES and regular(item)):
+                continue
+            if item.name == "runs" and item.is_dir() and not item.is_symlink():
+                bad = [t for t in item.iterdir() if not (_is_temporary(t.name) or (t.suffix == ".npz" and regular(t)))]
+                if not bad:
+                    continue
+                return f"{name}/runs/{sorted(bad)[0].name}"
+            return f"{name}/{item.name}"
     return None
 
 

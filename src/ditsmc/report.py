@@ -696,8 +696,21 @@ def render(study: "Study", figures: Mapping[str, Path]) -> str:
         out.extend(_beyond_section(study.beyond))
     w("")
 
+    # ------------------------------------------------------------------ claims map
+    title = "## 10. Where the paper's claims hold: a claims map"
+    if study.claims_map is None:
+        w(title)
+        w("")
+        w("Not run (`ditsmc reproduce --no-claims-map`).")
+        w("")
+    else:
+        from .claims_map import report_section
+
+        out.extend(report_section(study.claims_map, {k[len("claims_map_"):]: v for k, v in figures.items()
+                                                     if k.startswith("claims_map_")}, title=title))
+
     # ------------------------------------------------------------------ files
-    w("## 10. Files")
+    w("## 11. Files")
     w("")
     w("- `table2.csv`: Table 2, ours beside the paper's, one row per controller.")
     if study.seeds is not None:
@@ -706,7 +719,12 @@ def render(study: "Study", figures: Mapping[str, Path]) -> str:
         w("- `noise_sweep.csv`: section 8's numbers.")
     w("- `runs/*.npz`: the runs of Table 2, the complex reference and the literal formulation "
       "(`ditsmc.SimulationResult.load`; diverged runs hold the samples before the divergence).")
-    w("- `figures/*.png`: section 3 and 6.")
+    w("- `figures/*.png`: section 3 and 6" + (", and `figures/claims_map_*.png` of section 10." if study.claims_map
+                                              is not None else "."))
+    if study.claims_map is not None:
+        w("- `claims_map/<axis>-<law>.toml` and `claims_map/<axis>-<law>/`: section 10's experiments and their "
+          "results stores (`ditsmc summarize OUT/claims_map/zeta-ADITSMC`; `ditsmc sweep "
+          "OUT/claims_map/zeta-ADITSMC.toml --out DIR` runs one again, bit for bit).")
     w("")
     return "\n".join(out)
 

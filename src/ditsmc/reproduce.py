@@ -25,7 +25,9 @@ from __future__ import annotations
 import argparse
 import math
 import os
+import shutil
 import sys
+import tempfile
 import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
@@ -498,6 +500,7 @@ def with_beyond(study: Study) -> Study:
 #: the suffix of its files.  A directory holding anything else is not replaced.
 OUTPUT_LAYOUT: dict[str, str | None] = {
     "table2.csv": None, "table2_seeds.csv": None, "noise_sweep.csv": None, "report.md": None, "runs": ".npz", "figures": ".png",
+    "claims_map": _outdir.STORES,
 }
 
 
@@ -577,6 +580,12 @@ def write_outputs(
         say(f"drawing {len(figures.FIGURES) if study.literal else len(figures.FIGURES) - 1} figures "
             f"in {jobs} process{'es' if jobs > 1 else ''}")
         figs = figures.write_figures(study, stage / "figures", jobs=jobs)
+        if study.claims_map is not None:  # its stores and experiment files, and a figure per claim
+            from .claims_map import write as write_map
+
+            map_files, map_figs = write_map(study.claims_map, stage, stage / "figures")
+            files += [p for p in map_files if p.suffix != ".png"]
+            figs = {**figs, **{f"claims_map_{k}": p for k, p in map_figs.items()}}
         times["figures"] = time.perf_counter() - t0
         files += list(figs.values())
         say(f"figures: {len(figs)} PNG in {times['figures']:.2f} s")
@@ -636,6 +645,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help=f"also run Table 2 at N seeds from --seed, for the report's mean ± 95 %% CI "
                              f"per cell and paired tests of the paper's orderings (default: {DEFAULT_SEEDS}; "
                              "0 for none, else at least 2)")
+    parser.add_argument("--no-claims-map", action="store_true",
+                        help="skip the report's claims map (where the paper's claims hold over beta's scaling, "
+                             "zeta, the noise and c: about 1,300 runs in a few seconds, stored in OUT/claims_map)")
     parser.add_argument("--jobs", type=int, default=min(_cpu_count(), 4), metavar="N",
                         help="processes drawing the figures (default: the CPUs available, at most 4)")
     parser.add_argument("--quiet", action="store_true", help="no progress on stderr (errors still show)")
@@ -807,11 +819,25 @@ def run(args: argparse.Namespace) -> int:
     if not getattr(args, "no_beyond", False):
         study = with_beyond(study)
         log(f"beyond the paper (estimators and baselines): {study.beyond.elapsed:.1f} s")
+    map_dir = None
     try:
-        written = write_outputs(study, out, jobs=args.jobs, log=log)
-    except (OSError, ValueError) as exc:
-        return fail(f"could not write --out {args.out}: {exc}; the previous output, if any, is kept",
-                    EXIT_WRITE_FAILED)
+        if not getattr(args, "no_claims_map", False):
+            from .claims_map import settings_for, with_claims_map
+
+            # Swept into a sibling of --out (removed by the next run if this one is killed), then
+            # copied into the output as it is written.
+            map_dir = tempfile.mkdtemp(dir=out.parent, prefix=f".{out.name}.{os.getpid()}.claims-map.",
+                                       suffix=_outdir.PARTIAL_SUFFIX)
+            study = with_claims_map(study, map_dir, settings_for(study.settings))
+            log(study.claims_map.summary_line())
+        try:
+            written = write_outputs(study, out, jobs=args.jobs, log=log)
+        except (OSError, ValueError) as exc:
+            return fail(f"could not write --out {args.out}: {exc}; the previous output, if any, is kept",
+                        EXIT_WRITE_FAILED)
+    finally:
+        if map_dir is not None:
+            shutil.rmtree(map_dir, ignore_errors=True)
 
     for r in study.main_runs():
         if not r.ok:

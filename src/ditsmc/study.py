@@ -245,6 +245,9 @@ class Study:
         The report's section "Beyond the paper" (estimators and baselines), when it ran.
     seeds : ditsmc.seed_stats.SeedTable or None
         Table 2 over many seeds (:func:`ditsmc.reproduce.with_seeds`), when it ran.
+    claims_map : ditsmc.claims_map.ClaimsMap or None
+        Where the paper's claims hold over beta's scaling, zeta, the noise and c
+        (:func:`ditsmc.claims_map.with_claims_map`), when it ran.
     """
 
     settings: Settings
@@ -258,6 +261,7 @@ class Study:
     elapsed: float = 0.0
     beyond: Any = None
     seeds: Any = None
+    claims_map: Any = None
 
     @property
     def ok(self) -> bool:
