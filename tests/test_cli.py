@@ -189,7 +189,7 @@ def test_an_out_that_cannot_hold_the_output_is_refused_before_any_simulation(tmp
     monkeypatch.chdir(tmp_path)
     out = make(tmp_path)
     before = sorted(p.relative_to(tmp_path) for p in tmp_path.rglob("*"))
-    rc = main(["reproduce", "--horizon", "2", "--out", str(out)])
+    rc = main(["reproduce", "--horizon", "2", "--no-claims-map", "--out", str(out)])
     line = _one_error_line(capsys.readouterr().err)
     assert rc == 2 and "--out" in line and why in line, line
     assert sorted(p.relative_to(tmp_path) for p in tmp_path.rglob("*")) == before  # nothing touched
@@ -232,7 +232,7 @@ def test_a_read_only_out_is_refused(sub, no_simulation):
             os.chdir(base)
             err = io.StringIO()
             with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
-                rc = main(["reproduce", "--horizon", "2", "--out", str(out)])
+                rc = main(["reproduce", "--horizon", "2", "--no-claims-map", "--out", str(out)])
             return rc, err.getvalue()
 
         rc, err = _unprivileged(attempt)
@@ -268,7 +268,7 @@ def _running(pid):
 
 def _start_reproduce(out, *extra):
     return subprocess.Popen([sys.executable, "-m", "ditsmc", "reproduce", "--horizon", "30", "--noise-levels", "",
-                             "--jobs", "2", "--out", str(out), *extra], stdout=subprocess.PIPE,
+                             "--no-claims-map", "--jobs", "2", "--out", str(out), *extra], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, env=_env(), start_new_session=True)
 
 
@@ -337,7 +337,7 @@ def test_progress_is_a_live_bar_on_a_terminal(tmp_path):
     main_fd, tty_fd = pty.openpty()
     fcntl.ioctl(tty_fd, termios.TIOCSWINSZ, struct.pack("HHHH", 40, 150, 0, 0))  # 40 x 150 characters
     proc = subprocess.Popen([sys.executable, "-m", "ditsmc", "reproduce", "--horizon", "2", "--noise-levels", "",
-                             "--out", str(tmp_path / "paper")], stdout=subprocess.DEVNULL, stderr=tty_fd,
+                             "--no-claims-map", "--out", str(tmp_path / "paper")], stdout=subprocess.DEVNULL, stderr=tty_fd,
                             env=_env(), start_new_session=True)
     os.close(tty_fd)
     shown = b""
@@ -367,7 +367,7 @@ class _Terminal(io.StringIO):
 def test_quiet_silences_the_bar_and_the_lines(quiet, tmp_path, monkeypatch, no_writing):
     err = _Terminal()
     monkeypatch.setattr(sys, "stderr", err)
-    rc = main(["reproduce", "--horizon", "0.5", "--noise-levels", "", "--out", str(tmp_path / "p"),
+    rc = main(["reproduce", "--horizon", "0.5", "--noise-levels", "", "--no-claims-map", "--out", str(tmp_path / "p"),
                *(["--quiet"] if quiet else [])])
     assert rc == 0
     if quiet:
@@ -378,7 +378,7 @@ def test_quiet_silences_the_bar_and_the_lines(quiet, tmp_path, monkeypatch, no_w
 
 def test_the_first_run_says_the_engine_is_compiling(tmp_path, capsys, monkeypatch, no_writing):
     monkeypatch.setattr(reproduce, "_engine_will_compile", lambda: True)
-    rc = main(["reproduce", "--horizon", "0.5", "--noise-levels", "", "--out", str(tmp_path / "p")])
+    rc = main(["reproduce", "--horizon", "0.5", "--noise-levels", "", "--no-claims-map", "--out", str(tmp_path / "p")])
     err = capsys.readouterr().err
     assert rc == 0
     assert err.index("compiling the simulation engine (first run only") < err.index("run  1/")

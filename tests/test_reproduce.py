@@ -37,6 +37,8 @@ from ditsmc.reproduce import (
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 FIGURE_FILES = sorted(name for name, _ in figures.FIGURES.values())
+MAP_FIGURES = [f"claims_map_{key}.png" for key in ("mse_aditsmc_best", "iafv_aditsmc_best", "mse_dsmc_worst",
+                                                   "iafv_dsmc_worst", "headline_paper", "aditsmc_vs_ditsmc")]
 REPORT_SECTIONS = [
     "# Reproduction of the ADITSMC paper's simulation study",
     "## 1. Do the paper's claims hold?",
@@ -47,6 +49,8 @@ REPORT_SECTIONS = [
     "## 6. The literal formulation beside the corrected one",
     "## 7. The scaling of β decides DSMC's and DITSMC's numbers",
     "## 8. How Table 2 changes with the (unstated) noise level",
+    "## 10. Where the paper's claims hold: a claims map",
+    "## 11. Files",
 ]
 
 
@@ -120,17 +124,30 @@ def test_reproduce_end_to_end_on_a_short_horizon(short_run):
     iafv_by_level = [float(r["iafv"]) for r in sweep if r["controller"] == "ADITSMC"]
     assert iafv_by_level == sorted(iafv_by_level)  # more noise, more torque variation
 
-    # Figures: every one, real PNGs with content.
-    assert sorted(p.name for p in (short_run / "figures").glob("*.png")) == FIGURE_FILES
+    # Figures: every one, real PNGs with content (and the claims map's, one per claim).
+    assert sorted(p.name for p in (short_run / "figures").glob("*.png")) == sorted(FIGURE_FILES + MAP_FIGURES)
     for p in (short_run / "figures").glob("*.png"):
         _check_png(p)
+
+    # The claims map: its experiment files and stores, readable by ditsmc summarize; its
+    # runs follow the short horizon (30 s, transient 15 s).
+    from ditsmc import claims_map
+
+    names = claims_map.experiment_texts(claims_map.settings_for(types.SimpleNamespace(horizon=30.0, transient=15.0,
+                                                                                      seed=0)))
+    assert sorted(p.name for p in (short_run / "claims_map").iterdir()) == sorted(
+        [*names, *(f"{n}.toml" for n in names)])
+    store = claims_map.read_map(short_run / "claims_map", claims_map.settings_for(
+        types.SimpleNamespace(horizon=30.0, transient=15.0, seed=0)))
+    assert store.runs == sum(len(a.coords) * len(a.varied) + 3 - len(a.varied) for a in claims_map.AXES) * 20 + 6
+    assert "claims map: 5 axes, 27 points" in captured.err
 
     # Report: every section, the table's numbers, the figures it links exist, no leftovers.
     text = (short_run / "report.md").read_text()
     for heading in REPORT_SECTIONS:
         assert heading in text, heading
     assert f"| ADITSMC | {float(rows[0]['mse']):.2e} |" in text
-    for name in FIGURE_FILES:
+    for name in FIGURE_FILES + MAP_FIGURES:
         assert f"(figures/{name})" in text
     assert "Machine:" in text and "horizon 30 s" in text and "--horizon 30" in text
     assert "z = -1, -1" in text  # the sampling zero, computed
@@ -167,7 +184,7 @@ def test_reproduce_end_to_end_on_a_short_horizon(short_run):
 def test_literal_variant_exits_non_zero_and_keeps_what_ran(tmp_path, capsys):
     out = tmp_path / "literal"
     rc = main(["reproduce", "--variant", "literal", "--horizon", "5", "--out", str(out),
-               "--noise-levels", ""])
+               "--noise-levels", "", "--no-claims-map"])
     captured = capsys.readouterr()
     assert rc == 1
     assert "diverged at step" in captured.err and "exit code 1" in captured.err
@@ -219,7 +236,7 @@ def test_a_rerun_replaces_the_whole_output(previous_output, tmp_path, capsys):
     abandoned = tmp_path / ".paper.999999999.x1y2.partial"  # staged by a process killed long ago
     abandoned.mkdir()
     (abandoned / "table2.csv").write_text("half")
-    rc = main(["reproduce", "--horizon", "2", "--seed", "1", "--noise-levels", "0", "--quiet", "--out", str(out)])
+    rc = main(["reproduce", "--horizon", "2", "--seed", "1", "--noise-levels", "0", "--quiet", "--no-claims-map", "--out", str(out)])
     assert rc == 0, capsys.readouterr().err
     runs = sorted(p.name for p in (out / "runs").iterdir())
     assert runs and all(name.endswith("_2s_seed1.npz") for name in runs), runs  # no run of the previous output left
@@ -237,7 +254,7 @@ def test_an_interrupted_rerun_leaves_the_previous_output_whole(previous_output, 
         raise KeyboardInterrupt  # Ctrl-C after the data files were staged
 
     monkeypatch.setattr(figures, "write_figures", interrupted)
-    rc = main(["reproduce", "--horizon", "2", "--seed", "1", "--noise-levels", "", "--quiet", "--out", str(out)])
+    rc = main(["reproduce", "--horizon", "2", "--seed", "1", "--noise-levels", "", "--quiet", "--no-claims-map", "--out", str(out)])
     assert rc == 130
     assert capsys.readouterr().err.strip() == "ditsmc reproduce: interrupted"
     assert _snapshot(out) == before
@@ -253,7 +270,7 @@ def test_a_failed_write_exits_4_and_keeps_the_previous_output(previous_output, t
         raise OSError(errno.ENOSPC, "No space left on device")
 
     monkeypatch.setattr(reproduce, "atomic_write", disk_full)
-    rc = main(["reproduce", "--horizon", "2", "--seed", "1", "--noise-levels", "", "--quiet", "--out", str(out)])
+    rc = main(["reproduce", "--horizon", "2", "--seed", "1", "--noise-levels", "", "--quiet", "--no-claims-map", "--out", str(out)])
     err = capsys.readouterr().err.strip()
     assert rc == 4 and len(err.splitlines()) == 1
     assert err.startswith(f"ditsmc reproduce: error: could not write --out {out}: ") and "No space left" in err

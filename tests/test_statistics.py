@@ -174,11 +174,11 @@ def test_seeds_refused(n, match):
 
 
 def test_cli_seeds(tmp_path, capsys):
-    assert main(["reproduce", "--horizon", "1", "--noise-levels", "", "--no-beyond", "--seeds", "1", "--quiet",
+    assert main(["reproduce", "--horizon", "1", "--noise-levels", "", "--no-beyond", "--no-claims-map", "--seeds", "1", "--quiet",
                  "--out", str(tmp_path / "bad")]) == 2
     assert "--seeds must be 0" in capsys.readouterr().err
     out = tmp_path / "p"
-    assert main(["reproduce", "--horizon", "1", "--noise-levels", "", "--no-beyond", "--seeds", "3", "--quiet",
+    assert main(["reproduce", "--horizon", "1", "--noise-levels", "", "--no-beyond", "--no-claims-map", "--seeds", "3", "--quiet",
                  "--out", str(out)]) == 0
     printed = capsys.readouterr().out
     assert "Table 2 over 3 seeds (0-2)" in printed and "Over 3 seeds (Wilcoxon signed-rank" in printed
@@ -190,7 +190,7 @@ def test_cli_seeds(tmp_path, capsys):
     again = run_seeds(run_study(horizon=1.0, noise_levels=(), compare_beta=False, compare_formulations=False,
                                 beyond=False).settings, 3)
     assert [float(r["iafv"]) for r in rows] == [float(again.iafv[n][s]) for s in range(3) for n in TABLE2_ORDER]
-    assert main(["reproduce", "--horizon", "1", "--noise-levels", "", "--no-beyond", "--seeds", "0", "--quiet",
+    assert main(["reproduce", "--horizon", "1", "--noise-levels", "", "--no-beyond", "--no-claims-map", "--seeds", "0", "--quiet",
                  "--out", str(out)]) == 0
     assert "over the seeds" not in capsys.readouterr().out
     assert "### Table 2 over" not in (out / "report.md").read_text()

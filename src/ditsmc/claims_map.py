@@ -38,7 +38,7 @@ from __future__ import annotations
 import math
 import shutil
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -205,15 +205,19 @@ def _experiment_text(axis: Axis, law: str, settings: MapSettings, *, keep: bool 
 GAINS_STORE = "zeta-ADITSMC-gains"
 
 
-def experiment_texts(settings: MapSettings = MapSettings()) -> dict[str, str]:
+def experiment_texts(settings: MapSettings = MapSettings(), axes: Sequence[Axis] = AXES) -> dict[str, str]:
     """Every experiment of the map: store name (``"<axis>-<law>"``) -> TOML text.
 
-    Plus :data:`GAINS_STORE`: ADITSMC along the zeta axis at replica 0 with its trajectories kept
-    (beta_hat(k) of eq. 19 is read from them).
+    Plus, when ``axes`` has one named ``"zeta"``, :data:`GAINS_STORE`: ADITSMC along it at
+    replica 0 with its trajectories kept (beta_hat(k) of eq. 19 is read from them).
     """
-    out = {f"{axis.name}-{law}": _experiment_text(axis, law, settings) for axis in AXES for law in TABLE2_ORDER}
-    zeta = next(a for a in AXES if a.name == "zeta")
-    out[GAINS_STORE] = _experiment_text(zeta, "ADITSMC", settings, keep=True, seeds=1)
+    names = [a.name for a in axes]
+    if len(set(names)) != len(names):
+        raise ValueError(f"axes must have distinct names, got {names}")
+    out = {f"{axis.name}-{law}": _experiment_text(axis, law, settings) for axis in axes for law in TABLE2_ORDER}
+    zeta = next((a for a in axes if a.name == "zeta"), None)
+    if zeta is not None:
+        out[GAINS_STORE] = _experiment_text(zeta, "ADITSMC", settings, keep=True, seeds=1)
     return out
 
 
@@ -244,8 +248,8 @@ def load_text(text: str, name: str) -> tuple[Any, Any]:
     return exp, builder
 
 
-def run_map(root: str | Path, settings: MapSettings = MapSettings(), *, workers: int | None = None,
-            log: Callable[[str], None] | None = None) -> float:
+def run_map(root: str | Path, settings: MapSettings = MapSettings(), *, axes: Sequence[Axis] = AXES,
+            workers: int | None = None, log: Callable[[str], None] | None = None) -> float:
     """Run every experiment of the map into ``root``: ``root/<name>.toml`` and the store
     ``root/<name>/`` (created, or resumed if made from the same file).
 
@@ -260,7 +264,7 @@ def run_map(root: str | Path, settings: MapSettings = MapSettings(), *, workers:
     root = Path(root)
     root.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
-    for name, text in experiment_texts(settings).items():
+    for name, text in experiment_texts(settings, axes).items():
         atomic_write(root / f"{name}.toml", lambda fh, t=text: fh.write(t), mode="w")
         exp, builder = load_text(text, f"claims_map/{name}.toml")
         done = run_sweep(exp, builder, root / name, executor="local", workers=workers)
@@ -320,6 +324,7 @@ class ClaimsMap:
         Axis -> coordinate -> claim key -> :class:`Verdict` (:func:`judge`).
     diffs : dict
         Axis -> coordinate -> ``"mse"`` / ``"iafv"`` -> :class:`Difference` (:func:`difference`).
+    axes : tuple of Axis
     runs : int
         Runs in the stores.
     elapsed : float
@@ -335,6 +340,7 @@ class ClaimsMap:
     elapsed: float = 0.0
     judged: dict[str, dict[float, dict[str, Verdict]]] = field(default_factory=dict)
     diffs: dict[str, dict[float, dict[str, Difference]]] = field(default_factory=dict)
+    axes: tuple[Axis, ...] = AXES
 
     def summary_line(self) -> str:
         return summary_line(self)
@@ -350,8 +356,9 @@ def _metric(rec: Mapping[str, Any], key: str) -> float:
     return math.nan if v is None else float(v)
 
 
-def read_map(root: str | Path, settings: MapSettings = MapSettings()) -> ClaimsMap:
-    """Read the map's stores under ``root`` (written by :func:`run_map` with ``settings``).
+def read_map(root: str | Path, settings: MapSettings = MapSettings(), *, axes: Sequence[Axis] = AXES) -> ClaimsMap:
+    """Read the map's stores under ``root`` (written by :func:`run_map` with ``settings`` and
+    ``axes``).
 
     Raises
     ------
@@ -368,7 +375,7 @@ def read_map(root: str | Path, settings: MapSettings = MapSettings()) -> ClaimsM
     n_runs = 0
     # store name -> point coordinate (None: unswept) -> (R,) records
     recs: dict[str, dict[Any, list[Any]]] = {}
-    for name in experiment_texts(settings):
+    for name in experiment_texts(settings, axes):
         if name == GAINS_STORE:
             continue
         store = Store.read(root / name)
@@ -395,7 +402,7 @@ def read_map(root: str | Path, settings: MapSettings = MapSettings()) -> ClaimsM
         return mse, iafv, e, ok
 
     points: dict[str, dict[float, PointData]] = {}
-    for axis in AXES:
+    for axis in axes:
         row: dict[float, PointData] = {}
         for coord in axis.coords:
             mse, iafv, e, ok = {}, {}, {}, {}
@@ -408,10 +415,10 @@ def read_map(root: str | Path, settings: MapSettings = MapSettings()) -> ClaimsM
             row[coord] = PointData(mse=mse, iafv=iafv, max_abs_error=e, ok=ok, replicas=R)
         points[axis.name] = row
 
-    gains = Store.read(root / GAINS_STORE)
     beta_hat: dict[float, float] = {}
     s_rms: dict[float, float] = {}
-    for rec in gains.records().values():
+    gains = Store.read(root / GAINS_STORE) if any(a.name == "zeta" for a in axes) else None
+    for rec in gains.records().values() if gains is not None else ():
         n_runs += 1
         if rec["status"] != "ok" or not rec["trajectory"]:
             continue
@@ -424,7 +431,7 @@ def read_map(root: str | Path, settings: MapSettings = MapSettings()) -> ClaimsM
     diffs = {ax: {c: {m: difference(d, m, test=judged[ax][c][f"{m}_aditsmc_best"].tests.get("DITSMC"))
                       for m in ("mse", "iafv")} for c, d in row.items()} for ax, row in points.items()}
     return ClaimsMap(root=root, settings=settings, points=points, beta_hat=beta_hat, s_rms=s_rms, runs=n_runs,
-                     judged=judged, diffs=diffs)
+                     judged=judged, diffs=diffs, axes=tuple(axes))
 
 
 # ====================================================================== verdicts
@@ -547,11 +554,11 @@ def verdict_table(cmap: ClaimsMap) -> str:
     """The per-claim verdict table (Markdown): a row per claim, a column per axis; each cell
     lists where on the axis the claim holds, fails and is not established."""
     judged = cmap.judged
-    head = ["claim", *(f"{a.label}: {', '.join(_coord(a, c) for c in a.coords)}" for a in AXES)]
+    head = ["claim", *(f"{a.label}: {', '.join(_coord(a, c) for c in a.coords)}" for a in cmap.axes)]
     rows = []
     for key, paper in CLAIMS.items():
         cells = [paper]
-        for a in AXES:
+        for a in cmap.axes:
             parts = []
             for word, mark in (("holds", "holds"), ("fails", "fails"), ("not established", "n.e.")):
                 at = [_coord(a, c) + ("*" if judged[a.name][c][key].deterministic else "")
@@ -561,7 +568,7 @@ def verdict_table(cmap: ClaimsMap) -> str:
             cells.append("; ".join(parts))
         rows.append(cells)
     cells = ["ADITSMC differs from DITSMC beyond the noise (MSE / IAFV)"]
-    for a in AXES:
+    for a in cmap.axes:
         at = []
         for m in ("mse", "iafv"):
             where = [_coord(a, c) for c in a.coords if cmap.diffs[a.name][c][m].differs]
@@ -597,7 +604,7 @@ def summary_line(cmap: ClaimsMap) -> str:
         for v in row.values():
             for x in v.values():
                 counts[x.word] += 1
-    return (f"claims map: {len(AXES)} axes, {n_points} points, {cmap.runs} runs in {cmap.elapsed:.1f} s; "
+    return (f"claims map: {len(cmap.axes)} axes, {n_points} points, {cmap.runs} runs in {cmap.elapsed:.1f} s; "
             f"{counts['holds']} claim-points hold, {counts['fails']} fail, {counts['not established']} not established")
 
 
@@ -606,7 +613,7 @@ def report_section(cmap: ClaimsMap, figures: Mapping[str, Path], *, title: str) 
     judged = cmap.judged
     s = cmap.settings
     out = [title, "",
-           f"Where each of the paper's claims holds, over {len(AXES)} axes ({', '.join(a.label for a in AXES)}), "
+           f"Where each of the paper's claims holds, over {len(cmap.axes)} axes ({', '.join(a.label for a in cmap.axes)}), "
            f"each point judged over its replicas: {s.describe()}. Corrected formulation, §4.2's reference, Table 1 "
            f"gains but for the swept one, torque noise {PAPER_TORQUE_NOISE_STD:g} N·m but on the noise axes. "
            f"{cmap.runs} runs in {cmap.elapsed:.1f} s (stores read from `claims_map/`).", "",
@@ -630,7 +637,7 @@ def report_section(cmap: ClaimsMap, figures: Mapping[str, Path], *, title: str) 
         if key in figures:
             out += [f"![{paper}]({Path(figures[key]).as_posix()})", f"*Claims map: {paper}.*", ""]
     # what it takes for ADITSMC to differ from DITSMC
-    zeta = next(a for a in AXES if a.name == "zeta")
+    zeta = next(a for a in cmap.axes if a.name == "zeta")
     rows = []
     for c in zeta.coords:
         bh = cmap.beta_hat.get(c, math.nan)
@@ -649,7 +656,7 @@ def report_section(cmap: ClaimsMap, figures: Mapping[str, Path], *, title: str) 
         out += [f"![ADITSMC against DITSMC]({Path(figures['aditsmc_vs_ditsmc']).as_posix()})",
                 "*Claims map: ADITSMC against DITSMC, median paired relative difference along each axis; filled "
                 "where it exceeds the noise.*", ""]
-    for a in AXES:
+    for a in cmap.axes:
         out += [f"#### Axis {a.label}" + ("" if a.name != "position" else " (no torque noise)"), "",
                 f"Store per law: `claims_map/{a.name}-<law>/` (laws at the axis' base where it does not apply: "
                 f"{', '.join(n for n in TABLE2_ORDER if n not in a.varied) or 'none'}).", "",
@@ -670,18 +677,28 @@ def _ratios(d: PointData, key: str) -> dict[str, float]:
     return out
 
 
+def _panels(plt: Any, n: int) -> tuple[Any, list[Any]]:
+    """A figure with a panel per axis and one more, three to a row; the unused ones hidden."""
+    rows = -(-(n + 1) // 3)
+    fig, grid = plt.subplots(rows, 3, figsize=(12.0, 3.2 * rows), squeeze=False)
+    axes = list(grid.flat)
+    for ax in axes[n + 1:]:
+        ax.set_axis_off()
+    return fig, axes
+
+
 def _finish(fig: Any) -> None:
     """Plain tick labels, no minor ticks and a fixed layout: mathtext labels of log axes, their
     minor ticks and constrained layout cost seconds per figure."""
     from matplotlib.ticker import FuncFormatter
 
-    plain = FuncFormatter(lambda v, _pos: f"{v:g}")
+    plain = FuncFormatter(lambda v, _pos: f"{v:.3g}")
     for ax in fig.axes:
         ax.minorticks_off()
         ax.xaxis.set_major_formatter(plain)
         ax.yaxis.set_major_formatter(plain)
         ax.tick_params(labelsize=7)
-    fig.subplots_adjust(left=0.05, right=0.99, bottom=0.2, top=0.86, wspace=0.3)
+    fig.subplots_adjust(left=0.07, right=0.98, bottom=0.09, top=0.92, wspace=0.28, hspace=0.35)
 
 
 _COLOR = {"holds": "tab:green", "fails": "tab:red", "not established": "0.6"}
@@ -692,7 +709,8 @@ def draw(cmap: ClaimsMap, directory: str | Path) -> dict[str, Path]:
 
     Each figure has a panel per axis: the quantity behind the claim (the median ratio of the
     claimed-better to the claimed-worse law per pair, or ADITSMC's max |e| against the bound),
-    each point coloured by its verdict.
+    each point coloured by its verdict.  The sixth panel: the legend of the verdicts, or (ADITSMC
+    against DITSMC) the RMS of beta_hat along zeta against DITSMC's fixed beta Ts^2.
     """
     import matplotlib
 
@@ -704,8 +722,8 @@ def draw(cmap: ClaimsMap, directory: str | Path) -> dict[str, Path]:
     judged = cmap.judged
     out: dict[str, Path] = {}
     for key, paper in CLAIMS.items():
-        fig, axes = plt.subplots(1, len(AXES), figsize=(3.0 * len(AXES), 2.8))
-        for ax, a in zip(axes, AXES):
+        fig, axes = _panels(plt, len(cmap.axes))
+        for ax, a in zip(axes, cmap.axes):
             xs = list(a.coords)
             if key == "headline_paper":
                 med = [float(np.median(np.max(cmap.points[a.name][c].max_abs_error["ADITSMC"], axis=1))) for c in xs]
@@ -714,7 +732,7 @@ def draw(cmap: ClaimsMap, directory: str | Path) -> dict[str, Path]:
                 ax.plot(xs, worst, ":", color="0.3", lw=1, label="worst")
                 ax.axhline(HEADLINE_BOUND, color="k", lw=0.8, ls="--")
                 ys = med
-                ax.set_ylabel("ADITSMC max |e| (rad)" if a is AXES[0] else "")
+                ax.set_ylabel("ADITSMC max |e| (rad)" if a is cmap.axes[0] else "")
             else:
                 series: dict[str, list[float]] = {}
                 for c in xs:
@@ -724,26 +742,32 @@ def draw(cmap: ClaimsMap, directory: str | Path) -> dict[str, Path]:
                     ax.plot(xs, ys_, style, color="0.3", lw=1, label=pair)
                 ax.axhline(1.0, color="k", lw=0.8)
                 ys = [max(v) for v in zip(*series.values())]  # the pair closest to breaking the claim
-                ax.set_ylabel("median ratio" if a is AXES[0] else "")
+                ax.set_ylabel("median ratio" if a is cmap.axes[0] else "")
             marks = [judged[a.name][x][key] for x in xs]
             ax.scatter(xs, ys, s=40, zorder=3, c=[_COLOR[v.word] if not v.deterministic else "w" for v in marks],
                        edgecolors=[_COLOR[v.word] for v in marks])
             ax.set_yscale("log")
             if a.log:
                 ax.set_xscale("log")
+                ax.set_xticks(xs)
             ax.set_xlabel(a.label)
             ax.grid(True, alpha=0.3)
-            if a is AXES[0]:
+            if a is cmap.axes[0]:
                 ax.legend(fontsize=7)
         _finish(fig)
-        fig.suptitle(f"{paper}: green holds, red fails, grey not established (hollow: noise-free, one run)",
-                     fontsize=9)
+        key_ax = axes[len(cmap.axes)]
+        for word, color in _COLOR.items():
+            key_ax.scatter([], [], s=40, c=color, label=word)
+        key_ax.scatter([], [], s=40, c="w", edgecolors="k", label="noise-free point: one run")
+        key_ax.legend(loc="center", fontsize=9, title=f"verdict ({ALPHA:g}, signed-rank)")
+        key_ax.set_axis_off()
+        fig.suptitle(f"Claims map: {paper}", fontsize=10)
         path = directory / f"claims_map_{key}.png"
         fig.savefig(path, dpi=90)
         plt.close(fig)
         out[key] = path
-    fig, axes = plt.subplots(1, len(AXES), figsize=(3.0 * len(AXES), 2.8))
-    for ax, a in zip(axes, AXES):
+    fig, axes = _panels(plt, len(cmap.axes))
+    for ax, a in zip(axes, cmap.axes):
         xs = list(a.coords)
         for m, style in (("mse", "-"), ("iafv", "--")):
             dfs = [cmap.diffs[a.name][c][m] for c in xs]
@@ -752,14 +776,25 @@ def draw(cmap: ClaimsMap, directory: str | Path) -> dict[str, Path]:
             ax.scatter(xs, ys, s=30, zorder=3, c=["tab:blue" if df.differs else "w" for df in dfs],
                        edgecolors="tab:blue")
         ax.axhline(0.0, color="k", lw=0.8)
-        ax.set_yscale("symlog", linthresh=0.1)
+        ax.set_yscale("symlog", linthresh=1.0)  # linear within ±1 %, logarithmic beyond
         if a.log:
             ax.set_xscale("log")
+            ax.set_xticks(xs)
         ax.set_xlabel(a.label)
-        ax.set_ylabel("(ADITSMC - DITSMC) / DITSMC (%)" if a is AXES[0] else "")
+        ax.set_ylabel("(ADITSMC - DITSMC) / DITSMC (%)" if a is cmap.axes[0] else "")
         ax.grid(True, alpha=0.3)
-        if a is AXES[0]:
+        if a is cmap.axes[0]:
             ax.legend(fontsize=7)
+    gain_ax = axes[len(cmap.axes)]
+    zetas = sorted(cmap.beta_hat) or [1.0]
+    gain_ax.plot(zetas, [cmap.beta_hat.get(z, math.nan) for z in zetas], "o-", color="tab:blue", lw=1, label="RMS β̂ (ADITSMC)")
+    gain_ax.axhline(cmap.beta_fixed, color="k", lw=0.8, ls="--", label="β Ts² (DITSMC)")
+    gain_ax.set_xscale("log")
+    gain_ax.set_yscale("log")
+    gain_ax.set_xlabel("ζ")
+    gain_ax.set_ylabel("switching gain (units of s)")
+    gain_ax.grid(True, alpha=0.3)
+    gain_ax.legend(fontsize=7)
     _finish(fig)
     fig.suptitle("ADITSMC against DITSMC: median paired relative difference (filled: beyond the noise)", fontsize=9)
     path = directory / "claims_map_aditsmc_vs_ditsmc.png"

@@ -1,0 +1,283 @@
+"""The claims map (issue 11 §7): verdicts against scipy computed independently from the stores'
+``metrics.csv``, planted points where a claim must fail, the stores' metrics against
+:func:`ditsmc.simulate_batch` bit for bit, the output layout, and the report section.
+
+Runs are short (3 s and 20 s, a handful of replicas): the oracles are about the judging and the
+machinery, not about the numbers of the 120 s map that ``ditsmc reproduce`` runs.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+
+import numpy as np
+import pytest
+from scipy import stats
+
+from ditsmc import Disturbance, PaperReference
+from ditsmc.paper import make_controller
+from ditsmc import claims_map as cm
+from ditsmc._outdir import STORES, check
+from ditsmc.batch import Scenario, simulate_batch
+from ditsmc.cli import main
+from ditsmc.experiments import Store
+from ditsmc.seed_stats import ALPHA
+from ditsmc.study import HEADLINE_BOUND, TABLE2_ORDER
+
+SMALL = cm.MapSettings(duration=3.0, transient=1.5, seeds=6)
+PLANTED = cm.MapSettings(duration=20.0, transient=10.0, seeds=6)
+#: Points where a claim must fail: with zeta = 1e6 ADITSMC's reaching term (Ts/zeta) s is 1e-8 s,
+#: nothing beside DITSMC's beta Ts^2 switch, so ADITSMC's MSE is not the lowest; with no noise at
+#: all ADITSMC's IAFV is above DSMC's (measured: 673 against 666 N·m over 120 s).
+PLANTED_AXES = (
+    cm.Axis("hugezeta", "controller.zeta", "ζ", (1e6,), (1e6,), ("ADITSMC",)),
+    cm.Axis("quiet", "disturbance.torque_noise_std", "σ", (0.0,), (0.0,), TABLE2_ORDER),
+)
+
+
+@pytest.fixture(scope="module")
+def small(tmp_path_factory):
+    root = tmp_path_factory.mktemp("map") / "claims_map"
+    elapsed = cm.run_map(root, SMALL)
+    return cm.read_map(root, SMALL), elapsed
+
+
+@pytest.fixture(scope="module")
+def planted(tmp_path_factory):
+    root = tmp_path_factory.mktemp("planted")
+    cm.run_map(root, PLANTED, axes=PLANTED_AXES)
+    return cm.read_map(root, PLANTED, axes=PLANTED_AXES)
+
+
+def _csv_metrics(store_dir, key, value):
+    """Replica -> row of ``metrics.csv`` at ``key = value`` (every row if ``key`` is None, for a
+    store without a grid), read with the csv module, not through the store's reader."""
+    with open(store_dir / "metrics.csv", newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    if key is not None:
+        rows = [r for r in rows if float(r[key]) == value]
+    return {int(r["replica"]): r for r in rows}
+
+
+def _column(root, axis, law, coord, metric):
+    key = axis.key if law in axis.varied else None
+    rows = _csv_metrics(root / f"{axis.name}-{law}", key, axis.value_of(coord))
+    return np.array([float(rows[r][metric]) for r in sorted(rows)])
+
+
+def _wilcoxon_verdict(pairs):
+    """The intersection-union rule by hand from scipy: pairs of (claimed lower, claimed higher)."""
+    less = [stats.wilcoxon(a - b, zero_method="wilcox", alternative="less").pvalue for a, b in pairs]
+    greater = [stats.wilcoxon(a - b, zero_method="wilcox", alternative="greater").pvalue for a, b in pairs]
+    if all(p < ALPHA for p in less):
+        return True, less, greater
+    if any(p < ALPHA for p in greater):
+        return False, less, greater
+    return None, less, greater
+
+
+# ---------------------------------------------------------------------- verdicts against scipy
+@pytest.mark.parametrize("axis_name, coord", [("torque", 0.1), ("zeta", 1.0), ("beta", 0.0), ("c", 40.0)])
+def test_each_ordering_verdict_is_scipys_wilcoxon_on_the_stores_csv(small, axis_name, coord):
+    """Oracle: scipy.stats.wilcoxon on the per-replica differences read straight from each store's
+    metrics.csv, the intersection-union rule applied by hand; the verdicts and every p-value agree
+    exactly (same data, same test)."""
+    cmap, _ = small
+    axis = next(a for a in cm.AXES if a.name == axis_name)
+    for key in ("mse_aditsmc_best", "iafv_aditsmc_best", "mse_dsmc_worst", "iafv_dsmc_worst"):
+        metric, who = key.split("_")[0], key.split("_")[1].upper()
+        col = {law: _column(cmap.root, axis, law, coord, metric) for law in TABLE2_ORDER}
+        others = [n for n in TABLE2_ORDER if n != who]
+        pairs = [(col[who], col[o]) if key.endswith("best") else (col[o], col[who]) for o in others]
+        holds, less, greater = _wilcoxon_verdict(pairs)
+        v = cmap.judged[axis_name][coord][key]
+        assert v.holds is holds and not v.deterministic, (key, v.evidence)
+        assert [v.tests[o].p_less for o in others] == less
+        assert [v.tests[o].p_greater for o in others] == greater
+
+
+def test_the_headline_verdict_is_the_one_sample_signed_rank_test_against_the_bound(small):
+    cmap, _ = small
+    axis = next(a for a in cm.AXES if a.name == "c")
+    for coord in axis.coords:
+        e1 = _column(cmap.root, axis, "ADITSMC", coord, "max_abs_e1")
+        e2 = _column(cmap.root, axis, "ADITSMC", coord, "max_abs_e2")
+        d = np.maximum(e1, e2) - HEADLINE_BOUND
+        p = stats.wilcoxon(d, zero_method="wilcox", alternative="less").pvalue
+        v = cmap.judged["c"][coord]["headline_paper"]
+        assert v.tests["bound"].p_less == p
+        assert v.holds is (True if p < ALPHA else None if stats.wilcoxon(d, alternative="greater").pvalue >= ALPHA
+                           else False)
+
+
+def test_aditsmc_against_ditsmc_is_the_two_sided_test_and_the_effect_beside_the_noise(small):
+    """Oracle: scipy's two-sided p (= twice the smaller one-sided one for the signed-rank
+    statistic's symmetric null) and the effect computed by hand from the CSV."""
+    cmap, _ = small
+    axis = next(a for a in cm.AXES if a.name == "zeta")
+    for coord in axis.coords:
+        for metric in ("mse", "iafv"):
+            a = _column(cmap.root, axis, "ADITSMC", coord, metric)
+            b = _column(cmap.root, axis, "DITSMC", coord, metric)
+            df = cmap.diffs["zeta"][coord][metric]
+            p = stats.wilcoxon(a - b, zero_method="wilcox", alternative="two-sided").pvalue
+            assert df.p_two_sided == pytest.approx(p, rel=1e-12)
+            effect = abs(np.median(a - b)) / np.std(b, ddof=1)
+            assert df.effect == pytest.approx(effect, rel=1e-12)
+            assert df.relative == pytest.approx(np.median((a - b) / b), rel=1e-12)
+            assert df.differs == (p < ALPHA and effect > 1)
+
+
+def test_replica_r_has_the_same_noise_seed_in_every_store(small):
+    """What pairs runs of different stores: one root seed, seed_scope = "replica"."""
+    cmap, _ = small
+    seeds = {}
+    for name in cm.experiment_texts(SMALL):
+        for rec in Store.read(cmap.root / name).records().values():
+            seeds.setdefault(rec["replica"], set()).add(rec["seed"])
+    assert sorted(seeds) == list(range(SMALL.seeds)) and all(len(s) == 1 for s in seeds.values())
+    assert len({next(iter(s)) for s in seeds.values()}) == SMALL.seeds
+
+
+# ---------------------------------------------------------------------- planted failures
+def test_planted_points_where_a_claim_must_fail_give_fails(planted):
+    huge = planted.judged["hugezeta"][1e6]
+    assert huge["mse_aditsmc_best"].word == "fails", huge["mse_aditsmc_best"].evidence
+    quiet = planted.judged["quiet"][0.0]
+    assert planted.points["quiet"][0.0].deterministic
+    assert quiet["iafv_aditsmc_best"].word == "fails" and quiet["iafv_aditsmc_best"].deterministic
+    # a noise-free point is one run, judged by its sign, not by a test over copies of it
+    d = planted.points["quiet"][0.0]
+    iafv = {n: d.iafv[n][0] for n in TABLE2_ORDER}
+    assert quiet["iafv_aditsmc_best"].holds == all(iafv["ADITSMC"] < v for n, v in iafv.items() if n != "ADITSMC")
+    assert planted.diffs["quiet"][0.0]["mse"].effect == math.inf  # no spread: any difference exceeds it
+
+
+def _point(a_mse, d_mse, s_mse, *, e=1e-4):
+    r = len(a_mse)
+    z = np.zeros(r)
+    return cm.PointData(mse={"ADITSMC": np.asarray(a_mse, float), "DITSMC": np.asarray(d_mse, float),
+                             "DSMC": np.asarray(s_mse, float)},
+                        iafv={n: z + 1.0 + np.arange(r) for n in TABLE2_ORDER},
+                        max_abs_error={n: np.full((r, 2), e) + np.arange(r)[:, None] * 1e-6 for n in TABLE2_ORDER},
+                        ok={n: np.ones(r, bool) for n in TABLE2_ORDER}, replicas=r)
+
+
+def test_hand_made_points():
+    """Hand-computed cases: 8 replicas all in the claimed order give the exact p = 2^-8; equal
+    laws are not established; max |e| above the bound fails the headline."""
+    rng = np.arange(8.0)
+    order = _point(1.0 + rng, 2.0 + rng, 3.0 + rng)
+    v = cm.judge(order, SMALL)
+    assert v["mse_aditsmc_best"].holds is True and v["mse_dsmc_worst"].holds is True
+    assert v["mse_aditsmc_best"].tests["DITSMC"].p_less == pytest.approx(2.0**-8)
+    same = cm.judge(_point(1.0 + rng, 1.0 + rng, 3.0 + rng), SMALL)
+    assert same["mse_aditsmc_best"].word == "not established"
+    assert cm.judge(_point(1.0 + rng, 2.0 + rng, 3.0 + rng, e=0.01), SMALL)["headline_paper"].word == "fails"
+    assert cm.judge(order, SMALL)["headline_paper"].word == "holds"
+    diverged = _point(1.0 + rng, 2.0 + rng, 3.0 + rng)
+    diverged.ok["ADITSMC"][3] = False
+    assert cm.judge(diverged, SMALL)["headline_paper"].word == "fails"
+
+
+# ---------------------------------------------------------------------- the stores
+def test_the_stores_metrics_are_simulate_batchs_bit_for_bit(small):
+    """The same scenarios built by hand (make_controller, Disturbance, the record's seed) through
+    one simulate_batch: MSE, IAFV, max |e| and RMS equal the stores' to the last bit."""
+    cmap, _ = small
+    store = Store.read(cmap.root / "c-DSMC")
+    assert store.manifest["resolved"]["run"]["substeps"] == 2
+    recs = sorted(store.records().values(), key=lambda r: (r["point"]["controller.c"], r["replica"]))
+    recs = [r for r in recs if r["point"]["controller.c"] in (5.0, 80.0)]
+    scenarios = [Scenario(controller=make_controller("DSMC", c=r["point"]["controller.c"]),
+                          disturbance=Disturbance(torque_noise_std=0.039), seed=r["seed"]) for r in recs]
+    res = simulate_batch(scenarios, PaperReference(), duration=SMALL.duration, transient=SMALL.transient,
+                         substeps=2, state_bound=1e3)
+    for i, r in enumerate(recs):
+        m = r["metrics"]
+        assert m["mse"] == float(res.mse[i]) and m["iafv"] == float(res.iafv[i])
+        for j in range(2):
+            assert m[f"max_abs_e{j + 1}"] == float(res.max_abs_error[i, j])
+            assert m[f"rms_e{j + 1}"] == float(res.rms_error[i, j])
+    # and metrics.csv holds the same bits (repr of floats)
+    with open(store.root / "metrics.csv", newline="") as fh:
+        by_key = {row["run_key"]: row for row in csv.DictReader(fh)}
+    assert len(by_key) == len(store.records()) == 5 * SMALL.seeds
+    for r in recs:
+        assert float(by_key[r["run_key"]]["mse"]) == r["metrics"]["mse"]
+
+
+def test_a_point_shared_by_two_axes_has_the_same_runs_in_both_stores(small):
+    """torque = 0.039 N·m on the torque axis is every other axis' base point: same bits."""
+    cmap, _ = small
+    on_axis = cmap.points["torque"][0.039]
+    base = cmap.points["c"][20.0]  # c = 20 is the default
+    for law in TABLE2_ORDER:
+        assert np.array_equal(on_axis.mse[law], base.mse[law])
+        assert np.array_equal(on_axis.iafv[law], base.iafv[law])
+
+
+def test_the_stores_can_be_summarized_and_rerun_from_their_files(small, tmp_path, capsys):
+    cmap, _ = small
+    assert main(["summarize", str(cmap.root / "zeta-ADITSMC")]) == 0
+    assert "controller.zeta" in capsys.readouterr().out
+    assert main(["sweep", str(cmap.root / "c-DITSMC.toml"), "--out", str(tmp_path / "again"), "--quiet"]) == 0
+    assert (tmp_path / "again" / "metrics.csv").read_bytes() == (cmap.root / "c-DITSMC" / "metrics.csv").read_bytes()
+
+
+def test_beta_hat_is_eq_19_over_the_kept_trajectories(small):
+    """RMS beta_hat = (Ts/zeta) RMS |s| (eq. 19), from the gains store's trajectories."""
+    cmap, _ = small
+    assert sorted(cmap.beta_hat) == sorted(next(a for a in cm.AXES if a.name == "zeta").coords)
+    for zeta, bh in cmap.beta_hat.items():
+        assert bh == pytest.approx(0.01 / zeta * cmap.s_rms[zeta], rel=1e-12)
+
+
+def test_the_output_layout_accepts_the_map_and_refuses_anything_else(small, tmp_path):
+    cmap, _ = small
+    import shutil
+
+    out = tmp_path / "out"
+    shutil.copytree(cmap.root, out / "claims_map")
+    ours = {"claims_map": STORES}
+    assert check(out, name="--out", ours=ours) == out.resolve()
+    (out / "claims_map" / "zeta-DSMC" / "notes.txt").write_text("mine")
+    with pytest.raises(ValueError, match="zeta-DSMC/notes.txt"):
+        check(out, name="--out", ours=ours)
+    (out / "claims_map" / "zeta-DSMC" / "notes.txt").unlink()
+    (out / "claims_map" / "stray").mkdir()
+    with pytest.raises(ValueError, match="claims_map/stray"):
+        check(out, name="--out", ours=ours)
+
+
+# ---------------------------------------------------------------------- text and settings
+def test_the_report_section_has_the_verdict_table_and_the_figures(small, tmp_path):
+    cmap, _ = small
+    figs = cm.draw(cmap, tmp_path)
+    assert set(figs) == {*cm.CLAIMS, "aditsmc_vs_ditsmc"} and all(p.stat().st_size > 20_000 for p in figs.values())
+    text = "\n".join(cm.report_section(cmap, {k: p.name for k, p in figs.items()}, title="## X"))
+    assert "Wilcoxon signed-rank test (scipy.stats.wilcoxon)" in text
+    for key, paper in cm.CLAIMS.items():
+        assert paper.replace("|", "\\|") in text and f"({figs[key].name})" in text
+    torque = cmap.judged["torque"]
+    words = {v["iafv_dsmc_worst"].word for v in torque.values()}
+    row = next(line for line in text.splitlines() if line.startswith("| DSMC has the highest IAFV"))
+    assert all(w.replace("not established", "n.e.") in row for w in words)
+
+
+def test_settings_are_checked_and_follow_a_short_study():
+    with pytest.raises(ValueError, match="seeds must be an integer >= 2"):
+        cm.MapSettings(seeds=1)
+    with pytest.raises(ValueError, match="duration .* must exceed transient"):
+        cm.MapSettings(duration=10.0, transient=20.0)
+
+    class S:
+        horizon, transient, seed = 30.0, 15.0, 3
+
+    st = cm.settings_for(S)
+    assert (st.duration, st.transient, st.seed, st.seeds) == (30.0, 15.0, 3, 20)
+    S.horizon, S.transient = 500.0, 20.0
+    assert cm.settings_for(S).duration == 120.0
+    with pytest.raises(ValueError, match="distinct names"):
+        cm.experiment_texts(SMALL, axes=(PLANTED_AXES[0], PLANTED_AXES[0]))
