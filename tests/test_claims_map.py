@@ -16,12 +16,12 @@ import pytest
 from scipy import stats
 
 from ditsmc import Disturbance, PaperReference
-from ditsmc.paper import make_controller
 from ditsmc import claims_map as cm
 from ditsmc._outdir import STORES, check
 from ditsmc.batch import Scenario, simulate_batch
 from ditsmc.cli import main
 from ditsmc.experiments import Store
+from ditsmc.paper import make_controller
 from ditsmc.seed_stats import ALPHA
 from ditsmc.study import HEADLINE_BOUND, TABLE2_ORDER
 

@@ -826,9 +826,12 @@ def run(args: argparse.Namespace) -> int:
 
             # Swept into a sibling of --out (removed by the next run if this one is killed), then
             # copied into the output as it is written.
+            out.parent.mkdir(parents=True, exist_ok=True)
             map_dir = tempfile.mkdtemp(dir=out.parent, prefix=f".{out.name}.{os.getpid()}.claims-map.",
                                        suffix=_outdir.PARTIAL_SUFFIX)
-            study = with_claims_map(study, map_dir, settings_for(study.settings))
+            map_settings = settings_for(study.settings)
+            log(f"claims map: {map_settings.describe()}")
+            study = with_claims_map(study, map_dir, map_settings)
             log(study.claims_map.summary_line())
         try:
             written = write_outputs(study, out, jobs=args.jobs, log=log)
