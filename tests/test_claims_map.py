@@ -258,6 +258,9 @@ def test_the_report_section_has_the_verdict_table_and_the_figures(small, tmp_pat
     assert set(figs) == {*cm.CLAIMS, "aditsmc_vs_ditsmc"} and all(p.stat().st_size > 20_000 for p in figs.values())
     text = "\n".join(cm.report_section(cmap, {k: p.name for k, p in figs.items()}, title="## X"))
     assert "Wilcoxon signed-rank test (scipy.stats.wilcoxon)" in text
+    first = cmap.diffs["zeta"][100.0]["mse"]
+    assert f"At ζ = 100 the RMS of β̂ is {cmap.beta_hat[100.0] / cmap.beta_fixed:.3g} times β·Ts²" in text
+    assert f"{100 * first.relative:+.3g} % in MSE (effect {first.effect:.3g})" in text
     for key, paper in cm.CLAIMS.items():
         assert paper.replace("|", "\\|") in text and f"({figs[key].name})" in text
     torque = cmap.judged["torque"]

@@ -62,6 +62,8 @@ __all__ = [
     "settings_for", "summary_line", "verdict_table", "with_claims_map", "write",
 ]
 
+#: Period of §4.2's reference, s (omega = 0.008 pi rad/s).
+REFERENCE_PERIOD = 250.0
 #: Table 1's switching gain beta (applied on the beta axis as beta_p = 0.05 * Ts^p, unscaled).
 TABLE1_BETA = 0.05
 
@@ -596,7 +598,8 @@ def _axis_table(cmap: ClaimsMap, axis: Axis, judged: Mapping[float, Mapping[str,
 
 
 def summary_line(cmap: ClaimsMap) -> str:
-    """One line for the terminal: points, runs, time, and the default point's verdicts count."""
+    """One line for the terminal: points, runs, time, and how many claim-points hold, fail, or
+    are not established."""
     n_points = sum(len(r) for r in cmap.points.values())
     judged = cmap.judged
     counts = {w: 0 for w in ("holds", "fails", "not established")}
@@ -606,6 +609,25 @@ def summary_line(cmap: ClaimsMap) -> str:
                 counts[x.word] += 1
     return (f"claims map: {len(cmap.axes)} axes, {n_points} points, {cmap.runs} runs in {cmap.elapsed:.1f} s; "
             f"{counts['holds']} claim-points hold, {counts['fails']} fail, {counts['not established']} not established")
+
+
+def _what_it_takes(cmap: ClaimsMap, zeta: Axis) -> str:
+    """The zeta table in one sentence, from the numbers: where along zeta ADITSMC's IAFV and MSE
+    first differ from DITSMC's beyond the noise, and by more than 10 %."""
+    d = cmap.diffs["zeta"]
+    first = zeta.coords[0]
+
+    def where_(test: Callable[[Difference], bool], m: str) -> str:
+        where = [c for c in zeta.coords if test(d[c][m])]
+        return f"ζ = {', '.join(f'{c:g}' for c in where)}" if where else f"no ζ down to {min(zeta.coords):g}"
+
+    a = d[first]["mse"]
+    b = d[first]["iafv"]
+    return (f"At ζ = {first:g} the RMS of β̂ is {cmap.beta_hat.get(first, math.nan) / cmap.beta_fixed:.3g} times β·Ts², "
+            f"and ADITSMC's runs differ from DITSMC's by {100 * a.relative:+.3g} % in MSE (effect {a.effect:.3g}) and "
+            f"{100 * b.relative:+.3g} % in IAFV (effect {b.effect:.3g}). The IAFV differs beyond the noise for "
+            f"{where_(lambda x: x.differs, 'iafv')}; the MSE by more than 10 % for "
+            f"{where_(lambda x: abs(x.relative) > 0.1, 'mse')}.")
 
 
 def report_section(cmap: ClaimsMap, figures: Mapping[str, Path], *, title: str) -> list[str]:
@@ -623,8 +645,9 @@ def report_section(cmap: ClaimsMap, figures: Mapping[str, Path], *, title: str) 
            f"\"not established\". The headline: the same test of ADITSMC's max_j |e_j| after {s.transient:g} s "
            f"minus {HEADLINE_BOUND:g} rad against zero. A point without any noise gives every replica the same "
            "run, so it is judged by that one run (marked * or \"noise-free\"), not by a test over copies of it.", "",
-           f"Why these settings suffice: {s.duration - s.transient:g} s after the transient covers 40 % of the "
-           "reference's 250 s period and every metric's seed-to-seed spread is measured, not assumed; "
+           f"Why these settings suffice: {s.duration - s.transient:g} s after the transient covers "
+           f"{100 * (s.duration - s.transient) / REFERENCE_PERIOD:.0f} % of the reference's {REFERENCE_PERIOD:g} s "
+           "period, and every metric's seed-to-seed spread is measured, not assumed; "
            f"{s.seeds} replicas give the signed-rank test a smallest one-sided p of 2^-{s.seeds} "
            f"({2.0 ** -s.seeds:.1g}), so a consistent ordering is detected and an inconsistent one is not "
            "called. MSE here includes the start-up over a shorter run than Table 2's 500 s, so it weighs the "
@@ -652,6 +675,8 @@ def report_section(cmap: ClaimsMap, figures: Mapping[str, Path], *, title: str) 
             "(median difference over DITSMC's seed-to-seed standard deviation):", "",
             "| ζ | Ts/ζ | RMS β̂ | RMS β̂ / (β Ts²) | MSE A-D (effect) | IAFV A-D (effect) |",
             "|---:|---:|---:|---:|---:|---:|", *rows, ""]
+    if zeta is not None:
+        out += [_what_it_takes(cmap, zeta), ""]
     if "aditsmc_vs_ditsmc" in figures:
         out += [f"![ADITSMC against DITSMC]({Path(figures['aditsmc_vs_ditsmc']).as_posix()})",
                 "*Claims map: ADITSMC against DITSMC, median paired relative difference along each axis; filled "
