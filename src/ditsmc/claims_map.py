@@ -565,8 +565,11 @@ def verdict_table(cmap: ClaimsMap) -> str:
             for word, mark in (("holds", "holds"), ("fails", "fails"), ("not established", "n.e.")):
                 at = [_coord(a, c) + ("*" if judged[a.name][c][key].deterministic else "")
                       for c in a.coords if judged[a.name][c][key].word == word]
-                if at:
-                    parts.append(f"{mark} at {', '.join(at)}" if len(at) < len(a.coords) else f"{mark} everywhere")
+                if at and len(at) < len(a.coords):
+                    parts.append(f"{mark} at {', '.join(at)}")
+                elif at:
+                    starred = [x for x in at if x.endswith("*")]
+                    parts.append(f"{mark} everywhere" + (f" ({', '.join(starred)})" if starred else ""))
             cells.append("; ".join(parts))
         rows.append(cells)
     cells = ["ADITSMC differs from DITSMC beyond the noise (MSE / IAFV)"]
@@ -655,7 +658,8 @@ def report_section(cmap: ClaimsMap, figures: Mapping[str, Path], *, title: str) 
            "Per claim, where it holds along each axis:", "", verdict_table(cmap), ""]
     out += ["\"ADITSMC differs from DITSMC beyond the noise\": the two-sided signed-rank test of their paired "
             "difference is significant and the median difference exceeds the seed-to-seed standard deviation "
-            "of DITSMC's metric (effect > 1).", ""]
+            "of DITSMC's metric (effect > 1); at a noise-free point there is no spread, so any difference "
+            "counts. * marks a noise-free point.", ""]
     for key, paper in CLAIMS.items():
         if key in figures:
             out += [f"![{paper}]({Path(figures[key]).as_posix()})", f"*Claims map: {paper}.*", ""]
