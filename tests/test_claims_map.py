@@ -284,3 +284,28 @@ def test_settings_are_checked_and_follow_a_short_study():
     assert cm.settings_for(S).duration == 120.0
     with pytest.raises(ValueError, match="distinct names"):
         cm.experiment_texts(SMALL, axes=(PLANTED_AXES[0], PLANTED_AXES[0]))
+
+
+def test_reproduces_hook_removes_its_sibling_after_the_block_and_on_error(tmp_path, monkeypatch):
+    """swept_beside sweeps into a sibling of --out named like _outdir's staged ones, and removes it
+    when the block ends, normally or not (nothing of the map is left beside the output)."""
+    import types
+
+    seen = []
+
+    def fake(study, root, settings):
+        seen.append((root, settings))
+        assert root.parent == tmp_path and root.name.startswith(".paper.") and root.name.endswith(".partial")
+        return study
+
+    monkeypatch.setattr(cm, "with_claims_map", fake)
+    study = types.SimpleNamespace(settings=types.SimpleNamespace(horizon=500.0, transient=20.0, seed=0),
+                                  claims_map=types.SimpleNamespace(summary_line=lambda: "x"))
+    with cm.swept_beside(study, tmp_path / "paper") as got:
+        assert got is study and seen[0][0].is_dir() and seen[0][1] == cm.MapSettings()
+    assert not seen[0][0].exists()
+    with pytest.raises(KeyboardInterrupt), cm.swept_beside(study, tmp_path / "paper"):
+        raise KeyboardInterrupt
+    assert not seen[1][0].exists() and list(tmp_path.iterdir()) == []
+    with cm.swept_beside(study, tmp_path / "paper", skip=True) as got:
+        assert got is study and len(seen) == 2

@@ -141,6 +141,7 @@ def test_reproduce_end_to_end_on_a_short_horizon(short_run):
         types.SimpleNamespace(horizon=30.0, transient=15.0, seed=0)))
     assert store.runs == sum(len(a.coords) * len(a.varied) + 3 - len(a.varied) for a in claims_map.AXES) * 20 + 6
     assert "claims map: 5 axes, 27 points" in captured.err
+    assert not [p for p in short_run.parent.iterdir() if "claims-map" in p.name]  # its sweep dir is gone
 
     # Report: every section, the table's numbers, the figures it links exist, no leftovers.
     text = (short_run / "report.md").read_text()

@@ -36,9 +36,12 @@ matplotlib imported there) and :func:`report_section` (Markdown).
 from __future__ import annotations
 
 import math
+import os
 import shutil
+import tempfile
 import time
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -59,7 +62,7 @@ from .study import HEADLINE_BOUND, TABLE2_ORDER, md_cell
 __all__ = [
     "AXES", "CLAIMS", "GAINS_STORE", "Axis", "ClaimsMap", "Difference", "MapSettings", "PointData", "Verdict",
     "difference", "draw", "experiment_texts", "judge", "load_text", "read_map", "report_section", "run_map",
-    "settings_for", "summary_line", "verdict_table", "with_claims_map", "write",
+    "settings_for", "summary_line", "swept_beside", "verdict_table", "with_claims_map", "write",
 ]
 
 #: Period of §4.2's reference, s (omega = 0.008 pi rad/s).
@@ -848,6 +851,36 @@ def with_claims_map(study: Any, root: str | Path, settings: MapSettings = MapSet
     elapsed = run_map(root, settings, workers=workers, log=log)
     cmap = replace(read_map(root, settings), elapsed=elapsed)
     return replace(study, claims_map=cmap)
+
+
+@contextmanager
+def swept_beside(study: Any, out: str | Path, *, skip: bool = False,
+                 log: Callable[[str], None] | None = None) -> Iterator[Any]:
+    """``ditsmc reproduce``'s hook: ``study`` with its claims map (:func:`settings_for` the
+    study), swept into a temporary sibling of ``out`` that lives while the block runs (the output
+    is written in it, :func:`write` copies the stores in) and is removed after, also on error or
+    Ctrl-C.  Named like :func:`ditsmc._outdir.staged`'s siblings, so that a sibling left by a
+    killed run is removed by the next run into ``out``.  ``skip``: yield ``study`` unchanged.
+    """
+    if skip:
+        yield study
+        return
+    from . import _outdir
+
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    root = Path(tempfile.mkdtemp(dir=out.parent, prefix=f".{out.name}.{os.getpid()}.claims-map.",
+                                 suffix=_outdir.PARTIAL_SUFFIX))
+    try:
+        settings = settings_for(study.settings)
+        if log is not None:
+            log(f"claims map: {settings.describe()}")
+        study = with_claims_map(study, root, settings)
+        if log is not None:
+            log(study.claims_map.summary_line())
+        yield study
+    finally:
+        shutil.rmtree(root, ignore_errors=True)
 
 
 def write(cmap: ClaimsMap, out: str | Path, figures_dir: str | Path) -> tuple[list[Path], dict[str, Path]]:

@@ -25,9 +25,7 @@ from __future__ import annotations
 import argparse
 import math
 import os
-import shutil
 import sys
-import tempfile
 import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
@@ -819,28 +817,14 @@ def run(args: argparse.Namespace) -> int:
     if not getattr(args, "no_beyond", False):
         study = with_beyond(study)
         log(f"beyond the paper (estimators and baselines): {study.beyond.elapsed:.1f} s")
-    map_dir = None
-    try:
-        if not getattr(args, "no_claims_map", False):
-            from .claims_map import settings_for, with_claims_map
+    from .claims_map import swept_beside
 
-            # Swept into a sibling of --out (removed by the next run if this one is killed), then
-            # copied into the output as it is written.
-            out.parent.mkdir(parents=True, exist_ok=True)
-            map_dir = tempfile.mkdtemp(dir=out.parent, prefix=f".{out.name}.{os.getpid()}.claims-map.",
-                                       suffix=_outdir.PARTIAL_SUFFIX)
-            map_settings = settings_for(study.settings)
-            log(f"claims map: {map_settings.describe()}")
-            study = with_claims_map(study, map_dir, map_settings)
-            log(study.claims_map.summary_line())
+    with swept_beside(study, out, skip=bool(getattr(args, "no_claims_map", False)), log=log) as study:
         try:
             written = write_outputs(study, out, jobs=args.jobs, log=log)
         except (OSError, ValueError) as exc:
             return fail(f"could not write --out {args.out}: {exc}; the previous output, if any, is kept",
                         EXIT_WRITE_FAILED)
-    finally:
-        if map_dir is not None:
-            shutil.rmtree(map_dir, ignore_errors=True)
 
     for r in study.main_runs():
         if not r.ok:
