@@ -182,16 +182,35 @@ def test_hand_made_points():
 
 
 # ---------------------------------------------------------------------- the stores
-def test_the_stores_metrics_are_simulate_batchs_bit_for_bit(small):
+#: (store, swept key, values checked, law, the scenario's controller gains and disturbance by hand)
+BIT_CASES = [
+    ("c-DSMC", "controller.c", (5.0, 80.0), "DSMC",
+     lambda v: ({"c": v}, {"torque_noise_std": 0.039})),
+    ("zeta-ADITSMC", "controller.zeta", (0.1,), "ADITSMC",
+     lambda v: ({"zeta": v}, {"torque_noise_std": 0.039})),
+    ("beta-DITSMC", "controller.beta", (0.05,), "DITSMC",
+     lambda v: ({"beta": v, "beta_scaling": "none"}, {"torque_noise_std": 0.039})),
+    ("position-ADITSMC", "disturbance.position_noise_std", (1e-5,), "ADITSMC",
+     lambda v: ({}, {"torque_noise_std": 0.0, "position_noise_std": v})),
+]
+
+
+@pytest.mark.parametrize("name, key, values, law, build", BIT_CASES, ids=[c[0] for c in BIT_CASES])
+def test_the_stores_metrics_are_simulate_batchs_bit_for_bit(small, name, key, values, law, build):
     """The same scenarios built by hand (make_controller, Disturbance, the record's seed) through
-    one simulate_batch: MSE, IAFV, max |e| and RMS equal the stores' to the last bit."""
+    one simulate_batch: MSE, IAFV, max |e| and RMS equal the stores' to the last bit -- torque
+    noise, joint-angle measurement noise and each law's swept gain alike."""
     cmap, _ = small
-    store = Store.read(cmap.root / "c-DSMC")
+    store = Store.read(cmap.root / name)
     assert store.manifest["resolved"]["run"]["substeps"] == 2
-    recs = sorted(store.records().values(), key=lambda r: (r["point"]["controller.c"], r["replica"]))
-    recs = [r for r in recs if r["point"]["controller.c"] in (5.0, 80.0)]
-    scenarios = [Scenario(controller=make_controller("DSMC", c=r["point"]["controller.c"]),
-                          disturbance=Disturbance(torque_noise_std=0.039), seed=r["seed"]) for r in recs]
+    recs = sorted((r for r in store.records().values() if r["point"][key] in values),
+                  key=lambda r: (r["point"][key], r["replica"]))
+    assert len(recs) == len(values) * SMALL.seeds
+    scenarios = []
+    for r in recs:
+        gains, noise = build(r["point"][key])
+        scenarios.append(Scenario(controller=make_controller(law, **gains), disturbance=Disturbance(**noise),
+                                  seed=r["seed"]))
     res = simulate_batch(scenarios, PaperReference(), duration=SMALL.duration, transient=SMALL.transient,
                          substeps=2, state_bound=1e3)
     for i, r in enumerate(recs):
@@ -203,9 +222,10 @@ def test_the_stores_metrics_are_simulate_batchs_bit_for_bit(small):
     # and metrics.csv holds the same bits (repr of floats)
     with open(store.root / "metrics.csv", newline="") as fh:
         by_key = {row["run_key"]: row for row in csv.DictReader(fh)}
-    assert len(by_key) == len(store.records()) == 5 * SMALL.seeds
+    assert len(by_key) == len(store.records())
     for r in recs:
         assert float(by_key[r["run_key"]]["mse"]) == r["metrics"]["mse"]
+        assert float(by_key[r["run_key"]]["iafv"]) == r["metrics"]["iafv"]
 
 
 def test_a_point_shared_by_two_axes_has_the_same_runs_in_both_stores(small):
