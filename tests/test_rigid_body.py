@@ -130,6 +130,42 @@ def test_principal_axes_take_the_specialised_kinematics(tmp_path_factory):
     assert np.all(rb.pack_tree(random_arm(tmp_path_factory, 5).tree())[:-1, rb.T_PRINC] == 0.0)
 
 
+def test_aba_matches_pinocchio_aba_and_the_cholesky_path(arm):
+    """The compiled articulated-body algorithm against pinocchio's ``aba`` (oracle; the passive
+    torque -b qd - f sign(qd) taken off tau first, as RigidBodyArm.forward_dynamics does) at 1,000
+    random states, and against the compiled RNEA + CRBA + Cholesky path (consistency).  The
+    states span |qd| <= 3 and |tau| <= 30, so the velocity products, gravity, armature, damping and
+    friction all enter."""
+    n = arm.n_joints
+    cd = rb.CompiledDynamics(arm)
+    model = arm.pinocchio_model
+    data = model.createData()
+    rng = np.random.default_rng(1000 + n)
+    worst_pin = worst_chol = 0.0
+    for _ in range(N_STATES):
+        q, qd, tau = rng.uniform(-3, 3, n), rng.uniform(-3, 3, n), rng.uniform(-30, 30, n)
+        x = np.concatenate([q, qd])
+        got = cd.aba(x, tau)[n:]
+        ref = pin.aba(model, data, q, qd, tau - arm.damping * qd - arm.friction * np.sign(qd))
+        worst_pin = max(worst_pin, close(got, ref))
+        worst_chol = max(worst_chol, close(got, cd.forward_dynamics(x, tau)[n:]))
+    assert worst_pin <= TOL and worst_chol <= TOL, (worst_pin, worst_chol)
+
+
+def test_aba_refuses_a_zero_pivot():
+    """A massless, inertia-free last body without armature has D = S^T IA S = 0: aba says so
+    (False), as forward_dynamics does for a singular M."""
+    T = rb.pack_tree(shipped("planar3").tree()).copy()
+    T[2, rb.T_MASS] = 0.0
+    T[2, rb.T_H:rb.T_H + 3] = 0.0
+    T[2, rb.T_IO:rb.T_IO + 9] = 0.0
+    T[2, rb.T_ARM] = 0.0
+    z = np.zeros(3)
+    assert not rb.aba(T, z.copy(), z.copy(), z.copy(), rb.workspace(3), np.zeros(3))
+    assert rb.aba(rb.pack_tree(shipped("planar3").tree()), z.copy(), z.copy(), z.copy(), rb.workspace(3),
+                  np.zeros(3))
+
+
 def test_forward_dynamics_inverts_inverse_dynamics_without_passive_terms(arm):
     """An invariant beside pinocchio: qdd from forward dynamics, fed to RNEA (which has no damping
     or friction), gives back tau minus the passive torque."""

@@ -44,6 +44,7 @@ _FM = {"contract", "reassoc", "nsz", "arcp"}  # no nnan/ninf: NaN and inf must s
 __all__ = [
     "NT",
     "CompiledDynamics",
+    "aba",
     "cholesky_solve",
     "crba",
     "forward_dynamics",
@@ -71,7 +72,12 @@ K_R, K_P = 0, 9  # rotation to parent (9), origin in parent (3)
 K_W, K_V, K_DW, K_DV = 12, 15, 18, 21  # angular/linear velocity, angular/linear acceleration
 K_N, K_F = 24, 27  # moment and force on the body from its parent
 K_CM, K_CH, K_CI = 30, 31, 34  # composite inertia: mass, first moment (3), rotational inertia (9)
-NK = 43
+# articulated-body algorithm: articulated inertia [[A, B], [B^T, C]] (angular-angular A, coupling B,
+# linear-linear C, 9 each, row-major), bias force pA (in K_N, K_F), velocity product c (6),
+# U = IA S (6), D = S^T U + armature, u = tau - S^T pA - passive; accelerations in K_DW, K_DV
+K_IA, K_IB, K_IC = 43, 52, 61
+K_C, K_U, K_D, K_UU = 70, 76, 82, 83
+NK = 84
 
 
 def pack_tree(tree) -> np.ndarray:
@@ -476,6 +482,287 @@ def forward_dynamics(T, q, qd, tau, K, M, zero, qdd):
     return cholesky_solve(M, qdd)
 
 
+# ---- articulated-body algorithm: 3x3 blocks as row-major 9-tuples (small functions LLVM inlines,
+# so the blocks stay in registers instead of round-tripping through the workspace)
+_J = dict(cache=True, nogil=True, error_model="numpy", fastmath=_FM, no_cfunc_wrapper=True)
+
+
+@njit(**_J)
+def _ld9(K, i, c):
+    return (K[i, c], K[i, c + 1], K[i, c + 2], K[i, c + 3], K[i, c + 4], K[i, c + 5],
+            K[i, c + 6], K[i, c + 7], K[i, c + 8])
+
+
+@njit(**_J)
+def _add9(K, i, c, a):
+    for j in range(9):
+        K[i, c + j] += a[j]
+
+
+@njit(**_J)
+def _rot(R, S):
+    """R S R^T for a general S."""
+    a = (R[0] * S[0] + R[1] * S[3] + R[2] * S[6], R[0] * S[1] + R[1] * S[4] + R[2] * S[7],
+         R[0] * S[2] + R[1] * S[5] + R[2] * S[8],
+         R[3] * S[0] + R[4] * S[3] + R[5] * S[6], R[3] * S[1] + R[4] * S[4] + R[5] * S[7],
+         R[3] * S[2] + R[4] * S[5] + R[5] * S[8],
+         R[6] * S[0] + R[7] * S[3] + R[8] * S[6], R[6] * S[1] + R[7] * S[4] + R[8] * S[7],
+         R[6] * S[2] + R[7] * S[5] + R[8] * S[8])
+    return (a[0] * R[0] + a[1] * R[1] + a[2] * R[2], a[0] * R[3] + a[1] * R[4] + a[2] * R[5],
+            a[0] * R[6] + a[1] * R[7] + a[2] * R[8],
+            a[3] * R[0] + a[4] * R[1] + a[5] * R[2], a[3] * R[3] + a[4] * R[4] + a[5] * R[5],
+            a[3] * R[6] + a[4] * R[7] + a[5] * R[8],
+            a[6] * R[0] + a[7] * R[1] + a[8] * R[2], a[6] * R[3] + a[7] * R[4] + a[8] * R[5],
+            a[6] * R[6] + a[7] * R[7] + a[8] * R[8])
+
+
+@njit(**_J)
+def _rot_sym(R, S):
+    """R S R^T for a symmetric S (six entries computed)."""
+    a = (R[0] * S[0] + R[1] * S[3] + R[2] * S[6], R[0] * S[1] + R[1] * S[4] + R[2] * S[7],
+         R[0] * S[2] + R[1] * S[5] + R[2] * S[8],
+         R[3] * S[0] + R[4] * S[3] + R[5] * S[6], R[3] * S[1] + R[4] * S[4] + R[5] * S[7],
+         R[3] * S[2] + R[4] * S[5] + R[5] * S[8],
+         R[6] * S[0] + R[7] * S[3] + R[8] * S[6], R[6] * S[1] + R[7] * S[4] + R[8] * S[7],
+         R[6] * S[2] + R[7] * S[5] + R[8] * S[8])
+    b00 = a[0] * R[0] + a[1] * R[1] + a[2] * R[2]
+    b01 = a[0] * R[3] + a[1] * R[4] + a[2] * R[5]
+    b02 = a[0] * R[6] + a[1] * R[7] + a[2] * R[8]
+    b11 = a[3] * R[3] + a[4] * R[4] + a[5] * R[5]
+    b12 = a[3] * R[6] + a[4] * R[7] + a[5] * R[8]
+    b22 = a[6] * R[6] + a[7] * R[7] + a[8] * R[8]
+    return (b00, b01, b02, b01, b11, b12, b02, b12, b22)
+
+
+@njit(**_J)
+def _times_skew(M, p0, p1, p2):
+    """M [p]x: row r of M, m, becomes m x p."""
+    return (M[1] * p2 - M[2] * p1, M[2] * p0 - M[0] * p2, M[0] * p1 - M[1] * p0,
+            M[4] * p2 - M[5] * p1, M[5] * p0 - M[3] * p2, M[3] * p1 - M[4] * p0,
+            M[7] * p2 - M[8] * p1, M[8] * p0 - M[6] * p2, M[6] * p1 - M[7] * p0)
+
+
+@njit(**_J)
+def _skew_times(p0, p1, p2, M):
+    """[p]x M: column c of M, m, becomes p x m."""
+    return (p1 * M[6] - p2 * M[3], p1 * M[7] - p2 * M[4], p1 * M[8] - p2 * M[5],
+            p2 * M[0] - p0 * M[6], p2 * M[1] - p0 * M[7], p2 * M[2] - p0 * M[8],
+            p0 * M[3] - p1 * M[0], p0 * M[4] - p1 * M[1], p0 * M[5] - p1 * M[2])
+
+
+@njit(**_J)
+def aba(T, q, qd, tau, K, qdd):
+    """qdd of eq. 1 into ``qdd`` (n,) by the articulated-body algorithm (Featherstone 2008,
+    Table 7.1; pinocchio ``aba``): the same equation as :func:`forward_dynamics`,
+    (M + diag a) qdd = tau - C qd - G - b qd - f sign(qd), in three O(n) passes instead of
+    RNEA + CRBA + Cholesky.  The armature enters each joint's D = S^T IA S + a (the rotor's
+    inertia about its own axis, as pinocchio adds ``model.armature``); gravity as the base
+    acceleration -g.  Returns False when a pivot D is not positive (M + diag a then is not
+    positive definite; qdd is meaningless)."""
+    n = T.shape[0] - 1
+    kinematics(T, q, K)
+    # pass 1 (root to tips): velocities, velocity-product accelerations c, bias forces pA,
+    # articulated inertias initialised to the body's own
+    for i in range(n):
+        par = int(T[i, T_PARENT])
+        if par < 0:
+            pw0 = pw1 = pw2 = 0.0
+            pv0 = pv1 = pv2 = 0.0
+        else:
+            pw0, pw1, pw2 = K[par, K_W], K[par, K_W + 1], K[par, K_W + 2]
+            pv0, pv1, pv2 = K[par, K_V], K[par, K_V + 1], K[par, K_V + 2]
+        p0, p1, p2 = K[i, K_P], K[i, K_P + 1], K[i, K_P + 2]
+        lv0 = pv0 + (pw1 * p2 - pw2 * p1)
+        lv1 = pv1 + (pw2 * p0 - pw0 * p2)
+        lv2 = pv2 + (pw0 * p1 - pw1 * p0)
+        r00, r01, r02 = K[i, K_R], K[i, K_R + 1], K[i, K_R + 2]
+        r10, r11, r12 = K[i, K_R + 3], K[i, K_R + 4], K[i, K_R + 5]
+        r20, r21, r22 = K[i, K_R + 6], K[i, K_R + 7], K[i, K_R + 8]
+        w0 = r00 * pw0 + r10 * pw1 + r20 * pw2
+        w1 = r01 * pw0 + r11 * pw1 + r21 * pw2
+        w2 = r02 * pw0 + r12 * pw1 + r22 * pw2
+        v0 = r00 * lv0 + r10 * lv1 + r20 * lv2
+        v1 = r01 * lv0 + r11 * lv1 + r21 * lv2
+        v2 = r02 * lv0 + r12 * lv1 + r22 * lv2
+        ax, ay, az = T[i, T_AXIS], T[i, T_AXIS + 1], T[i, T_AXIS + 2]
+        sd0, sd1, sd2 = ax * qd[i], ay * qd[i], az * qd[i]
+        if T[i, T_TYPE] == 0.0:  # S = (a, 0): c = v x S qd = (w x sd, v x sd)
+            w0 += sd0
+            w1 += sd1
+            w2 += sd2
+            K[i, K_C] = w1 * sd2 - w2 * sd1
+            K[i, K_C + 1] = w2 * sd0 - w0 * sd2
+            K[i, K_C + 2] = w0 * sd1 - w1 * sd0
+            K[i, K_C + 3] = v1 * sd2 - v2 * sd1
+            K[i, K_C + 4] = v2 * sd0 - v0 * sd2
+            K[i, K_C + 5] = v0 * sd1 - v1 * sd0
+        else:  # S = (0, a): c = (0, w x sd)
+            v0 += sd0
+            v1 += sd1
+            v2 += sd2
+            K[i, K_C] = 0.0
+            K[i, K_C + 1] = 0.0
+            K[i, K_C + 2] = 0.0
+            K[i, K_C + 3] = w1 * sd2 - w2 * sd1
+            K[i, K_C + 4] = w2 * sd0 - w0 * sd2
+            K[i, K_C + 5] = w0 * sd1 - w1 * sd0
+        K[i, K_W], K[i, K_W + 1], K[i, K_W + 2] = w0, w1, w2
+        K[i, K_V], K[i, K_V + 1], K[i, K_V + 2] = v0, v1, v2
+        m = T[i, T_MASS]
+        h0, h1, h2 = T[i, T_H], T[i, T_H + 1], T[i, T_H + 2]
+        i00, i01, i02 = T[i, T_IO], T[i, T_IO + 1], T[i, T_IO + 2]
+        i10, i11, i12 = T[i, T_IO + 3], T[i, T_IO + 4], T[i, T_IO + 5]
+        i20, i21, i22 = T[i, T_IO + 6], T[i, T_IO + 7], T[i, T_IO + 8]
+        # pA = v x* (I v), I x = (Io w + h x v, m v - h x w)
+        bn0 = i00 * w0 + i01 * w1 + i02 * w2 + (h1 * v2 - h2 * v1)
+        bn1 = i10 * w0 + i11 * w1 + i12 * w2 + (h2 * v0 - h0 * v2)
+        bn2 = i20 * w0 + i21 * w1 + i22 * w2 + (h0 * v1 - h1 * v0)
+        bf0 = m * v0 - (h1 * w2 - h2 * w1)
+        bf1 = m * v1 - (h2 * w0 - h0 * w2)
+        bf2 = m * v2 - (h0 * w1 - h1 * w0)
+        K[i, K_N] = (w1 * bn2 - w2 * bn1) + (v1 * bf2 - v2 * bf1)
+        K[i, K_N + 1] = (w2 * bn0 - w0 * bn2) + (v2 * bf0 - v0 * bf2)
+        K[i, K_N + 2] = (w0 * bn1 - w1 * bn0) + (v0 * bf1 - v1 * bf0)
+        K[i, K_F] = w1 * bf2 - w2 * bf1
+        K[i, K_F + 1] = w2 * bf0 - w0 * bf2
+        K[i, K_F + 2] = w0 * bf1 - w1 * bf0
+        # IA = [[Io, [h]x], [[h]x^T, m 1]]
+        for j in range(9):
+            K[i, K_IA + j] = T[i, T_IO + j]
+            K[i, K_IC + j] = 0.0
+        K[i, K_IB], K[i, K_IB + 1], K[i, K_IB + 2] = 0.0, -h2, h1
+        K[i, K_IB + 3], K[i, K_IB + 4], K[i, K_IB + 5] = h2, 0.0, -h0
+        K[i, K_IB + 6], K[i, K_IB + 7], K[i, K_IB + 8] = -h1, h0, 0.0
+        K[i, K_IC] = m
+        K[i, K_IC + 4] = m
+        K[i, K_IC + 8] = m
+    # pass 2 (tips to root): U, D, u; the articulated inertia and bias force handed to the parent
+    for i in range(n - 1, -1, -1):
+        A = _ld9(K, i, K_IA)
+        B = _ld9(K, i, K_IB)
+        C = _ld9(K, i, K_IC)
+        ax, ay, az = T[i, T_AXIS], T[i, T_AXIS + 1], T[i, T_AXIS + 2]
+        w = qd[i]
+        sgn = (w > 0.0) - (w < 0.0)
+        if T[i, T_TYPE] == 0.0:  # U = (A a, B^T a)
+            un0 = A[0] * ax + A[1] * ay + A[2] * az
+            un1 = A[3] * ax + A[4] * ay + A[5] * az
+            un2 = A[6] * ax + A[7] * ay + A[8] * az
+            uf0 = B[0] * ax + B[3] * ay + B[6] * az
+            uf1 = B[1] * ax + B[4] * ay + B[7] * az
+            uf2 = B[2] * ax + B[5] * ay + B[8] * az
+            d = ax * un0 + ay * un1 + az * un2 + T[i, T_ARM]
+            ui = tau[i] - (ax * K[i, K_N] + ay * K[i, K_N + 1] + az * K[i, K_N + 2])
+        else:  # U = (B a, C a)
+            un0 = B[0] * ax + B[1] * ay + B[2] * az
+            un1 = B[3] * ax + B[4] * ay + B[5] * az
+            un2 = B[6] * ax + B[7] * ay + B[8] * az
+            uf0 = C[0] * ax + C[1] * ay + C[2] * az
+            uf1 = C[3] * ax + C[4] * ay + C[5] * az
+            uf2 = C[6] * ax + C[7] * ay + C[8] * az
+            d = ax * uf0 + ay * uf1 + az * uf2 + T[i, T_ARM]
+            ui = tau[i] - (ax * K[i, K_F] + ay * K[i, K_F + 1] + az * K[i, K_F + 2])
+        ui -= T[i, T_DAMP] * w + T[i, T_FRIC] * sgn
+        if not d > 0.0:
+            return False
+        K[i, K_U], K[i, K_U + 1], K[i, K_U + 2] = un0, un1, un2
+        K[i, K_U + 3], K[i, K_U + 4], K[i, K_U + 5] = uf0, uf1, uf2
+        K[i, K_D] = d
+        K[i, K_UU] = ui
+        par = int(T[i, T_PARENT])
+        if par < 0:
+            continue
+        inv = 1.0 / d
+        # Ia = IA - U U^T / D
+        sn0, sn1, sn2 = un0 * inv, un1 * inv, un2 * inv
+        sf0, sf1, sf2 = uf0 * inv, uf1 * inv, uf2 * inv
+        A = (A[0] - sn0 * un0, A[1] - sn0 * un1, A[2] - sn0 * un2,
+             A[3] - sn1 * un0, A[4] - sn1 * un1, A[5] - sn1 * un2,
+             A[6] - sn2 * un0, A[7] - sn2 * un1, A[8] - sn2 * un2)
+        B = (B[0] - sn0 * uf0, B[1] - sn0 * uf1, B[2] - sn0 * uf2,
+             B[3] - sn1 * uf0, B[4] - sn1 * uf1, B[5] - sn1 * uf2,
+             B[6] - sn2 * uf0, B[7] - sn2 * uf1, B[8] - sn2 * uf2)
+        C = (C[0] - sf0 * uf0, C[1] - sf0 * uf1, C[2] - sf0 * uf2,
+             C[3] - sf1 * uf0, C[4] - sf1 * uf1, C[5] - sf1 * uf2,
+             C[6] - sf2 * uf0, C[7] - sf2 * uf1, C[8] - sf2 * uf2)
+        # pa = pA + Ia c + U u / D
+        c0, c1, c2 = K[i, K_C], K[i, K_C + 1], K[i, K_C + 2]
+        c3, c4, c5 = K[i, K_C + 3], K[i, K_C + 4], K[i, K_C + 5]
+        pn0 = K[i, K_N] + A[0] * c0 + A[1] * c1 + A[2] * c2 + B[0] * c3 + B[1] * c4 + B[2] * c5 + sn0 * ui
+        pn1 = K[i, K_N + 1] + A[3] * c0 + A[4] * c1 + A[5] * c2 + B[3] * c3 + B[4] * c4 + B[5] * c5 + sn1 * ui
+        pn2 = K[i, K_N + 2] + A[6] * c0 + A[7] * c1 + A[8] * c2 + B[6] * c3 + B[7] * c4 + B[8] * c5 + sn2 * ui
+        pf0 = K[i, K_F] + B[0] * c0 + B[3] * c1 + B[6] * c2 + C[0] * c3 + C[1] * c4 + C[2] * c5 + sf0 * ui
+        pf1 = K[i, K_F + 1] + B[1] * c0 + B[4] * c1 + B[7] * c2 + C[3] * c3 + C[4] * c4 + C[5] * c5 + sf1 * ui
+        pf2 = K[i, K_F + 2] + B[2] * c0 + B[5] * c1 + B[8] * c2 + C[6] * c3 + C[7] * c4 + C[8] * c5 + sf2 * ui
+        # to the parent's frame: rotate the blocks (R X R^T), then move the origin by p:
+        # C' = C, B' = B + [p]x C, A' = A - B[p]x - (B[p]x)^T - [p]x C [p]x
+        R = _ld9(K, i, K_R)
+        p0, p1, p2 = K[i, K_P], K[i, K_P + 1], K[i, K_P + 2]
+        A = _rot_sym(R, A)
+        B = _rot(R, B)
+        C = _rot_sym(R, C)
+        Y = _times_skew(B, p0, p1, p2)
+        Z = _skew_times(p0, p1, p2, _times_skew(C, p0, p1, p2))
+        a00 = A[0] - 2.0 * Y[0] - Z[0]
+        a01 = A[1] - Y[1] - Y[3] - Z[1]
+        a02 = A[2] - Y[2] - Y[6] - Z[2]
+        a11 = A[4] - 2.0 * Y[4] - Z[4]
+        a12 = A[5] - Y[5] - Y[7] - Z[5]
+        a22 = A[8] - 2.0 * Y[8] - Z[8]
+        _add9(K, par, K_IA, (a00, a01, a02, a01, a11, a12, a02, a12, a22))
+        PC = _skew_times(p0, p1, p2, C)
+        _add9(K, par, K_IB, (B[0] + PC[0], B[1] + PC[1], B[2] + PC[2], B[3] + PC[3], B[4] + PC[4],
+                             B[5] + PC[5], B[6] + PC[6], B[7] + PC[7], B[8] + PC[8]))
+        _add9(K, par, K_IC, C)
+        g0 = R[0] * pf0 + R[1] * pf1 + R[2] * pf2
+        g1 = R[3] * pf0 + R[4] * pf1 + R[5] * pf2
+        g2 = R[6] * pf0 + R[7] * pf1 + R[8] * pf2
+        K[par, K_F] += g0
+        K[par, K_F + 1] += g1
+        K[par, K_F + 2] += g2
+        K[par, K_N] += R[0] * pn0 + R[1] * pn1 + R[2] * pn2 + (p1 * g2 - p2 * g1)
+        K[par, K_N + 1] += R[3] * pn0 + R[4] * pn1 + R[5] * pn2 + (p2 * g0 - p0 * g2)
+        K[par, K_N + 2] += R[6] * pn0 + R[7] * pn1 + R[8] * pn2 + (p0 * g1 - p1 * g0)
+    # pass 3 (root to tips): accelerations, base acceleration -g
+    gx, gy, gz = T[n, 0], T[n, 1], T[n, 2]
+    for i in range(n):
+        par = int(T[i, T_PARENT])
+        if par < 0:
+            pdw0 = pdw1 = pdw2 = 0.0
+            pdv0, pdv1, pdv2 = -gx, -gy, -gz
+        else:
+            pdw0, pdw1, pdw2 = K[par, K_DW], K[par, K_DW + 1], K[par, K_DW + 2]
+            pdv0, pdv1, pdv2 = K[par, K_DV], K[par, K_DV + 1], K[par, K_DV + 2]
+        p0, p1, p2 = K[i, K_P], K[i, K_P + 1], K[i, K_P + 2]
+        la0 = pdv0 + (pdw1 * p2 - pdw2 * p1)
+        la1 = pdv1 + (pdw2 * p0 - pdw0 * p2)
+        la2 = pdv2 + (pdw0 * p1 - pdw1 * p0)
+        r00, r01, r02 = K[i, K_R], K[i, K_R + 1], K[i, K_R + 2]
+        r10, r11, r12 = K[i, K_R + 3], K[i, K_R + 4], K[i, K_R + 5]
+        r20, r21, r22 = K[i, K_R + 6], K[i, K_R + 7], K[i, K_R + 8]
+        dw0 = r00 * pdw0 + r10 * pdw1 + r20 * pdw2 + K[i, K_C]
+        dw1 = r01 * pdw0 + r11 * pdw1 + r21 * pdw2 + K[i, K_C + 1]
+        dw2 = r02 * pdw0 + r12 * pdw1 + r22 * pdw2 + K[i, K_C + 2]
+        dv0 = r00 * la0 + r10 * la1 + r20 * la2 + K[i, K_C + 3]
+        dv1 = r01 * la0 + r11 * la1 + r21 * la2 + K[i, K_C + 4]
+        dv2 = r02 * la0 + r12 * la1 + r22 * la2 + K[i, K_C + 5]
+        acc = (K[i, K_UU] - (K[i, K_U] * dw0 + K[i, K_U + 1] * dw1 + K[i, K_U + 2] * dw2
+                             + K[i, K_U + 3] * dv0 + K[i, K_U + 4] * dv1 + K[i, K_U + 5] * dv2)) / K[i, K_D]
+        qdd[i] = acc
+        ax, ay, az = T[i, T_AXIS], T[i, T_AXIS + 1], T[i, T_AXIS + 2]
+        if T[i, T_TYPE] == 0.0:
+            dw0 += ax * acc
+            dw1 += ay * acc
+            dw2 += az * acc
+        else:
+            dv0 += ax * acc
+            dv1 += ay * acc
+            dv2 += az * acc
+        K[i, K_DW], K[i, K_DW + 1], K[i, K_DW + 2] = dw0, dw1, dw2
+        K[i, K_DV], K[i, K_DV + 1], K[i, K_DV + 2] = dv0, dv1, dv2
+    return True
+
+
 class CompiledDynamics:
     """The compiled kernels for one arm, called from Python (tests, benchmarks).
 
@@ -523,5 +810,17 @@ class CompiledDynamics:
         if not forward_dynamics(self.T, x[:n].copy(), x[n:].copy(), np.asarray(tau, dtype=float),
                                 self._K, self._M, self._zero, qdd):
             raise ValueError("the mass matrix is not positive definite at this q")
+        out[n:] = qdd
+        return out
+
+    def aba(self, x: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        """``[qd, qdd]``, shape (2n,), by the articulated-body algorithm (:func:`aba`)."""
+        n = self.n_joints
+        x = np.asarray(x, dtype=float)
+        out = np.empty(2 * n)
+        out[:n] = x[n:]
+        qdd = np.empty(n)
+        if not aba(self.T, x[:n].copy(), x[n:].copy(), np.asarray(tau, dtype=float), self._K, qdd):
+            raise ValueError("an articulated inertia's pivot is not positive at this q")
         out[n:] = qdd
         return out
