@@ -160,6 +160,80 @@ def dynamics_floor_us(evals: int) -> dict[str, float]:
     return out
 
 
+def random_chain(n: int, seed: int = 108):
+    """A random spatial chain of n joints (revolute and prismatic, random axes, offsets, inertias,
+    armature, damping, friction), as tests/test_rigid_body.py builds them, loaded from MJCF."""
+    from ditsmc.arms import Body, ChainSpec, JointSpec, load_arm, write_mjcf
+
+    rng = np.random.default_rng(seed)
+    bodies, parent = [], None
+    for i in range(n):
+        kind = "prismatic" if rng.random() < 0.3 else "revolute"
+        axis = rng.normal(size=3)
+        joint = JointSpec(f"j{i}", kind, axis=tuple(axis / np.linalg.norm(axis)), lower=-2.5, upper=2.5,
+                          damping=0.1, friction=0.05, armature=0.1)
+        m = rng.uniform(0.5, 3.0)
+        a, b, c = rng.uniform(0.05, 0.4, size=3)
+        Q, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+        I = Q @ np.diag(m / 12 * np.array([b * b + c * c, a * a + c * c, a * a + b * b])) @ Q.T
+        bodies.append(Body(f"b{i}", parent=parent, joint=joint, xyz=tuple(rng.uniform(-0.3, 0.3, 3)),
+                           rpy=tuple(rng.uniform(-np.pi, np.pi, 3)), mass=m, com=tuple(rng.uniform(-0.1, 0.1, 3)),
+                           inertia=(I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2])))
+        parent = f"b{i}"
+    spec = ChainSpec(name=f"chain{n}", bodies=tuple(bodies), gravity=(0.0, 0.0, -9.81))
+    with tempfile.TemporaryDirectory() as d:
+        path = Path(d) / "chain.xml"
+        path.write_text(write_mjcf(spec))
+        return ditsmc.arms.load_arm(path)
+
+
+def aba_vs_cholesky_us(evals: int, repeats: int) -> dict[str, tuple[float, float]]:
+    """CPU µs per compiled forward-dynamics evaluation, (RNEA + CRBA + Cholesky, ABA), median of
+    ``repeats`` interleaved pairs (the order alternating), for the Panda, planar3, the paper's arm
+    (URDF) and a random 8-joint chain; each evaluation at a slightly different q (so nothing is hoisted)."""
+    from numba import njit
+
+    from ditsmc.arms import _compiled as rb
+
+    @njit(cache=False)
+    def fd_loop(T, q, qd, tau, K, M, z, qdd, n):
+        for _ in range(n):
+            q[0] += 1e-12
+            rb.forward_dynamics(T, q, qd, tau, K, M, z, qdd)
+
+    @njit(cache=False)
+    def aba_loop(T, q, qd, tau, K, qdd, n):
+        for _ in range(n):
+            q[0] += 1e-12
+            rb.aba(T, q, qd, tau, K, qdd)
+
+    out = {}
+    for name, arm in (("panda", robots.load("panda")), ("planar3", robots.load("planar3")),
+                      ("paper", robots.load("paper")), ("chain8", random_chain(8))):
+        T = rb.pack_tree(arm.tree())
+        n = arm.n_joints
+        rng = np.random.default_rng(0)
+        q, qd, tau = rng.uniform(-1, 1, n), rng.uniform(-1, 1, n), rng.uniform(-5, 5, n)
+        K, M, z, qdd = rb.workspace(n), np.zeros((n, n)), np.zeros(n), np.zeros(n)
+
+        def chol():
+            fd_loop(T, q, qd, tau, K, M, z, qdd, evals)
+
+        def ab():
+            aba_loop(T, q, qd, tau, K, qdd, evals)
+
+        fd_loop(T, q, qd, tau, K, M, z, qdd, 10)
+        aba_loop(T, q, qd, tau, K, qdd, 10)
+        times = {"chol": [], "aba": []}
+        for r in range(repeats):
+            for key, fn in ((("chol", chol), ("aba", ab)) if r % 2 == 0 else (("aba", ab), ("chol", chol))):
+                c0 = time.process_time()
+                fn()
+                times[key].append((time.process_time() - c0) / evals * 1e6)
+        out[name] = (statistics.median(times["chol"]), statistics.median(times["aba"]))
+    return out
+
+
 # ---------------------------------------------------------------- batches
 def panda_batch(runs: int, n: int) -> None:
     model = ditsmc.discretize(robots.load("panda"), TS)

@@ -3,8 +3,10 @@
 The control phase is the controllers' compiled n-joint law
 (:func:`ditsmc.controllers._compiled_arm.control`, the laws' one implementation generic in n,
 with its parameter row, memory layout and equations); the plant is RK4 x substeps of
-(M + diag a) qdd = tau - C qd - G - b qd - f sign(qd) over the plant's tree
-(:func:`ditsmc.arms._compiled.forward_dynamics`), torque u(k) + d(k) held over the sample.
+(M + diag a) qdd = tau - C qd - G - b qd - f sign(qd) over the plant's tree, by the
+articulated-body algorithm (:func:`ditsmc.arms._compiled.aba`; cheaper per call here than
+RNEA + CRBA + Cholesky, :func:`~ditsmc.arms._compiled.forward_dynamics`), torque u(k) + d(k)
+held over the sample.
 
 Numba's cache keys a compiled function on its own file only (numba/numba#1833), and
 :func:`advance` compiles the kernels of ``arms/_compiled.py`` and ``controllers/_compiled_arm.py``
@@ -154,7 +156,9 @@ def advance(k0, k1, P, TM, TP, S, status, stop, aux, acc, XR, D, NZ, Ts, substep
                 Sr[S_UP + i] = u[i]
                 tau[i] = u[i] + D[r, j, i]
             # RK4 x substeps of the plant's eq. 1, the torque held; NaN state where M + diag a is
-            # not positive definite.  One call of the dynamics in a loop over the stages (each
+            # not positive definite.  The plant's qdd by the articulated-body algorithm, for every
+            # n: measured cheaper per call than RNEA + CRBA + Cholesky on the Panda, planar3, the
+            # paper's arm and an 8-joint chain (benchmarks/arm_bench.py, RESULTS.md).  One call of the dynamics in a loop over the stages (each
             # call site of a compiled function is compiled again: numba links and LLVM inlines it)
             Tr = TP[r]
             for _ in range(substeps):
@@ -165,7 +169,7 @@ def advance(k0, k1, P, TM, TP, S, status, stop, aux, acc, XR, D, NZ, Ts, substep
                     ksi = ks[st]
                     for i in range(n):
                         ksi[i] = xs[n + i]
-                    ok &= rb.forward_dynamics(Tr, xs[:n], xs[n:], tau, K, Mw, zero, ksi[n:])
+                    ok &= rb.aba(Tr, xs[:n], xs[n:], tau, K, ksi[n:])
                     if st < 3:
                         c = h if st == 2 else 0.5 * h
                         for i in range(m):
