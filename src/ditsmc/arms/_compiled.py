@@ -14,9 +14,12 @@ The algorithms are Featherstone's (*Rigid Body Dynamics Algorithms*, 2008), writ
 * :func:`forward_dynamics` -- qdd of eq. 1 with damping and dry friction exactly as
   :meth:`~ditsmc.arms.RigidBodyArm.forward_dynamics` defines them,
   (M + diag a) qdd = tau - C qd - G - b qd - f sign(qd), solved by a Cholesky factorization of
-  M + diag a.  (An articulated-body algorithm was not written, so the two were not compared;
-  on the Panda one evaluation here costs 1.0-1.3 us against 2.7-3.7 us for pinocchio's ``aba``
-  called from Python: ``benchmarks/RESULTS.md``.)
+  M + diag a (the controllers' law needs M itself, so it keeps these kernels);
+* :func:`aba` -- the same qdd by the articulated-body algorithm (Featherstone ch. 7, pinocchio
+  ``aba``), three O(n) passes instead of the CRBA's O(n^2) and the Cholesky's O(n^3); the
+  engine's plant uses it: measured 5-13 % cheaper per call than :func:`forward_dynamics` on
+  the Panda, the paper's arm and an 8-joint chain, about equal on planar3
+  (``benchmarks/arm_bench.py``, ``benchmarks/RESULTS.md``).
 
 Conventions: body i's frame is joint i's frame after the joint's motion; ``R_i`` maps frame-i
 coordinates to the parent's, ``p_i`` is frame i's origin in the parent.  Spatial motion vectors
@@ -644,7 +647,15 @@ def aba(T, q, qd, tau, K, qdd):
         ax, ay, az = T[i, T_AXIS], T[i, T_AXIS + 1], T[i, T_AXIS + 2]
         w = qd[i]
         sgn = (w > 0.0) - (w < 0.0)
-        if T[i, T_TYPE] == 0.0:  # U = (A a, B^T a)
+        princ = T[i, T_PRINC]
+        if princ != 0.0:  # revolute about +-e_k: U = +-(column k of A, row k of B)
+            k = int(abs(princ)) - 1
+            sg = 1.0 if princ > 0.0 else -1.0
+            un0, un1, un2 = sg * A[k], sg * A[3 + k], sg * A[6 + k]
+            uf0, uf1, uf2 = sg * B[3 * k], sg * B[3 * k + 1], sg * B[3 * k + 2]
+            d = A[4 * k] + T[i, T_ARM]
+            ui = tau[i] - sg * K[i, K_N + k]
+        elif T[i, T_TYPE] == 0.0:  # U = (A a, B^T a)
             un0 = A[0] * ax + A[1] * ay + A[2] * az
             un1 = A[3] * ax + A[4] * ay + A[5] * az
             un2 = A[6] * ax + A[7] * ay + A[8] * az
