@@ -2,6 +2,7 @@
 
     python benchmarks/arm_bench.py          # full run (a few minutes on 2 cores), writes its section of RESULTS.md
     python benchmarks/arm_bench.py --quick  # small sizes, prints only
+    python benchmarks/arm_bench.py --panda  # the Panda single run and ABA vs Cholesky per call, prints only
 
 Panda (the shipped 7-joint URDF), default ADITSMC (per-joint limits, D_hat(0) from G, start-up
 fade), q_r = q_home + 0.3 sin(w_i t), w_i in [0.2, 0.6] rad/s, torque noise 0.02 N*m,
@@ -163,7 +164,7 @@ def dynamics_floor_us(evals: int) -> dict[str, float]:
 def random_chain(n: int, seed: int = 108):
     """A random spatial chain of n joints (revolute and prismatic, random axes, offsets, inertias,
     armature, damping, friction), as tests/test_rigid_body.py builds them, loaded from MJCF."""
-    from ditsmc.arms import Body, ChainSpec, JointSpec, load_arm, write_mjcf
+    from ditsmc.arms import Body, ChainSpec, JointSpec, write_mjcf
 
     rng = np.random.default_rng(seed)
     bodies, parent = [], None
@@ -216,10 +217,10 @@ def aba_vs_cholesky_us(evals: int, repeats: int) -> dict[str, tuple[float, float
         q, qd, tau = rng.uniform(-1, 1, n), rng.uniform(-1, 1, n), rng.uniform(-5, 5, n)
         K, M, z, qdd = rb.workspace(n), np.zeros((n, n)), np.zeros(n), np.zeros(n)
 
-        def chol():
+        def chol(T=T, q=q, qd=qd, tau=tau, K=K, M=M, z=z, qdd=qdd):
             fd_loop(T, q, qd, tau, K, M, z, qdd, evals)
 
-        def ab():
+        def ab(T=T, q=q, qd=qd, tau=tau, K=K, qdd=qdd):
             aba_loop(T, q, qd, tau, K, qdd, evals)
 
         fd_loop(T, q, qd, tau, K, M, z, qdd, 10)
@@ -232,6 +233,20 @@ def aba_vs_cholesky_us(evals: int, repeats: int) -> dict[str, tuple[float, float
                 times[key].append((time.process_time() - c0) / evals * 1e6)
         out[name] = (statistics.median(times["chol"]), statistics.median(times["aba"]))
     return out
+
+
+def aba_table(per_call: dict[str, tuple[float, float]], repeats: int) -> list[str]:
+    """The per-call comparison as markdown lines (and printed)."""
+    names = {"panda": "Panda (7 revolute, principal axes)", "planar3": "planar3 (3 revolute)",
+             "paper": "paper's arm, URDF (2 revolute)", "chain8": "random 8-joint chain (revolute and prismatic, random axes)"}
+    out = [("Plant forward dynamics per call, compiled, CPU µs (median of "
+            f"{repeats} interleaved pairs of 200,000 calls in a compiled loop at load "
+            f"{os.getloadavg()[0]:.1f}); the engine integrates the plant with the ABA:"), "",
+           "| arm | RNEA + CRBA + Cholesky | ABA | ABA / Cholesky path |", "|---|---:|---:|---:|"]
+    for key, (chol, ab) in per_call.items():
+        out.append(f"| {names[key]} | {chol:.3f} | {ab:.3f} | {ab / chol:.2f} |")
+        print(f"per call {key:8s} cholesky {chol:.3f} us  aba {ab:.3f} us  ratio {ab / chol:.3f}", flush=True)
+    return out + [""]
 
 
 # ---------------------------------------------------------------- batches
@@ -333,7 +348,18 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="small sizes; print only")
     ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--panda", action="store_true",
+                    help="only the Panda single run and the ABA / Cholesky per-call table; print only")
     args = ap.parse_args()
+    if args.panda:
+        load0 = os.getloadavg()
+        panda_compiled(10)
+        n = 50_000
+        w, c = timed(lambda: panda_compiled(n), args.repeats)
+        print(f"Panda single run, {n * TS:.0f} s: {w / n * 1e6:.3f} µs/step wall, {c / n * 1e6:.3f} µs/step CPU "
+              f"(median of {args.repeats}; load {load0[0]:.1f} before, {os.getloadavg()[0]:.1f} after)")
+        print("\n".join(aba_table(aba_vs_cholesky_us(200_000, max(args.repeats, 5)), max(args.repeats, 5))))
+        return
     quick = args.quick
     reps = 1 if quick else args.repeats
     n_single = 5_000 if quick else 50_000  # 500 s
@@ -369,13 +395,16 @@ def main() -> None:
     ref_us = statistics.median(ctrl_step_us(200 if quick else 2_000, "step_reference") for _ in range(reps))
     lines.append(f"| `ctrl.step_reference` alone on the Panda (one call, NumPy law) | — | {ref_us:.2f} | — |")
     floor = dynamics_floor_us(20_000 if quick else 200_000)
-    lines += ["", f"Floor of the compiled single run: one forward-dynamics evaluation (kinematics, RNEA, CRBA, "
-              f"Cholesky over the exported tree) costs **{floor['fd']:.2f} µs** CPU, the controller's CRBA "
-              f"{floor['crba']:.2f} µs; RK4 x2 needs 8 evaluations and the law one CRBA per step: "
-              f"{8 * floor['fd'] + floor['crba']:.1f} µs of the {single[1]:.1f} µs CPU per step. "
+    per_call = aba_vs_cholesky_us(20_000 if quick else 200_000, max(reps, 5))
+    fd_aba = per_call["panda"][1]
+    lines += ["", f"Floor of the compiled single run: one forward-dynamics evaluation of the plant (the "
+              f"articulated-body algorithm over the exported tree) costs **{fd_aba:.2f} µs** CPU, the "
+              f"controller's CRBA {floor['crba']:.2f} µs; RK4 x2 needs 8 evaluations and the law one CRBA "
+              f"per step: {8 * fd_aba + floor['crba']:.1f} µs of the {single[1]:.1f} µs CPU per step. "
               f"(pinocchio's `aba` called from Python: {floor['pin_aba']:.2f} µs per call.) "
               f"Compiled vs Python loop: {py[1] / single[1]:.0f}× less CPU"
               + (f"; vs MuJoCo loop: {mj[1] / single[1]:.1f}×." if mj else "."), ""]
+    lines += aba_table(per_call, max(reps, 5))
 
     runs_panda = 100 if quick else 1_000
     n_batch = 100 if quick else 1_000

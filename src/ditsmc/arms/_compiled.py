@@ -487,7 +487,7 @@ def forward_dynamics(T, q, qd, tau, K, M, zero, qdd):
 
 # ---- articulated-body algorithm: 3x3 blocks as row-major 9-tuples (small functions LLVM inlines,
 # so the blocks stay in registers instead of round-tripping through the workspace)
-_J = dict(cache=True, nogil=True, error_model="numpy", fastmath=_FM, no_cfunc_wrapper=True)
+_J = {"cache": True, "nogil": True, "error_model": "numpy", "fastmath": _FM, "no_cfunc_wrapper": True}
 
 
 @njit(**_J)
