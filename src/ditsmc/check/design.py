@@ -15,6 +15,7 @@ from ..model import Arm
 from ..references import Reference
 from .closed_loop import LoopReport, _loop_report, closed_loop_matrix, linear_part_gain
 from .delay_margin import DelayMarginReport, _margin_report
+from .offset import OffsetReport, _offset_report
 from .output import (
     _arm_dict,
     _disturbance_text,
@@ -72,6 +73,9 @@ class DesignCheck:
         Part (a) continued, when the linear part has a mode outside the unit circle: whether the
         reaching law's nonlinear term holds the sliding variable there
         (:mod:`ditsmc.check.sliding_hold`).
+    offset : OffsetReport or None
+        Part (f): the tracking offset the reaching law leaves and part (b)'s margin along it
+        (:mod:`ditsmc.check.offset`).
     """
 
     verdict: str
@@ -85,6 +89,7 @@ class DesignCheck:
     cycle: CycleReport
     chatter: ChatterReport
     sliding_hold: SlidingHoldReport | None = None
+    offset: OffsetReport | None = None
 
     def __post_init__(self) -> None:
         if self.verdict not in VERDICTS:
@@ -228,6 +233,10 @@ def check_design(
     # ---------------------------------------------------------------- (b) delay margin
     dm = _margin_report(controller, plant, S, B_p, B_c, qr, t, weights)
 
+    # ---------------------------------------------------------------- (f) the offset the law
+    # leaves, and (b) along it
+    off = _offset_report(controller, law, plant, S, A_c, B_c, ks, t, qr, qdr, qddr, x0, weights)
+
     # ---------------------------------------------------------------- (c) band, reaching
     qs = _quasi_sliding(
         controller, law, plant, disturbance, S, A_c, B_p, G, reference, Ts, ks, N, x0, qr, qdr,
@@ -258,7 +267,7 @@ def check_design(
     )
 
     # ---------------------------------------------------------------- (e) verdict
-    verdict, reasons = _verdict(loop, zd, dm, qs, cy, ch, tol, growth_limit, hold)
+    verdict, reasons = _verdict(loop, zd, dm, qs, cy, ch, tol, growth_limit, hold, off)
     design = dict(controller.describe())
     design["S"] = S.tolist()
     design["S_text"] = _S_text(controller, S)
@@ -279,4 +288,5 @@ def check_design(
     return DesignCheck(
         verdict=verdict, reasons=reasons, design=design, settings=settings, closed_loop=loop,
         zero_dynamics=zd, delay_margin=dm, quasi_sliding=qs, cycle=cy, chatter=ch, sliding_hold=hold,
+        offset=off,
     )

@@ -81,6 +81,21 @@ def check_as_dict(check: Any, *, profile: bool = False) -> dict[str, Any]:
             "robust": check.chatter.robust,
         },
     }
+    off = getattr(check, "offset", None)
+    out["offset"] = None if off is None else {
+        "max_offset": off.max_offset.tolist(),
+        "max_sigma": np.abs(off.sigma).max(axis=0).tolist(),
+        "max_margin": _plain(off.max_margin),
+        "t_worst": off.t_worst,
+        "growth": off.growth,
+        "first_outside": off.first_outside,
+        "converged": off.converged,
+        "runaway": off.runaway,
+        "restoring": off.restoring,
+    }
+    if profile and off is not None:
+        out["offset"]["offset"] = off.offset.tolist()
+        out["offset"]["margin"] = _plain(off.margin)
     if profile:
         out["delay_margin"]["t"] = check.delay_margin.t.tolist()
         out["delay_margin"]["discrete"] = check.delay_margin.discrete.tolist()
@@ -142,6 +157,14 @@ def format_check(check: Any) -> str:
         f"t = {dm.t_worst:.2f} s, q_r = {_vec(dm.q_worst)} rad; inertia form rho(I - Mbar M(q)^-1): "
         f"max {dm.max_inertia:.4g} (stable below 1)"
     )
+    off = getattr(check, "offset", None)
+    if off is not None:
+        lines.append(
+            f"(f) tracking offset the reaching law leaves ({off.restoring}): sigma up to "
+            f"{_vec(np.abs(off.sigma).max(axis=0), '.3g')} {u}, e = q - q_r up to {_vec(off.max_offset, '.3g')} rad"
+            + (" (runs away)" if off.runaway else "")
+            + f"; delay margin along it max {off.max_margin:.4g} at t = {off.t_worst:.2f} s (stable below 1)"
+        )
     beta_txt = "beta_hat = (Ts/zeta)|s|" if qs.beta is None else f"beta = {qs.beta:.3g}"
     lines.append(
         f"(c) quasi-sliding band: kappa = {qs.kappa:.3g} {u} (noise {qs.kappa_noise:.3g} at the "

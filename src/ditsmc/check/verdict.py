@@ -9,10 +9,13 @@ import numpy as np
 from .output import _cap, _eigs, _exp, _vec
 from .sliding_hold import HOLD_MARGIN
 
+#: A predicted tracking offset above this (rad) is remarked on (part (f)).
+OFFSET_NOTE = 0.05
+
 VERDICTS = ("stable", "marginal", "unstable")
 
 
-def _verdict(loop, zd, dm, qs, cy, ch, tol, growth_limit, hold=None) -> tuple[str, list[str]]:
+def _verdict(loop, zd, dm, qs, cy, ch, tol, growth_limit, hold=None, off=None) -> tuple[str, list[str]]:
     """The rules of the module docstring, each finding as one sentence."""
     unstable: list[str] = []
     marginal: list[str] = []
@@ -107,6 +110,28 @@ def _verdict(loop, zd, dm, qs, cy, ch, tol, growth_limit, hold=None) -> tuple[st
             marginal.append(txt + f", but {_brief(dm.growth, dm.discrete, 0.0, growth_limit)}.")
     elif dm.max_discrete >= 1.0 - 10 * tol:
         marginal.append(f"The delay-estimation margin is close to 1 (max {dm.max_discrete:.4g}).")
+    # (f) the delay margin along the tracking offset the reaching law leaves (part (b) is along
+    # the reference itself; a margin already >= 1 there is reported above)
+    if off is not None and dm.max_discrete < 1.0:
+        j = int(np.argmax(np.abs(off.offset).max(axis=1)))
+        where = (f"the {off.restoring} removes sigma's offset (up to {_vec(np.abs(off.sigma).max(axis=0), '.3g')} "
+                 f"{u}, the one-sample disturbance D the delay estimate applies a sample late, eq. 16) only "
+                 f"slowly, so the arm runs off the reference by up to {_vec(off.max_offset, '.3g')} rad "
+                 f"(at t = {off.t[j]:.2f} s), while the model is linearized at q_r")
+        if off.max_margin >= 1.0:
+            txt = (f"Along the tracking offset the law leaves, the delay estimate's loop is unstable: {where}; "
+                   f"there rho(I - M_model M_plant(q_r + e)^-1) = {_fmt_rho(off.max_margin)} at t = "
+                   f"{off.t_worst:.2f} s, first >= 1 at t = {off.first_outside:.2f} s (part (f))")
+            if off.growth >= lg:
+                unstable.append(txt + ".")
+            else:
+                marginal.append(txt + f", but {_brief(off.growth, off.margin, 0.0, growth_limit)}.")
+        elif off.max_margin >= 1.0 - 10 * tol:
+            marginal.append(f"Along the tracking offset the law leaves, the delay-estimation margin is close to 1 "
+                            f"(max {off.max_margin:.4g}): {where} (part (f)).")
+        elif off.max_offset.max() > OFFSET_NOTE:
+            notes.append(f"The {off.restoring} leaves a tracking offset of up to {_vec(off.max_offset, '.3g')} rad "
+                         f"(part (f)); the delay-estimation margin along it stays at {off.max_margin:.3g} (stable below 1).")
     # (d) cycle
     if cy.loop is not None:
         cl = cy.loop
@@ -159,3 +184,7 @@ def _brief(growth: float, radius: np.ndarray, tol: float, limit: float) -> str:
     if radius[-1] > 1 + tol:
         return amp + " before the horizon ends with the mode still outside (check a longer horizon)"
     return amp + " before the loop returns inside"
+
+
+def _fmt_rho(r: float) -> str:
+    return "inf (the plant refuses the offset state)" if not math.isfinite(r) else f"{r:.4g}"

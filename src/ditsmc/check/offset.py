@@ -1,0 +1,195 @@
+"""Part (f): the tracking offset the reaching law leaves, and the delay estimate's margin there.
+
+Parts (a)-(b) linearize along the reference, x = x_r.  A law whose restoring term is weak does
+not keep the arm there.  The delay estimate (eq. 16) measures D(k-1) and applies it at k, so the
+sliding variable telescopes (k >= 1; F(k) = S [D(k) - D_hat(k)], D_hat(k) = D(k-1)):
+
+    sigma(k+1) = sigma(0) - S D_hat(0) + S D(k) - sum_{j<=k} r(sigma(j)),              (eq. 16, 24-26)
+
+r the law's restoring term (DSMC: beta sgn(sigma), eq. 62; DITSMC: g sig(sigma)^alpha +
+beta sgn(sigma), eq. 17-18; ADITSMC: g sig(sigma)^alpha + (lambda1 Ts/zeta) sigma, eq. 19-21,
+its lambda2 E share of J left out).  S D(k) is the one-sample disturbance -- for the double
+integrator model about -(c Ts^2/2 + Ts) M^-1 G(q): 0.14 rad/s at q = (0, 1) for the paper's arm --
+and with D_hat(0) = 0 (the paper's start, ``d_hat0="zero"``) nothing removes it but r.  The
+relay of DSMC removes beta_eff = 5e-6 rad/s per sample (Table 1's beta, Ts^2-scaled): 0.14 rad/s
+takes 280 s.  Meanwhile the zero dynamics of sigma = c e + e_dot turn the held sigma into a
+position offset e -> sigma / c: 7e-3 rad at c = 20, 0.46 rad at c = 0.3.  The controller
+re-linearizes at q_r, the arm is at q_r + e, and the delay estimate's loop of part (b) is
+really rho(I - M_model(q_r) M_plant(q_r + e)^-1): for DSMC with c = 0.3 it reaches 1 at 36 s
+in simulation, and the run diverges at 48 s (a (-1)^k torque burst of 5e4 N*m).
+
+The check computes that offset trajectory: at each checked point the recursion above, with
+S D(k) evaluated at the offset state q_r + e (x_next by a Taylor step along the reference's
+acceleration, u = M_p(q) qdd_r + C_p(q, qd_r) qd_r + G_p(q), the torque that keeps the arm on
+the reference's shape there), r applied over the samples between points (the relay and the
+terminal term never carry sigma past 0), and e from sigma through the zero dynamics
+(e' = -c e + sigma, exact over each interval; literal S = [I 0]: e = sigma); then the offset is
+fed back into S D and the whole trajectory recomputed until it settles (at most
+``_ITERATIONS``).  It then evaluates part (b)'s inertia form along q_r + e.  The torque noise is
+left out: it enters S D(k) white, not summed.
+
+Calibration (``tests/test_check.py``): DSMC, corrected, Table 1's other gains, the §4.2
+reference, 0.039 N*m torque noise, 100 s simulated, c swept over OFFSET_SWEEP_C.  The verdict
+rules (:mod:`.verdict`): the margin along the offset reaching 1 counts as part (b) does (growth
+over ``growth_limit``: unstable; briefer: marginal); within OFFSET_MARGIN of 1: marginal.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .closed_loop import _growth
+from .delay_margin import delay_loop_radius
+
+#: Fixed-point passes over the offset trajectory (S D depends on the offset it causes).
+_ITERATIONS = 12
+#: The margin along the offset within this of 1 makes the design marginal (see the calibration
+#: in ``tests/test_check.py``: c = 0.5 reaches 0.63 and runs 100 s; c = 0.3 reaches 1 and diverges).
+OFFSET_MARGIN = 0.3
+#: An offset above this (rad) in any joint is reported as running away: the arm is not tracking.
+RUNAWAY = np.pi
+
+
+@dataclass(frozen=True)
+class OffsetReport:
+    """The offset the reaching law leaves and part (b)'s margin along it (part (f)).
+
+    Attributes
+    ----------
+    t : ndarray, shape (N,)
+        s.
+    sigma : ndarray, shape (N, n)
+        Predicted sliding-variable offset, sigma-units (rad/s corrected, rad literal).
+    offset : ndarray, shape (N, n)
+        Predicted position offset e = q - q_r, rad.
+    max_offset : ndarray, shape (n,)
+        max_k |e_i(k)|, rad.
+    margin : ndarray, shape (N,)
+        rho(I - M_model(q_bar) M_plant(q_r + e)^-1) along the offset.
+    max_margin : float
+    t_worst : float
+        s, where ``margin`` is largest.
+    growth : float
+        Natural log of the largest frozen-time amplification of that loop over a stretch.
+    first_outside : float or None
+        First time ``margin`` >= 1, s.
+    converged : bool
+        Whether the fixed-point passes settled (to 1e-6 rad); False also when the offset runs away.
+    runaway : bool
+        The offset exceeds ``RUNAWAY`` rad.
+    restoring : str
+        The restoring term, in words.
+    """
+
+    t: np.ndarray
+    sigma: np.ndarray
+    offset: np.ndarray
+    max_offset: np.ndarray
+    margin: np.ndarray
+    max_margin: float
+    t_worst: float
+    growth: float
+    first_outside: float | None
+    converged: bool
+    runaway: bool
+    restoring: str
+
+
+def _restore(law: str, controller, sigma: np.ndarray, steps: float) -> np.ndarray:
+    """sigma after ``steps`` samples of sigma(k+1) = sigma(k) - r(sigma(k)) (r as in the module
+    docstring), never past 0: the relay and the terminal term stop at the 2-cycle about 0."""
+    Ts = controller.Ts
+    mag, sgn = np.abs(sigma), np.sign(sigma)
+    if law == "ADITSMC":
+        kz = np.asarray(controller.lambda1 * Ts / controller.zeta, float)
+        mag = mag * np.abs(1.0 - np.minimum(kz, 1.0)) ** steps
+    if law in ("DITSMC", "ADITSMC"):
+        alpha = float(controller.alpha)
+        g = np.asarray(controller.lambda2 * controller.integral_weight / controller.lambda1, float)
+        # d|sigma|/dk = -g |sigma|^alpha  =>  |sigma|^(1-alpha) falls by (1 - alpha) g per sample
+        mag = np.maximum(mag ** (1.0 - alpha) - (1.0 - alpha) * g * steps, 0.0) ** (1.0 / (1.0 - alpha))
+    if law in ("DSMC", "DITSMC"):
+        mag = np.maximum(mag - np.asarray(controller.beta_eff, float) * steps, 0.0)
+    return sgn * mag
+
+
+def _restoring_text(law: str) -> str:
+    return {
+        "DSMC": "relay beta sgn(sigma)",
+        "DITSMC": "terminal term g sig(sigma)^alpha and relay beta sgn(sigma)",
+        "ADITSMC": "terminal term g sig(sigma)^alpha and J = (Ts/zeta) lambda1 sigma",
+    }[law]
+
+
+def _offset_report(controller, law, plant, S, A_c, B_c, ks, t, qr, qdr, qddr, x0, weights) -> OffsetReport:
+    n = S.shape[0]
+    Ts = controller.Ts
+    literal = controller.formulation == "literal"
+    c = None if literal else np.broadcast_to(np.asarray(controller.c, float), (n,))
+    # D_hat(0): eq. 16 has no x(-1); "zero" as the paper, "gravity" the model's G over one sample
+    if controller.d_hat0 == "gravity":
+        d_hat0 = -B_c[0] @ controller.model.arm.gravity(x0[:n])
+    else:
+        d_hat0 = np.zeros(2 * n)
+    sigma0 = S @ (x0 - np.concatenate([qr[0], qdr[0]]))
+    base = sigma0 - S @ d_hat0
+    steps = np.diff(ks).astype(float)
+
+    def sd_at(e: np.ndarray) -> np.ndarray:
+        """S D(k) at the offset state [q_r + e, qd_r] for every checked point, (N, n)."""
+        out = np.empty((len(ks), n))
+        for j in range(len(ks)):
+            q = qr[j] + e[j]
+            x = np.concatenate([q, qdr[j]])
+            x_next = np.concatenate([q + Ts * qdr[j] + 0.5 * Ts**2 * qddr[j], qdr[j] + Ts * qddr[j]])
+            u = plant.mass_matrix(q) @ qddr[j] + plant.coriolis_matrix(q, qdr[j]) @ qdr[j] + plant.gravity(q)
+            out[j] = S @ (x_next - A_c[j] @ x - B_c[j] @ u)
+        return out
+
+    e = np.zeros((len(ks), n))
+    sig = np.zeros((len(ks), n))
+    converged, runaway = False, False
+    for _ in range(_ITERATIONS):
+        sd = sd_at(e)
+        raw = base + sd
+        sig = np.empty_like(raw)
+        sig[0] = _restore(law, controller, raw[0], 1.0) if ks[0] == 0 else raw[0]
+        for j in range(1, len(ks)):
+            sig[j] = _restore(law, controller, sig[j - 1] + (raw[j] - raw[j - 1]), steps[j - 1])
+        e_new = np.zeros_like(sig)
+        if literal:
+            e_new = sig.copy()
+        else:
+            for j in range(1, len(ks)):
+                decay = np.exp(-c * steps[j - 1] * Ts)
+                e_new[j] = decay * e_new[j - 1] + (1.0 - decay) * sig[j] / c
+        if not np.all(np.isfinite(e_new)) or np.abs(e_new).max() > RUNAWAY:
+            runaway = True
+            e = np.clip(np.nan_to_num(e_new, nan=RUNAWAY), -RUNAWAY, RUNAWAY)
+            break
+        change = float(np.abs(e_new - e).max())
+        e = e_new
+        if change < 1e-6:
+            converged = True
+            break
+    model_arm = controller.model.arm
+    if controller.linearization == "fixed":
+        q_bar = np.broadcast_to(controller.model.x_op[:n], qr.shape)
+    else:
+        q_bar = qr
+    try:
+        margin = delay_loop_radius(model_arm, q_bar, plant, qr + e)
+    except ValueError:  # the plant refuses the offset state: the arm is not tracking
+        margin = np.full(len(ks), np.inf)
+        runaway = True
+    j = int(np.argmax(margin))
+    growth, _ = _growth(np.minimum(margin, 1e300), weights, t)
+    outside = np.nonzero(margin >= 1.0)[0]
+    return OffsetReport(
+        t=t, sigma=sig, offset=e, max_offset=np.abs(e).max(axis=0), margin=margin,
+        max_margin=float(margin.max()), t_worst=float(t[j]), growth=float(growth),
+        first_outside=None if len(outside) == 0 else float(t[outside[0]]),
+        converged=converged, runaway=runaway, restoring=_restoring_text(law),
+    )
