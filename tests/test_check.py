@@ -683,3 +683,81 @@ def test_check_design_refuses_what_it_cannot_analyse():
         check_design(ADITSMC(discretize(ARM, TS)), three)
     with pytest.raises(ValueError, match="alpha"):
         two_cycle_amplitude(1.0, 1.0, Fraction(3, 1), 1.0)
+
+
+# ====================================================================== (f) the tracking offset
+# DSMC, corrected, Table 1's other gains, the §4.2 reference, 0.039 N*m torque noise, 100 s, the
+# position weight c swept (issue: `ditsmc check --controller DSMC --c 0.3` said "marginal", the
+# run diverges at 48 s).  Measured on this code (run, max |u| over the run, max |q - q_r|):
+#   c = 0.2   diverged at 37.7 s          c = 0.45  ok, 212 N*m, 1.33 rad
+#   c = 0.3   diverged at 48.0 s          c = 0.6   ok, 211 N*m, 0.638 rad
+#   c = 0.35  ok, bursts of 5.8e4 N*m     c = 1     ok, 209 N*m, 0.259 rad
+#   c = 0.4   ok, bursts of 2.6e4 N*m     c = 5, 20 ok, 207-240 N*m, 0.040 / 0.0103 rad
+# The bursts at 0.35-0.4 are the delay estimate's loop going unstable along the offset and
+# recovering (its rho along the simulated trajectory reaches 1.19 and 1.09); the checker's
+# threshold is the unstable loop itself (rho >= 1 long enough for a growth of 1e6), so those two
+# are "unstable" although the 20 rad state bound is not passed within 100 s.
+OFFSET_SWEEP_C = [0.2, 0.3, 0.4, 0.45, 0.6, 1.0, 5.0, 20.0]
+BURST = 1e4  # N*m: 50x the torque tracking the §4.2 reference needs (~210 N*m)
+
+
+@pytest.mark.parametrize("c", OFFSET_SWEEP_C)
+def test_offset_verdict_against_simulation_over_c(c):
+    """Unstable (c <= 0.4): the run diverges (state bound 20) or the delay estimate's loop
+    bursts (max |u| > BURST), and the loop first reaches rho = 1 along the predicted offset no
+    later than the divergence.  Otherwise (c >= 0.45): the run is ok with max |u| < 300 N*m, and
+    the predicted offset is the simulated max |q_i - q_r,i| within 3 % per joint (measured:
+    within 1 %; the prediction leaves out the torque noise and the sigma transient inside the
+    1 s between checked points)."""
+    ctrl = DSMC(discretize(ARM, TS), c=c)
+    chk = check_design(ctrl, PaperReference(), disturbance=NOISE, duration=100, n_points=101)
+    res = ditsmc.simulate(ctrl, PaperReference(), duration=100, disturbance=NOISE,
+                          on_divergence="return", state_bound=BOUND)
+    off = chk.offset
+    u_max = np.abs(res.u).max()
+    if c <= 0.4:
+        assert chk.verdict == "unstable", chk.format()
+        assert any("Along the tracking offset" in r for r in chk.reasons[:1])
+        assert res.status == "diverged" or u_max > BURST
+        if res.status == "diverged":
+            assert off.first_outside <= res.diverged_at * TS
+    else:
+        assert chk.verdict != "unstable", chk.format()
+        assert off.max_margin < 1.0
+        assert res.status == "ok" and u_max < 300.0
+        e_sim = np.abs(res.q - res.q_ref).max(axis=0)
+        np.testing.assert_allclose(off.max_offset, e_sim, rtol=0.03)
+
+
+def test_offset_trajectory_follows_the_simulated_error():
+    """The predicted e(t) against the simulated q - q_r at the checked points (1 s apart), and the
+    margin along the prediction against rho(I - M(q_r) M(q)^-1) at the *simulated* q (an
+    independent evaluation).  c = 0.3 over the first 30 s, before the delay loop bursts at 36 s
+    (|e| up to 0.95 rad): measured 0.031 rad and 0.048 -> atol 0.04 rad, 0.06.  c = 1 over the
+    whole 100 s (|e| up to 0.26 rad): 0.012 rad, 0.0077 -> 0.02, 0.01.  c = 5 (0.04 rad):
+    4.9e-4 rad, 2.8e-4 -> 1e-3, 5e-4.  The gaps are the 1 s between checked points (sigma's
+    first-sample transient) and the torque noise, which the prediction leaves out."""
+    from ditsmc.check.delay_margin import delay_loop_radius
+
+    for c, t_end, atol_e, atol_rho in ((0.3, 30.0, 0.04, 0.06), (1.0, 100.0, 0.02, 0.01), (5.0, 100.0, 1e-3, 5e-4)):
+        ctrl = DSMC(discretize(ARM, TS), c=c)
+        chk = check_design(ctrl, PaperReference(), disturbance=NOISE, duration=100, n_points=101)
+        res = ditsmc.simulate(ctrl, PaperReference(), duration=100, disturbance=NOISE,
+                              on_divergence="return", state_bound=BOUND)
+        off = chk.offset
+        ks = np.round(off.t / TS).astype(int)
+        sel = (off.t <= t_end) & (ks < len(res.q))
+        e_sim = (res.q - res.q_ref)[ks[sel]]
+        np.testing.assert_allclose(off.offset[sel], e_sim, atol=atol_e)
+        rho_sim = delay_loop_radius(ARM, res.q_ref[ks[sel]], ARM, res.q[ks[sel]])
+        np.testing.assert_allclose(off.margin[sel], rho_sim, atol=atol_rho)
+
+
+def test_cli_dsmc_c_03_is_unstable(capsys):
+    """The issue's command: MARGINAL before part (f), UNSTABLE now, part (f)'s reason first."""
+    assert main(["check", "--controller", "DSMC", "--c", "0.3", "--duration", "100", "--n-points", "101"]) == 1
+    out = capsys.readouterr().out
+    assert "Verdict: UNSTABLE" in out
+    first = out.split("Verdict: UNSTABLE\n")[1].splitlines()[0]
+    assert "Along the tracking offset" in first and "first >= 1 at t = 35.00 s" in first
+    assert "(f) tracking offset" in out

@@ -13,14 +13,17 @@
     eq. 23/43 with eq. 42 corrected to s_i(0)^2, kappa estimated from the disturbance;
 (d) the terminal term's discrete 2-cycle, the loop linearized about it, and the (-1)^k chatter
     it forces in velocity and torque;
-(e) the verdict, with its reasons in words.
+(e) the verdict, with its reasons in words;
+(f) the tracking offset a weak reaching law leaves (sigma holds the one-sample disturbance the
+    delay estimate applies a sample late, and e -> sigma / c), and (b)'s margin along
+    q_r + offset: DSMC with c = 0.3 reaches 1 at 35 s and diverges at 48 s (:mod:`.offset`).
 
 ``ditsmc check`` (:func:`add_arguments`, :func:`run`) does the same for the paper's setups.
 
 One module per part: :mod:`.sampling` (the reference and the models along it),
 :mod:`.closed_loop` (a), :mod:`.sliding_zeros` (a), :mod:`.sliding_hold` (a, the reaching
 law's hold on a mode outside), :mod:`.delay_margin` (b),
-:mod:`.quasi_sliding` (c), :mod:`.two_cycle` (d), :mod:`.verdict` (e), :mod:`.output` (text and
+:mod:`.quasi_sliding` (c), :mod:`.two_cycle` (d), :mod:`.offset` (f), :mod:`.verdict` (e), :mod:`.output` (text and
 JSON), :mod:`.design` (:func:`check_design` and :class:`DesignCheck`), :mod:`.cli` (``ditsmc check``).
 
 The linear part
@@ -85,7 +88,7 @@ Ts = 10 ms) predict divergence only where they stay outside the unit circle long
 loop's *growth* is the largest sum of log rho(k) over a stretch of the horizon.
 
 * **unstable** -- the linear part, the loop about the 2-cycle, or the delay estimate's loop
-  (rho of (b)) is outside the unit circle (|lambda| > 1 + tol) long enough to amplify a
+  (rho of (b), along the reference or along the offset of (f)) is outside the unit circle (|lambda| > 1 + tol) long enough to amplify a
   perturbation by more than ``growth_limit`` (1e6) within the horizon -- unless, for the linear
   part, the reaching law holds the mode (below);
 * **marginal** -- otherwise, if a mode (the sliding-variable modes excepted) sits on the unit
@@ -125,6 +128,7 @@ from .cli import (
 )
 from .closed_loop import LoopReport, closed_loop_matrix, linear_part_gain
 from .delay_margin import DelayMarginReport, delay_loop_radius
+from .offset import OffsetReport
 from .design import DesignCheck, check_design
 from .quasi_sliding import QuasiSlidingReport
 from .sliding_hold import SlidingHoldReport
@@ -143,6 +147,7 @@ __all__ = [
     "DelayMarginReport",
     "DesignCheck",
     "LoopReport",
+    "OffsetReport",
     "QuasiSlidingReport",
     "SlidingHoldReport",
     "ZeroDynamicsReport",

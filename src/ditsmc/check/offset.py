@@ -28,10 +28,20 @@ fed back into S D and the whole trajectory recomputed until it settles (at most
 ``_ITERATIONS``).  It then evaluates part (b)'s inertia form along q_r + e.  The torque noise is
 left out: it enters S D(k) white, not summed.
 
-Calibration (``tests/test_check.py``): DSMC, corrected, Table 1's other gains, the §4.2
-reference, 0.039 N*m torque noise, 100 s simulated, c swept over OFFSET_SWEEP_C.  The verdict
-rules (:mod:`.verdict`): the margin along the offset reaching 1 counts as part (b) does (growth
-over ``growth_limit``: unstable; briefer: marginal); within OFFSET_MARGIN of 1: marginal.
+Calibration (``tests/test_check.py``, ``OFFSET_SWEEP_C``): DSMC, corrected, Table 1's other
+gains, the §4.2 reference, 0.039 N*m torque noise, 100 s simulated, c in {0.2, 0.3, 0.4, 0.45,
+0.6, 1, 5, 20} /s.  The predicted max offset is the simulated max |q_i - q_r,i| within 1 % for
+c >= 0.45 (1.34 against 1.33 rad at 0.45, 0.0103 against 0.0103 rad at 20); along the run the
+margin here is the one evaluated at the simulated states within 0.05.  The margin along the
+offset crosses 1 between c = 0.4 (1.37) and 0.45 (0.77): c = 0.2 and 0.3 diverge (at 37.7 and
+48.0 s), c = 0.35 and 0.4 stay inside the state bound but the delay loop bursts (torques of
+2.6e4-5.8e4 N*m), c >= 0.45 track with at most 212 N*m.  The verdict rules are part (b)'s
+(:mod:`.verdict`): the margin along the offset >= 1 with a frozen-time growth above
+``growth_limit`` -- unstable; >= 1 more briefly, or within 10 tol of 1 -- marginal; an offset
+above ``OFFSET_NOTE`` (0.05 rad) is remarked on.
+
+Per-joint gains: the recursion and the zero dynamics are per joint (r_i, c_i; S = [diag(c), I]
+keeps sigma_i = c_i e_i + e_dot_i), while S D(k) and the margin are the coupled arm's.
 """
 
 from __future__ import annotations
@@ -45,9 +55,6 @@ from .delay_margin import delay_loop_radius
 
 #: Fixed-point passes over the offset trajectory (S D depends on the offset it causes).
 _ITERATIONS = 12
-#: The margin along the offset within this of 1 makes the design marginal (see the calibration
-#: in ``tests/test_check.py``: c = 0.5 reaches 0.63 and runs 100 s; c = 0.3 reaches 1 and diverges).
-OFFSET_MARGIN = 0.3
 #: An offset above this (rad) in any joint is reported as running away: the arm is not tracking.
 RUNAWAY = np.pi
 
