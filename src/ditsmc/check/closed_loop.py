@@ -9,22 +9,24 @@ import numpy as np
 
 from ..controllers import ADITSMC
 from ..controllers.base import SlidingModeController
-from .sampling import _law, _sort_eigs
+from .sampling import _joint_of_mode, _law, _one_or_per_joint, _sort_eigs
 
 
-def linear_part_gain(controller: SlidingModeController) -> float:
+def linear_part_gain(controller: SlidingModeController) -> float | np.ndarray:
     """Target gain G of the law's linear part: target = G sigma with the lambda2 terms and the
     switching removed (see the module docstring).
 
     Returns
     -------
-    float
+    float or ndarray, shape (n,)
         1 for DSMC (eq. 61) and DITSMC (eq. 17); 1 - lambda1 Ts / zeta for ADITSMC (eq. 19-21:
-        J = (Ts/zeta) s = (Ts/zeta) lambda1 sigma without the lambda2 E term).
+        J = (Ts/zeta) s = (Ts/zeta) lambda1 sigma without the lambda2 E term).  With per-joint
+        lambda1 or zeta, one G_i per joint (target_i = G_i sigma_i: diag(G) in the loop); a float
+        when every joint has the same.
     """
     _law(controller)
     if isinstance(controller, ADITSMC):
-        return 1.0 - controller.lambda1 * controller.Ts / controller.zeta
+        return _one_or_per_joint(1.0 - controller.lambda1 * controller.Ts / controller.zeta, controller.n_joints)
     return 1.0
 
 
@@ -46,8 +48,9 @@ def closed_loop_matrix(
         The plant's sampled model; leading axes are broadcast (one matrix per reference point).
     A_c, B_c : ndarray, shape (..., 2n, 2n) and (..., 2n, n)
         The controller's model.
-    gain : float
-        Target gain G (see :func:`linear_part_gain`; the loop about the 2-cycle uses G_c).
+    gain : float or ndarray, shape (n,)
+        Target gain G (see :func:`linear_part_gain`; the loop about the 2-cycle uses G_c); per
+        joint, target = diag(G) sigma -- the loop is the coupled arm's either way.
 
     Returns
     -------
@@ -61,7 +64,8 @@ def closed_loop_matrix(
     B_p, B_c = (np.broadcast_to(b, lead + (n2, n)) for b in (B_p, B_c))
     K = np.linalg.inv(S @ B_c)
     SA = S @ A_c
-    L_x = K @ (gain * S - SA - S)
+    # target = diag(G) sigma: a per-joint G scales S's rows (a scalar G all of them)
+    L_x = K @ (np.asarray(gain, dtype=float)[..., None] * S - SA - S)
     L_p = K @ SA
     phi = np.zeros(lead + (5 * n, 5 * n))
     phi[..., :n2, :n2] = A_p + B_p @ L_x
@@ -83,8 +87,8 @@ class LoopReport:
     ----------
     name : str
         ``"linear part"`` or ``"2-cycle"``.
-    gain : float
-        Target gain G used (dimensionless).
+    gain : float or ndarray, shape (n,)
+        Target gain G used (dimensionless); per joint when the gains are.
     t : ndarray, shape (N,)
         Reference times checked, s.
     spectral_radius : ndarray, shape (N,)
@@ -110,6 +114,10 @@ class LoopReport:
         Start and end of that stretch, s.
     first_outside : float or None
         First time the critical radius exceeds 1 + tol, s.
+    joint_worst : int
+        The joint (0-based) whose channel carries most of the worst mode (the largest |lambda| at
+        ``t_worst``): its eigenvector's energy over that joint's entries of z.  The loop is the
+        coupled arm's; with per-joint gains this names the joint whose gain is at fault.
     """
 
     name: str
@@ -125,6 +133,7 @@ class LoopReport:
     growth: float
     growth_window: tuple[float, float]
     first_outside: float | None
+    joint_worst: int = 0
 
     @property
     def max_radius(self) -> float:
@@ -169,7 +178,9 @@ def _loop_report(name, phi, gain, n, t, qr, weights, tol, *, exempt_sliding) -> 
     ev = np.linalg.eigvals(phi)
     radius = np.abs(ev).max(axis=1)
     if exempt_sliding:
-        order = np.argsort(np.abs(ev - gain), axis=1)
+        # the n modes nearest the target gains (one G_i per joint, or one G for all)
+        G = np.atleast_1d(np.asarray(gain, dtype=float))
+        order = np.argsort(np.abs(ev[..., None] - G).min(axis=-1), axis=1)
         sliding = np.take_along_axis(ev, order[:, :n], axis=1)
         rest = np.take_along_axis(ev, order[:, n:], axis=1)
         critical = np.abs(rest).max(axis=1)
@@ -180,10 +191,13 @@ def _loop_report(name, phi, gain, n, t, qr, weights, tol, *, exempt_sliding) -> 
     j = int(np.argmax(radius)) if radius.max() > 1 + tol else int(np.argmax(critical))
     outside = np.nonzero(radius > 1 + tol)[0]
     growth, window = _growth(radius, weights, t)
+    w, v = np.linalg.eig(phi[j])
+    joint = _joint_of_mode(v[:, int(np.argmax(np.abs(w)))], n)
     return LoopReport(
-        name=name, gain=float(gain), t=t, spectral_radius=radius, critical_radius=critical,
+        name=name, gain=_one_or_per_joint(gain, n), t=t, spectral_radius=radius, critical_radius=critical,
         eigenvalues_start=_sort_eigs(ev[0]), eigenvalues_worst=_sort_eigs(ev[j]),
         sliding_modes_worst=_sort_eigs(sliding[j]), t_worst=float(t[j]), q_worst=qr[j].copy(),
         growth=growth, growth_window=window,
         first_outside=None if len(outside) == 0 else float(t[outside[0]]),
+        joint_worst=joint,
     )

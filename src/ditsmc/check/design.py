@@ -169,11 +169,6 @@ def check_design(
     """
     law = _law(controller)
     n = controller.n_joints
-    per_joint = [k for k in ("c", "lambda1", "lambda2", "beta", "zeta")
-                 if isinstance(getattr(controller, k, None), np.ndarray)]
-    if per_joint:
-        raise ValueError(f"controller: check_design takes scalar gains; {', '.join(per_joint)} "
-                         "given per joint (simulate runs them; the checker's reports assume one value)")
     Ts = controller.Ts
     if plant is None:
         plant = controller.model.arm

@@ -30,7 +30,7 @@ def check_as_dict(check: Any, *, profile: bool = False) -> dict[str, Any]:
         "settings": _plain(check.settings),
         "closed_loop": _loop_dict(cl, profile),
         "zero_dynamics": {
-            "expected": check.zero_dynamics.expected,
+            "expected": _plain(check.zero_dynamics.expected),
             "zeros_start": _cplx(check.zero_dynamics.zeros_start),
             "zeros_worst": _cplx(check.zero_dynamics.zeros_worst),
             "max_modulus": check.zero_dynamics.max_modulus,
@@ -50,8 +50,8 @@ def check_as_dict(check: Any, *, profile: bool = False) -> dict[str, Any]:
             "kappa_model": check.quasi_sliding.kappa_model,
             "kappa_load": check.quasi_sliding.kappa_load,
             "quantile": check.quasi_sliding.quantile,
-            "beta": check.quasi_sliding.beta,
-            "band": check.quasi_sliding.band,
+            "beta": _plain(check.quasi_sliding.beta),
+            "band": _plain(check.quasi_sliding.band),
             "s0": check.quasi_sliding.s0.tolist(),
             "r_hat": [None if not np.isfinite(r) else float(r) for r in check.quasi_sliding.r_hat],
             "steps": check.quasi_sliding.steps,
@@ -61,19 +61,19 @@ def check_as_dict(check: Any, *, profile: bool = False) -> dict[str, Any]:
         "sliding_hold": None if check.sliding_hold is None else {
             k: _plain(getattr(check.sliding_hold, k))  # inf (a_hold when no gain is needed) -> null
             for k in ("term", "gamma_crit", "a_noise", "a_span", "sigma0", "gamma_law", "margin",
-                      "a_hold", "gain_held", "radius_held", "holds", "holds_weakly")
+                      "a_hold", "gain_held", "radius_held", "holds", "holds_weakly", "joint")
         },
         "two_cycle": {
             "law_has_terminal": check.cycle.law_has_terminal,
-            "amplitude_pure": check.cycle.amplitude_pure,
-            "amplitude": check.cycle.amplitude,
+            "amplitude_pure": _plain(check.cycle.amplitude_pure),
+            "amplitude": _plain(check.cycle.amplitude),
             "weight": check.cycle.weight,
-            "gain_at_cycle": check.cycle.gain_at_cycle,
+            "gain_at_cycle": _plain(check.cycle.gain_at_cycle),
             "above_band": check.cycle.above_band,
             "loop": None if check.cycle.loop is None else _loop_dict(check.cycle.loop, profile),
         },
         "chatter": {
-            "input_amplitude": check.chatter.input_amplitude,
+            "input_amplitude": _plain(check.chatter.input_amplitude),
             "velocity": _floats(check.chatter.velocity),
             "torque": _floats(check.chatter.torque),
             "t_worst": check.chatter.t_worst,
@@ -123,7 +123,7 @@ def format_check(check: Any) -> str:
         f"Verdict: {check.verdict.upper()}",
     ]
     lines += [f"  - {r}" for r in check.reasons]
-    lines.append(f"(a) closed loop, linear part (lambda2 terms and switching removed, target gain G = {cl.gain:.6g}):")
+    lines.append(f"(a) closed loop, linear part (lambda2 terms and switching removed, target gain G = {_num(cl.gain, '.6g')}):")
     lines.append(
         f"    max |lambda| = {cl.max_radius:.6g} (all modes), {cl.max_critical:.6g} with the sliding-variable "
         f"modes excepted; worst at t = {cl.t_worst:.2f} s, q_r = {_vec(cl.q_worst)} rad"
@@ -144,10 +144,10 @@ def format_check(check: Any) -> str:
                 f"    held by the reaching law? {'yes' if ho.holds else 'weakly' if ho.holds_weakly else 'no'}: "
                 f"restoring gain needed on sigma {ho.gamma_crit:.3g}/sample; the {ho.term} exerts "
                 f"{ho.gamma_law:.3g} (x{ho.margin:.3g}) up to |sigma| = {ho.a_span:.3g} {u} (|sigma(0)| = "
-                f"{ho.sigma0:.3g}, noise spread {ho.a_noise:.3g}); with it G = {ho.gain_held:.4g}, "
+                f"{ho.sigma0:.3g}, noise spread {ho.a_noise:.3g}); with it G = {_num(ho.gain_held, '.4g')}, "
                 f"max |lambda| = {ho.radius_held:.6g}"
             )
-    exp_txt = "" if zd.expected is None else f" (expected {zd.expected:.6g})"
+    exp_txt = "" if zd.expected is None else f" (expected {_num(zd.expected, '.6g')})"
     lines.append(
         f"    zero dynamics of sigma: zeros at t = 0 {_eigs(zd.zeros_start)}{exp_txt}; max |z| = "
         f"{zd.max_modulus:.6g} at t = {zd.t_worst:.2f} s" + ("  <- on/outside the unit circle" if zd.on_or_outside else "")
@@ -157,27 +157,19 @@ def format_check(check: Any) -> str:
         f"t = {dm.t_worst:.2f} s, q_r = {_vec(dm.q_worst)} rad; inertia form rho(I - Mbar M(q)^-1): "
         f"max {dm.max_inertia:.4g} (stable below 1)"
     )
-    off = getattr(check, "offset", None)
-    if off is not None:
-        lines.append(
-            f"(f) tracking offset the reaching law leaves ({off.restoring}): sigma up to "
-            f"{_vec(np.abs(off.sigma).max(axis=0), '.3g')} {u}, e = q - q_r up to {_vec(off.max_offset, '.3g')} rad"
-            + (" (runs away)" if off.runaway else "")
-            + f"; delay margin along it max {off.max_margin:.4g} at t = {off.t_worst:.2f} s (stable below 1)"
-        )
-    beta_txt = "beta_hat = (Ts/zeta)|s|" if qs.beta is None else f"beta = {qs.beta:.3g}"
+    beta_txt = "beta_hat = (Ts/zeta)|s|" if qs.beta is None else f"beta = {_num(qs.beta, '.3g')}"
     lines.append(
         f"(c) quasi-sliding band: kappa = {qs.kappa:.3g} {u} (noise {qs.kappa_noise:.3g} at the "
         f"{100 * qs.quantile:g}% quantile, model {qs.kappa_model:.3g}, load {qs.kappa_load:.3g}); "
-        f"{beta_txt}; band = {qs.band:.3g} {u}"
+        f"{beta_txt}; band = {_num(qs.band, '.3g')} {u}"
     )
     steps = "void (beta <= kappa)" if qs.void else f"{qs.steps} steps"
     lines.append(f"    reaching bound (eq. 42-43, s_i(0)^2): s(0) = {_vec(qs.s0, '.3g')}; {steps}. {qs.note}")
     if cy.law_has_terminal:
         lines.append(
-            f"(d) terminal 2-cycle: a0 = (lambda2 w/(2 lambda1))^(1/(1-alpha)) = {cy.amplitude_pure:.4g} {u} "
-            f"(w = {cy.weight:g}); with the law's switching/adaptation the cycle is +-{cy.amplitude:.4g} {u}; "
-            f"incremental gain there G_c = {cy.gain_at_cycle:.4g}"
+            f"(d) terminal 2-cycle: a0 = (lambda2 w/(2 lambda1))^(1/(1-alpha)) = {_num(cy.amplitude_pure, '.4g')} {u} "
+            f"(w = {cy.weight:g}); with the law's switching/adaptation the cycle is +-{_num(cy.amplitude, '.4g')} {u}; "
+            f"incremental gain there G_c = {_num(cy.gain_at_cycle, '.4g')}"
         )
         if cy.loop is not None:
             lines.append(
@@ -187,12 +179,20 @@ def format_check(check: Any) -> str:
         else:
             lines.append(f"    the cycle lies inside the disturbance band (kappa = {qs.kappa:.3g}): not reached")
     else:
-        lines.append(f"(d) no terminal term; the switching 2-cycle has amplitude {cy.amplitude:.4g} {u}")
+        lines.append(f"(d) no terminal term; the switching 2-cycle has amplitude {_num(cy.amplitude, '.4g')} {u}")
     rob = {None: "", True: "; the loop stays stable at that velocity", False: "; the loop is NOT stable at that velocity"}[ch.robust]
     lines.append(
-        f"    forced (-1)^k chatter (input {ch.input_amplitude:.3g} {u}): velocity {_vec(ch.velocity, '.3g', floor=0.0)} rad/s, "
+        f"    forced (-1)^k chatter (input {_num(ch.input_amplitude, '.3g')} {u}): velocity {_vec(ch.velocity, '.3g', floor=0.0)} rad/s, "
         f"torque {_vec(ch.torque, '.3g', floor=0.0)} N*m" + (" -- resonant (mode at z = -1)" if ch.resonant else "") + rob
     )
+    off = getattr(check, "offset", None)
+    if off is not None:
+        lines.append(
+            f"(f) tracking offset the reaching law leaves ({off.restoring}): sigma up to "
+            f"{_vec(np.abs(off.sigma).max(axis=0), '.3g')} {u}, e = q - q_r up to {_vec(off.max_offset, '.3g')} rad"
+            + (" (runs away)" if off.runaway else "")
+            + f"; delay margin along it max {off.max_margin:.4g} at t = {off.t_worst:.2f} s (stable below 1)"
+        )
     return "\n".join(lines)
 
 
@@ -210,7 +210,8 @@ def _floats(a: np.ndarray) -> list[float | None]:
 def _loop_dict(loop: LoopReport, profile: bool) -> dict[str, Any]:
     out = {
         "name": loop.name,
-        "gain": loop.gain,
+        "gain": _plain(loop.gain),
+        "joint_worst": loop.joint_worst,
         "max_radius": loop.max_radius,
         "t_worst": loop.t_worst,
         "q_worst": loop.q_worst.tolist(),
@@ -248,6 +249,13 @@ def _exp(log_growth: float) -> str:
     return f"{math.exp(log_growth):.3g}"
 
 
+def _num(v, fmt: str) -> str:
+    """A float, or a per-joint array as (a, b, ...)."""
+    if np.ndim(v) == 0:
+        return format(float(v), fmt)
+    return "(" + ", ".join(format(float(x), fmt) for x in np.ravel(v)) + ")"
+
+
 def _cap(s: str) -> str:
     return s[:1].upper() + s[1:]
 
@@ -273,7 +281,11 @@ def _eigs(ev: np.ndarray) -> str:
 def _S_text(controller, S) -> str:
     if controller.formulation == "literal":
         return "[I 0]"
-    return f"[c I, I], c = {controller.c:g}/s" if controller.c is not None else np.array2string(S)
+    if controller.c is None:
+        return np.array2string(S)
+    if np.ndim(controller.c) == 0:
+        return f"[c I, I], c = {controller.c:g}/s"
+    return f"[diag(c), I], c = {_num(controller.c, 'g')}/s"
 
 
 def _arm_dict(arm: Arm) -> dict[str, Any]:

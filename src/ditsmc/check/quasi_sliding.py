@@ -8,7 +8,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..plant import make_sample_map
-from .sampling import _controller_models, _feedforward
+from .output import _num
+from .sampling import _controller_models, _feedforward, _one_or_per_joint
 
 
 @dataclass(frozen=True)
@@ -34,9 +35,10 @@ class QuasiSlidingReport:
     ----------
     kappa, kappa_noise, kappa_model, kappa_load : float
     quantile : float
-    beta : float or None
+    beta : float, ndarray (n,) or None
         The switching gain in sigma-units (``beta_eff``); None for ADITSMC (beta_hat = (Ts/zeta)|s|).
-    band : float
+        Per joint (as ``band``) with per-joint gains; kappa is the largest over the joints.
+    band : float or ndarray (n,)
         eps = kappa + beta (eq. 22), sigma-units; ADITSMC: zeta kappa / (lambda1 Ts) -- the |sigma|
         below which beta_hat = (Ts/zeta)|s| no longer exceeds kappa.
     s0 : ndarray, shape (n,)
@@ -46,7 +48,7 @@ class QuasiSlidingReport:
     steps : int or None
         Eq. 43: max_i floor(r_hat_i) + 1, at least 0; None if void.
     void : bool
-        beta <= kappa: eq. 32's kappa - beta < 0 fails and the bound says nothing.
+        beta <= kappa (on any joint): eq. 32's kappa - beta < 0 fails and the bound says nothing.
     note : str
     """
 
@@ -102,24 +104,29 @@ def _quasi_sliding(
     sigma0 = S @ (x0 - np.concatenate([qr[0], qdr[0]]))
     s0 = lam1 * sigma0
     if law == "ADITSMC":
-        rate = lam1 * Ts / controller.zeta
-        contraction = abs(1.0 - rate)  # s(k+1) = (1 - lambda1 Ts/zeta) s(k) + lambda1 F(k)
-        band = controller.zeta * kappa / (lam1 * Ts)
-        band_s = lam1 * band
-        if contraction < 1.0:
+        # per joint with per-joint lambda1 or zeta: each joint's s_i contracts at its own rate
+        rate = np.broadcast_to(np.asarray(lam1 * Ts / controller.zeta, float), (n,))
+        contraction = np.abs(1.0 - rate)  # s(k+1) = (1 - lambda1 Ts/zeta) s(k) + lambda1 F(k)
+        band_j = np.broadcast_to(np.asarray(controller.zeta * kappa / (lam1 * Ts), float), (n,))
+        band_s = np.asarray(lam1, float) * band_j
+        band = _one_or_per_joint(band_j, n)
+        c_txt = _num(_one_or_per_joint(contraction, n), ".6g")
+        if np.all(contraction < 1.0):
             above = np.abs(s0) > band_s
-            ratio = np.where(above, np.abs(s0) / max(band_s, 1e-300), 1.0)
-            r_hat = np.log(ratio) / -np.log(contraction) if contraction > 0 else np.where(above, 1.0, 0.0)
+            ratio = np.where(above, np.abs(s0) / np.maximum(band_s, 1e-300), 1.0)
+            with np.errstate(divide="ignore"):
+                r_hat = np.where(contraction > 0, np.log(ratio) / -np.log(np.where(contraction > 0, contraction, 0.5)),
+                                 np.where(above, 1.0, 0.0))
             steps = int(np.ceil(r_hat.max()))
-            how = f"the reaching is geometric, |s| shrinking by |1 - lambda1 Ts/zeta| = {contraction:.6g} per step, not eq. 43"
+            how = f"the reaching is geometric, |s| shrinking by |1 - lambda1 Ts/zeta| = {c_txt} per step, not eq. 43"
         else:
             r_hat = np.full(n, np.nan)
             steps = None
-            how = (f"|1 - lambda1 Ts/zeta| = {contraction:.4g} >= 1: the J term overshoots and s grows; "
-                   "there is no reaching")
+            how = (f"|1 - lambda1 Ts/zeta| = {_num(_one_or_per_joint(contraction, n), '.4g')} >= 1"
+                   f"{_on_joints(contraction >= 1.0)}: the J term overshoots and s grows; there is no reaching")
         note = (
             f"ADITSMC's beta_hat = (Ts/zeta)|s| exceeds kappa only while |sigma| > zeta kappa/(lambda1 Ts) "
-            f"= {band:.3g}; Theorem 1's beta > kappa (eq. 56) cannot hold down to a band of O(Ts^2), "
+            f"= {_num(band, '.3g')}; Theorem 1's beta > kappa (eq. 56) cannot hold down to a band of O(Ts^2), "
             f"and {how}."
         )
         return QuasiSlidingReport(
@@ -127,19 +134,21 @@ def _quasi_sliding(
             quantile=quantile, beta=None, band=band, s0=s0, r_hat=r_hat, steps=steps, void=steps is None,
             note=note,
         )
-    beta = float(controller.beta_eff)
-    band = kappa + beta
-    void = beta <= kappa
+    beta_j = np.broadcast_to(np.asarray(controller.beta_eff, float), (n,))
+    beta = _one_or_per_joint(beta_j, n)
+    band = _one_or_per_joint(kappa + beta_j, n)
+    void_j = beta_j <= kappa
+    void = bool(void_j.any())
     if void:
         r_hat = np.full(n, np.nan)
         steps = None
         note = (
-            f"beta = {beta:.3g} <= kappa = {kappa:.3g}: eq. 32 (kappa - beta < 0) fails, so Theorem 1 "
-            "gives neither the band nor the step count; the switching term is weaker than the "
-            "disturbance it is meant to dominate."
+            f"beta = {_num(beta, '.3g')} <= kappa = {kappa:.3g}{_on_joints(void_j)}: eq. 32 (kappa - beta < 0) "
+            "fails, so Theorem 1 gives neither the band nor the step count; the switching term is weaker "
+            "than the disturbance it is meant to dominate."
         )
     else:
-        ks_, bs_ = lam1 * kappa, lam1 * beta
+        ks_, bs_ = np.asarray(lam1, float) * kappa, np.asarray(lam1, float) * beta_j
         # (s0^2 - (k + b)^2) / (b^2 - k^2), written so that a huge beta does not overflow
         r_hat = ((s0 / (ks_ + bs_)) ** 2 - 1.0) * ((ks_ + bs_) / (bs_ - ks_))
         steps = max(int(np.floor(r_hat.max())) + 1, 0)
@@ -151,6 +160,15 @@ def _quasi_sliding(
         quantile=quantile, beta=beta, band=band, s0=s0, r_hat=r_hat, steps=steps, void=void,
         note=note,
     )
+
+
+def _on_joints(mask: np.ndarray) -> str:
+    """' on joint 2' / ' on joints 1, 3' for a per-joint mask that is not all True (1-based)."""
+    mask = np.asarray(mask, bool)
+    if mask.all() or not mask.any():
+        return ""
+    idx = [str(i + 1) for i in np.nonzero(mask)[0]]
+    return f" on joint{'s' if len(idx) > 1 else ''} {', '.join(idx)}"
 
 
 def _kappa_model(controller, plant, S, reference, Ts, ks, N) -> float:

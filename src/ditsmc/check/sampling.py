@@ -78,6 +78,26 @@ def _controller_models(controller: SlidingModeController, q: np.ndarray):
 
 
 
+def _one_or_per_joint(value, n: int) -> float | np.ndarray:
+    """A per-joint quantity as the checker reports it: a float when every joint has the same
+    value (scalar gains: the reports read as before per-joint gains), else an array (n,)."""
+    v = np.broadcast_to(np.asarray(value, dtype=float), (n,))
+    return float(v[0]) if np.all(v == v[0]) else v.copy()
+
+
+def _joint_of_mode(vec: np.ndarray, n: int) -> int:
+    """The joint whose channel carries a loop mode: its eigenvector's energy over each joint's
+    angle and velocity entries of z = [dx(k), dx(k-1), du(k-1)] (q_i, qd_i at k and k-1), 0-based.
+    The torque entries are left out: (S B)^-1 ~ M / Ts spreads any mode over every joint's
+    torque through the inertia coupling, while the equivalent control keeps sigma_i, and with it
+    e_i, on its own joint (sigma(k+1) = diag(G) sigma with the model exact)."""
+    w = np.abs(np.asarray(vec)) ** 2
+    per = np.zeros(n)
+    for block in range(4):
+        per += w[block * n : (block + 1) * n]
+    return int(np.argmax(per))
+
+
 def _sort_eigs(ev: np.ndarray) -> np.ndarray:
     """Eigenvalues by decreasing modulus, then imaginary part."""
     ev = np.asarray(ev)

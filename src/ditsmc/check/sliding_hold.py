@@ -37,6 +37,7 @@ import numpy as np
 
 from ..controllers.base import SlidingModeController
 from .closed_loop import closed_loop_matrix
+from .sampling import _one_or_per_joint
 
 #: The law's restoring gain must exceed gamma_crit by this factor for the mode to be held; between
 #: 1 and this factor the verdict is marginal (the sector argument is an estimate: DITSMC with
@@ -76,14 +77,20 @@ class SlidingHoldReport:
     a_hold : float
         |sigma| below which the law's secant gain is at least gamma_crit (0 when gamma_crit
         is None).
-    gain_held : float
-        G - gamma_law (at least 0): the loop's target gain with the law's restoring term.
+    gain_held : float or ndarray, shape (n,)
+        G - gamma_law (at least 0): the loop's target gain with the law's restoring term (per
+        joint, each joint's own gamma_law, with per-joint gains).
     radius_held : float
         max |lambda| of the loop at ``gain_held``.
     holds : bool
         margin >= HOLD_MARGIN: the mode does not count.
     holds_weakly : bool
         1 <= margin < HOLD_MARGIN: held, by too little to rely on (marginal).
+    joint : int or None
+        With per-joint gains, the joint (0-based) whose law exerts the weakest restoring gain:
+        ``a_noise``, ``a_span``, ``sigma0`` and ``gamma_law`` are that joint's.  gamma_crit is
+        the same restoring gain on every joint's sigma (the coupled loop), so the weakest joint
+        decides.  None with scalar gains (every joint alike; sigma0 is then the largest).
     """
 
     term: str
@@ -98,6 +105,7 @@ class SlidingHoldReport:
     radius_held: float
     holds: bool
     holds_weakly: bool
+    joint: int | None = None
 
 
 def _max_radius(S: np.ndarray, A_p: np.ndarray, B_p: np.ndarray, A_c: np.ndarray, B_c: np.ndarray,
@@ -117,14 +125,17 @@ def critical_restoring_gain(
     Returns
     -------
     gamma_crit : float or None
-        None when ``gain - gamma = 0`` (sigma dead-beat) is not inside either.
+        None when ``gain - gamma = 0`` (sigma dead-beat) is not inside either.  With a per-joint
+        ``gain`` the same gamma is taken off every joint's G_i, in [0, min_i G_i].
     radius : float or None
         max |lambda| at ``gain - gamma_crit``.
     """
-    r_top = _max_radius(S, A_p, B_p, A_c, B_c, 0.0)
-    if gain <= 0.0 or r_top > 1.0 + tol:
+    gain = np.asarray(gain, dtype=float)
+    g_min = float(gain.min())
+    r_top = _max_radius(S, A_p, B_p, A_c, B_c, gain - g_min)
+    if g_min <= 0.0 or r_top > 1.0 + tol:
         return None, None
-    lo, hi, r_hi = 0.0, float(gain), r_top
+    lo, hi, r_hi = 0.0, g_min, r_top
     if _max_radius(S, A_p, B_p, A_c, B_c, gain) <= 1.0 + tol:
         return 0.0, _max_radius(S, A_p, B_p, A_c, B_c, gain)
     while hi - lo > rtol * hi:
@@ -152,55 +163,68 @@ def sliding_hold(
     S : ndarray, shape (n, 2n)
     A_p, B_p, A_c, B_c : ndarray, shape (N, 2n, 2n) and (N, 2n, n)
         The plant's and the controller's models along the reference.
-    gain : float
-        The linear part's target gain G.
+    gain : float or ndarray, shape (n,)
+        The linear part's target gain G (per joint with per-joint gains).
     tol : float
         Unit-circle tolerance.
-    kappa, cycle_amplitude : float
-        Disturbance bound (part (c)) and the 2-cycle's amplitude (part (d)), sigma-units.
+    kappa : float
+        Disturbance bound (part (c)), sigma-units.
+    cycle_amplitude : float or ndarray, shape (n,)
+        The 2-cycle's amplitude (part (d)), sigma-units, per joint with per-joint gains.
     sigma0 : ndarray, shape (n,)
         sigma(0), sigma-units.
     """
     gamma, _ = critical_restoring_gain(S, A_p, B_p, A_c, B_c, gain, tol)
     kappa = float(kappa)
+    n = S.shape[0]
+    per_joint = any(isinstance(getattr(controller, k, None), np.ndarray)
+                    for k in ("lambda1", "lambda2", "beta", "zeta", "c"))
     if law == "DSMC":
         term = "relay beta sgn(sigma)"
-        beta = float(controller.beta_eff)
+        beta = np.broadcast_to(np.asarray(controller.beta_eff, float), (n,))
 
-        def secant(a: float) -> float:
+        def secant(a: np.ndarray) -> np.ndarray:
             return beta / a
 
-        def hold_amplitude(g_crit: float) -> float:
+        def hold_amplitude(g_crit: float) -> np.ndarray:
             return beta / g_crit
 
         a_noise = kappa**2 / (2.0 * beta)
     else:
         term = "terminal term g sig(sigma)^alpha"
         alpha = float(controller.alpha)
-        g = controller.lambda2 * controller.integral_weight / controller.lambda1
+        g = np.broadcast_to(np.asarray(controller.lambda2 * controller.integral_weight / controller.lambda1, float), (n,))
 
-        def secant(a: float) -> float:
+        def secant(a: np.ndarray) -> np.ndarray:
             return g * a ** (alpha - 1.0)
 
-        def hold_amplitude(g_crit: float) -> float:
+        def hold_amplitude(g_crit: float) -> np.ndarray:
             # g a^(alpha-1) = gamma  <=>  a = (g / gamma)^(1/(1-alpha)), in logs (it overflows)
-            return float(np.exp(min(np.log(g / g_crit) / (1.0 - alpha), 700.0)))
+            return np.exp(np.minimum(np.log(g / g_crit) / (1.0 - alpha), 700.0))
 
         a_noise = (kappa**2 / (2.0 * g)) ** (1.0 / (1.0 + alpha))
-    a_noise = max(a_noise, kappa)
-    s0 = float(np.abs(sigma0).max())
-    a_span = max(a_noise, float(cycle_amplitude), s0)
-    gamma_law = secant(a_span) if a_span > 0 else np.inf
+    a_noise = np.maximum(a_noise, kappa)
+    s0_j = np.abs(np.asarray(sigma0, float))
+    # scalar gains: every joint alike, sigma0 the largest (as before per-joint gains)
+    s0_j = s0_j if per_joint else np.full(n, s0_j.max())
+    cyc = np.broadcast_to(np.asarray(cycle_amplitude, float), (n,))
+    a_span = np.maximum(np.maximum(a_noise, cyc), s0_j)
+    with np.errstate(divide="ignore"):
+        gamma_law_j = np.where(a_span > 0, secant(np.where(a_span > 0, a_span, 1.0)), np.inf)
+    j = int(np.argmin(gamma_law_j))  # the weakest joint decides
+    gamma_law = float(gamma_law_j[j])
     if gamma is None:
         a_hold, margin = 0.0, 0.0
     elif gamma == 0.0:
         a_hold, margin = np.inf, np.inf
     else:
-        a_hold, margin = hold_amplitude(gamma), gamma_law / gamma
-    gain_held = max(float(gain) - gamma_law, 0.0)
+        a_hold, margin = float(hold_amplitude(gamma)[j]), gamma_law / gamma
+    gain_held_j = np.maximum(np.asarray(gain, float) - gamma_law_j, 0.0)
     return SlidingHoldReport(
-        term=term, gamma_crit=gamma, a_noise=float(a_noise), a_span=float(a_span), sigma0=s0,
-        gamma_law=float(gamma_law), margin=float(margin), a_hold=float(a_hold), gain_held=gain_held,
-        radius_held=_max_radius(S, A_p, B_p, A_c, B_c, gain_held),
+        term=term, gamma_crit=gamma, a_noise=float(a_noise[j]), a_span=float(a_span[j]), sigma0=float(s0_j[j]),
+        gamma_law=gamma_law, margin=float(margin), a_hold=float(a_hold),
+        gain_held=_one_or_per_joint(gain_held_j, n),
+        radius_held=_max_radius(S, A_p, B_p, A_c, B_c, gain_held_j),
         holds=bool(margin >= HOLD_MARGIN), holds_weakly=bool(1.0 <= margin < HOLD_MARGIN),
+        joint=j if per_joint else None,
     )

@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .sampling import _sort_eigs
+from .sampling import _one_or_per_joint, _sort_eigs
 
 
 @dataclass(frozen=True)
@@ -15,8 +15,9 @@ class ZeroDynamicsReport:
 
     Attributes
     ----------
-    expected : float or None
-        Analytic zero for the ZOH double integrator: (1 - c Ts/2)/(1 + c Ts/2) for S = [c I, I];
+    expected : float, ndarray (n,) or None
+        Analytic zero for the ZOH double integrator: (1 - c Ts/2)/(1 + c Ts/2) for S = [c I, I]
+        (one per joint, (1 - c_i Ts/2)/(1 + c_i Ts/2), for a per-joint c);
         -1 (the sampling zero) for S = [I 0]; None for another S.
     zeros_start, zeros_worst : ndarray, shape (n,), complex
         At t = 0 and where the largest modulus occurs.
@@ -71,8 +72,9 @@ def _zero_report(controller, S, A_p, B_p, t, tol) -> ZeroDynamicsReport:
     if controller.formulation == "literal" and np.allclose(S, np.hstack([eye, 0 * eye])):
         expected = -1.0
     elif controller.c is not None and np.allclose(S, np.hstack([controller.c * eye, eye])):
-        ct = controller.c * controller.Ts
-        expected = (1 - ct / 2) / (1 + ct / 2)
+        # per joint with a per-joint c: S = [diag(c), I] decouples sigma_i = c_i e_i + e_dot_i
+        ct = np.asarray(controller.c, float) * controller.Ts
+        expected = _one_or_per_joint((1 - ct / 2) / (1 + ct / 2), n)
     return ZeroDynamicsReport(
         expected=expected, zeros_start=_sort_eigs(zeros[0]), zeros_worst=_sort_eigs(zeros[j]),
         max_modulus=float(mod[j]), t_worst=float(t[j]), on_or_outside=bool(mod[j] >= 1 - tol),

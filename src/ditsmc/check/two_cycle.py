@@ -11,7 +11,7 @@ import numpy as np
 from .._validation import positive_float
 from ..discretize import zoh
 from .closed_loop import LoopReport, _loop_report, closed_loop_matrix, linear_part_gain
-from .sampling import _plant_jacobians
+from .sampling import _one_or_per_joint, _plant_jacobians
 
 
 def two_cycle_amplitude(
@@ -77,18 +77,19 @@ class CycleReport:
     ----------
     law_has_terminal : bool
         DITSMC and ADITSMC; False for DSMC.
-    amplitude_pure : float or None
-        a0 = (lambda2 w / (2 lambda1))^(1/(1-alpha)), sigma-units.
-    amplitude : float
+    amplitude_pure : float, ndarray (n,) or None
+        a0 = (lambda2 w / (2 lambda1))^(1/(1-alpha)), sigma-units (per joint with per-joint gains,
+        as amplitude and gain_at_cycle).
+    amplitude : float or ndarray (n,)
         The amplitude the law settles to: with DITSMC's switching the root of 2a - g a^alpha =
         beta; ADITSMC a0 (its J term decays s geometrically, so Delta s -> 0); DSMC the switching
         2-cycle's half peak-to-peak beta/2 (sigma alternates between p and p - beta).
     weight : float
         Integral weight w.
-    gain_at_cycle : float or None
+    gain_at_cycle : float, ndarray (n,) or None
         Incremental target gain G_c on the cycle.
     above_band : bool
-        Whether the cycle is larger than kappa (the disturbance keeps sigma away from a smaller one).
+        Whether the cycle (of any joint) is larger than kappa (the disturbance keeps sigma away from a smaller one).
     loop : LoopReport or None
         The loop linearized about the cycle (when ``above_band``).
     """
@@ -108,8 +109,8 @@ class ChatterReport:
 
     Attributes
     ----------
-    input_amplitude : float
-        Amplitude of the (-1)^k target input, sigma-units: (1 + G) a for the terminal cycle,
+    input_amplitude : float or ndarray (n,)
+        Amplitude of the (-1)^k target input, sigma-units (per joint with per-joint gains): (1 + G) a for the terminal cycle,
         beta for DSMC's switching.
     velocity : ndarray, shape (n,)
         Largest predicted joint-velocity chatter along the reference, rad/s (inf: resonance).
@@ -135,29 +136,36 @@ class ChatterReport:
 
 
 def _cycle_report(controller, law, qs, S, A_p, B_p, A_c, B_c, n, t, qr, weights, tol) -> CycleReport:
+    """Per joint: each joint's sigma_i has its own cycle (lambda1_i, lambda2_i, beta_i); the
+    loop about the cycles is the coupled arm's, with G_c,i on the joints whose cycle lies above
+    kappa and the linear part's G_i on the others (the disturbance keeps those off their cycle)."""
     if law == "DSMC":
         return CycleReport(
-            law_has_terminal=False, amplitude_pure=None, amplitude=0.5 * float(controller.beta_eff),
+            law_has_terminal=False, amplitude_pure=None,
+            amplitude=_one_or_per_joint(0.5 * np.asarray(controller.beta_eff, float), n),
             weight=0.0, gain_at_cycle=None, above_band=False, loop=None,
         )
-    lam1, lam2, alpha, w = controller.lambda1, controller.lambda2, controller.alpha, controller.integral_weight
+    alpha, w = controller.alpha, controller.integral_weight
+    lam1, lam2 = (np.broadcast_to(np.asarray(v, float), (n,)) for v in (controller.lambda1, controller.lambda2))
     g = lam2 * w / lam1
-    a0 = two_cycle_amplitude(lam1, lam2, alpha, w)
-    G = linear_part_gain(controller)
+    a0 = np.array([two_cycle_amplitude(lam1[i], lam2[i], alpha, w) for i in range(n)])
+    G = np.broadcast_to(np.asarray(linear_part_gain(controller), float), (n,))
     if law == "DITSMC":
-        beta = float(controller.beta_eff)
-        a = two_cycle_amplitude(lam1, lam2, alpha, w, beta)
+        beta = np.broadcast_to(np.asarray(controller.beta_eff, float), (n,))
+        a = np.array([two_cycle_amplitude(lam1[i], lam2[i], alpha, w, beta[i]) for i in range(n)])
     else:
         a = a0
     gc = G - alpha * g * a ** (alpha - 1.0)
-    above = a > qs.kappa
+    above_j = a > qs.kappa
+    above = bool(above_j.any())
     loop = None
     if above:
-        phi_c = closed_loop_matrix(S, A_p, B_p, A_c, B_c, gc)
-        loop = _loop_report("2-cycle", phi_c, gc, n, t, qr, weights, tol, exempt_sliding=False)
+        gain_loop = np.where(above_j, gc, G)
+        phi_c = closed_loop_matrix(S, A_p, B_p, A_c, B_c, gain_loop)
+        loop = _loop_report("2-cycle", phi_c, gain_loop, n, t, qr, weights, tol, exempt_sliding=False)
     return CycleReport(
-        law_has_terminal=True, amplitude_pure=a0, amplitude=a, weight=w, gain_at_cycle=float(gc),
-        above_band=bool(above), loop=loop,
+        law_has_terminal=True, amplitude_pure=_one_or_per_joint(a0, n), amplitude=_one_or_per_joint(a, n),
+        weight=w, gain_at_cycle=_one_or_per_joint(gc, n), above_band=above, loop=loop,
     )
 
 
@@ -170,10 +178,12 @@ def _chatter_report(
     ``gain_robust`` is the target gain of the loop the verdict stands on (G when the linear part
     is inside the unit circle, the held gain of :mod:`.sliding_hold` otherwise); None skips the
     robustness test (a loop already outside says nothing about what the chatter adds)."""
+    # per joint: each joint's own (-1)^k input (its beta_i, or (1 + G_i) a_i)
     if law == "DSMC":
-        w_in = float(controller.beta_eff)
+        w_in = np.broadcast_to(np.asarray(controller.beta_eff, float), (n,))
     else:
-        w_in = (1.0 + G) * cy.amplitude
+        w_in = (1.0 + np.asarray(G, float)) * np.asarray(cy.amplitude, float)
+    w_in = np.broadcast_to(w_in, (n,))
     m = len(t)
     n2 = 2 * n
     K = np.linalg.inv(S @ B_c)
@@ -188,8 +198,9 @@ def _chatter_report(
         cond = np.linalg.cond(lhs)
         X = np.linalg.solve(lhs, gam)  # (m, 5n, n): response per unit input on each joint
     X = np.where(np.isfinite(cond)[:, None, None] & (cond < 1e14)[:, None, None], X, np.inf)
-    vel = np.abs(X[:, n:n2, :]).sum(axis=2) * w_in  # (m, n)
-    tq = np.abs(X[:, 2 * n2 :, :]).sum(axis=2) * w_in
+    with np.errstate(invalid="ignore"):  # inf * 0 where a joint has no input
+        vel = np.nan_to_num((np.abs(X[:, n:n2, :]) * w_in).sum(axis=2), nan=np.inf, posinf=np.inf)  # (m, n)
+        tq = np.nan_to_num((np.abs(X[:, 2 * n2 :, :]) * w_in).sum(axis=2), nan=np.inf, posinf=np.inf)
     j = int(np.argmax(vel.max(axis=1)))
     v_max = vel.max(axis=0)
     robust: bool | None = None
@@ -217,6 +228,6 @@ def _chatter_report(
                 robust = False
                 break
     return ChatterReport(
-        input_amplitude=float(w_in), velocity=v_max, torque=tq.max(axis=0), t_worst=float(t[j]),
+        input_amplitude=_one_or_per_joint(w_in, n), velocity=v_max, torque=tq.max(axis=0), t_worst=float(t[j]),
         resonant=resonant, robust=robust,
     )

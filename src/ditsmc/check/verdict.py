@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from .output import _cap, _eigs, _exp, _vec
+from .output import _cap, _eigs, _exp, _num, _vec
 from .sliding_hold import HOLD_MARGIN
 
 #: A predicted tracking offset above this (rad) is remarked on (part (f)).
@@ -21,12 +21,12 @@ def _verdict(loop, zd, dm, qs, cy, ch, tol, growth_limit, hold=None, off=None) -
     marginal: list[str] = []
     notes: list[str] = []
     lg = math.log(growth_limit)
-    u = "rad" if zd.expected == -1.0 else "rad/s"
+    u = "rad" if _is(zd.expected, -1.0) else "rad/s"
     # (a) linear part
     if loop.max_radius > 1 + tol:
         txt = (
-            f"the sampled closed loop (linear part) has a mode outside the unit circle, |lambda| = "
-            f"{loop.max_radius:.4g} at t = {loop.t_worst:.2f} s (q_r = {_vec(loop.q_worst)} rad), "
+            f"the sampled closed loop (linear part) has a mode outside the unit circle{_joint_txt(loop, zd)}, "
+            f"|lambda| = {loop.max_radius:.4g} at t = {loop.t_worst:.2f} s (q_r = {_vec(loop.q_worst)} rad), "
             f"first at t = {loop.first_outside:.2f} s"
         )
         grows = (f"a perturbation of the linear part would grow by x{_exp(loop.growth)} over "
@@ -71,17 +71,17 @@ def _verdict(loop, zd, dm, qs, cy, ch, tol, growth_limit, hold=None, off=None) -
     else:
         notes.append(
             f"The linear part is inside the unit circle along the whole reference (max |lambda| = "
-            f"{loop.max_critical:.4g} with the sliding-variable modes at G = {loop.gain:.6g} excepted)."
+            f"{loop.max_critical:.4g} with the sliding-variable modes at G = {_num(loop.gain, '.6g')} excepted)."
         )
-    if abs(loop.gain - 1.0) <= tol:
+    if np.all(np.abs(np.asarray(loop.gain) - 1.0) <= tol):
         notes.append(
-            f"The {len(loop.sliding_modes_worst)} sliding-variable modes sit at z = {loop.gain:.6g}: the "
+            f"The {len(loop.sliding_modes_worst)} sliding-variable modes sit at z = {_num(loop.gain, '.6g')}: the "
             "equivalent control holds s (Delta s = 0, eq. 13), and s converges only through the "
             "reaching law (parts (c), (d))."
         )
     # zero dynamics
     if zd.on_or_outside:
-        if zd.expected == -1.0:
+        if _is(zd.expected, -1.0):
             marginal.append(
                 f"The sliding variable e = q - q_r has the ZOH sampling zero at -1 (|z| up to "
                 f"{zd.max_modulus:.6g}): the one-step-ahead law cancels it, which leaves an undamped "
@@ -116,7 +116,7 @@ def _verdict(loop, zd, dm, qs, cy, ch, tol, growth_limit, hold=None, off=None) -
         j = int(np.argmax(np.abs(off.offset).max(axis=1)))
         where = (f"the {off.restoring} removes sigma's offset (up to {_vec(np.abs(off.sigma).max(axis=0), '.3g')} "
                  f"{u}, the one-sample disturbance D the delay estimate applies a sample late, eq. 16) only "
-                 f"slowly, so the arm runs off the reference by up to {_vec(off.max_offset, '.3g')} rad "
+                 f"slowly, so the arm runs off the reference by up to {_vec(off.max_offset, '.3g')} rad{_most(off.max_offset)} "
                  f"(at t = {off.t[j]:.2f} s), while the model is linearized at q_r")
         if off.max_margin >= 1.0:
             txt = (f"Along the tracking offset the law leaves, the delay estimate's loop is unstable: {where}; "
@@ -136,8 +136,8 @@ def _verdict(loop, zd, dm, qs, cy, ch, tol, growth_limit, hold=None, off=None) -
     if cy.loop is not None:
         cl = cy.loop
         if cl.max_radius > 1 + tol:
-            txt = (f"about the terminal term's 2-cycle (+-{cy.amplitude:.3g}, incremental gain "
-                   f"G_c = {cy.gain_at_cycle:.3g}) the loop has |lambda| = {cl.max_radius:.4g} at "
+            txt = (f"about the terminal term's 2-cycle (+-{_num(cy.amplitude, '.3g')}, incremental gain "
+                   f"G_c = {_num(cy.gain_at_cycle, '.3g')}) the loop has |lambda| = {cl.max_radius:.4g} at "
                    f"t = {cl.t_worst:.2f} s: the cycle is not a stable operating point and the chatter grows")
             if cl.growth >= lg:
                 unstable.append(_cap(txt) + ".")
@@ -147,13 +147,13 @@ def _verdict(loop, zd, dm, qs, cy, ch, tol, growth_limit, hold=None, off=None) -
             marginal.append(f"About the terminal 2-cycle a mode sits on the unit circle (|lambda| = {cl.max_radius:.6g}).")
     elif cy.law_has_terminal:
         notes.append(
-            f"The terminal 2-cycle (+-{cy.amplitude:.3g}) lies inside the disturbance band (kappa = "
+            f"The terminal 2-cycle (+-{_num(cy.amplitude, '.3g')}) lies inside the disturbance band (kappa = "
             f"{qs.kappa:.3g}), so it is not reached."
         )
     # chatter
     if ch.resonant or not np.all(np.isfinite(ch.velocity)):
         marginal.append(
-            f"The reaching law's (-1)^k chatter (input {ch.input_amplitude:.3g}) meets a closed-loop mode "
+            f"The reaching law's (-1)^k chatter (input {_num(ch.input_amplitude, '.3g')}) meets a closed-loop mode "
             "at z = -1: the linear part's response to it is unbounded, so the chatter is limited only by "
             "effects the linear analysis leaves out."
         )
@@ -188,3 +188,20 @@ def _brief(growth: float, radius: np.ndarray, tol: float, limit: float) -> str:
 
 def _fmt_rho(r: float) -> str:
     return "inf (the plant refuses the offset state)" if not math.isfinite(r) else f"{r:.4g}"
+
+
+def _is(value, x: float) -> bool:
+    """Whether a float-or-per-joint value is ``x`` (on every joint)."""
+    return value is not None and bool(np.all(np.asarray(value) == x))
+
+
+def _joint_txt(loop, zd) -> str:
+    """' (joint 2's channel)' naming the joint that carries the loop's worst mode (n > 1)."""
+    n = len(loop.q_worst)
+    return f" (joint {loop.joint_worst + 1}'s channel)" if n > 1 else ""
+
+
+def _most(per_joint: np.ndarray) -> str:
+    """' (most on joint 2)' for a per-joint quantity of more than one joint (1-based)."""
+    v = np.asarray(per_joint, float)
+    return f" (most on joint {int(np.argmax(v)) + 1})" if v.size > 1 else ""
