@@ -761,3 +761,109 @@ def test_cli_dsmc_c_03_is_unstable(capsys):
     first = out.split("Verdict: UNSTABLE\n")[1].splitlines()[0]
     assert "Along the tracking offset" in first and "first >= 1 at t = 35.00 s" in first
     assert "(f) tracking offset" in out
+
+
+# ====================================================================== per-joint gains
+def _weightless() -> TwoLinkArm:
+    """The paper's arm without gravity: at rest its ZOH model is the double integrator with
+    M(q*)^-1, the controller's own model, so the loop decouples into the joints' channels
+    (sigma(k+1) = diag(G) sigma, e_i through its own zero)."""
+    return replace(ARM, g=0.0)
+
+
+@pytest.mark.parametrize("law, gains", [
+    ("ADITSMC", {"c": [20.0, 5.0], "lambda1": [0.975, 2.0], "zeta": [100.0, 0.05]}),
+    ("DITSMC", {"c": [3.0, 40.0], "lambda1": [0.975, 0.5], "lambda2": [1.135, 0.2], "beta": [0.05, 0.2]}),
+    ("DSMC", {"c": [0.5, 20.0], "beta": [0.05, 1.0]}),
+])
+def test_per_joint_design_is_the_scalar_designs_where_the_channels_decouple(law, gains):
+    """Oracle: the scalar checker run once per joint with that joint's gains.  Where the channels
+    decouple (weightless arm at rest, model = plant, fixed at q*), the per-joint loop's spectrum is
+    the union of joint i's modes from scalar run i (each scalar run has every mode twice, one per
+    joint: G_i, z_i = (1 - c_i Ts/2)/(1 + c_i Ts/2) and 3 at 0), to 1e-6 (the zero modes form a
+    Jordan block whose eigenvalues rounding spreads by ~1e-8).  Per-joint G, zeros, 2-cycles and
+    chatter inputs are the scalar runs' to 1e-12; the switching band too where kappa is the same
+    (no disturbance: kappa = kappa_model, 0 at rest); the verdict is the worst scalar run's."""
+    arm = _weightless()
+    q = [0.2, 0.9]
+    model = discretize(arm, TS, q_op=q)
+    kw = dict(plant=arm, duration=5, n_points=6)
+    ctrl = LAWS[law](model, linearization="fixed", **gains)
+    chk = check_design(ctrl, rest_reference(q), **kw)
+    scalar = [check_design(LAWS[law](model, linearization="fixed", **{k: v[i] for k, v in gains.items()}),
+                           rest_reference(q), **kw) for i in range(2)]
+    ev = np.sort_complex(chk.closed_loop.eigenvalues_start)
+    union = []
+    for i, sc in enumerate(scalar):
+        e = np.sort_complex(sc.closed_loop.eigenvalues_start)
+        union += list(e[::2])  # each of joint i's modes appears twice in scalar run i
+    np.testing.assert_allclose(ev, np.sort_complex(np.array(union)), atol=1e-6)
+    for name in ("gain",):
+        np.testing.assert_allclose(getattr(chk.closed_loop, name), [getattr(s.closed_loop, name) for s in scalar], rtol=1e-12)
+    np.testing.assert_allclose(chk.zero_dynamics.expected, [s.zero_dynamics.expected for s in scalar], rtol=1e-12)
+    np.testing.assert_allclose(np.sort(np.abs(chk.zero_dynamics.zeros_start)),
+                               np.sort([abs(s.zero_dynamics.zeros_start[0]) for s in scalar]), atol=1e-9)
+    np.testing.assert_allclose(chk.cycle.amplitude, [s.cycle.amplitude for s in scalar], rtol=1e-12)
+    np.testing.assert_allclose(chk.chatter.input_amplitude, [s.chatter.input_amplitude for s in scalar], rtol=1e-12)
+    if law != "ADITSMC":
+        assert chk.quasi_sliding.kappa == scalar[0].quasi_sliding.kappa == 0.0
+        np.testing.assert_allclose(chk.quasi_sliding.band, [s.quasi_sliding.band for s in scalar], rtol=1e-12)
+    # decoupled: the design is as bad as its worst channel
+    order = ("stable", "marginal", "unstable")
+    assert chk.verdict == max((sc.verdict for sc in scalar), key=order.index)
+    out = json.loads(json.dumps(chk.as_dict(profile=True), allow_nan=False))
+    assert len(out["two_cycle"]["amplitude"]) == 2 and len(out["zero_dynamics"]["expected"]) == 2
+
+
+# (gains, horizon s, faulty joint 1-based or None): §4.2 reference, nominal arm, the paper's noise.
+# zeta = 0.004 puts G = 1 - lambda1 Ts/zeta = -1.44 outside the unit circle (the scalar G6 case
+# diverges in 3 s); 0.006 leaves it at -0.625 (G5, stable).  c = 0.3 on joint 2 leaves the
+# tracking offset of part (f) there, and M(q) depends on q2, so the delay loop breaks (diverges at
+# 46.6 s); on joint 1 the same offset (0.46 rad) leaves M unchanged, margin 0.012 -- bounded.
+PER_JOINT_SIM = [
+    ("ADITSMC", {"zeta": [100.0, 0.004]}, 20, 2),
+    ("ADITSMC", {"zeta": [0.004, 100.0]}, 20, 1),
+    ("ADITSMC", {"zeta": [100.0, 0.006]}, 60, None),
+    ("DSMC", {"c": [20.0, 0.3]}, 100, 2),
+    ("DSMC", {"c": [0.3, 20.0]}, 100, None),
+    ("DSMC", {"c": [20.0, 1.0]}, 100, None),
+]
+
+
+@pytest.mark.parametrize("law, gains, horizon, faulty", PER_JOINT_SIM,
+                         ids=[f"{p[0]}-{p[1]}" for p in PER_JOINT_SIM])
+def test_per_joint_verdict_names_the_faulty_joint_against_simulation(law, gains, horizon, faulty):
+    """One joint's gain unstable, the other fine: the verdict is unstable, its first reason names
+    that joint, and the run diverges (|q| or |qd| > 20), no earlier than the checker's first time
+    outside less one checked interval.  Both fine (or the offset where it does no harm): not
+    unstable, and the run is ok with |qd - qd_r| < 2 rad/s; where part (f) predicts an offset,
+    it is the simulated max |q_i - q_r,i| within 1 %."""
+    ctrl = LAWS[law](discretize(ARM, TS), **gains)
+    chk = check_design(ctrl, PaperReference(), disturbance=NOISE, duration=horizon, n_points=horizon + 1)
+    res = ditsmc.simulate(ctrl, PaperReference(), duration=horizon, disturbance=NOISE,
+                          on_divergence="return", state_bound=BOUND)
+    if faulty is not None:
+        assert chk.verdict == "unstable", chk.format()
+        first = chk.reasons[0]
+        assert f"joint {faulty}" in first and f"joint {3 - faulty}" not in first, first
+        assert res.status == "diverged"
+        starts = [x for x in (chk.closed_loop.first_outside, chk.offset.first_outside) if x is not None]
+        assert res.diverged_at * TS >= min(starts) - 1.0
+        if law == "ADITSMC":
+            assert chk.closed_loop.joint_worst == faulty - 1
+    else:
+        assert chk.verdict != "unstable", chk.format()
+        assert res.status == "ok", res.cause
+        assert np.abs(res.qd - res.qd_ref).max() < 2.0
+        if law == "DSMC":
+            np.testing.assert_allclose(chk.offset.max_offset, np.abs(res.q - res.q_ref).max(axis=0), rtol=0.01)
+
+
+def test_per_joint_gain_of_one_value_is_the_scalar_check():
+    """A per-joint gain with the same value on every joint is the scalar design: same verdict,
+    same reasons and the same numbers (the reports print floats, not arrays)."""
+    one = check_design(DSMC(discretize(ARM, TS), c=0.3), PaperReference(), disturbance=NOISE, duration=20, n_points=21)
+    per = check_design(DSMC(discretize(ARM, TS), c=[0.3, 0.3]), PaperReference(), disturbance=NOISE, duration=20, n_points=21)
+    assert per.reasons == one.reasons
+    assert isinstance(per.zero_dynamics.expected, float) and per.zero_dynamics.expected == one.zero_dynamics.expected
+    np.testing.assert_array_equal(per.closed_loop.spectral_radius, one.closed_loop.spectral_radius)
