@@ -820,6 +820,9 @@ def test_per_joint_design_is_the_scalar_designs_where_the_channels_decouple(law,
 # diverges in 3 s); 0.006 leaves it at -0.625 (G5, stable).  c = 0.3 on joint 2 leaves the
 # tracking offset of part (f) there, and M(q) depends on q2, so the delay loop breaks (diverges at
 # 46.6 s); on joint 1 the same offset (0.46 rad) leaves M unchanged, margin 0.012 -- bounded.
+# c = 0.01 with lambda2 = 0.1 (SLOW_C: the terminal term too weak to hold sigma, diverges) on joint
+# 2 only: the coupled loop at each joint's own restoring gain is not held (margin 0.58), the run
+# diverges at 8.4 s; on joint 1 only: held (margin 2.9), bounded.
 PER_JOINT_SIM = [
     ("ADITSMC", {"zeta": [100.0, 0.004]}, 20, 2),
     ("ADITSMC", {"zeta": [0.004, 100.0]}, 20, 1),
@@ -827,6 +830,8 @@ PER_JOINT_SIM = [
     ("DSMC", {"c": [20.0, 0.3]}, 100, 2),
     ("DSMC", {"c": [0.3, 20.0]}, 100, None),
     ("DSMC", {"c": [20.0, 1.0]}, 100, None),
+    ("DITSMC", {"c": 0.01, "lambda2": [1.135, 0.1]}, 20, 2),
+    ("DITSMC", {"c": 0.01, "lambda2": [0.1, 1.135]}, 100, None),
 ]
 
 
@@ -867,3 +872,36 @@ def test_per_joint_gain_of_one_value_is_the_scalar_check():
     assert per.reasons == one.reasons
     assert isinstance(per.zero_dynamics.expected, float) and per.zero_dynamics.expected == one.zero_dynamics.expected
     np.testing.assert_array_equal(per.closed_loop.spectral_radius, one.closed_loop.spectral_radius)
+
+
+def test_per_joint_sliding_hold_is_the_edge_of_the_coupled_loop():
+    """Per-joint lambda2: each joint's terminal term restores its own sigma_i with its secant
+    gain g_i a_i^(alpha-1) (g_i = lambda2_i Ts / lambda1, a_i = max(a_noise_i, 2-cycle_i,
+    |sigma_i(0)|), a_noise_i = (kappa^2 / (2 g_i))^(1/(1+alpha)), all from their closed forms
+    here); the coupled loop at G - s (gamma_1, gamma_2) is inside at s = 1/margin and not at
+    0.99/margin (bisection rtol 1e-3)."""
+    from ditsmc.check.sampling import _controller_models, _feedforward, _plant_zoh, _reference_derivatives
+
+    tol = 1e-3
+    ctrl = DITSMC(discretize(ARM, TS), c=0.01, lambda2=[0.1, 1.135])
+    chk = check_design(ctrl, PaperReference(), disturbance=NOISE, duration=100, n_points=101, tol=tol)
+    ho, qs = chk.sliding_hold, chk.quasi_sliding
+    alpha = float(ctrl.alpha)
+    g = np.array([0.1, 1.135]) * TS / 0.975
+    a_noise = np.maximum((qs.kappa**2 / (2 * g)) ** (1 / (1 + alpha)), qs.kappa)
+    a = np.maximum(np.maximum(a_noise, chk.cycle.amplitude), np.abs(qs.s0 / 0.975))
+    gam = g * a ** (alpha - 1)
+    assert ho.joint == int(np.argmin(gam)) == 0 and ho.gamma_law == pytest.approx(gam.min(), rel=1e-12)
+    ks = np.round(chk.closed_loop.t / TS).astype(int)
+    qr, qdr, qddr = _reference_derivatives(PaperReference(), TS, ks, ks[-1])
+    u_ff = np.stack([_feedforward(ARM, *z) for z in zip(qr, qdr, qddr)])
+    A_p, B_p = _plant_zoh(ARM, qr, qdr, u_ff, TS)
+    A_c, B_c = _controller_models(ctrl, qr)
+
+    def radius(s):
+        phi = closed_loop_matrix(ctrl.S, A_p, B_p, A_c, B_c, 1.0 - s * gam)
+        return np.abs(np.linalg.eigvals(phi)).max()
+
+    s_crit = 1.0 / ho.margin
+    assert radius(s_crit) <= 1 + tol < radius(0.99 * s_crit)
+    assert ho.holds and ho.radius_held == pytest.approx(radius(1.0), rel=1e-12)

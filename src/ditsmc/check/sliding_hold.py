@@ -59,7 +59,10 @@ class SlidingHoldReport:
     gamma_crit : float or None
         Smallest restoring gain per sample that brings the loop at target gain G - gamma inside
         the unit circle (|lambda| <= 1 + tol) at every reference point; None when no gain in
-        [0, G] does (the outside mode is not the sliding variable's).
+        [0, G] does (the outside mode is not the sliding variable's).  With per-joint gains each
+        joint restores its own sigma_i with its own law's secant gain gamma_law,i: the coupled
+        loop is taken at G_i - s gamma_law,i, s_crit the smallest s that brings it inside, and
+        gamma_crit = s_crit gamma_law of the weakest joint (so that margin = 1 / s_crit).
     a_noise : float
         The amplitude the disturbance keeps sigma at against the law's restoring term: sigma
         behaves as an AR(1) process with pole 1 - gamma(a), whose stationary spread at kappa's
@@ -88,9 +91,8 @@ class SlidingHoldReport:
         1 <= margin < HOLD_MARGIN: held, by too little to rely on (marginal).
     joint : int or None
         With per-joint gains, the joint (0-based) whose law exerts the weakest restoring gain:
-        ``a_noise``, ``a_span``, ``sigma0`` and ``gamma_law`` are that joint's.  gamma_crit is
-        the same restoring gain on every joint's sigma (the coupled loop), so the weakest joint
-        decides.  None with scalar gains (every joint alike; sigma0 is then the largest).
+        ``a_noise``, ``a_span``, ``sigma0`` and ``gamma_law`` are that joint's.  None with scalar
+        gains (every joint alike; sigma0 is then the largest).
     """
 
     term: str
@@ -148,6 +150,29 @@ def critical_restoring_gain(
     return hi, r_hi
 
 
+def _critical_scale(S, A_p, B_p, A_c, B_c, gain: np.ndarray, d: np.ndarray, tol: float, *,
+                    rtol: float = 1e-3) -> float | None:
+    """Smallest s >= 0 with the loop at target gains gain - s d inside the unit circle, by
+    bisection to relative ``rtol``, s up to min(gain / d) (a dead-beat sigma on the first joint
+    to reach it); None when that is not inside either."""
+    with np.errstate(divide="ignore"):
+        s_max = float(np.min(np.where(d > 0, gain / np.where(d > 0, d, 1.0), np.inf)))
+    if not np.isfinite(s_max) or s_max <= 0:
+        return None
+    if _max_radius(S, A_p, B_p, A_c, B_c, gain - s_max * d) > 1.0 + tol:
+        return None
+    if _max_radius(S, A_p, B_p, A_c, B_c, gain) <= 1.0 + tol:
+        return 0.0
+    lo, hi = 0.0, s_max
+    while hi - lo > rtol * hi:
+        mid = 0.5 * (lo + hi)
+        if _max_radius(S, A_p, B_p, A_c, B_c, gain - mid * d) <= 1.0 + tol:
+            hi = mid
+        else:
+            lo = mid
+    return hi
+
+
 def sliding_hold(
     controller: SlidingModeController, law: str, S: np.ndarray, A_p: np.ndarray, B_p: np.ndarray,
     A_c: np.ndarray, B_c: np.ndarray, gain: float, tol: float, *, kappa: float,
@@ -174,11 +199,13 @@ def sliding_hold(
     sigma0 : ndarray, shape (n,)
         sigma(0), sigma-units.
     """
-    gamma, _ = critical_restoring_gain(S, A_p, B_p, A_c, B_c, gain, tol)
     kappa = float(kappa)
     n = S.shape[0]
-    per_joint = any(isinstance(getattr(controller, k, None), np.ndarray)
-                    for k in ("lambda1", "lambda2", "beta", "zeta", "c"))
+    # per joint: gains that differ between joints (one value on every joint is the scalar design)
+    per_joint = any(np.ptp(np.atleast_1d(np.asarray(getattr(controller, k), float))) > 0
+                    for k in ("lambda1", "lambda2", "beta_eff", "zeta", "c") if getattr(controller, k, None) is not None)
+    if not per_joint:
+        gamma, _ = critical_restoring_gain(S, A_p, B_p, A_c, B_c, gain, tol)
     if law == "DSMC":
         term = "relay beta sgn(sigma)"
         beta = np.broadcast_to(np.asarray(controller.beta_eff, float), (n,))
@@ -211,8 +238,15 @@ def sliding_hold(
     a_span = np.maximum(np.maximum(a_noise, cyc), s0_j)
     with np.errstate(divide="ignore"):
         gamma_law_j = np.where(a_span > 0, secant(np.where(a_span > 0, a_span, 1.0)), np.inf)
-    j = int(np.argmin(gamma_law_j))  # the weakest joint decides
+    j = int(np.argmin(gamma_law_j))  # the weakest joint, reported
     gamma_law = float(gamma_law_j[j])
+    if per_joint:
+        # each joint's law restores its own sigma_i: the coupled loop at G_i - s gamma_law_i, and
+        # the smallest s in [0, 1/margin] that brings it inside; gamma_crit = s gamma_law (weakest
+        # joint), so that margin = gamma_law / gamma_crit as with scalar gains
+        d = np.minimum(gamma_law_j, np.asarray(gain, float))
+        s_crit = _critical_scale(S, A_p, B_p, A_c, B_c, np.asarray(gain, float), d, tol)
+        gamma = None if s_crit is None else s_crit * gamma_law
     if gamma is None:
         a_hold, margin = 0.0, 0.0
     elif gamma == 0.0:

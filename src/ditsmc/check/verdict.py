@@ -36,7 +36,8 @@ def _verdict(loop, zd, dm, qs, cy, ch, tol, growth_limit, hold=None, off=None) -
                 f"that mode is the sliding variable integrating the model error, as the linear part lets "
                 f"it (it leaves out the {hold.term}): a restoring gain of {hold.gamma_crit:.3g} per sample "
                 f"on sigma brings the loop inside the unit circle, and the {hold.term} exerts at least "
-                f"{hold.gamma_law:.3g} (x{hold.margin:.3g}) for |sigma| up to {hold.a_span:.3g} {u} (sigma(0), "
+                + ("" if hold.joint is None else f"(on joint {hold.joint + 1}, the weakest) ")
+                + f"{hold.gamma_law:.3g} (x{hold.margin:.3g}) for |sigma| up to {hold.a_span:.3g} {u} (sigma(0), "
                 f"the 2-cycle and the spread the disturbance keeps sigma at); with it the loop's max "
                 f"|lambda| is {hold.radius_held:.6g}"
             )
@@ -55,7 +56,8 @@ def _verdict(loop, zd, dm, qs, cy, ch, tol, growth_limit, hold=None, off=None) -
             why = ""
             if hold is not None and hold.gamma_crit is not None:
                 why = (
-                    f"; the {hold.term} cannot hold it: a restoring gain of {hold.gamma_crit:.3g} per "
+                    f"; the {hold.term}" + ("" if hold.joint is None else f" of joint {hold.joint + 1} (the weakest)")
+                    + f" cannot hold it: a restoring gain of {hold.gamma_crit:.3g} per "
                     f"sample on sigma would be needed, and it exerts only {hold.gamma_law:.3g} at the "
                     f"|sigma| = {hold.a_span:.3g} {u} that sigma(0), the 2-cycle and the disturbance "
                     f"give it (it reaches {hold.gamma_crit:.3g} only below {hold.a_hold:.3g} {u})"
@@ -136,7 +138,7 @@ def _verdict(loop, zd, dm, qs, cy, ch, tol, growth_limit, hold=None, off=None) -
     if cy.loop is not None:
         cl = cy.loop
         if cl.max_radius > 1 + tol:
-            txt = (f"about the terminal term's 2-cycle (+-{_num(cy.amplitude, '.3g')}, incremental gain "
+            txt = (f"about the terminal term's 2-cycle{_joint_txt(cl, zd)} (+-{_num(cy.amplitude, '.3g')}, incremental gain "
                    f"G_c = {_num(cy.gain_at_cycle, '.3g')}) the loop has |lambda| = {cl.max_radius:.4g} at "
                    f"t = {cl.t_worst:.2f} s: the cycle is not a stable operating point and the chatter grows")
             if cl.growth >= lg:
