@@ -26,6 +26,16 @@ law's hold on a mode outside), :mod:`.delay_margin` (b),
 :mod:`.quasi_sliding` (c), :mod:`.two_cycle` (d), :mod:`.offset` (f), :mod:`.verdict` (e), :mod:`.output` (text and
 JSON), :mod:`.design` (:func:`check_design` and :class:`DesignCheck`), :mod:`.cli` (``ditsmc check``).
 
+Per-joint gains
+---------------
+The laws take every gain scalar or one per joint.  The checker keeps the arm's parts coupled (the
+5n-state loop, its eigenvalues, the zeros, the delay margins) with target = diag(G) sigma, and
+takes each sliding variable's parts per joint (G_i, the 2-cycle a_i and G_c,i, the band, the
+reaching law's restoring gain, the zero (1 - c_i Ts/2)/(1 + c_i Ts/2)); the reasons name the
+joint whose channel carries the worst mode.  ``tests/test_check.py`` holds a per-joint design to
+the scalar checker run per joint where the channels decouple (a weightless arm at rest) and to
+simulations where one joint's gain is unstable.
+
 The linear part
 ---------------
 Every law of the package picks u(k) so that (eq. 15-17, 20, 61, with S in place of C)

@@ -131,7 +131,17 @@ def check_design(
     Parameters
     ----------
     controller : DSMC, DITSMC or ADITSMC
-        Any built design (any gains, formulation, S, model, linearization).
+        Any built design (any gains, formulation, S, model, linearization), scalar gains or one
+        per joint.  With per-joint gains the parts that are the arm's -- the loop of (a) and its
+        eigenvalues, the zeros of sigma, the delay margin (b), the loop about the 2-cycles (d),
+        S D(k) and the margin along the offset (f) -- stay the coupled 2n-state system, with
+        target = diag(G) sigma; the parts that are each sliding variable's -- G_i, the 2-cycle
+        a_i and its gain G_c,i, the switching band beta_i + kappa (c), the reaching law's
+        restoring gain (a, hold; f) and the zero (1 - c_i Ts/2)/(1 + c_i Ts/2) -- are per joint
+        (S = [diag(c), I] keeps sigma_i = c_i e_i + e_dot_i on its joint).  The worst mode of a
+        loop is assigned to the joint whose angles and velocities carry most of its eigenvector
+        (``LoopReport.joint_worst``), and the reasons name it.  A per-joint gain with one value
+        on every joint reports as the scalar design.
     reference : Reference
         Sampled at k Ts like :func:`ditsmc.simulate` does, k = 0..round(duration/Ts).
     plant : Arm, optional
