@@ -25,8 +25,7 @@ the reference's shape there), r applied over the samples between points (the rel
 terminal term never carry sigma past 0), and e from sigma through the zero dynamics
 (e' = -c e + sigma, exact over each interval; literal S = [I 0]: e = sigma); then the offset is
 fed back into S D and the whole trajectory recomputed until it settles (at most
-``_ITERATIONS``).  It then evaluates part (b)'s inertia form along q_r + e.  The torque noise is
-left out: it enters S D(k) white, not summed.
+``_ITERATIONS``).  It then evaluates part (b)'s inertia form along q_r + e.
 
 Calibration (``tests/test_check.py``, ``OFFSET_SWEEP_C``): DSMC, corrected, Table 1's other
 gains, the §4.2 reference, 0.039 N*m torque noise, 100 s simulated, c in {0.2, 0.3, 0.4, 0.45,
@@ -39,6 +38,12 @@ offset crosses 1 between c = 0.4 (1.37) and 0.45 (0.77): c = 0.2 and 0.3 diverge
 (:mod:`.verdict`): the margin along the offset >= 1 with a frozen-time growth above
 ``growth_limit`` -- unstable; >= 1 more briefly, or within 10 tol of 1 -- marginal; an offset
 above ``OFFSET_NOTE`` (0.05 rad) is remarked on.
+
+What it leaves out: the torque noise (it enters S D(k) white, not summed), the start-up fade and
+torque limits of other arms, estimators other than eq. 16's, and what happens between checked
+points -- a fast reaching law's start transient is not resolved (DITSMC with c = 0.3: 0.061 rad
+at 1.3 s in simulation, 0.025 rad predicted at 1 s; after 20 s 0.015 rad): for the terminal laws
+the prediction is the order of magnitude, for DSMC's slow relay the offset itself (1 %).
 
 Per-joint gains: the recursion and the zero dynamics are per joint (r_i, c_i; S = [diag(c), I]
 keeps sigma_i = c_i e_i + e_dot_i), while S D(k) and the margin are the coupled arm's.
