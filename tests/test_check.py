@@ -905,3 +905,19 @@ def test_per_joint_sliding_hold_is_the_edge_of_the_coupled_loop():
     s_crit = 1.0 / ho.margin
     assert radius(s_crit) <= 1 + tol < radius(0.99 * s_crit)
     assert ho.holds and ho.radius_held == pytest.approx(radius(1.0), rel=1e-12)
+
+
+def test_cli_per_joint_gains(capsys):
+    """``--c 20,0.3``: one gain per joint.  The faulty joint is named (the same design as in
+    PER_JOINT_SIM, which diverges at 46.6 s); a wrong count or a bad entry names the option."""
+    assert main(["check", "--controller", "DSMC", "--c", "20,0.3", "--duration", "60", "--n-points", "61"]) == 1
+    out = capsys.readouterr().out
+    assert "c = (20, 0.3)/s" in out and "most on joint 2" in out
+    assert main(["check", "--controller", "DSMC", "--c", "20,20", "--json", "--duration", "20", "--n-points", "21"]) == 0
+    (c,) = json.loads(capsys.readouterr().out)["checks"]
+    assert c["design"]["c"] == [20.0, 20.0] and c["verdict"] == "stable"
+    for bad in ("20,0.3,1", "20,x", "-1,2"):
+        with pytest.raises(SystemExit) as exc:
+            main(["check", "--controller", "DSMC", f"--c={bad}"])
+        assert exc.value.code == 2
+        assert "argument --c" in capsys.readouterr().err

@@ -38,6 +38,17 @@ default); the corrected formulation re-linearizes at q_r(k) unless told otherwis
 """
 
 
+def _gain(text: str) -> float | list[float]:
+    """A gain option: one number, or one per joint separated by commas (``20,0.3``)."""
+    parts = [p.strip() for p in text.split(",")]
+    try:
+        values = [float(p) for p in parts]
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected a number or one number per joint separated by commas, got {text!r}") from None
+    return values[0] if len(values) == 1 else values
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of ``ditsmc check`` (see ``ditsmc check --help``)."""
     from ..paper import CONTROLLERS, PAPER_TORQUE_NOISE_STD
@@ -53,14 +64,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         metavar="{ADITSMC,DITSMC,DSMC}", help="laws to check (default: all three)")
     parser.add_argument("--formulation", choices=("corrected", "literal"), default="corrected",
                         help="sliding variable: corrected S = [c I, I] (default) or the paper's literal e = q - q_r")
-    parser.add_argument("--lambda1", type=float, help="eq. 11 (Table 1: 0.975)")
-    parser.add_argument("--lambda2", type=float, help="eq. 11 (Table 1: 1.135)")
+    parser.add_argument("--lambda1", type=_gain, help="eq. 11 (Table 1: 0.975; or one per joint: a,b,...)")
+    parser.add_argument("--lambda2", type=_gain, help="eq. 11 (Table 1: 1.135; or one per joint: a,b,...)")
     parser.add_argument("--alpha", type=str, help="eq. 12, a ratio of odd integers such as 17/19 (Table 1)")
-    parser.add_argument("--zeta", type=float, help="eq. 19, ADITSMC (Table 1: 100)")
-    parser.add_argument("--beta", type=float, help="eq. 18/62, DSMC and DITSMC (Table 1: 0.05)")
+    parser.add_argument("--zeta", type=_gain, help="eq. 19, ADITSMC (Table 1: 100; or one per joint: a,b,...)")
+    parser.add_argument("--beta", type=_gain, help="eq. 18/62, DSMC and DITSMC (Table 1: 0.05; or one per joint: a,b,...)")
     parser.add_argument("--beta-scaling", dest="beta_scaling", choices=("ts2", "none"),
                         help="beta in units of Ts^2 (corrected default) or as printed (literal default)")
-    parser.add_argument("--c", type=float, help="corrected sliding variable's position weight, 1/s (default 20)")
+    parser.add_argument("--c", type=_gain, help="corrected sliding variable's position weight, 1/s "
+                        "(default 20); or one per joint: a,b,...")
     parser.add_argument("--linearization", choices=("reference", "fixed"),
                         help="re-linearize at q_r(k) each step, or keep the model at --q-op "
                              "(default: reference for corrected, fixed for literal)")
