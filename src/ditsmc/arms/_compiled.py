@@ -17,8 +17,8 @@ The algorithms are Featherstone's (*Rigid Body Dynamics Algorithms*, 2008), writ
   M + diag a (the controllers' law needs M itself, so it keeps these kernels);
 * :func:`aba` -- the same qdd by the articulated-body algorithm (Featherstone ch. 7, pinocchio
   ``aba``), three O(n) passes instead of the CRBA's O(n^2) and the Cholesky's O(n^3); the
-  engine's plant uses it: measured 5-13 % cheaper per call than :func:`forward_dynamics` on
-  the Panda, the paper's arm and an 8-joint chain, about equal on planar3
+  engine's plant uses it: measured 9-13 % cheaper per call than :func:`forward_dynamics` on
+  the Panda, 5-15 % on the paper's arm and an 8-joint chain, about equal on planar3
   (``benchmarks/arm_bench.py``, ``benchmarks/RESULTS.md``).
 
 Conventions: body i's frame is joint i's frame after the joint's motion; ``R_i`` maps frame-i
