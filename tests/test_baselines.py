@@ -62,6 +62,15 @@ def test_pid_from_bandwidth_gains():
     np.testing.assert_allclose(pid.ki, 1000 * m)
 
 
+@pytest.mark.parametrize("bandwidth", [1e200, 1e-300])
+def test_pid_from_bandwidth_refuses_a_bandwidth_whose_gains_overflow_or_vanish(bandwidth):
+    # kp = 3 m w^2 and ki = m w^3 leave the doubles at w = 1e200 (inf) and w = 1e-300 (0):
+    # the error names the bandwidth the user gave, not the gains it was turned into.
+    model = ditsmc.discretize(LINEAR, TS)
+    with pytest.raises(ValueError, match=r"^bandwidth = .* rad/s gives PID gains that are not finite positive"):
+        ditsmc.PID.from_bandwidth(model, bandwidth)
+
+
 class _Limited(ditsmc.TwoLinkArm):
     @property
     def torque_limits(self):

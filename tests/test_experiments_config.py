@@ -135,6 +135,9 @@ MALFORMED = [
     (GOOD.replace('"ADITSMC"', '"PID"\nkp = 100.0'), "controller.kd is required by PID"),
     (GOOD.replace('"ADITSMC"', '"PID"\nbandwidth = 10.0\nki = 1.0'), "controller.ki and controller.bandwidth exclude each other"),
     (GOOD.replace('"ADITSMC"', '"PID"\nbandwidth = 0'), "controller.bandwidth must be > 0, got 0.0"),
+    # w**3 overflows (1e200) or underflows (1e-300) to gains that are not finite positive numbers
+    (GOOD.replace('"ADITSMC"', '"PID"\nbandwidth = 1e200'), "controller.bandwidth = 1e+200 rad/s gives PID gains that are not finite"),
+    (GOOD.replace('"ADITSMC"', '"PID"\nbandwidth = 1e-300'), "controller.bandwidth = 1e-300 rad/s gives PID gains that are not finite"),
     (GOOD.replace('"ADITSMC"', '"PID"\nkp = 100.0\nkd = -1.0'), "controller.kd must be > 0, got -1.0"),
     (GOOD.replace('"ADITSMC"', '"ComputedTorque"\nlambda1 = 0.9'), "unknown key controller.lambda1"),
     (GOOD.replace('"ADITSMC"', '"ComputedTorque"\nestimator = "eso"'), "unknown key controller.estimator"),

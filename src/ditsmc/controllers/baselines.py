@@ -198,7 +198,16 @@ class PID(_Baseline):
         n = model.n_joints
         q = model.x_op[:n] if q is None else vector("q", q, n)
         m = 1.0 / np.diag(np.linalg.inv(model.arm.mass_matrix(q)))
-        return cls(model, kp=3 * m * w**2, kd=3 * m * w, ki=m * w**3, **options)
+        with np.errstate(over="ignore", under="ignore"):
+            w = np.float64(w)  # a NumPy scalar overflows to inf (checked below); a Python float raises
+            kp, kd, ki = 3 * m * w**2, 3 * m * w, m * w**3
+        gains = np.concatenate([kp, kd, ki])
+        # w**3 overflows above about 5e102 rad/s and underflows to 0 below about 1e-108 rad/s:
+        # name the argument the user gave, not the kp/ki it was turned into.
+        if not np.all(np.isfinite(gains)) or np.any(gains == 0):
+            raise ValueError(f"bandwidth = {float(w)!r} rad/s gives PID gains that are not finite positive numbers "
+                             f"(kp = {kp}, kd = {kd}, ki = {ki}); use a bandwidth between about 1e-100 and 1e100")
+        return cls(model, kp=kp, kd=kd, ki=ki, **options)
 
     def reset(self) -> None:
         super().reset()
