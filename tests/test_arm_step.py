@@ -257,3 +257,20 @@ def test_step_and_step_reference_refuse_with_the_same_words(arms):
             getattr(ADITSMC(tiny, saturate=False), method)(x, -huge, huge)
         words.append(str(info.value))
     assert words[0] == words[1]
+
+
+def test_read_only_measurements_do_not_compile_the_step_again(arms):
+    """numba types a read-only array apart from a writable one: passing one straight through
+    would compile the whole n-joint step a second time (about 8 s, with no notice).  The step
+    copies it instead, so the dispatcher keeps the one signature and the torque is the same."""
+    from ditsmc.controllers import _compiled_arm
+
+    model = ditsmc.discretize(arms["planar3"], TS)
+    x = np.concatenate([PLANAR3_HOME, np.zeros(3)])
+    u = ADITSMC(model).step(x, x, x)
+    signatures = list(_compiled_arm.contract_step.signatures)
+    frozen = x.copy()
+    frozen.setflags(write=False)
+    np.testing.assert_array_equal(ADITSMC(model).step(frozen, frozen, frozen), u)
+    assert list(_compiled_arm.contract_step.signatures) == signatures
+    assert all(s[0].mutable for s in signatures)

@@ -469,3 +469,18 @@ def test_controllers_do_not_import_the_stages_above_them():
             elif isinstance(node, (ast.Import, ast.ImportFrom)):
                 mods = [a.name for a in node.names] if isinstance(node, ast.Import) else [node.module]
                 assert not any(m.startswith("ditsmc") for m in mods), f"{path.name} imports {mods}"
+
+
+def test_read_only_measurements_do_not_compile_the_two_link_step_again():
+    """As on n joints (tests/test_arm_step.py): a read-only x is copied, not passed to numba as
+    a second array type, so ``contract_step`` keeps its signatures and the torque is the same."""
+    from ditsmc.controllers import _compiled
+
+    model = ditsmc.discretize(ditsmc.TwoLinkArm(), 0.01)
+    x = np.array([0.3, -0.2, 0.1, 0.05])
+    u = ditsmc.ADITSMC(model).step(x, x, x)
+    signatures = list(_compiled.contract_step.signatures)
+    frozen = x.copy()
+    frozen.setflags(write=False)
+    np.testing.assert_array_equal(ditsmc.ADITSMC(model).step(frozen, frozen, frozen), u)
+    assert list(_compiled.contract_step.signatures) == signatures

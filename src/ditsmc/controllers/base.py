@@ -543,12 +543,17 @@ def _law_overflow(x: np.ndarray, xr: np.ndarray, xr_next: np.ndarray, why: str =
 def _step_arguments(x: Any, xr: Any, xr_next: Any, size: int) -> list[np.ndarray]:
     """The three measurements as float64 C arrays of shape (size,), for a compiled step.
 
-    Float64 arrays go straight to the kernel, which checks the entries and refuses (state
-    untouched) in compiled code; anything else is checked here first."""
+    Writable float64 arrays go straight to the kernel, which checks the entries and refuses
+    (state untouched) in compiled code; anything else is checked (and copied) here first.  A
+    read-only array is copied too: numba types it apart from a writable one, and would compile
+    the whole step a second time (seconds) for it."""
     args = []
     for name, v in (("x", x), ("xr", xr), ("xr_next", xr_next)):
-        if not (type(v) is np.ndarray and v.dtype == np.float64 and v.flags.c_contiguous):
+        if not (type(v) is np.ndarray and v.dtype == np.float64 and v.flags.c_contiguous
+                and v.flags.writeable):
             v = np.ascontiguousarray(real_array(name, v))
+            if not v.flags.writeable:
+                v = v.copy()
         if v.shape != (size,):
             raise ValueError(f"{name} must have shape ({size},), got shape {v.shape}")
         args.append(v)
