@@ -204,3 +204,12 @@ def test_refused_step_leaves_no_trace_in_the_estimator():
         ua.append(a.step_reference(xs[2], xr, xr))
         ub.append(b.step_reference(xs[2], xr, xr))
         np.testing.assert_array_equal(np.array(ua), np.array(ub), err_msg=est)
+
+
+def test_momentum_observer_refuses_a_bandwidth_whose_gain_rounds_to_zero():
+    # omega Ts = 1e-302: 1 - exp(-omega Ts) is 0 in doubles, and I = p - r / K would divide by 0
+    # (the run diverged at step 1 with a non-finite torque).  1e-10 rad/s still has a gain.
+    model = ditsmc.discretize(ditsmc.TwoLinkArm(), 0.01)
+    with pytest.raises(ValueError, match=r"^estimator_bandwidth = 1e-300 rad/s is too small for Ts = 0.01 s"):
+        ditsmc.ADITSMC(model, estimator="momentum", estimator_bandwidth=1e-300)
+    ditsmc.ADITSMC(model, estimator="momentum", estimator_bandwidth=1e-10)

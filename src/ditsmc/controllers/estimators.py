@@ -265,6 +265,9 @@ class MomentumObserver(Estimator):
     def _check_model(self, model):
         self._needs_double_integrator(model)
         self._K = (1.0 - math.exp(-self.bandwidth * self.Ts)) / self.Ts
+        if self._K == 0.0:  # omega Ts below the rounding of 1 - exp(-omega Ts): I = p - r / K divides by 0
+            raise ValueError(f"estimator_bandwidth = {self.bandwidth!r} rad/s is too small for Ts = {self.Ts!r} s: "
+                             f"the momentum observer's gain (1 - exp(-omega Ts)) / Ts rounds to 0")
 
     def _terms(self, x):
         n = self.n
