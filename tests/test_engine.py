@@ -279,3 +279,23 @@ def test_compiled_contract_step_equals_step_reference(model, law, formulation):
     fast.reset()
     assert fast.last is None
     np.testing.assert_array_equal(fast.step(list(xr[0]), xr[0], xr[1]), law(model, formulation=formulation).step(xr[0], xr[0], xr[1]))
+
+
+def test_compiled_step_reuses_the_engines_control_phase_and_compiles_no_error_formatting():
+    """Cold-start guard: ``contract_step`` calls ``_control_phase`` with an int64 k (a literal 0
+    compiled a second copy, about 1 s) and copies its columns element by element (a slice
+    assignment compiled numba's shape-mismatch message, about 2 s).  Oracle: the signatures
+    numba records for the callee, and the names in the compiled module, of a fresh uncached
+    compilation of contract_step's own source."""
+    from numba import njit, types
+
+    from ditsmc.controllers import _compiled
+
+    probe = njit(nogil=True, error_model="numpy")(_compiled.contract_step.py_func)
+    P = np.zeros((_compiled.N_LAW_PARAMS, 1))
+    S, W, O = (np.zeros((n, 1)) for n in (_compiled.N_STATE, _compiled.N_WORK, _compiled.N_OUT))
+    probe(np.zeros(4), np.zeros(4), np.zeros(4), P, S, W, O, np.zeros(1), 0.01)
+    assert _compiled._control_phase.signatures
+    assert all(not isinstance(sig[0], types.Literal) for sig in _compiled._control_phase.signatures)
+    llvm = probe.inspect_llvm(probe.signatures[0])
+    assert "shape_context" not in llvm and "unicode" not in llvm

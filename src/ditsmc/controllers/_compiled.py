@@ -305,14 +305,21 @@ def contract_step(x, xr, xn, P, S, W, O, work_f, Ts):
     work_i = work_f.view(np.int64)
     abs_pow(W2[W_SG], alpha, W2[W_PW], work_f, work_i)
     abs_pow(W2[W_SG + 1], alpha, W2[W_PW + 1], work_f, work_i)
-    _control_phase(0, P, S2, W2, O2, XR, math.cos(xr[1]), Ts)
+    # k as a plain int64, not the literal 0: a literal argument would compile a second copy of
+    # _control_phase (about 1 s) instead of reusing the engine's (int64, ...) one
+    _control_phase(np.int64(0), P, S2, W2, O2, XR, math.cos(xr[1]), Ts)
     if not (_all_finite(O2[:, 0]) and _all_finite(W2[:, 0])):
         return STEP_OVERFLOW, u
     _remember(S2, O2)
     S2[S_HASPREV, 0] = 1.0
-    S[:, 0] = S2[:, 0]
-    W[:, 0] = W2[:, 0]
-    O[:, 0] = O2[:, 0]
+    # element loops, not S[:, 0] = S2[:, 0]: a slice assignment compiles numba's shape-mismatch
+    # error message (string formatting, about 2 s of compilation) for a mismatch that cannot occur
+    for i in range(S.shape[0]):
+        S[i, 0] = S2[i, 0]
+    for i in range(W.shape[0]):
+        W[i, 0] = W2[i, 0]
+    for i in range(O.shape[0]):
+        O[i, 0] = O2[i, 0]
     u[0] = O2[O_U, 0]
     u[1] = O2[O_U + 1, 0]
     return STEP_OK, u
