@@ -34,7 +34,7 @@ from .study import HEADLINE_BOUND, Run, Study
 if TYPE_CHECKING:  # pragma: no cover
     from .reproduce import Run, Study
 
-__all__ = ["FIGURES", "envelope", "write_figures", "zoom_window"]
+__all__ = ["FIGURES", "Ahead", "draw_ahead", "envelope", "write_figures", "zoom_window"]
 
 #: key -> (file name, what it shows).  Keys are the report's handles.
 FIGURES: dict[str, tuple[str, str]] = {
@@ -457,7 +457,93 @@ def _remove_temporaries(out: Path) -> None:
             tmp.unlink(missing_ok=True)
 
 
-def write_figures(study: "Study", out_dir: str | os.PathLike[str], *, jobs: int = 1) -> dict[str, Path]:
+#: The parts of a study the figures are drawn from (a figure drawn ahead is valid for a later
+#: study holding the same objects there: :meth:`Ahead.matches`).
+_DRAWN_FROM = ("settings", "table2", "complex", "literal", "corrected")
+
+
+class Ahead:
+    """Figures being drawn in forked processes while the caller goes on (:func:`draw_ahead`),
+    into a private temporary directory; :func:`write_figures` with ``ahead=`` waits for them
+    and moves them into place.  :meth:`close` (always call it: ``with`` does) stops the
+    processes and removes the temporary directory, whatever was collected."""
+
+    def __init__(self, study: "Study", keys: list[str], jobs: int, tmp: Path, pool: Any, pending: Any) -> None:
+        self.study, self.keys, self.jobs, self.tmp = study, keys, jobs, tmp
+        self._pool, self._pending = pool, pending
+
+    def matches(self, study: "Study") -> bool:
+        """Whether ``study``'s figures are these: the same runs and settings, object for object."""
+        return all(getattr(study, name) is getattr(self.study, name) for name in _DRAWN_FROM)
+
+    def collect(self, out: Path) -> dict[str, Path]:
+        """Wait for the drawing processes and move the PNGs into ``out`` (created if needed)."""
+        import shutil
+
+        out.mkdir(parents=True, exist_ok=True)
+        parts = self._pending.get()
+        drawn = dict(pair for part in parts for pair in part)
+        done = {}
+        for key in self.keys:
+            target = out / drawn[key].name
+            shutil.move(drawn[key], target)
+            done[key] = target
+        return done
+
+    def close(self) -> None:
+        import shutil
+
+        try:
+            self._pool.terminate()
+            self._pool.join()
+        finally:
+            global _FORKED
+            _FORKED = None
+            shutil.rmtree(self.tmp, ignore_errors=True)
+
+    def __enter__(self) -> "Ahead":
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def draw_ahead(study: "Study", *, jobs: int) -> Ahead | None:
+    """Start drawing ``study``'s figures in ``jobs`` forked processes and return at once.
+
+    The PNGs go into a temporary directory of their own (:func:`tempfile.mkdtemp`), from which
+    :meth:`Ahead.collect` moves them into the output.  None where :func:`write_figures` would not fork either (``jobs`` 1, a platform
+    without fork, another thread running): draw them later, as usual.  The processes are those
+    of :func:`write_figures`: they ignore Ctrl-C and die with this process.
+    """
+    global _FORKED
+    keys = list(_drawers(study))
+    jobs = min(int(jobs), len(keys))
+    if jobs <= 1 or not _can_fork():
+        return None
+    import multiprocessing
+    import tempfile
+
+    _mpl()  # import before forking, so that children inherit it
+    tmp = Path(tempfile.mkdtemp(prefix="ditsmc-figures-"))
+    ordered = ["literal"] + [k for k in keys if k != "literal"] if "literal" in keys else keys
+    shares = [ordered[i::jobs] for i in range(jobs)]
+    _FORKED = (study, tmp)
+    try:
+        with _children_ignore_sigint():
+            pool = multiprocessing.get_context("fork").Pool(jobs, initializer=_drawing_process,
+                                                             initargs=(os.getpid(),))
+    except BaseException:
+        _FORKED = None
+        import shutil
+
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return Ahead(study, keys, jobs, tmp, pool, pool.map_async(_render_forked, shares))
+
+
+def write_figures(study: "Study", out_dir: str | os.PathLike[str], *, jobs: int = 1,
+                  ahead: Ahead | None = None) -> dict[str, Path]:
     """Draw every figure of the study into ``out_dir`` (created if needed), atomically.
 
     Parameters
@@ -476,11 +562,16 @@ def write_figures(study: "Study", out_dir: str | os.PathLike[str], *, jobs: int 
     dict of str to Path
         :data:`FIGURES` key -> written PNG, in :data:`FIGURES` order.  ``"literal"`` only when
         the study holds literal runs.
+    ahead : Ahead, optional
+        Figures already being drawn (:func:`draw_ahead`): when they are this study's, they are
+        waited for and moved into ``out_dir`` instead of drawn again.
     """
     global _FORKED
     if not isinstance(jobs, (int, np.integer)) or isinstance(jobs, bool) or jobs < 1:
         raise ValueError(f"jobs must be an integer >= 1, got {jobs!r}")
     out = Path(out_dir)
+    if ahead is not None and ahead.matches(study):
+        return ahead.collect(out)
     out.mkdir(parents=True, exist_ok=True)
     keys = list(_drawers(study))
     _mpl()  # import before forking, so that children inherit it

@@ -74,6 +74,7 @@ from .study import (
 )
 
 if TYPE_CHECKING:
+    from . import figures
     from .seed_stats import SeedTable
 
 __all__ = [
@@ -493,6 +494,39 @@ def with_beyond(study: Study) -> Study:
     return replace(study, beyond=run_beyond(horizon=study.settings.horizon, seed=study.settings.seed))
 
 
+def _seeds_beside_beyond(study: Study, n_seeds: int, *, beyond: bool, log: Callable[[str], None]) -> Study:
+    """``study`` with Table 2 over ``n_seeds`` seeds (if any) and "Beyond the paper" (if
+    ``beyond``), the two side by side: the seed batch in a thread (the compiled engine releases
+    the GIL) while this thread runs the comparison, which is Python code on one core.  Neither
+    reads what the other computes, and every run has its own seed, so the numbers are those of
+    :func:`with_seeds` then :func:`with_beyond`; only the wall times overlap."""
+    from dataclasses import replace
+
+    from .comparison import run_beyond
+
+    if not n_seeds:
+        if not beyond:
+            return study
+        study = replace(study, beyond=run_beyond(horizon=study.settings.horizon, seed=study.settings.seed))
+        log(f"beyond the paper (estimators and baselines): {study.beyond.elapsed:.1f} s")
+        return study
+    log(f"Table 2 at {n_seeds} seeds: {3 * n_seeds} runs, metrics only")
+    if not beyond:
+        study = with_seeds(study, n_seeds)
+        log(f"Table 2 over {study.seeds.describe()}")
+        return study
+    pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="ditsmc-seeds")
+    try:
+        seeds = pool.submit(run_seeds, study.settings, n_seeds)
+        extra = run_beyond(horizon=study.settings.horizon, seed=study.settings.seed)
+        log(f"beyond the paper (estimators and baselines): {extra.elapsed:.1f} s")
+        study = replace(study, seeds=seeds.result(), beyond=extra)
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)  # Ctrl-C: the batch in flight ends first
+    log(f"Table 2 over {study.seeds.describe()}")
+    return study
+
+
 # ====================================================================== files
 #: What :func:`write_outputs` writes at the top of its directory: file -> None, subdirectory ->
 #: the suffix of its files.  A directory holding anything else is not replaced.
@@ -524,6 +558,7 @@ def check_output_dir(out_dir: str | os.PathLike[str], *, name: str = "out_dir") 
 
 def write_outputs(
     study: Study, out_dir: str | os.PathLike[str], *, jobs: int = 1, log: Callable[[str], None] | None = None,
+    ahead: "figures.Ahead | None" = None,
 ) -> dict[str, Any]:
     """Write everything the reproduction produces into ``out_dir``, which holds one run, whole.
 
@@ -531,7 +566,8 @@ def write_outputs(
     (if a sweep ran), ``runs/<label>.npz`` (Table 2's
     runs, the complex-reference run and the literal runs, diverged ones partial),
     ``figures/*.png`` (:func:`ditsmc.figures.write_figures`, drawn in ``jobs`` processes) and
-    ``report.md``.  They are written into a temporary sibling of ``out_dir`` that then takes its
+    ``report.md``; ``ahead``: figures already being drawn (:func:`ditsmc.figures.draw_ahead`),
+    waited for and moved in instead (the ``figures`` time is then the wait).  They are written into a temporary sibling of ``out_dir`` that then takes its
     place in one step: an existing ``out_dir`` (checked by :func:`check_output_dir`) is replaced
     whole, and an interrupted write leaves it as it was.
 
@@ -574,12 +610,15 @@ def write_outputs(
         say(f"data: {len(files)} files in {times['data']:.2f} s")
 
         t0 = time.perf_counter()
-        say(f"drawing {len(figures.FIGURES) if study.literal else len(figures.FIGURES) - 1} figures "
-            f"in {jobs} process{'es' if jobs > 1 else ''}")
-        figs = figures.write_figures(study, stage / "figures", jobs=jobs)
+        drawn = ahead is not None and ahead.matches(study)
+        if not drawn:
+            say(f"drawing {len(figures.FIGURES) if study.literal else len(figures.FIGURES) - 1} figures "
+                f"in {jobs} process{'es' if jobs > 1 else ''}")
+        figs = figures.write_figures(study, stage / "figures", jobs=jobs, ahead=ahead)
         times["figures"] = time.perf_counter() - t0
         files += list(figs.values())
-        say(f"figures: {len(figs)} PNG in {times['figures']:.2f} s")
+        say(f"figures: {len(figs)} PNG " + (f"(drawn ahead), waited {times['figures']:.2f} s" if drawn
+                                           else f"in {times['figures']:.2f} s"))
 
         t0 = time.perf_counter()
         text = report.render(study, {k: p.relative_to(stage) for k, p in figs.items()})
@@ -799,19 +838,24 @@ def run(args: argparse.Namespace) -> int:
     with bar:
         study = simulate_plan(plan, progress=progress)
     log(f"simulations done in {study.elapsed:.1f} s")
-    n_seeds = getattr(args, "seeds", 0)
-    if n_seeds:
-        log(f"Table 2 at {n_seeds} seeds: {3 * n_seeds} runs, metrics only")
-        study = with_seeds(study, n_seeds)
-        log(f"Table 2 over {study.seeds.describe()}")
-    if not getattr(args, "no_beyond", False):
-        study = with_beyond(study)
-        log(f"beyond the paper (estimators and baselines): {study.beyond.elapsed:.1f} s")
+    from . import figures
+
+    # The figures show the runs above only: drawn in other processes while the seeds and the
+    # comparison run here (forked now, while no other thread runs).
+    ahead = figures.draw_ahead(study, jobs=args.jobs)
     try:
-        written = write_outputs(study, out, jobs=args.jobs, log=log)
-    except (OSError, ValueError) as exc:
-        return fail(f"could not write --out {args.out}: {exc}; the previous output, if any, is kept",
-                    EXIT_WRITE_FAILED)
+        if ahead is not None:
+            log(f"drawing {len(ahead.keys)} figures in {ahead.jobs} processes, beside what follows")
+        n_seeds = getattr(args, "seeds", 0)
+        study = _seeds_beside_beyond(study, n_seeds, beyond=not getattr(args, "no_beyond", False), log=log)
+        try:
+            written = write_outputs(study, out, jobs=args.jobs, log=log, ahead=ahead)
+        except (OSError, ValueError) as exc:
+            return fail(f"could not write --out {args.out}: {exc}; the previous output, if any, is kept",
+                        EXIT_WRITE_FAILED)
+    finally:
+        if ahead is not None:
+            ahead.close()
 
     for r in study.main_runs():
         if not r.ok:
