@@ -299,3 +299,49 @@ def test_compiled_step_reuses_the_engines_control_phase_and_compiles_no_error_fo
     assert all(not isinstance(sig[0], types.Literal) for sig in _compiled._control_phase.signatures)
     llvm = probe.inspect_llvm(probe.signatures[0])
     assert "shape_context" not in llvm and "unicode" not in llvm
+
+
+_SPLIT_PROBE = """
+import json, sys
+import numpy as np
+from numba.core import event
+compiled = []
+class Listener(event.Listener):
+    def on_start(self, ev): pass
+    def on_end(self, ev): compiled.append(ev.data["dispatcher"].py_func.__name__)
+event.register("numba:compile", Listener())
+from ditsmc import simulate
+from ditsmc.engine import _kernel
+from ditsmc.paper import make_controller, setup
+ok = _kernel.compile_in_two_processes()
+su = setup("paper", noise=0.039)
+r = simulate(make_controller("ADITSMC"), su.reference, duration=2.0, disturbance=su.disturbance, seed=0)
+np.save(sys.argv[1], r.x)
+print(json.dumps({"ok": ok, "compiled": compiled}))
+"""
+
+
+def test_the_engine_compiled_in_two_processes_is_the_engine(tmp_path):
+    """Cold start in a fresh process with an empty cache (NUMBA_CACHE_DIR of its own): the child
+    compiles the plant, the parent does not (numba's compile events), and a run gives the bits
+    of a run on the engine compiled the usual way (this process's)."""
+    import json
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    src = str(Path(ditsmc.__file__).resolve().parents[1])
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache"),
+           "PYTHONPATH": os.pathsep.join([src, os.environ.get("PYTHONPATH", "")])}
+    out = subprocess.run([sys.executable, "-c", _SPLIT_PROBE, str(tmp_path / "x.npy")], env=env,
+                         capture_output=True, text=True, check=True)
+    got = json.loads(out.stdout.strip().splitlines()[-1])
+    assert got["ok"] is True
+    assert {"advance", "contract_step", "_control_phase"} <= set(got["compiled"])
+    assert "_plant_substep" not in got["compiled"]  # loaded from the child's cache entry
+    from ditsmc.paper import make_controller, setup
+
+    su = setup("paper", noise=0.039)
+    r = simulate(make_controller("ADITSMC"), su.reference, duration=2.0, disturbance=su.disturbance, seed=0)
+    np.testing.assert_array_equal(np.load(tmp_path / "x.npy"), r.x)

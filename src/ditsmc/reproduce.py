@@ -825,6 +825,9 @@ def run(args: argparse.Namespace) -> int:
     if compiling:
         log("compiling the simulation engine (first run only: numba caches it for the next runs; "
             "several seconds)")
+        from .engine import _kernel
+
+        _kernel.compile_in_two_processes()
     bar = tqdm(total=len(plan.specs), desc="compiling the engine" if compiling else "simulating", unit="run",
                file=err, disable=True if quiet else None, leave=False, dynamic_ncols=True)
 

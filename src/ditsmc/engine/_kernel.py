@@ -11,6 +11,7 @@ other runs go on.
 from __future__ import annotations
 
 import math
+import os
 
 import numpy as np
 from numba import njit
@@ -262,3 +263,45 @@ def advance(k0, k1, P, S, status, stop, aux, M, XR, CQR, D, NZ, Ts, substeps, re
 def empty3() -> np.ndarray:
     """The (0, 0, 0) array that tells :func:`advance` 'no noise' or 'no record'."""
     return np.zeros((0, 0, 0))
+
+
+def compile_in_two_processes() -> bool:
+    """Compile the engine on two cores: a forked child compiles the plant (``_plant_substep``,
+    the largest piece, into numba's on-disk cache) while this process compiles the law
+    (``_control_phase``, ``abs_pow``) and ``Controller.step``'s ``contract_step``; then
+    ``advance``, compiled on the first run, loads the plant from the cache instead of compiling
+    it.  The pieces go to different cache files, so the two processes never write the same one.
+
+    For a cold start only (``ditsmc reproduce`` calls it when the cache is empty): it forks, so
+    it does nothing (and returns False) where the platform cannot or another thread runs.  If
+    the child fails, the first run compiles the plant itself, as without this call.  Returns
+    whether the child compiled the plant.
+    """
+    import multiprocessing
+    import signal
+    import threading
+
+    from ..controllers._compiled import N_OUT as _NO, N_WORK as _NW, contract_step
+
+    if "fork" not in multiprocessing.get_all_start_methods() or threading.active_count() != 1:
+        return False
+    S, TQ, P = np.zeros((N_STATE, 1)), np.zeros((2, 1)), np.zeros((N_PARAMS, 1))
+    pid = os.fork()
+    if pid == 0:  # the child: the plant, then out (no atexit handlers, no buffers flushed twice)
+        code = 1
+        try:
+            signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle
+            _plant_substep(S, TQ, P, 0.005)
+            code = 0
+        finally:
+            os._exit(code)
+    try:
+        # the types advance and Controller.step pass (float64 C arrays, one column)
+        contract_step(np.zeros(4), np.zeros(4), np.zeros(4), P[:N_LAW_PARAMS].copy(), S.copy(),
+                      np.zeros((_NW, 1)), np.zeros((_NO, 1)), np.zeros(1), 0.01)
+        _, status = os.waitpid(pid, 0)
+    except BaseException:
+        os.kill(pid, signal.SIGKILL)
+        os.waitpid(pid, 0)
+        raise
+    return os.WIFEXITED(status) and os.WEXITSTATUS(status) == 0
