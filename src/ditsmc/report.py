@@ -759,7 +759,9 @@ def _beyond_section(b: Any) -> list[str]:
         f"here is {b.duration:g} s long (max |e| and RMS after {b.transient:g} s), a short version of "
         "`ditsmc compare` (100 s runs, MuJoCo, step load, noise sweep: README, \"Beyond the paper\"); "
         f"{b.elapsed:.1f} s of wall time. µs/step is the controller's own `step` (the paper's laws "
-        "with the one-step delay estimate run compiled, the others in NumPy).",
+        "with the one-step delay estimate run compiled, the others in NumPy), timed beside whatever "
+        "else runs on the machine (`ditsmc reproduce` runs its seed batch and draws its figures meanwhile): "
+        "compare the rows with each other.",
         "",
         f"**Extended Table 2.** Table 2's conditions (torque noise, exact measurements), over "
         f"{b.duration:g} s, the paper's three laws beside the baselines:",
