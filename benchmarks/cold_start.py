@@ -82,12 +82,12 @@ def timed(args: list[str]) -> dict[str, float]:
         load0 = os.getloadavg()[0]
         t0 = time.perf_counter()
         proc = subprocess.run([sys.executable, "-m", "ditsmc", "reproduce", "--quiet", "--out",
-                               str(Path(tmp) / "paper"), *args], env=_env(), capture_output=True, text=True)
+                               str(Path(tmp) / "paper"), *args], env=_env(), capture_output=True, text=True, check=False)
         wall = time.perf_counter() - t0
         after = resource.getrusage(resource.RUSAGE_CHILDREN)
     if proc.returncode != 0:
         raise SystemExit(f"ditsmc reproduce {' '.join(args)} failed ({proc.returncode}): {proc.stderr}")
-    total = re.search(r"^Total time .*$", proc.stdout, flags=re.M)
+    total = re.search(r"^Total time .*$", proc.stdout, flags=re.MULTILINE)
     cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
     return {"wall": wall, "cpu": cpu, "load0": load0, "load1": os.getloadavg()[0],
             "line": total.group(0) if total else ""}
@@ -123,18 +123,18 @@ def main() -> None:
     compiled = probe()
     stamp = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())
     lines = [START, "## Cold start: `ditsmc reproduce` with an empty numba cache (issue 10)", "",
-             f"Produced by `python benchmarks/cold_start.py` on {stamp}; {platform.machine()}, "
-             f"{os.cpu_count()} CPUs, Python {platform.python_version()}. Each case {opts.repeats} times "
-             "(median, and range); CPU = the process and its figure-drawing children, user + system. "
-             "The 2 cores are shared with other work: the load average (1 min) is given beside each case.", "",
+             (f"Produced by `python benchmarks/cold_start.py` on {stamp}; {platform.machine()}, "
+              f"{os.cpu_count()} CPUs, Python {platform.python_version()}. Each case {opts.repeats} times "
+              "(median, and range); CPU = the process and its figure-drawing children, user + system. "
+              "The 2 cores are shared with other work: the load average (1 min) is given beside each case."), "",
              "| command | cold wall (s) | cold CPU (s) | load | warm wall (s) | warm CPU (s) | load |",
              "|---|---:|---:|---|---:|---:|---|"]
     for label, (cw, cc, cl), (ww, wc, wl), _ in rows:
         lines.append(f"| `ditsmc reproduce` {label} | {cw} | {cc} | {cl} | {ww} | {wc} | {wl} |")
     lines += ["", "Last warm run's own account: " + "; ".join(f"{label}: `{line}`" for label, *_, line in rows), "",
-              f"Compilation in a fresh process with the cache cleared, CPU seconds (numba's compile events; "
-              f"a nested function is compiled inside its caller's time): the engine (first `simulate`) "
-              f"**{compiled['engine']:.1f} s**, then `Controller.step`'s contract **{compiled['step']:.1f} s**.", "",
+              (f"Compilation in a fresh process with the cache cleared, CPU seconds (numba's compile events; "
+               f"a nested function is compiled inside its caller's time): the engine (first `simulate`) "
+               f"**{compiled['engine']:.1f} s**, then `Controller.step`'s contract **{compiled['step']:.1f} s**."), "",
               "| function | compile CPU (s) |", "|---|---:|"]
     for depth, name, t in compiled["events"]:
         if t >= 0.05:

@@ -23,7 +23,7 @@ import signal
 import sys
 from collections.abc import Callable, Iterator
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Self
 
 import numpy as np
 
@@ -468,11 +468,11 @@ class Ahead:
     and moves them into place.  :meth:`close` (always call it: ``with`` does) stops the
     processes and removes the temporary directory, whatever was collected."""
 
-    def __init__(self, study: "Study", keys: list[str], jobs: int, tmp: Path, pool: Any, pending: Any) -> None:
+    def __init__(self, study: Study, keys: list[str], jobs: int, tmp: Path, pool: Any, pending: Any) -> None:
         self.study, self.keys, self.jobs, self.tmp = study, keys, jobs, tmp
         self._pool, self._pending = pool, pending
 
-    def matches(self, study: "Study") -> bool:
+    def matches(self, study: Study) -> bool:
         """Whether ``study``'s figures are these: the same runs and settings, object for object."""
         return all(getattr(study, name) is getattr(self.study, name) for name in _DRAWN_FROM)
 
@@ -501,14 +501,14 @@ class Ahead:
             _FORKED = None
             shutil.rmtree(self.tmp, ignore_errors=True)
 
-    def __enter__(self) -> "Ahead":
+    def __enter__(self) -> Self:
         return self
 
     def __exit__(self, *exc: object) -> None:
         self.close()
 
 
-def draw_ahead(study: "Study", *, jobs: int) -> Ahead | None:
+def draw_ahead(study: Study, *, jobs: int) -> Ahead | None:
     """Start drawing ``study``'s figures in ``jobs`` forked processes and return at once.
 
     The PNGs go into a temporary directory of their own (:func:`tempfile.mkdtemp`), from which

@@ -558,7 +558,7 @@ def check_output_dir(out_dir: str | os.PathLike[str], *, name: str = "out_dir") 
 
 def write_outputs(
     study: Study, out_dir: str | os.PathLike[str], *, jobs: int = 1, log: Callable[[str], None] | None = None,
-    ahead: "figures.Ahead | None" = None,
+    ahead: figures.Ahead | None = None,
 ) -> dict[str, Any]:
     """Write everything the reproduction produces into ``out_dir``, which holds one run, whole.
 

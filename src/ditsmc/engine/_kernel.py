@@ -281,7 +281,7 @@ def compile_in_two_processes() -> bool:
     import signal
     import threading
 
-    from ..controllers._compiled import N_OUT as _NO, N_WORK as _NW, contract_step
+    from ..controllers._compiled import contract_step
 
     if "fork" not in multiprocessing.get_all_start_methods() or threading.active_count() != 1:
         return False
@@ -298,7 +298,7 @@ def compile_in_two_processes() -> bool:
     try:
         # the types advance and Controller.step pass (float64 C arrays, one column)
         contract_step(np.zeros(4), np.zeros(4), np.zeros(4), P[:N_LAW_PARAMS].copy(), S.copy(),
-                      np.zeros((_NW, 1)), np.zeros((_NO, 1)), np.zeros(1), 0.01)
+                      np.zeros((N_WORK, 1)), np.zeros((N_OUT, 1)), np.zeros(1), 0.01)
         _, status = os.waitpid(pid, 0)
     except BaseException:
         os.kill(pid, signal.SIGKILL)
