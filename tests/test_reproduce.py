@@ -691,23 +691,40 @@ def test_figures_do_not_depend_on_the_number_of_drawing_processes(tmp_path):
         assert hashlib.sha256(one[key].read_bytes()).digest() == hashlib.sha256(two[key].read_bytes()).digest()
 
 
+_AHEAD_PROBE = """
+import sys
+from dataclasses import replace
+from pathlib import Path
+from ditsmc import figures
+from ditsmc.reproduce import run_study
+tmp = Path(sys.argv[1])
+study = run_study(horizon=3.0, noise_levels=(), compare_beta=False)
+direct = figures.write_figures(study, tmp / "direct", jobs=1)
+with figures.draw_ahead(study, jobs=2) as ahead:
+    assert ahead is not None and ahead.jobs == 2 and ahead.tmp.is_dir()
+    later = replace(study, seeds="a seed table", beyond="a comparison")  # what the figures do not show
+    assert ahead.matches(later) and not ahead.matches(replace(study, table2=dict(study.table2)))
+    got = figures.write_figures(later, tmp / "ahead", jobs=2, ahead=ahead)
+assert not ahead.tmp.exists()
+assert list(got) == list(direct) and all(p.parent == tmp / "ahead" for p in got.values())
+for key in direct:
+    assert got[key].read_bytes() == direct[key].read_bytes(), key
+assert figures.draw_ahead(study, jobs=1) is None  # one process: drawn later, in this one
+print("ok", len(got))
+"""
+
+
 def test_figures_drawn_ahead_are_the_figures_drawn_after(tmp_path):
     """draw_ahead's PNGs, collected into the output later, equal write_figures' byte for byte;
-    a study with other runs is drawn anew, and closing leaves no temporary directory."""
-    from dataclasses import replace
-
-    study = run_study(horizon=3.0, noise_levels=(), compare_beta=False)
-    direct = figures.write_figures(study, tmp_path / "direct", jobs=1)
-    with figures.draw_ahead(study, jobs=2) as ahead:
-        assert ahead is not None and ahead.jobs == 2 and ahead.tmp.is_dir()
-        later = replace(study, seeds="a seed table", beyond="a comparison")  # what the figures do not show
-        assert ahead.matches(later) and not ahead.matches(replace(study, table2=dict(study.table2)))
-        got = figures.write_figures(later, tmp_path / "ahead", jobs=2, ahead=ahead)
-    assert not ahead.tmp.exists()
-    assert list(got) == list(direct) and all(p.parent == tmp_path / "ahead" for p in got.values())
-    for key in direct:
-        assert got[key].read_bytes() == direct[key].read_bytes()
-    assert figures.draw_ahead(study, jobs=1) is None  # one process: drawn later, in this one
+    a study with other runs is drawn anew, and closing leaves no temporary directory.  In a
+    fresh process: draw_ahead forks only where no other thread runs, and a test session has
+    threads left by other tests."""
+    src = str(Path(__file__).resolve().parents[1] / "src")
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([src, os.environ.get("PYTHONPATH", "")])}
+    out = subprocess.run([sys.executable, "-c", _AHEAD_PROBE, str(tmp_path)], env=env, capture_output=True,
+                         text=True)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split() == ["ok", str(len(figures.FIGURES))]  # the literal figure too
 
 
 def test_formulation_facts():
