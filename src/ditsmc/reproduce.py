@@ -532,6 +532,7 @@ def _seeds_beside_beyond(study: Study, n_seeds: int, *, beyond: bool, log: Calla
 #: the suffix of its files.  A directory holding anything else is not replaced.
 OUTPUT_LAYOUT: dict[str, str | None] = {
     "table2.csv": None, "table2_seeds.csv": None, "noise_sweep.csv": None, "report.md": None, "runs": ".npz", "figures": ".png",
+    "claims_map": _outdir.STORES,
 }
 
 
@@ -615,6 +616,12 @@ def write_outputs(
             say(f"drawing {len(figures.FIGURES) if study.literal else len(figures.FIGURES) - 1} figures "
                 f"in {jobs} process{'es' if jobs > 1 else ''}")
         figs = figures.write_figures(study, stage / "figures", jobs=jobs, ahead=ahead)
+        if study.claims_map is not None:  # its stores and experiment files, and a figure per claim
+            from .claims_map import write as write_map
+
+            map_files, map_figs = write_map(study.claims_map, stage, stage / "figures")
+            files += [p for p in map_files if p.suffix != ".png"]
+            figs = {**figs, **{f"claims_map_{k}": p for k, p in map_figs.items()}}
         times["figures"] = time.perf_counter() - t0
         files += list(figs.values())
         say(f"figures: {len(figs)} PNG " + (f"(drawn ahead), waited {times['figures']:.2f} s" if drawn
@@ -675,6 +682,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help=f"also run Table 2 at N seeds from --seed, for the report's mean ± 95 %% CI "
                              f"per cell and paired tests of the paper's orderings (default: {DEFAULT_SEEDS}; "
                              "0 for none, else at least 2)")
+    parser.add_argument("--no-claims-map", action="store_true",
+                        help="skip the report's claims map (where the paper's claims hold over beta's scaling, "
+                             "zeta, the noise and c: about 1,300 runs in a few seconds, stored in OUT/claims_map)")
     parser.add_argument("--jobs", type=int, default=min(_cpu_count(), 4), metavar="N",
                         help="processes drawing the figures (default: the CPUs available, at most 4)")
     parser.add_argument("--quiet", action="store_true", help="no progress on stderr (errors still show)")
@@ -851,11 +861,14 @@ def run(args: argparse.Namespace) -> int:
             log(f"drawing {len(ahead.keys)} figures in {ahead.jobs} processes, beside what follows")
         n_seeds = getattr(args, "seeds", 0)
         study = _seeds_beside_beyond(study, n_seeds, beyond=not getattr(args, "no_beyond", False), log=log)
-        try:
-            written = write_outputs(study, out, jobs=args.jobs, log=log, ahead=ahead)
-        except (OSError, ValueError) as exc:
-            return fail(f"could not write --out {args.out}: {exc}; the previous output, if any, is kept",
-                        EXIT_WRITE_FAILED)
+        from .claims_map import swept_beside
+
+        with swept_beside(study, out, skip=bool(getattr(args, "no_claims_map", False)), log=log) as study:
+            try:
+                written = write_outputs(study, out, jobs=args.jobs, log=log, ahead=ahead)
+            except (OSError, ValueError) as exc:
+                return fail(f"could not write --out {args.out}: {exc}; the previous output, if any, is kept",
+                            EXIT_WRITE_FAILED)
     finally:
         if ahead is not None:
             ahead.close()
