@@ -15,6 +15,7 @@ from ..model import Arm
 from ..references import Reference
 from .closed_loop import LoopReport, _loop_report, closed_loop_matrix, linear_part_gain
 from .delay_margin import DelayMarginReport, _margin_report
+from .offset import OffsetReport, _offset_report
 from .output import (
     _arm_dict,
     _disturbance_text,
@@ -72,6 +73,9 @@ class DesignCheck:
         Part (a) continued, when the linear part has a mode outside the unit circle: whether the
         reaching law's nonlinear term holds the sliding variable there
         (:mod:`ditsmc.check.sliding_hold`).
+    offset : OffsetReport or None
+        Part (f): the tracking offset the reaching law leaves and part (b)'s margin along it
+        (:mod:`ditsmc.check.offset`).
     """
 
     verdict: str
@@ -85,6 +89,7 @@ class DesignCheck:
     cycle: CycleReport
     chatter: ChatterReport
     sliding_hold: SlidingHoldReport | None = None
+    offset: OffsetReport | None = None
 
     def __post_init__(self) -> None:
         if self.verdict not in VERDICTS:
@@ -126,7 +131,17 @@ def check_design(
     Parameters
     ----------
     controller : DSMC, DITSMC or ADITSMC
-        Any built design (any gains, formulation, S, model, linearization).
+        Any built design (any gains, formulation, S, model, linearization), scalar gains or one
+        per joint.  With per-joint gains the parts that are the arm's -- the loop of (a) and its
+        eigenvalues, the zeros of sigma, the delay margin (b), the loop about the 2-cycles (d),
+        S D(k) and the margin along the offset (f) -- stay the coupled 2n-state system, with
+        target = diag(G) sigma; the parts that are each sliding variable's -- G_i, the 2-cycle
+        a_i and its gain G_c,i, the switching band beta_i + kappa (c), the reaching law's
+        restoring gain (a, hold; f) and the zero (1 - c_i Ts/2)/(1 + c_i Ts/2) -- are per joint
+        (S = [diag(c), I] keeps sigma_i = c_i e_i + e_dot_i on its joint).  The worst mode of a
+        loop is assigned to the joint whose angles and velocities carry most of its eigenvector
+        (``LoopReport.joint_worst``), and the reasons name it.  A per-joint gain with one value
+        on every joint reports as the scalar design.
     reference : Reference
         Sampled at k Ts like :func:`ditsmc.simulate` does, k = 0..round(duration/Ts).
     plant : Arm, optional
@@ -164,11 +179,6 @@ def check_design(
     """
     law = _law(controller)
     n = controller.n_joints
-    per_joint = [k for k in ("c", "lambda1", "lambda2", "beta", "zeta")
-                 if isinstance(getattr(controller, k, None), np.ndarray)]
-    if per_joint:
-        raise ValueError(f"controller: check_design takes scalar gains; {', '.join(per_joint)} "
-                         "given per joint (simulate runs them; the checker's reports assume one value)")
     Ts = controller.Ts
     if plant is None:
         plant = controller.model.arm
@@ -228,6 +238,10 @@ def check_design(
     # ---------------------------------------------------------------- (b) delay margin
     dm = _margin_report(controller, plant, S, B_p, B_c, qr, t, weights)
 
+    # ---------------------------------------------------------------- (f) the offset the law
+    # leaves, and (b) along it
+    off = _offset_report(controller, law, plant, S, A_c, B_c, ks, t, qr, qdr, qddr, x0, weights)
+
     # ---------------------------------------------------------------- (c) band, reaching
     qs = _quasi_sliding(
         controller, law, plant, disturbance, S, A_c, B_p, G, reference, Ts, ks, N, x0, qr, qdr,
@@ -258,7 +272,7 @@ def check_design(
     )
 
     # ---------------------------------------------------------------- (e) verdict
-    verdict, reasons = _verdict(loop, zd, dm, qs, cy, ch, tol, growth_limit, hold)
+    verdict, reasons = _verdict(loop, zd, dm, qs, cy, ch, tol, growth_limit, hold, off)
     design = dict(controller.describe())
     design["S"] = S.tolist()
     design["S_text"] = _S_text(controller, S)
@@ -279,4 +293,5 @@ def check_design(
     return DesignCheck(
         verdict=verdict, reasons=reasons, design=design, settings=settings, closed_loop=loop,
         zero_dynamics=zd, delay_margin=dm, quasi_sliding=qs, cycle=cy, chatter=ch, sliding_hold=hold,
+        offset=off,
     )

@@ -6,24 +6,27 @@ import math
 
 import numpy as np
 
-from .output import _cap, _eigs, _exp, _vec
+from .output import _cap, _eigs, _exp, _num, _vec
 from .sliding_hold import HOLD_MARGIN
+
+#: A predicted tracking offset above this (rad) is remarked on (part (f)).
+OFFSET_NOTE = 0.05
 
 VERDICTS = ("stable", "marginal", "unstable")
 
 
-def _verdict(loop, zd, dm, qs, cy, ch, tol, growth_limit, hold=None) -> tuple[str, list[str]]:
+def _verdict(loop, zd, dm, qs, cy, ch, tol, growth_limit, hold=None, off=None) -> tuple[str, list[str]]:
     """The rules of the module docstring, each finding as one sentence."""
     unstable: list[str] = []
     marginal: list[str] = []
     notes: list[str] = []
     lg = math.log(growth_limit)
-    u = "rad" if zd.expected == -1.0 else "rad/s"
+    u = "rad" if _is(zd.expected, -1.0) else "rad/s"
     # (a) linear part
     if loop.max_radius > 1 + tol:
         txt = (
-            f"the sampled closed loop (linear part) has a mode outside the unit circle, |lambda| = "
-            f"{loop.max_radius:.4g} at t = {loop.t_worst:.2f} s (q_r = {_vec(loop.q_worst)} rad), "
+            f"the sampled closed loop (linear part) has a mode outside the unit circle{_joint_txt(loop, zd)}, "
+            f"|lambda| = {loop.max_radius:.4g} at t = {loop.t_worst:.2f} s (q_r = {_vec(loop.q_worst)} rad), "
             f"first at t = {loop.first_outside:.2f} s"
         )
         grows = (f"a perturbation of the linear part would grow by x{_exp(loop.growth)} over "
@@ -33,7 +36,8 @@ def _verdict(loop, zd, dm, qs, cy, ch, tol, growth_limit, hold=None) -> tuple[st
                 f"that mode is the sliding variable integrating the model error, as the linear part lets "
                 f"it (it leaves out the {hold.term}): a restoring gain of {hold.gamma_crit:.3g} per sample "
                 f"on sigma brings the loop inside the unit circle, and the {hold.term} exerts at least "
-                f"{hold.gamma_law:.3g} (x{hold.margin:.3g}) for |sigma| up to {hold.a_span:.3g} {u} (sigma(0), "
+                + ("" if hold.joint is None else f"(on joint {hold.joint + 1}, the weakest) ")
+                + f"{hold.gamma_law:.3g} (x{hold.margin:.3g}) for |sigma| up to {hold.a_span:.3g} {u} (sigma(0), "
                 f"the 2-cycle and the spread the disturbance keeps sigma at); with it the loop's max "
                 f"|lambda| is {hold.radius_held:.6g}"
             )
@@ -52,7 +56,8 @@ def _verdict(loop, zd, dm, qs, cy, ch, tol, growth_limit, hold=None) -> tuple[st
             why = ""
             if hold is not None and hold.gamma_crit is not None:
                 why = (
-                    f"; the {hold.term} cannot hold it: a restoring gain of {hold.gamma_crit:.3g} per "
+                    f"; the {hold.term}" + ("" if hold.joint is None else f" of joint {hold.joint + 1} (the weakest)")
+                    + f" cannot hold it: a restoring gain of {hold.gamma_crit:.3g} per "
                     f"sample on sigma would be needed, and it exerts only {hold.gamma_law:.3g} at the "
                     f"|sigma| = {hold.a_span:.3g} {u} that sigma(0), the 2-cycle and the disturbance "
                     f"give it (it reaches {hold.gamma_crit:.3g} only below {hold.a_hold:.3g} {u})"
@@ -68,17 +73,17 @@ def _verdict(loop, zd, dm, qs, cy, ch, tol, growth_limit, hold=None) -> tuple[st
     else:
         notes.append(
             f"The linear part is inside the unit circle along the whole reference (max |lambda| = "
-            f"{loop.max_critical:.4g} with the sliding-variable modes at G = {loop.gain:.6g} excepted)."
+            f"{loop.max_critical:.4g} with the sliding-variable modes at G = {_num(loop.gain, '.6g')} excepted)."
         )
-    if abs(loop.gain - 1.0) <= tol:
+    if np.all(np.abs(np.asarray(loop.gain) - 1.0) <= tol):
         notes.append(
-            f"The {len(loop.sliding_modes_worst)} sliding-variable modes sit at z = {loop.gain:.6g}: the "
+            f"The {len(loop.sliding_modes_worst)} sliding-variable modes sit at z = {_num(loop.gain, '.6g')}: the "
             "equivalent control holds s (Delta s = 0, eq. 13), and s converges only through the "
             "reaching law (parts (c), (d))."
         )
     # zero dynamics
     if zd.on_or_outside:
-        if zd.expected == -1.0:
+        if _is(zd.expected, -1.0):
             marginal.append(
                 f"The sliding variable e = q - q_r has the ZOH sampling zero at -1 (|z| up to "
                 f"{zd.max_modulus:.6g}): the one-step-ahead law cancels it, which leaves an undamped "
@@ -107,12 +112,34 @@ def _verdict(loop, zd, dm, qs, cy, ch, tol, growth_limit, hold=None) -> tuple[st
             marginal.append(txt + f", but {_brief(dm.growth, dm.discrete, 0.0, growth_limit)}.")
     elif dm.max_discrete >= 1.0 - 10 * tol:
         marginal.append(f"The delay-estimation margin is close to 1 (max {dm.max_discrete:.4g}).")
+    # (f) the delay margin along the tracking offset the reaching law leaves (part (b) is along
+    # the reference itself; a margin already >= 1 there is reported above)
+    if off is not None and dm.max_discrete < 1.0:
+        j = int(np.argmax(np.abs(off.offset).max(axis=1)))
+        where = (f"the {off.restoring} removes sigma's offset (up to {_vec(np.abs(off.sigma).max(axis=0), '.3g')} "
+                 f"{u}, the one-sample disturbance D the delay estimate applies a sample late, eq. 16) only "
+                 f"slowly, so the arm runs off the reference by up to {_vec(off.max_offset, '.3g')} rad{_most(off.max_offset)} "
+                 f"(at t = {off.t[j]:.2f} s), while the model is linearized at q_r")
+        if off.max_margin >= 1.0:
+            txt = (f"Along the tracking offset the law leaves, the delay estimate's loop is unstable: {where}; "
+                   f"there rho(I - M_model M_plant(q_r + e)^-1) = {_fmt_rho(off.max_margin)} at t = "
+                   f"{off.t_worst:.2f} s, first >= 1 at t = {off.first_outside:.2f} s (part (f))")
+            if off.growth >= lg:
+                unstable.append(txt + ".")
+            else:
+                marginal.append(txt + f", but {_brief(off.growth, off.margin, 0.0, growth_limit)}.")
+        elif off.max_margin >= 1.0 - 10 * tol:
+            marginal.append(f"Along the tracking offset the law leaves, the delay-estimation margin is close to 1 "
+                            f"(max {off.max_margin:.4g}): {where} (part (f)).")
+        elif off.max_offset.max() > OFFSET_NOTE:
+            notes.append(f"The {off.restoring} leaves a tracking offset of up to {_vec(off.max_offset, '.3g')} rad "
+                         f"(part (f)); the delay-estimation margin along it stays at {off.max_margin:.3g} (stable below 1).")
     # (d) cycle
     if cy.loop is not None:
         cl = cy.loop
         if cl.max_radius > 1 + tol:
-            txt = (f"about the terminal term's 2-cycle (+-{cy.amplitude:.3g}, incremental gain "
-                   f"G_c = {cy.gain_at_cycle:.3g}) the loop has |lambda| = {cl.max_radius:.4g} at "
+            txt = (f"about the terminal term's 2-cycle{_joint_txt(cl, zd)} (+-{_num(cy.amplitude, '.3g')}, incremental gain "
+                   f"G_c = {_num(cy.gain_at_cycle, '.3g')}) the loop has |lambda| = {cl.max_radius:.4g} at "
                    f"t = {cl.t_worst:.2f} s: the cycle is not a stable operating point and the chatter grows")
             if cl.growth >= lg:
                 unstable.append(_cap(txt) + ".")
@@ -122,13 +149,13 @@ def _verdict(loop, zd, dm, qs, cy, ch, tol, growth_limit, hold=None) -> tuple[st
             marginal.append(f"About the terminal 2-cycle a mode sits on the unit circle (|lambda| = {cl.max_radius:.6g}).")
     elif cy.law_has_terminal:
         notes.append(
-            f"The terminal 2-cycle (+-{cy.amplitude:.3g}) lies inside the disturbance band (kappa = "
+            f"The terminal 2-cycle (+-{_num(cy.amplitude, '.3g')}) lies inside the disturbance band (kappa = "
             f"{qs.kappa:.3g}), so it is not reached."
         )
     # chatter
     if ch.resonant or not np.all(np.isfinite(ch.velocity)):
         marginal.append(
-            f"The reaching law's (-1)^k chatter (input {ch.input_amplitude:.3g}) meets a closed-loop mode "
+            f"The reaching law's (-1)^k chatter (input {_num(ch.input_amplitude, '.3g')}) meets a closed-loop mode "
             "at z = -1: the linear part's response to it is unbounded, so the chatter is limited only by "
             "effects the linear analysis leaves out."
         )
@@ -159,3 +186,24 @@ def _brief(growth: float, radius: np.ndarray, tol: float, limit: float) -> str:
     if radius[-1] > 1 + tol:
         return amp + " before the horizon ends with the mode still outside (check a longer horizon)"
     return amp + " before the loop returns inside"
+
+
+def _fmt_rho(r: float) -> str:
+    return "inf (the plant refuses the offset state)" if not math.isfinite(r) else f"{r:.4g}"
+
+
+def _is(value, x: float) -> bool:
+    """Whether a float-or-per-joint value is ``x`` (on every joint)."""
+    return value is not None and bool(np.all(np.asarray(value) == x))
+
+
+def _joint_txt(loop, zd) -> str:
+    """' (joint 2's channel)' naming the joint that carries the loop's worst mode (n > 1)."""
+    n = len(loop.q_worst)
+    return f" (joint {loop.joint_worst + 1}'s channel)" if n > 1 else ""
+
+
+def _most(per_joint: np.ndarray) -> str:
+    """' (most on joint 2)' for a per-joint quantity of more than one joint (1-based)."""
+    v = np.asarray(per_joint, float)
+    return f" (most on joint {int(np.argmax(v)) + 1})" if v.size > 1 else ""
