@@ -498,8 +498,16 @@ def _ld9(K, i, c):
 
 @njit(**_J)
 def _add9(K, i, c, a):
-    for j in range(9):
-        K[i, c + j] += a[j]
+    # written out: a loop would index the tuple at run time (a switch per entry in numba's IR)
+    K[i, c] += a[0]
+    K[i, c + 1] += a[1]
+    K[i, c + 2] += a[2]
+    K[i, c + 3] += a[3]
+    K[i, c + 4] += a[4]
+    K[i, c + 5] += a[5]
+    K[i, c + 6] += a[6]
+    K[i, c + 7] += a[7]
+    K[i, c + 8] += a[8]
 
 
 @njit(**_J)
@@ -651,9 +659,10 @@ def aba(T, q, qd, tau, K, qdd):
         if princ != 0.0:  # revolute about +-e_k: U = +-(column k of A, row k of B)
             k = int(abs(princ)) - 1
             sg = 1.0 if princ > 0.0 else -1.0
-            un0, un1, un2 = sg * A[k], sg * A[3 + k], sg * A[6 + k]
-            uf0, uf1, uf2 = sg * B[3 * k], sg * B[3 * k + 1], sg * B[3 * k + 2]
-            d = A[4 * k] + T[i, T_ARM]
+            # read from K (still IA): the tuples indexed by a run-time k would compile to switches
+            un0, un1, un2 = sg * K[i, K_IA + k], sg * K[i, K_IA + 3 + k], sg * K[i, K_IA + 6 + k]
+            uf0, uf1, uf2 = sg * K[i, K_IB + 3 * k], sg * K[i, K_IB + 3 * k + 1], sg * K[i, K_IB + 3 * k + 2]
+            d = K[i, K_IA + 4 * k] + T[i, T_ARM]
             ui = tau[i] - sg * K[i, K_N + k]
         elif T[i, T_TYPE] == 0.0:  # U = (A a, B^T a)
             un0 = A[0] * ax + A[1] * ay + A[2] * az
