@@ -17,7 +17,7 @@ The algorithms are Featherstone's (*Rigid Body Dynamics Algorithms*, 2008), writ
   M + diag a (the controllers' law needs M itself, so it keeps these kernels);
 * :func:`aba` -- the same qdd by the articulated-body algorithm (Featherstone ch. 7, pinocchio
   ``aba``), three O(n) passes instead of the CRBA's O(n^2) and the Cholesky's O(n^3); the
-  engine's plant uses it: measured 9-13 % cheaper per call than :func:`forward_dynamics` on
+  engine's plant uses it: measured 6-13 % cheaper per call than :func:`forward_dynamics` on
   the Panda, 5-15 % on the paper's arm and an 8-joint chain, about equal on planar3
   (``benchmarks/arm_bench.py``, ``benchmarks/RESULTS.md``).
 

@@ -157,9 +157,10 @@ def advance(k0, k1, P, TM, TP, S, status, stop, aux, acc, XR, D, NZ, Ts, substep
                 tau[i] = u[i] + D[r, j, i]
             # RK4 x substeps of the plant's eq. 1, the torque held; NaN state where M + diag a is
             # not positive definite.  The plant's qdd by the articulated-body algorithm, for every
-            # n: per call 9-13 % cheaper than RNEA + CRBA + Cholesky on the Panda, 5-15 % on the
+            # n: per call 6-13 % cheaper than RNEA + CRBA + Cholesky on the Panda, 5-15 % on the
             # paper's arm and an 8-joint chain, about equal on planar3, never dearer
-            # (benchmarks/arm_bench.py --panda, RESULTS.md); one path for all n.  One call of the dynamics in a loop over the stages (each
+            # (benchmarks/arm_bench.py --panda, RESULTS.md); one path for all n.  It costs about
+            # 4-5 s more compilation on a first run (RESULTS.md).  One call of the dynamics in a loop over the stages (each
             # call site of a compiled function is compiled again: numba links and LLVM inlines it)
             Tr = TP[r]
             for _ in range(substeps):
