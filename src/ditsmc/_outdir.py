@@ -112,7 +112,8 @@ def _foreign_entry(out: Path, ours: Mapping[str, str | None]) -> str | None:
 
 #: The kind of a subdirectory of experiment files and results stores (``ours[name] = STORES``):
 #: ``NAME.toml`` files and ``NAME/`` directories, each a store (``manifest.json``,
-#: ``runs.jsonl``, ``metrics.csv`` and ``runs/*.npz``), nothing else.
+#: ``runs.jsonl``, ``metrics.csv`` and ``runs/*.npz``, and ``plots/*.png`` that ``ditsmc plot``
+#: writes into a store), nothing else.
 STORES = "stores"
 _STORE_FILES = ("manifest.json", "runs.jsonl", "metrics.csv")
 
@@ -130,6 +131,12 @@ def _foreign_in_stores(folder: Path) -> str | None:
         for item in sorted(sub.iterdir()):
             if _is_temporary(item.name) or (item.name in _STORE_FILES and regular(item)):
                 continue
+            if item.name == "plots" and item.is_dir() and not item.is_symlink():
+                # what ditsmc plot STORE writes (ditsmc.experiments.plot.plot_store): PNG files
+                bad = [t for t in item.iterdir() if not (_is_temporary(t.name) or (t.suffix == ".png" and regular(t)))]
+                if not bad:
+                    continue
+                return f"{name}/plots/{sorted(bad)[0].name}"
             if item.name == "runs" and item.is_dir() and not item.is_symlink():
                 bad = [t for t in item.iterdir() if not (_is_temporary(t.name) or (t.suffix == ".npz" and regular(t)))]
                 if not bad:

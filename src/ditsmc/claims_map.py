@@ -13,11 +13,15 @@ The map is read back from the stores (:func:`read_map`) and judged point by poin
 (:func:`judge`):
 
 * the four ordering claims of Table 2 (ADITSMC lowest MSE / IAFV, DSMC highest MSE / IAFV) by
-  :func:`ditsmc.seed_stats.paired_claims` -- the Wilcoxon signed-rank test, one-sided, paired by
-  replica (:data:`ditsmc.seed_stats.PAIRED_TEST`), every pair of a claim significant at
-  :data:`~ditsmc.seed_stats.ALPHA` for "holds", one pair significant the other way for "fails";
-* the headline (ADITSMC's max |e| per joint after the transient <= 0.004 rad, §4.3) by the
-  same test of max_j |e_j| - 0.004 against zero (one-sample signed-rank);
+  the rule of :func:`ditsmc.seed_stats.paired_claims` -- the Wilcoxon signed-rank test,
+  one-sided, paired by replica (:data:`ditsmc.seed_stats.PAIRED_TEST`), every pair of a claim
+  significant at :data:`~ditsmc.seed_stats.ALPHA` for "holds", one pair significant the other
+  way for "fails" -- but over every replica: a diverged run counts as worse than any finished
+  one, and "has the lowest" cannot hold for a law that diverged in any replica;
+* the headline (ADITSMC's max |e| per joint after the transient <= 0.004 rad, §4.3), a bound
+  on every run: "holds" when every replica finished within it, "fails" when one diverged or the
+  median of max_j |e_j| - 0.004 is significantly above zero (one-sample signed-rank), otherwise
+  "mixed (k of R above)";
 * whether ADITSMC differs from DITSMC at all: the same test, two-sided, on their MSE and IAFV,
   and the effect beside the noise: |median paired difference| over the seed-to-seed standard
   deviation of DITSMC's metric (> 1: their runs differ by more than the noise moves one of them).
@@ -54,7 +58,6 @@ from .seed_stats import (
     PAIRED_TEST,
     PairedTest,
     SeedTable,
-    paired_claims,
     paired_test,
 )
 from .study import HEADLINE_BOUND, TABLE2_ORDER, md_cell
@@ -401,6 +404,12 @@ def read_map(root: str | Path, settings: MapSettings = MapSettings(), *, axes: S
 
     def column(lst: list[Any]) -> tuple[np.ndarray, ...]:
         ok = np.array([r["status"] == "ok" for r in lst])
+        for r in lst:
+            if r["status"] == "ok" and not math.isfinite(_metric(r, "max_abs_e1")):
+                raise ValueError(
+                    f"a finished run has no max |e| after the transient: duration ({settings.duration:g} s) leaves "
+                    f"no sample after transient ({settings.transient:g} s); make duration - transient at least "
+                    f"one sample period ({PAPER_TS:g} s)")
         mse = np.array([_metric(r, "mse") for r in lst])
         iafv = np.array([_metric(r, "iafv") for r in lst])
         e = np.array([[_metric(r, "max_abs_e1"), _metric(r, "max_abs_e2")] for r in lst])
@@ -453,16 +462,37 @@ class Verdict:
         Judged from one noise-free run (every replica identical), not by the test.
     tests : dict of str to PairedTest
         The tests behind it (pair or ``"bound"`` -> test).
+    diverged : int
+        Replicas with a diverged run (of any law for an ordering claim, of ADITSMC for the
+        headline); an ordering claim counts them, as worse than any finished run.
+    label : str or None
+        The headline's "mixed (k of R above)" (``holds`` None).
     """
 
     holds: bool | None
     evidence: str
     deterministic: bool = False
     tests: Mapping[str, PairedTest] = field(default_factory=dict)
+    diverged: int = 0
+    label: str | None = None
 
     @property
     def word(self) -> str:
+        """"holds", "fails", "not established", or "mixed" (the headline: some replicas above
+        the bound, see :func:`judge`)."""
+        if self.holds is None and self.label is not None:
+            return "mixed"
         return {True: "holds", False: "fails", None: "not established"}[self.holds]
+
+    @property
+    def cell(self) -> str:
+        """The word with its detail, for a table cell."""
+        text = self.label if self.word == "mixed" and self.label else self.word
+        if self.deterministic:
+            text += " (noise-free)"
+        if self.diverged:
+            text += f" ({self.diverged} replicas with a diverged run)"
+        return text
 
 
 @dataclass(frozen=True)
@@ -498,31 +528,97 @@ def _deterministic_ordering(d: PointData, key: str) -> Verdict:
     return Verdict(holds, f"one noise-free run: {shown}", deterministic=True)
 
 
-def judge(d: PointData, settings: MapSettings, *, alpha: float = ALPHA,
-          bound: float = HEADLINE_BOUND) -> dict[str, Verdict]:
-    """Every claim of :data:`CLAIMS` at one point (see the module docstring for the rules)."""
+def _diverged_note(d: PointData) -> str:
+    """"k of R replicas diverged (LAW k, ...)", or "" when every run finished."""
+    bad = {n: int(np.count_nonzero(~d.ok[n])) for n in TABLE2_ORDER}
+    if not any(bad.values()):
+        return ""
+    rows = int(np.count_nonzero(~np.logical_and.reduce([d.ok[n] for n in TABLE2_ORDER])))
+    return (f"{rows} of {d.replicas} replicas have a diverged run ("
+            + ", ".join(f"{n} {k}" for n, k in bad.items() if k) + "), each counted as worse than any finished run")
+
+
+def _ordering(d: PointData, *, alpha: float) -> dict[str, Verdict]:
+    """The four ordering claims over every replica, diverged runs included.
+
+    Unlike :func:`ditsmc.seed_stats.paired_claims` (Table 2, which leaves diverged seeds out) a
+    diverged run is not dropped: it scores worse than any finished run (a value above every
+    finished one at the point, so that a pair where only one law diverged is a difference larger
+    than any between finished runs, and a pair where both diverged a tie), and a claim that a law
+    has the lowest metric cannot hold where that law diverged in any replica ("not established"
+    at best).  The evidence says how many replicas had a diverged run.
+    """
+    note = _diverged_note(d)
     out: dict[str, Verdict] = {}
-    det = d.deterministic
-    if det:
-        for key in CLAIMS:
-            if key != "headline_paper":
-                out[key] = _deterministic_ordering(d, key)
-    else:
-        for c in paired_claims(d.table(settings), alpha=alpha):
-            out[c.key] = Verdict(c.holds, c.evidence, tests=dict(c.tests))
+    for metric in ("mse", "iafv"):
+        raw = getattr(d, metric)
+        finite = np.concatenate([raw[n][d.ok[n]] for n in TABLE2_ORDER])
+        finite = finite[np.isfinite(finite)]
+        worst = 2.0 * float(np.max(np.abs(finite))) + 1.0 if finite.size else 1.0
+        vals = {n: np.where(d.ok[n] & np.isfinite(raw[n]), raw[n], worst) for n in TABLE2_ORDER}
+        for who, role in (("ADITSMC", "best"), ("DSMC", "worst")):
+            key = f"{metric}_{who.lower()}_{role}"
+            tests: dict[str, PairedTest] = {}
+            parts = []
+            for other in (n for n in TABLE2_ORDER if n != who):
+                lo, hi = (who, other) if role == "best" else (other, who)
+                t = paired_test(vals[lo], vals[hi])
+                tests[other] = t
+                parts.append(f"{lo} < {hi} in {100 * t.fraction:.0f} % of {t.n} replicas "
+                             f"(p = {t.p_less:.2g}; reverse p = {t.p_greater:.2g})")
+            holds: bool | None
+            if all(t.p_less < alpha for t in tests.values()):
+                holds = True
+            elif any(t.p_greater < alpha for t in tests.values()):
+                holds = False
+            else:
+                holds = None
+            if holds is True and role == "best" and not np.all(d.ok[who]):
+                holds = None  # the lowest metric is not claimed for a law that diverged
+            out[key] = Verdict(holds, "; ".join(parts + ([note] if note else [])), tests=tests,
+                               diverged=int(np.count_nonzero(~np.logical_and.reduce([d.ok[n] for n in TABLE2_ORDER]))))
+    return {k: out[k] for k in ("mse_aditsmc_best", "iafv_aditsmc_best", "mse_dsmc_worst", "iafv_dsmc_worst")}
+
+
+def _headline(d: PointData, *, det: bool, alpha: float, bound: float) -> Verdict:
+    """The headline, a bound on every run: see :func:`judge`."""
     e = np.max(d.max_abs_error["ADITSMC"], axis=1)
     ok = d.ok["ADITSMC"]
+    R = d.replicas
     if not np.all(ok):
-        out["headline_paper"] = Verdict(False, f"ADITSMC diverged in {int(np.count_nonzero(~ok))} of {d.replicas} replicas")
-    elif det:
-        out["headline_paper"] = Verdict(bool(e[0] <= bound), f"one noise-free run: max |e| = {e[0]:.3g} rad",
-                                        deterministic=True)
+        k = int(np.count_nonzero(~ok))
+        return Verdict(False, f"ADITSMC diverged in {k} of {R} replicas", diverged=k)
+    if det:
+        return Verdict(bool(e[0] <= bound), f"one noise-free run: max |e| = {e[0]:.3g} rad", deterministic=True)
+    above = int(np.count_nonzero(e > bound))
+    t = paired_test(e, np.full_like(e, bound))
+    evidence = (f"max |e| median {np.median(e):.3g} rad, worst {np.max(e):.3g} rad; above {bound:g} in {above} of "
+                f"{R} replicas (median above: p = {t.p_greater:.2g})")
+    if above == 0:
+        return Verdict(True, evidence, tests={"bound": t})
+    if t.p_greater < alpha:
+        return Verdict(False, evidence, tests={"bound": t})
+    return Verdict(None, evidence, tests={"bound": t}, label=f"mixed ({above} of {R} above)")
+
+
+def judge(d: PointData, settings: MapSettings, *, alpha: float = ALPHA,
+          bound: float = HEADLINE_BOUND) -> dict[str, Verdict]:
+    """Every claim of :data:`CLAIMS` at one point.
+
+    * The ordering claims: :func:`_ordering` (every replica, a diverged run worse than any
+      finished one), or at a noise-free point the one run's order.
+    * The headline, a bound on every run (per run, per joint): "holds" when ADITSMC finished in
+      every replica and stayed within ``bound`` in every one; "fails" when it diverged in any
+      replica, or the median of max_j |e_j| - bound over the replicas is significantly above 0
+      (one-sample signed-rank, p < ``alpha``); otherwise "mixed (k of R above)": some replicas
+      exceed the bound but not a significant majority.  At a noise-free point: the one run.
+    """
+    det = d.deterministic
+    if det:
+        out = {key: _deterministic_ordering(d, key) for key in CLAIMS if key != "headline_paper"}
     else:
-        t = paired_test(e, np.full_like(e, bound))
-        holds = True if t.p_less < alpha else (False if t.p_greater < alpha else None)
-        out["headline_paper"] = Verdict(holds, f"max |e| median {np.median(e):.3g} rad, worst {np.max(e):.3g} rad; "
-                                               f"below {bound:g} in {100 * t.fraction:.0f} % (p = {t.p_less:.2g})",
-                                        tests={"bound": t})
+        out = _ordering(d, alpha=alpha)
+    out["headline_paper"] = _headline(d, det=det, alpha=alpha, bound=bound)
     return out
 
 
@@ -565,14 +661,17 @@ def verdict_table(cmap: ClaimsMap) -> str:
         cells = [paper]
         for a in cmap.axes:
             parts = []
-            for word, mark in (("holds", "holds"), ("fails", "fails"), ("not established", "n.e.")):
-                at = [_coord(a, c) + ("*" if judged[a.name][c][key].deterministic else "")
-                      for c in a.coords if judged[a.name][c][key].word == word]
+            for word, mark in (("holds", "holds"), ("fails", "fails"), ("mixed", "mixed"),
+                               ("not established", "n.e.")):
+                at = [(_coord(a, c), ("*" if v.deterministic else "")
+                       + (f" ({v.label.removeprefix('mixed (')}" if word == "mixed" and v.label else "")
+                       + (f" ({v.diverged} diverged)" if v.diverged else ""))
+                      for c in a.coords for v in [judged[a.name][c][key]] if v.word == word]
                 if at and len(at) < len(a.coords):
-                    parts.append(f"{mark} at {', '.join(at)}")
+                    parts.append(f"{mark} at {', '.join(x + note for x, note in at)}")
                 elif at:
-                    starred = [x for x in at if x.endswith("*")]
-                    parts.append(f"{mark} everywhere" + (f" ({', '.join(starred)})" if starred else ""))
+                    noted = [x + note for x, note in at if note]  # starred, mixed or with diverged runs
+                    parts.append(f"{mark} everywhere" + (f" ({', '.join(noted)})" if noted else ""))
             cells.append("; ".join(parts))
         rows.append(cells)
     cells = ["ADITSMC differs from DITSMC beyond the noise (MSE / IAFV)"]
@@ -594,8 +693,7 @@ def _axis_table(cmap: ClaimsMap, axis: Axis, judged: Mapping[float, Mapping[str,
     for c in axis.coords:
         cells = [_coord(axis, c)]
         for key in CLAIMS:
-            v = judged[c][key]
-            cells.append(v.word + (" (noise-free)" if v.deterministic else ""))
+            cells.append(judged[c][key].cell)
         for m in ("mse", "iafv"):
             df = cmap.diffs[axis.name][c][m]
             cells.append(f"{100 * df.relative:+.3g} %, {df.effect:.3g}{' **differs**' if df.differs else ''}")
@@ -608,13 +706,14 @@ def summary_line(cmap: ClaimsMap) -> str:
     are not established."""
     n_points = sum(len(r) for r in cmap.points.values())
     judged = cmap.judged
-    counts = {w: 0 for w in ("holds", "fails", "not established")}
+    counts = {w: 0 for w in ("holds", "fails", "mixed", "not established")}
     for row in judged.values():
         for v in row.values():
             for x in v.values():
                 counts[x.word] += 1
     return (f"claims map: {len(cmap.axes)} axes, {n_points} points, {cmap.runs} runs in {cmap.elapsed:.1f} s; "
-            f"{counts['holds']} claim-points hold, {counts['fails']} fail, {counts['not established']} not established")
+            f"{counts['holds']} claim-points hold, {counts['fails']} fail, "
+            + (f"{counts['mixed']} mixed, " if counts["mixed"] else "") + f"{counts['not established']} not established")
 
 
 def _what_it_takes(cmap: ClaimsMap, zeta: Axis) -> str:
@@ -636,38 +735,75 @@ def _what_it_takes(cmap: ClaimsMap, zeta: Axis) -> str:
             f"{where_(lambda x: abs(x.relative) > 0.1, 'mse')}.")
 
 
-def report_section(cmap: ClaimsMap, figures: Mapping[str, Path], *, title: str) -> list[str]:
-    """The report's section on the map (Markdown lines)."""
-    judged = cmap.judged
-    s = cmap.settings
-    out = [title, "",
-           f"Where each of the paper's claims holds, over {len(cmap.axes)} axes ({', '.join(a.label for a in cmap.axes)}), "
-           f"each point judged over its replicas: {s.describe()}. Corrected formulation, §4.2's reference, Table 1 "
-           f"gains but for the swept one, torque noise {PAPER_TORQUE_NOISE_STD:g} N·m but on the noise axes. "
-           f"{cmap.runs} runs in {cmap.elapsed:.1f} s (stores read from `claims_map/`).", "",
-           f"Test: the ordering claims as in section 2, by the {PAIRED_TEST}, at α = {ALPHA:g} per pair "
-           "(replica r meets the same noise in every store, which pairs the runs); \"holds\" needs every pair "
-           "significant in the claimed direction, \"fails\" one pair significant the other way, otherwise "
-           f"\"not established\". The headline: the same test of ADITSMC's max_j |e_j| after {s.transient:g} s "
-           f"minus {HEADLINE_BOUND:g} rad against zero. A point without any noise gives every replica the same "
-           "run, so it is judged by that one run (marked * or \"noise-free\"), not by a test over copies of it.", "",
-           f"Why these settings suffice: {s.duration - s.transient:g} s after the transient covers "
-           f"{100 * (s.duration - s.transient) / REFERENCE_PERIOD:.0f} % of the reference's {REFERENCE_PERIOD:g} s "
-           "period, and every metric's seed-to-seed spread is measured, not assumed; "
-           f"{s.seeds} replicas give the signed-rank test a smallest one-sided p of 2^-{s.seeds} "
-           f"({2.0 ** -s.seeds:.1g}), so a consistent ordering is detected and an inconsistent one is not "
-           "called. MSE here includes the start-up over a shorter run than Table 2's 500 s, so it weighs the "
-           "start-up more; section 2 is the check at the paper's length.", "",
-           "Per claim, where it holds along each axis:", "", verdict_table(cmap), ""]
-    out += ["\"ADITSMC differs from DITSMC beyond the noise\": the two-sided signed-rank test of their paired "
-            "difference is significant and the median difference exceeds the seed-to-seed standard deviation "
-            "of DITSMC's metric (effect > 1); at a noise-free point there is no spread, so any difference "
-            "counts. * marks a noise-free point.", ""]
-    for key, paper in CLAIMS.items():
-        if key in figures:
-            out += [f"![{paper}]({Path(figures[key]).as_posix()})", f"*Claims map: {paper}.*", ""]
-    # what it takes for ADITSMC to differ from DITSMC
-    zeta = next(a for a in cmap.axes if a.name == "zeta")
+#: Below this fraction of the reference's period after the transient, the report warns that the
+#: runs do not see the reference's whole cycle.
+COVERAGE_WARN = 0.5
+
+
+def _adequacy(s: MapSettings, *, alpha: float = ALPHA) -> str:
+    """What the settings can show, worded from the numbers: the coverage of the reference's
+    period after the transient, and whether the signed-rank test's smallest one-sided p over
+    ``s.seeds`` replicas (2^-seeds, all differences of one sign) is below ``alpha``."""
+    after = s.duration - s.transient
+    cover = after / REFERENCE_PERIOD
+    p_min = 2.0 ** -s.seeds
+    if cover >= COVERAGE_WARN:
+        first = (f"{after:g} s after the transient cover {100 * cover:.0f} % of the reference's "
+                 f"{REFERENCE_PERIOD:g} s period")
+    else:
+        first = (f"**Caution:** {after:g} s after the transient cover only {100 * cover:.2g} % of the reference's "
+                 f"{REFERENCE_PERIOD:g} s period, so the metrics see part of its cycle only")
+    if p_min < alpha:
+        second = (f"{s.seeds} replicas give the signed-rank test a smallest one-sided p of 2^-{s.seeds} "
+                  f"({p_min:.2g}) < α = {alpha:g}, so an ordering consistent over the replicas can be detected")
+    else:
+        second = (f"**Caution:** {s.seeds} replicas give the signed-rank test a smallest one-sided p of "
+                  f"2^-{s.seeds} ({p_min:.2g}) >= α = {alpha:g}, so no ordering can be significant: every "
+                  "noisy ordering claim is \"not established\" whatever the runs")
+    return (f"What these settings can show: {first}; {second}. Every metric's seed-to-seed spread is measured, "
+            "not assumed. MSE here includes the start-up over a shorter run than Table 2's 500 s, so it weighs "
+            "the start-up more; section 2 is the check at the paper's length.")
+
+
+def _tests_of(cmap: ClaimsMap) -> int:
+    return sum(len(v.tests) for row in cmap.judged.values() for vs in row.values() for v in vs.values())
+
+
+def bonferroni_changes(cmap: ClaimsMap, *, alpha: float = ALPHA) -> list[tuple[str, float, str, str, str]]:
+    """The verdicts that change when every point is judged at alpha / m (Bonferroni), m the
+    number of signed-rank tests behind the map's verdicts: (axis, coordinate, claim, word at
+    alpha, word at alpha / m)."""
+    m = max(1, _tests_of(cmap))
+    out = []
+    for a in cmap.axes:
+        for c, d in cmap.points[a.name].items():
+            strict = judge(d, cmap.settings, alpha=alpha / m)
+            for key, v in cmap.judged[a.name][c].items():
+                if strict[key].word != v.word:
+                    out.append((a.name, c, key, v.word, strict[key].word))
+    return out
+
+
+def _multiplicity(cmap: ClaimsMap, *, alpha: float = ALPHA) -> str:
+    """The sentence on multiple comparisons, from the map's p-values."""
+    n_points = sum(len(r) for r in cmap.points.values())
+    m = _tests_of(cmap)
+    changes = bonferroni_changes(cmap, alpha=alpha)
+    head = (f"Multiple comparisons: each verdict is per point at α = {alpha:g}, without correction for the "
+            f"{n_points} points × {len(CLAIMS)} claims ({m} signed-rank tests behind the noisy verdicts; "
+            "noise-free points are judged without a test). ")
+    if m == 0:
+        return head + "No verdict rests on a test."
+    if not changes:
+        return head + f"Under Bonferroni (α / {m} = {alpha / m:.2g} per test) no verdict would change."
+    shown = "; ".join(f"{ax} {c:g} {CLAIMS[k].replace('|', chr(92) + '|')}: {w0} -> {w1}" for ax, c, k, w0, w1 in changes)
+    return head + (f"Under Bonferroni (α / {m} = {alpha / m:.2g} per test) {len(changes)} verdicts would change: "
+                   f"{shown}.")
+
+
+def _zeta_section(cmap: ClaimsMap, zeta: Axis) -> list[str]:
+    """The subsection on what it takes for ADITSMC to differ from DITSMC (the zeta axis)."""
+    out: list[str] = []
     rows = []
     for c in zeta.coords:
         bh = cmap.beta_hat.get(c, math.nan)
@@ -682,8 +818,44 @@ def report_section(cmap: ClaimsMap, figures: Mapping[str, Path], *, title: str) 
             "(median difference over DITSMC's seed-to-seed standard deviation):", "",
             "| ζ | Ts/ζ | RMS β̂ | RMS β̂ / (β Ts²) | MSE A-D (effect) | IAFV A-D (effect) |",
             "|---:|---:|---:|---:|---:|---:|", *rows, ""]
+    out += [_what_it_takes(cmap, zeta), ""]
+    return out
+
+
+def report_section(cmap: ClaimsMap, figures: Mapping[str, Path], *, title: str) -> list[str]:
+    """The report's section on the map (Markdown lines)."""
+    judged = cmap.judged
+    s = cmap.settings
+    out = [title, "",
+           f"Where each of the paper's claims holds, over {len(cmap.axes)} axes ({', '.join(a.label for a in cmap.axes)}), "
+           f"each point judged over its replicas: {s.describe()}. Corrected formulation, §4.2's reference, Table 1 "
+           f"gains but for the swept one, torque noise {PAPER_TORQUE_NOISE_STD:g} N·m but on the noise axes. "
+           f"{cmap.runs} runs in {cmap.elapsed:.1f} s (stores read from `claims_map/`).", "",
+           f"Test: the ordering claims as in section 2, by the {PAIRED_TEST}, at α = {ALPHA:g} per pair "
+           "(replica r meets the same noise in every store, which pairs the runs); \"holds\" needs every pair "
+           "significant in the claimed direction, \"fails\" one pair significant the other way, otherwise "
+           "\"not established\". A diverged run is not dropped: it counts as worse than any finished run, "
+           "and \"has the lowest\" cannot hold for a law that diverged in any replica (the cell says how many "
+           f"replicas had a diverged run). The headline is a bound on every run: \"holds\" when ADITSMC finished "
+           f"in every replica with max_j |e_j| after {s.transient:g} s at most {HEADLINE_BOUND:g} rad in every "
+           "one; \"fails\" when it diverged in a replica or the median of max_j |e_j| - "
+           f"{HEADLINE_BOUND:g} rad is significantly above zero (one-sample signed-rank); otherwise \"mixed "
+           "(k of R above)\". A point without any noise gives every replica the same "
+           "run, so it is judged by that one run (marked * or \"noise-free\"), not by a test over copies of it.", "",
+           _multiplicity(cmap), "",
+           _adequacy(s), "",
+           "Per claim, where it holds along each axis:", "", verdict_table(cmap), ""]
+    out += ["\"ADITSMC differs from DITSMC beyond the noise\": the two-sided signed-rank test of their paired "
+            "difference is significant and the median difference exceeds the seed-to-seed standard deviation "
+            "of DITSMC's metric (effect > 1); at a noise-free point there is no spread, so any difference "
+            "counts. * marks a noise-free point.", ""]
+    for key, paper in CLAIMS.items():
+        if key in figures:
+            out += [f"![{paper}]({Path(figures[key]).as_posix()})", f"*Claims map: {paper}.*", ""]
+    # what it takes for ADITSMC to differ from DITSMC
+    zeta = next((a for a in cmap.axes if a.name == "zeta"), None)
     if zeta is not None:
-        out += [_what_it_takes(cmap, zeta), ""]
+        out += _zeta_section(cmap, zeta)
     if "aditsmc_vs_ditsmc" in figures:
         out += [f"![ADITSMC against DITSMC]({Path(figures['aditsmc_vs_ditsmc']).as_posix()})",
                 "*Claims map: ADITSMC against DITSMC, median paired relative difference along each axis; filled "
@@ -733,7 +905,7 @@ def _finish(fig: Any) -> None:
     fig.subplots_adjust(left=0.07, right=0.98, bottom=0.09, top=0.92, wspace=0.28, hspace=0.35)
 
 
-_COLOR = {"holds": "tab:green", "fails": "tab:red", "not established": "0.6"}
+_COLOR = {"holds": "tab:green", "fails": "tab:red", "mixed": "tab:orange", "not established": "0.6"}
 
 
 def draw(cmap: ClaimsMap, directory: str | Path) -> dict[str, Path]:
@@ -818,7 +990,21 @@ def draw(cmap: ClaimsMap, directory: str | Path) -> dict[str, Path]:
         if a is cmap.axes[0]:
             ax.legend(fontsize=7)
     gain_ax = axes[len(cmap.axes)]
-    zetas = sorted(cmap.beta_hat) or [1.0]
+    zetas = sorted(cmap.beta_hat)
+    if not zetas:  # no zeta axis in the map (or no gains run finished): nothing to show
+        gain_ax.set_axis_off()
+    else:
+        _gains_panel(gain_ax, cmap, zetas)
+    _finish(fig)
+    fig.suptitle("ADITSMC against DITSMC: median paired relative difference (filled: beyond the noise)", fontsize=9)
+    path = directory / "claims_map_aditsmc_vs_ditsmc.png"
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    out["aditsmc_vs_ditsmc"] = path
+    return out
+
+
+def _gains_panel(gain_ax: Any, cmap: ClaimsMap, zetas: list[float]) -> None:
     gain_ax.plot(zetas, [cmap.beta_hat.get(z, math.nan) for z in zetas], "o-", color="tab:blue", lw=1, label="RMS β̂ (ADITSMC)")
     gain_ax.axhline(cmap.beta_fixed, color="k", lw=0.8, ls="--", label="β Ts² (DITSMC)")
     gain_ax.set_xscale("log")
@@ -827,13 +1013,6 @@ def draw(cmap: ClaimsMap, directory: str | Path) -> dict[str, Path]:
     gain_ax.set_ylabel("switching gain (units of s)")
     gain_ax.grid(True, alpha=0.3)
     gain_ax.legend(fontsize=7)
-    _finish(fig)
-    fig.suptitle("ADITSMC against DITSMC: median paired relative difference (filled: beyond the noise)", fontsize=9)
-    path = directory / "claims_map_aditsmc_vs_ditsmc.png"
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
-    out["aditsmc_vs_ditsmc"] = path
-    return out
 
 
 # ====================================================================== reproduce's hook

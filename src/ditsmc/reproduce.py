@@ -819,12 +819,12 @@ def run(args: argparse.Namespace) -> int:
         log(f"beyond the paper (estimators and baselines): {study.beyond.elapsed:.1f} s")
     from .claims_map import swept_beside
 
-    with swept_beside(study, out, skip=bool(getattr(args, "no_claims_map", False)), log=log) as study:
-        try:
+    try:  # the claims map writes its stores (beside --out) too: a full disk there is a write failure
+        with swept_beside(study, out, skip=bool(getattr(args, "no_claims_map", False)), log=log) as study:
             written = write_outputs(study, out, jobs=args.jobs, log=log)
-        except (OSError, ValueError) as exc:
-            return fail(f"could not write --out {args.out}: {exc}; the previous output, if any, is kept",
-                        EXIT_WRITE_FAILED)
+    except (OSError, ValueError) as exc:
+        return fail(f"could not write --out {args.out}: {exc}; the previous output, if any, is kept",
+                    EXIT_WRITE_FAILED)
 
     for r in study.main_runs():
         if not r.ok:
