@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import csv
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -97,18 +98,85 @@ def test_each_ordering_verdict_is_scipys_wilcoxon_on_the_stores_csv(small, axis_
         assert [v.tests[o].p_greater for o in others] == greater
 
 
-def test_the_headline_verdict_is_the_one_sample_signed_rank_test_against_the_bound(small):
+def test_the_headline_p_value_is_scipys_one_sample_signed_rank_test_against_the_bound(small):
+    """Oracle for the number: scipy's one-sided p of max_j |e_j| - bound, read from the CSV (the
+    rule on top of it is checked on hand-computed points below)."""
     cmap, _ = small
     axis = next(a for a in cm.AXES if a.name == "c")
     for coord in axis.coords:
         e1 = _column(cmap.root, axis, "ADITSMC", coord, "max_abs_e1")
         e2 = _column(cmap.root, axis, "ADITSMC", coord, "max_abs_e2")
         d = np.maximum(e1, e2) - HEADLINE_BOUND
-        p = stats.wilcoxon(d, zero_method="wilcox", alternative="less").pvalue
         v = cmap.judged["c"][coord]["headline_paper"]
-        assert v.tests["bound"].p_less == p
-        assert v.holds is (True if p < ALPHA else None if stats.wilcoxon(d, alternative="greater").pvalue >= ALPHA
-                           else False)
+        assert v.tests["bound"].p_greater == stats.wilcoxon(d, zero_method="wilcox", alternative="greater").pvalue
+        assert (v.word == "holds") == bool(np.all(d <= 0))
+
+
+def _headline_point(e):
+    e = np.asarray(e, float)
+    return cm.PointData(
+            mse={n: np.arange(e.size) + k for k, n in enumerate(TABLE2_ORDER)},
+            iafv={n: np.arange(e.size) + k for k, n in enumerate(TABLE2_ORDER)},
+            max_abs_error={n: np.column_stack([e, e / 2]) for n in TABLE2_ORDER},
+            ok={n: np.ones(e.size, bool) for n in TABLE2_ORDER}, replicas=e.size)
+
+
+def test_the_headline_is_a_bound_on_every_replica_hand_computed():
+    """Hand-computed: the bound must hold in every run.
+
+    * 20 replicas, 7 above by 1e-4 and 13 below by 1e-3: the old median test said "holds"
+      (p_less tiny); now "mixed (7 of 20 above)" (p_greater > 0.05: 7 positive ranks 1..7,
+      W+ = 28, far below the mean 105);
+    * 6 replicas, 5 above and the one below the largest |difference|: W+ = 1+...+5 = 15,
+      P(W+ >= 15) = 14/64 = 0.219 (the subsets of {1..6} with sum <= 6 are 14) -> mixed;
+    * the same with the one below the smallest |difference|: W+ = 20, P = 2/64 -> fails;
+    * every replica at or below the bound -> holds; one diverged -> fails.
+    """
+    b = HEADLINE_BOUND
+    seven = np.r_[b + 1e-4 + 1e-7 * np.arange(7), b - 1e-3 - 1e-7 * np.arange(13)]
+    v = cm.judge(_headline_point(seven), SMALL)["headline_paper"]
+    assert v.word == "mixed" and v.label == "mixed (7 of 20 above)" and v.holds is None, v.evidence
+    assert "7 of 20" in v.cell
+    five_big_below = np.r_[b + 1e-4 * np.arange(1, 6), b - 6e-4]
+    v = cm.judge(_headline_point(five_big_below), SMALL)["headline_paper"]
+    assert v.tests["bound"].p_greater == pytest.approx(14 / 64, rel=1e-12) and v.word == "mixed"
+    five_small_below = np.r_[b + 1e-4 * np.arange(2, 7), b - 1e-4]
+    v = cm.judge(_headline_point(five_small_below), SMALL)["headline_paper"]
+    assert v.tests["bound"].p_greater == pytest.approx(2 / 64, rel=1e-12) and v.word == "fails"
+    within = np.r_[b, b - 1e-4 * np.arange(1, 6)]  # at the bound counts as within
+    assert cm.judge(_headline_point(within), SMALL)["headline_paper"].word == "holds"
+    d = _headline_point(within)
+    d.ok["ADITSMC"][2] = False
+    v = cm.judge(d, SMALL)["headline_paper"]
+    assert v.word == "fails" and v.diverged == 1
+
+
+def test_a_diverged_run_is_worse_than_any_finished_one_and_the_best_cannot_have_diverged():
+    """Hand-computed: 12 replicas all in the claimed order.  ADITSMC diverged in 5: leaving them
+    out (Table 2's rule) gave p = 2^-7 and "holds"; counted as worse, ADITSMC - DITSMC has 7
+    negative differences (-1, tied ranks 1..7) and 5 positive ones (ranks 8..12, W+ = 50): not "holds",
+    and the evidence says 5 replicas had a diverged run.  DSMC diverged in 3: "DSMC has the
+    highest MSE" holds with p = 2^-12 (a diverged run is the highest), and the cell says 3."""
+    r = np.arange(12.0)
+    d = _point(1.0 + r, 2.0 + r, 3.0 + r)
+    d.ok["ADITSMC"][[0, 3, 5, 8, 11]] = False
+    v = cm.judge(d, SMALL)
+    best = v["mse_aditsmc_best"]
+    assert best.word != "holds" and best.diverged == 5 and "5 of 12 replicas" in best.evidence
+    w_plus = sum(range(8, 13))
+    assert w_plus == 50
+    # the signed-rank test sees ranks only: seven ties at -1, then five larger positive ones
+    exact = stats.wilcoxon(np.r_[-np.ones(7), 100.0 + np.arange(5)], alternative="greater").pvalue
+    assert best.tests["DITSMC"].p_greater == pytest.approx(exact, rel=1e-12)
+    assert "5 replicas with a diverged run" in best.cell
+    d = _point(1.0 + r, 2.0 + r, 3.0 + r)
+    d.ok["DSMC"][[1, 2, 9]] = False
+    v = cm.judge(d, SMALL)
+    worst = v["mse_dsmc_worst"]
+    assert worst.word == "holds" and worst.tests["DITSMC"].p_less == pytest.approx(2.0**-12) and worst.diverged == 3
+    assert v["mse_aditsmc_best"].word == "holds"  # ADITSMC finished everywhere and beats a diverged DSMC
+    d.ok["ADITSMC"][4] = False  # one diverged run is enough: the best cannot have diverged
+    assert cm.judge(d, SMALL)["mse_aditsmc_best"].word != "holds"
 
 
 def test_aditsmc_against_ditsmc_is_the_two_sided_test_and_the_effect_beside_the_noise(small):
@@ -329,3 +397,93 @@ def test_reproduces_hook_removes_its_sibling_after_the_block_and_on_error(tmp_pa
     assert not seen[1][0].exists() and list(tmp_path.iterdir()) == []
     with cm.swept_beside(study, tmp_path / "paper", skip=True) as got:
         assert got is study and len(seen) == 2
+
+
+# ---------------------------------------------------------------------- review fixes
+def test_a_map_without_a_zeta_axis_has_a_report_section_and_figures(planted, tmp_path):
+    """``axes`` is a parameter: a map of other axes (PLANTED_AXES has no zeta) reports and draws
+    without the zeta subsection and with the gains panel left empty."""
+    figs = cm.draw(planted, tmp_path)
+    assert set(figs) == {*cm.CLAIMS, "aditsmc_vs_ditsmc"} and all(p.stat().st_size > 5_000 for p in figs.values())
+    text = "\n".join(cm.report_section(planted, {k: p.name for k, p in figs.items()}, title="## X"))
+    assert "What it takes for ADITSMC" not in text and "#### Axis σ" in text
+
+
+def test_the_settings_sentence_warns_from_the_numbers():
+    """Coverage of the 250 s period after the transient: 0.01 s is 0.004 %; 2^-4 = 0.0625 >= 0.05
+    cannot be significant, 2^-5 = 0.03125 can; the defaults (100 s = 40 %, 2^-20) do not warn."""
+    short = cm._adequacy(cm.MapSettings(duration=0.02, transient=0.01, seeds=20))
+    assert "**Caution:** 0.01 s after the transient cover only 0.004 % of the reference's 250 s period" in short
+    assert "can be detected" in short and short.count("Caution") == 1
+    few = cm._adequacy(cm.MapSettings(seeds=4))
+    assert "2^-4 (0.062) >= α = 0.05, so no ordering can be significant" in few and "40 %" in few
+    assert "Caution" not in cm._adequacy(cm.MapSettings(seeds=5))
+    default = cm._adequacy(cm.MapSettings())
+    assert "Caution" not in default and "cover 40 % of the reference's 250 s period" in default
+
+
+def _one_point_map(planted, d):
+    axis = cm.Axis("h", "controller.zeta", "h", (1.0,), (1.0,), ("ADITSMC",))
+    return replace(planted, axes=(axis,), points={"h": {1.0: d}}, judged={"h": {1.0: cm.judge(d, PLANTED)}})
+
+
+def test_multiple_comparisons_are_counted_and_bonferroni_applied_to_the_p_values(planted):
+    """Hand-computed: one point, 4 ordering claims x 2 pairs + the headline's test = 9 tests.  MSE
+    in the claimed order in every replica: p = 2^-R per pair.  R = 8: 2^-8 = 0.0039 < 0.05/9 =
+    0.0056, nothing changes; R = 6: 2^-6 = 0.0156 > 0.0056, both MSE claims become not established
+    (the IAFVs are equal, not established either way; the headline's "holds" needs no test)."""
+    r = np.arange(8.0)
+    cmap = _one_point_map(planted, _point(1.0 + r, 2.0 + r, 3.0 + r))
+    assert cm._tests_of(cmap) == 9 and cm.bonferroni_changes(cmap) == []
+    assert "Under Bonferroni (α / 9 = 0.0056 per test) no verdict would change." in cm._multiplicity(cmap)
+    assert "1 points × 5 claims (9 signed-rank tests" in cm._multiplicity(cmap)
+    r = np.arange(6.0)
+    cmap = _one_point_map(planted, _point(1.0 + r, 2.0 + r, 3.0 + r))
+    assert cm.bonferroni_changes(cmap) == [("h", 1.0, "mse_aditsmc_best", "holds", "not established"),
+                                           ("h", 1.0, "mse_dsmc_worst", "holds", "not established")]
+    assert "2 verdicts would change" in cm._multiplicity(cmap)
+
+
+def test_no_sample_after_the_transient_is_a_clear_error(tmp_path):
+    s = cm.MapSettings(duration=0.01, transient=0.005, seeds=2)
+    axes = PLANTED_AXES[:1]
+    cm.run_map(tmp_path, s, axes=axes)
+    with pytest.raises(ValueError, match=r"duration \(0.01 s\) leaves no sample after transient \(0.005 s\)"):
+        cm.read_map(tmp_path, s, axes=axes)
+
+
+SHORT = ["--horizon", "2", "--seeds", "0", "--no-beyond", "--noise-levels", "", "--quiet"]
+
+
+def test_reproduce_then_plot_a_store_then_reproduce_again(tmp_path, capsys):
+    """``ditsmc plot OUT/claims_map/<store>`` writes ``plots/*.png`` into the store: ditsmc's own,
+    so the next ``ditsmc reproduce --out OUT`` replaces the output instead of refusing."""
+    out = tmp_path / "paper"
+    assert main(["reproduce", "--out", str(out), *SHORT]) == 0
+    assert main(["plot", str(out / "claims_map" / "zeta-ADITSMC")]) == 0
+    plots = sorted(p.name for p in (out / "claims_map" / "zeta-ADITSMC" / "plots").iterdir())
+    assert plots and all(p.endswith(".png") for p in plots)
+    capsys.readouterr()
+    assert main(["reproduce", "--out", str(out), "--no-claims-map", *SHORT]) == 0, capsys.readouterr().err
+    assert not (out / "claims_map").exists()  # replaced by the new output, which has no map
+    # anything else in a store's plots/ is still refused
+    assert main(["reproduce", "--out", str(out), *SHORT]) == 0
+    (out / "claims_map" / "zeta-ADITSMC" / "plots").mkdir()
+    (out / "claims_map" / "zeta-ADITSMC" / "plots" / "notes.txt").write_text("mine")
+    capsys.readouterr()
+    assert main(["reproduce", "--out", str(out), "--no-claims-map", *SHORT]) == 2
+    assert "zeta-ADITSMC/plots/notes.txt" in capsys.readouterr().err
+
+
+def test_a_full_disk_while_the_map_runs_is_a_write_failure(tmp_path, monkeypatch, capsys):
+    import errno
+
+    def full(*args, **kwargs):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(cm, "run_map", full)
+    out = tmp_path / "paper"
+    assert main(["reproduce", "--out", str(out), *SHORT]) == 4
+    err = capsys.readouterr().err
+    assert "could not write --out" in err and "No space left on device" in err and "internal error" not in err
+    assert not out.exists() and list(tmp_path.iterdir()) == []  # nothing half-written, no sibling left

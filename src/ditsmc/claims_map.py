@@ -735,9 +735,10 @@ def _what_it_takes(cmap: ClaimsMap, zeta: Axis) -> str:
             f"{where_(lambda x: abs(x.relative) > 0.1, 'mse')}.")
 
 
-#: Below this fraction of the reference's period after the transient, the report warns that the
-#: runs do not see the reference's whole cycle.
-COVERAGE_WARN = 0.5
+#: Below this fraction of the reference's period after the transient (a quarter: from a zero
+#: crossing of the sine to its peak, where its speed and acceleration are extreme), the report
+#: warns that the runs see only part of the reference's cycle.
+COVERAGE_WARN = 0.25
 
 
 def _adequacy(s: MapSettings, *, alpha: float = ALPHA) -> str:
