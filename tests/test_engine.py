@@ -130,6 +130,40 @@ def test_one_scenario_of_a_batch_equals_it_run_alone_bit_for_bit(model, arm):
         np.testing.assert_array_equal(batch.results[i].internals["D_hat"], single.internals["D_hat"])
 
 
+def test_a_small_batch_is_split_evenly_over_the_workers_and_keeps_its_bits(model, arm, monkeypatch):
+    """25 runs on 2 workers run as blocks of 13 and 12 (not one block of 25 on one core, as the
+    default block_size of 256 would give), and every run's metrics and trajectory equal those of
+    the same runs as one block (workers=1), bit for bit."""
+    from ditsmc import batch as B
+
+    scenarios = grid(model, arm) + [Scenario(ADITSMC(model), disturbance=NOISE, seed=7)]
+    ref = ditsmc.PaperReference()
+    sizes = []
+    real = B.run_block
+
+    def spy(params, *args, **kwargs):
+        sizes.append(params.shape[1])
+        return real(params, *args, **kwargs)
+
+    monkeypatch.setattr(B, "run_block", spy)
+    split = simulate_batch(scenarios, ref, duration=20.0, keep_trajectories=True, workers=2)
+    assert sorted(sizes) == [12, 13]
+    sizes.clear()
+    whole = simulate_batch(scenarios, ref, duration=20.0, keep_trajectories=True, workers=1)
+    assert sizes == [25]
+    assert B.block_split(200, 2, 256) == 100 and B.block_split(1000, 2, 256) == 256
+    assert B.block_split(3, 8, 256) == 1
+    for attr in ("mse", "iafv", "max_abs_error", "rms_error", "diverged_at", "n_kept"):
+        np.testing.assert_array_equal(getattr(split, attr), getattr(whole, attr))
+    assert split.status == whole.status and split.cause == whole.cause
+    for a, b in zip(split.results, whole.results):
+        np.testing.assert_array_equal(a.x, b.x)
+        np.testing.assert_array_equal(a.u, b.u)
+        np.testing.assert_array_equal(a.d, b.d)
+        for k in a.internals:
+            np.testing.assert_array_equal(a.internals[k], b.internals[k])
+
+
 def test_batch_metrics_equal_evaluate(model, arm):
     """Running sums in the kernel against evaluate() on the trajectory: equal to 1e-12 relative
     (only the order of summation differs)."""

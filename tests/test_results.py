@@ -213,8 +213,8 @@ def _traced(fn):
 
 
 def test_the_batch_memory_estimate_holds_to_a_measurement(model):
-    """tracemalloc over a kept batch of 20 runs x 10,000 steps: the estimate is at or above the
-    measured peak and within 10 % of it; the results keep 27 floats per run-step (t, x, x_r, u,
+    """tracemalloc over a kept batch of 20 runs x 10,000 steps (two blocks of 10 on the two
+    workers): the estimate is at or above the measured peak and within 10 % of it; the results keep 27 floats per run-step (t, x, x_r, u,
     d and the 14 internals: 2.16 MB per 10,000 steps), counted by hand."""
     from ditsmc.batch import batch_memory
 
@@ -232,6 +232,12 @@ def test_the_batch_memory_estimate_holds_to_a_measurement(model):
     _, peak, _ = _traced(lambda: ditsmc.simulate_batch(scenarios, ref, duration=N * 0.01, workers=2))
     estimate = batch_memory(R, N, keep_trajectories=False, workers=2)
     assert peak <= estimate <= 1.20 * peak, (peak, estimate)  # small: chunk buffers and the reference
+    # many short runs: the fixed bytes per run (noise generators, parameters) dominate
+    R, N = 300, 500
+    scenarios = [ditsmc.Scenario(ADITSMC(model), disturbance=dist, seed=i) for i in range(R)]
+    _, peak, _ = _traced(lambda: ditsmc.simulate_batch(scenarios, ref, duration=N * 0.01, workers=2))
+    estimate = batch_memory(R, N, keep_trajectories=False, workers=2)
+    assert peak <= estimate <= 1.20 * peak, (peak, estimate)
 
 
 def test_a_batch_too_big_for_the_machine_is_refused_before_it_runs(model, monkeypatch):
@@ -248,7 +254,7 @@ def test_a_batch_too_big_for_the_machine_is_refused_before_it_runs(model, monkey
     with pytest.raises(ValueError, match=r"duration=1e\+09 s \(1,000 runs × 100,000,000,000 steps .*needs about 8 TB"):
         ditsmc.simulate_batch(scenarios, ditsmc.PaperReference(), duration=1e9)
     monkeypatch.setattr(_memory, "available_bytes", lambda: (10**6, "a test's figure"))
-    with pytest.raises(ValueError, match=r"4 runs × 1,000 steps needs about 1\.6\d MB of memory, and 1 MB is "
+    with pytest.raises(ValueError, match=r"4 runs × 1,000 steps needs about 1\.7\d MB of memory, and 1 MB is "
                                          r"available \(a test's figure\): shorten duration, pass fewer"):
         ditsmc.simulate_batch(scenarios[:4], ditsmc.PaperReference(), duration=10.0, keep_trajectories=True)
     monkeypatch.undo()

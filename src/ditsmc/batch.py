@@ -253,6 +253,12 @@ def simulate_batch(
 _NO_DISTURBANCE = Disturbance()
 
 
+def block_split(n_runs: int, workers: int, block_size: int) -> int:
+    """Runs per block: ``n_runs`` split evenly over ``workers`` (every run costs about the same),
+    at most ``block_size``.  The last block may be shorter."""
+    return max(1, min(block_size, -(-n_runs // workers)))
+
+
 def _stream(dist: Disturbance, n: int, Ts: float, seed: int, templates: dict[int, DisturbanceStream]) -> DisturbanceStream:
     """``dist.stream(n_joints=n, Ts=Ts, seed=seed)``, validating each distinct Disturbance once:
     later scenarios sharing it get a copy of the first stream with their own generators, seeded
@@ -281,13 +287,14 @@ def _batch_two_link(scenarios, *, reference, duration, transient, substeps, stat
             packed[key] = pack_params(sc.controller, plant, state_bound=state_bound, late_step=late_step)
         params[:, i] = packed[key]
 
-    # Blocks of block_size runs (200 runs are one block on one core).  Splitting a small batch
-    # into one block per worker would use both cores, but it changes the memory profile that
-    # batch_memory() models and tests/test_results.py holds to a tracemalloc measurement.
-    starts = list(range(0, len(scenarios), block_size))
+    # every run costs about the same: split evenly over the workers (at most block_size per
+    # block), so that 200 runs use both cores rather than one block of 256
+    R = len(scenarios)
+    size = block_split(R, workers, block_size)
+    starts = list(range(0, R, size))
 
     def work(a: int) -> BlockOutput:
-        b = min(a + block_size, len(scenarios))
+        b = min(a + size, R)
         return run_block(params[:, a:b], x0[a:b], streams[a:b], xr_all, n_steps=n_steps, Ts=Ts,
                          substeps=substeps, record=keep_trajectories)
 
@@ -342,8 +349,7 @@ def _batch_arm(scenarios, n, *, reference, duration, transient, substeps, state_
         if key not in packed:  # one packing per distinct controller and plant
             packed[key] = EA.pack_arm(sc.controller, plant, state_bound=state_bound, late_step=late_step)
         P[i], TM[i], TP[i] = packed[key]
-    # every run costs about the same: split evenly over the workers (at most block_size per block)
-    size = max(1, min(block_size, -(-R // workers)))
+    size = block_split(R, workers, block_size)  # evenly over the workers, as the paper's arm
     starts = list(range(0, R, size))
 
     def work(a: int) -> EA.ArmBlockOutput:
@@ -397,6 +403,13 @@ def _batch_arm(scenarios, n, *, reference, duration, transient, substeps, state_
 _RUN_STEP = 8 * (K.REC_WIDTH + 2)
 _RESULT_STEP = 8 * (K.REC_WIDTH + 2 + 5)
 _SHARED_STEP = 8 * 10
+# Bytes per run that do not grow with the horizon (tracemalloc, 200 and 600 runs): its noise
+# stream with its NumPy generators (about 2 kB with torque and measurement noise), its
+# parameter columns and accumulators; with keep_trajectories its SimulationResult's config and
+# small fields besides.  And per call: threads, block outputs.
+_RUN_FIXED = 4_096
+_RESULT_FIXED = 4_096
+_CALL_FIXED = 65_536
 
 
 def batch_memory(n_runs: int, n_steps: int, *, keep_trajectories: bool, workers: int = 1,
@@ -406,24 +419,27 @@ def batch_memory(n_runs: int, n_steps: int, *, keep_trajectories: bool, workers:
     With ``keep_trajectories`` the peak comes as the results are built: 392 B per run-step
     (3.92 MB per run per 10,000 steps), of which 216 B (2.16 MB) stay in the results.  Without
     it, only the per-chunk buffers of the blocks in flight and the shared reference samples
-    (80 B per step).  Measured with tracemalloc (ADITSMC, PaperReference, torque noise, 100 runs
+    (80 B per step).  Besides, about 4 kB per run that does not grow with the horizon (its
+    noise generators, parameters; 8 kB with the kept result's small fields).  Measured with tracemalloc (ADITSMC, PaperReference, torque noise, 100 runs
     x 10,000 steps): 3.93 MB peak and 2.165 MB kept per run per 10,000 steps; the peak RSS of
     20 runs x 100,000 steps grew by 3.95 MB per run per 10,000 steps.  ``tests/test_results.py``
     holds the estimate to a tracemalloc measurement.  An arm of ``n_joints`` > 2 (the n-joint
     engine) holds about n/2 times as much per run-step.
     """
-    in_flight = min(n_runs, workers * block_size)
-    # d, noise and (kept) record of one chunk; a last, shorter chunk gets fresh buffers while
-    # the full-size ones are still held
-    steps = min(CHUNK, n_steps) + (n_steps % CHUNK if n_steps > CHUNK else 0)
+    # the runs in flight: every worker's block (blocks are split evenly over the workers)
+    in_flight = min(n_runs, workers * block_split(n_runs, workers, block_size))
+    # d, noise and (kept) record of one chunk per run in flight (a block reuses its buffers;
+    # the last, shorter chunk's replace them, never held beside them)
+    steps = min(CHUNK, n_steps)
     per_joint = max(n_joints, 2) / 2  # an n-joint arm's channels are n/2 times the paper's arm's
     chunk = int(8 * steps * (6 + (K.REC_WIDTH if keep_trajectories else 0)) * per_joint)
     shared = _SHARED_STEP * (n_steps + 1)
     run_step = int(_RUN_STEP * per_joint)
     result_step = int(_RESULT_STEP * per_joint)
+    fixed = _CALL_FIXED + n_runs * _RUN_FIXED
     running = in_flight * chunk + shared + (n_runs * run_step * n_steps if keep_trajectories else 0)
-    building = n_runs * (run_step + result_step) * n_steps + shared if keep_trajectories else 0
-    return max(running, building)
+    building = n_runs * (run_step + result_step) * n_steps + shared + n_runs * _RESULT_FIXED if keep_trajectories else 0
+    return fixed + max(running, building)
 
 
 def _as_result(sc, rec, d, t_all, xr_all, x0, keep, code, cause, duration, n_steps, substeps, state_bound, reference):

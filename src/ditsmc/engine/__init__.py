@@ -107,15 +107,15 @@ def run_block(
     d_all = np.zeros((R, n_steps, 2)) if record else None
     empty = K.empty3()
     last_d = np.zeros((R, 2))
-    D_buf = np.empty((R, min(chunk, n_steps), 2))
-    NZ_buf = np.empty((R, min(chunk, n_steps), 4)) if noisy else empty
+    # one set of chunk buffers, reused chunk after chunk; the last, shorter chunk gets fresh
+    # C-contiguous ones (so the kernel keeps one compiled signature: no second compile), made
+    # after the full-size ones are released, so that a block never holds both
+    D, NZ, REC = _chunk_buffers(R, min(chunk, n_steps), noisy, record and R > 1)
     for k0 in range(0, n_steps, chunk):
         count = min(chunk, n_steps - k0)
-        if count < D_buf.shape[1]:  # the last chunk: fresh C-contiguous buffers, so the kernel
-            D_buf = np.empty((R, count, 2))  # keeps one compiled signature (no second compile)
-            NZ_buf = np.empty((R, count, 4)) if noisy else empty
-        D = D_buf
-        NZ = NZ_buf if noisy else empty
+        if count < D.shape[1]:
+            D = NZ = REC = rec = None  # drop the full-size buffers first
+            D, NZ, REC = _chunk_buffers(R, count, noisy, record and R > 1)
         for r, stream in enumerate(streams):
             stream.draw_into(k0, D[r], NZ[r] if noisy else None)
         if not record:
@@ -123,7 +123,7 @@ def run_block(
         elif R == 1:
             rec = rec_all[:, k0:k0 + count]  # contiguous already: the kernel writes in place
         else:
-            rec = np.zeros((R, count, K.REC_WIDTH))  # the kernel takes contiguous arrays
+            rec = REC  # the kernel takes contiguous arrays; copied into rec_all below
         live = status == K.OK
         K.advance(k0, k0 + count, P, S, status, stop, aux, acc, xr, cqr, D, NZ, Ts, substeps, rec)
         for r in np.flatnonzero(live & ((status == K.STATE_NONFINITE) | (status == K.STATE_BOUND))):
@@ -136,6 +136,14 @@ def run_block(
             break
     return BlockOutput(status=status, stop=stop, aux=aux, acc=acc, last_u=S[K.S_UP:K.S_UP + 2].T.copy(),
                        rec=rec_all, d=d_all, last_d=last_d)
+
+
+def _chunk_buffers(R: int, count: int, noisy: bool, record: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """The disturbance, measurement-noise and record buffers of one chunk of ``count`` samples
+    (the noise and record ones empty when not needed)."""
+    empty = K.empty3()
+    return (np.empty((R, count, 2)), np.empty((R, count, 4)) if noisy else empty,
+            np.empty((R, count, K.REC_WIDTH)) if record else None)
 
 
 def split_record(rec: np.ndarray) -> tuple[np.ndarray, np.ndarray, dict[str, np.ndarray]]:
