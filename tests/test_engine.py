@@ -313,3 +313,26 @@ def test_compiled_contract_step_equals_step_reference(model, law, formulation):
     fast.reset()
     assert fast.last is None
     np.testing.assert_array_equal(fast.step(list(xr[0]), xr[0], xr[1]), law(model, formulation=formulation).step(xr[0], xr[0], xr[1]))
+
+
+def test_the_control_phase_vectorizes_across_runs():
+    """The law's control phase, compiled afresh (a cached kernel shows no assembly), runs on
+    packed vector instructions: the alias-check limit of ``ditsmc._vectorize`` is in force.
+    Without it LLVM gives up ("too many memory checks needed", about 1,050) and emits scalar
+    code only: counted on this machine (AVX2 ymm add/sub/mul/div), 0 before, 116 after."""
+    import re
+
+    import llvmlite.binding as llvm
+    from numba import njit
+
+    from ditsmc.controllers import _compiled as law
+
+    if "+avx2" not in llvm.get_host_cpu_features().flatten().split(","):
+        pytest.skip("no AVX2 on this CPU")
+    fresh = njit(error_model="numpy", nogil=True)(law._control_phase.py_func)
+    R = 16
+    fresh(0, np.ones((law.N_LAW_PARAMS, R)), np.zeros((law.N_STATE, R)), np.ones((law.N_WORK, R)),
+          np.zeros((law.N_OUT, R)), np.zeros((2, 4)), 1.0, 0.01)
+    (asm,) = fresh.inspect_asm().values()
+    packed = len(re.findall(r"^\s+v(?:mul|add|sub|div)pd\s+%[yz]mm", asm, flags=re.M))
+    assert packed >= 50, packed

@@ -15,6 +15,8 @@ import math
 
 from numba import njit
 
+from . import _vectorize  # noqa: F401  (LLVM's alias-check limit, before anything compiles)
+
 # fdlibm (k_sin.c, k_cos.c, e_rem_pio2.c)
 _INV_PIO2 = 6.36619772367581382433e-01
 _PIO2_1 = 1.57079632673412561417e00  # first 33 bits of pi/2: n * _PIO2_1 is exact for |n| < 2^20
