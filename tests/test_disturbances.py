@@ -90,3 +90,38 @@ def test_the_same_seed_gives_the_same_draws(seed):
     np.testing.assert_array_equal(a.d, b.d)
     np.testing.assert_array_equal(a.noise, b.noise)
     assert not np.any(a.d == c.d)
+
+
+# ---------------------------------------------------------------- batch seeding
+SEEDS = [0, 1, 2, 7, 41, 1000, 2**31 - 1, 2**31, 2**32 - 1, 2**32, 2**32 + 1, 2**53 + 3, 2**63, 2**64 - 1]
+
+
+@pytest.mark.parametrize("child", [0, 1])
+def test_spawned_states_equal_numpys_seedsequence_bit_for_bit(child):
+    """The vectorized hash against NumPy's own ``SeedSequence(seed).spawn(2)[child]``: the
+    PCG64 seed words are equal for every word boundary of the seed (0, 2^32, 2^64 - 1) and
+    for 3,000 consecutive and 3,000 random 64-bit seeds."""
+    from ditsmc.disturbances import spawned_states
+
+    rng = np.random.default_rng(12)
+    seeds = SEEDS + list(range(3, 3003)) + [int(x) for x in rng.integers(0, 2**64, 3000, dtype=np.uint64)]
+    want = np.array([np.random.SeedSequence(s).spawn(2)[child].generate_state(4, np.uint64) for s in seeds])
+    np.testing.assert_array_equal(spawned_states(seeds, child), want)
+
+
+def test_sibling_streams_draw_what_their_own_streams_draw():
+    """Streams seeded together (the batch's way) against ``Disturbance.stream`` per seed:
+    the same torque and measurement draws over two chunks, seeds past 64 bits included (those
+    take NumPy's path); a stream without noise gets no generator."""
+    dist = Disturbance(torque_noise_std=[0.1, 0.2], velocity_noise_std=1e-3, load=0.5, load_time=0.02)
+    seeds = SEEDS + [2**64, 2**100 + 5]
+    template = dist.stream(n_joints=2, Ts=0.01, seed=99)
+    for seed, sib in zip(seeds, template.siblings(seeds)):
+        own = dist.stream(n_joints=2, Ts=0.01, seed=seed)
+        for k0, count in ((0, 5), (5, 7)):
+            a, b = sib.draw(k0, count), own.draw(k0, count)
+            np.testing.assert_array_equal(a.d, b.d)
+            np.testing.assert_array_equal(a.noise, b.noise)
+    quiet = Disturbance(load=1.0).stream(n_joints=2, Ts=0.01, seed=0).siblings([3, 4])
+    assert all(s._torque is None and s._meas is None for s in quiet)
+    np.testing.assert_array_equal(quiet[0].draw(0, 3).d, np.ones((3, 2)))

@@ -6,7 +6,6 @@ scenario's result depends only on the scenario: the same bits alone, in any batc
 
 from __future__ import annotations
 
-import copy
 from dataclasses import dataclass
 from typing import Sequence
 
@@ -188,29 +187,32 @@ def simulate_batch(
         raise ValueError(f"workers must be an integer >= 1, got {workers!r}")
     Ts = None
     route = None
-    routes: dict[tuple[int, int], tuple[str | None, str | None]] = {}  # scenarios share controllers
+    # scenarios share controllers, plants and disturbances: each distinct pair is routed (and
+    # its Ts and joints checked) once, each distinct Disturbance validated once
+    routes: dict[tuple[int, int], tuple[str | None, str | None]] = {}
+    seeds = [0] * len(scenarios)
     for i, sc in enumerate(scenarios):
-        if not isinstance(sc, Scenario):
+        if type(sc) is not Scenario and not isinstance(sc, Scenario):
             raise ValueError(f"scenarios[{i}] must be a Scenario, got {type(sc).__name__}")
-        if not isinstance(sc.controller, SlidingModeController):
-            raise ValueError(f"scenarios[{i}].controller must be DSMC, DITSMC or ADITSMC")
-        plant = sc.plant or sc.controller.model.arm
+        plant = sc.plant or sc.controller.model.arm if isinstance(sc.controller, SlidingModeController) else None
         key = (id(sc.controller), id(plant))
         if key not in routes:
-            routes[key] = compiled_route(sc.controller, plant, state_bound=state_bound)
-        this, why = routes[key]
-        if why:
-            raise ValueError(f"scenarios[{i}]: {why}")
-        if route is None:
-            route, n = this, sc.controller.n_joints
-        elif this != route or sc.controller.n_joints != n:
-            raise ValueError(f"scenarios[{i}] runs a {sc.controller.n_joints}-joint {type(plant).__name__}, "
-                             f"scenarios[0] a {n}-joint arm of another kind: one batch, one kind of arm")
-        if Ts is None:
-            Ts = sc.controller.Ts
-        elif sc.controller.Ts != Ts:
-            raise ValueError(f"scenarios[{i}] has Ts={sc.controller.Ts}, scenarios[0] has Ts={Ts}")
-        seed_value(f"scenarios[{i}].seed", sc.seed)
+            if not isinstance(sc.controller, SlidingModeController):
+                raise ValueError(f"scenarios[{i}].controller must be DSMC, DITSMC or ADITSMC")
+            routes[key] = this, why = compiled_route(sc.controller, plant, state_bound=state_bound)
+            if why:
+                raise ValueError(f"scenarios[{i}]: {why}")
+            if route is None:
+                route, n = this, sc.controller.n_joints
+            elif this != route or sc.controller.n_joints != n:
+                raise ValueError(f"scenarios[{i}] runs a {sc.controller.n_joints}-joint {type(plant).__name__}, "
+                                 f"scenarios[0] a {n}-joint arm of another kind: one batch, one kind of arm")
+            if Ts is None:
+                Ts = sc.controller.Ts
+            elif sc.controller.Ts != Ts:
+                raise ValueError(f"scenarios[{i}] has Ts={sc.controller.Ts}, scenarios[0] has Ts={Ts}")
+        seed = sc.seed
+        seeds[i] = seed if type(seed) is int and seed >= 0 else seed_value(f"scenarios[{i}].seed", seed)
         if sc.disturbance is not None and not isinstance(sc.disturbance, Disturbance):
             raise ValueError(f"scenarios[{i}].disturbance must be a Disturbance, got {type(sc.disturbance).__name__}")
     ref_n = getattr(reference, "n_joints", n)
@@ -233,14 +235,11 @@ def simulate_batch(
     late_step = int(late[0]) if late.size else n_steps + 1
 
     x0 = np.empty((R, 2 * n))
-    streams = []
-    templates: dict[int, DisturbanceStream] = {}
+    x0[:] = np.r_[xr_all[0, :n], np.zeros(n)]  # the default [q_r(0), 0]
     for i, sc in enumerate(scenarios):
-        x0[i] = (np.r_[xr_all[0, :n], np.zeros(n)] if sc.x0 is None else vector(f"scenarios[{i}].x0", sc.x0, 2 * n))
-        try:  # built here, so that a bad disturbance is named by its scenario
-            streams.append(_stream(sc.disturbance or _NO_DISTURBANCE, n, Ts, int(sc.seed), templates))
-        except ValueError as exc:
-            raise ValueError(f"scenarios[{i}].disturbance: {exc}") from None
+        if sc.x0 is not None:
+            x0[i] = vector(f"scenarios[{i}].x0", sc.x0, 2 * n)
+    streams = _streams(scenarios, seeds, n, Ts)
     run = dict(reference=reference, duration=duration, transient=transient, substeps=substeps,
                state_bound=state_bound, keep_trajectories=keep_trajectories, workers=workers,
                block_size=block_size, t_all=t_all, xr_all=xr_all, late_step=late_step, n_steps=n_steps,
@@ -259,20 +258,25 @@ def block_split(n_runs: int, workers: int, block_size: int) -> int:
     return max(1, min(block_size, -(-n_runs // workers)))
 
 
-def _stream(dist: Disturbance, n: int, Ts: float, seed: int, templates: dict[int, DisturbanceStream]) -> DisturbanceStream:
-    """``dist.stream(n_joints=n, Ts=Ts, seed=seed)``, validating each distinct Disturbance once:
-    later scenarios sharing it get a copy of the first stream with their own generators, seeded
-    exactly as :class:`DisturbanceStream` seeds them (``SeedSequence(seed).spawn(2)``)."""
-    first = templates.get(id(dist))
-    if first is None:
-        first = templates[id(dist)] = dist.stream(n_joints=n, Ts=Ts, seed=seed)
-        return first
-    out = copy.copy(first)
-    torque_ss, meas_ss = np.random.SeedSequence(seed).spawn(2)
-    out._torque = np.random.default_rng(torque_ss) if first._torque is not None else None
-    out._meas = np.random.default_rng(meas_ss) if first._meas is not None else None
-    out._next = 0
-    return out
+def _streams(scenarios: tuple[Scenario, ...], seeds: list[int], n: int, Ts: float) -> list[DisturbanceStream]:
+    """Every scenario's ``disturbance.stream(n_joints=n, Ts=Ts, seed=seed)``, the same draws:
+    each distinct Disturbance is validated once (a bad one is named by the first scenario that
+    holds it), and the generators of the scenarios sharing it are seeded together
+    (:meth:`DisturbanceStream.siblings`)."""
+    groups: dict[int, list[int]] = {}
+    for i, sc in enumerate(scenarios):
+        groups.setdefault(id(sc.disturbance or _NO_DISTURBANCE), []).append(i)
+    streams: list[DisturbanceStream | None] = [None] * len(scenarios)
+    for members in groups.values():
+        first = members[0]
+        dist = scenarios[first].disturbance or _NO_DISTURBANCE
+        try:  # built here, so that a bad disturbance is named by its scenario
+            template = dist.stream(n_joints=n, Ts=Ts, seed=seeds[first])
+        except ValueError as exc:
+            raise ValueError(f"scenarios[{first}].disturbance: {exc}") from None
+        for i, stream in zip(members, template.siblings([seeds[i] for i in members])):
+            streams[i] = stream
+    return streams
 
 
 def _batch_two_link(scenarios, *, reference, duration, transient, substeps, state_bound, keep_trajectories,

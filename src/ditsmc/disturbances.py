@@ -12,8 +12,10 @@ Parameter mismatch (a payload, a wrong inertia) is not a disturbance object: giv
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Sequence
 
 import numpy as np
+from numpy.random.bit_generator import ISeedSequence
 
 from ._validation import positive_float, positive_int, real_array, real_number, seed_value
 
@@ -207,3 +209,99 @@ class DisturbanceStream:
             noise *= self.meas_sd
         elif noise is not None:
             noise[:] = 0.0
+
+
+    def siblings(self, seeds: Sequence[int]) -> list["DisturbanceStream"]:
+        """Streams with this one's (validated) settings, one per seed, each drawing exactly what
+        ``DisturbanceStream(dist, n_joints=n, Ts=Ts, seed=seed)`` draws: its generators are
+        seeded from ``SeedSequence(seed).spawn(2)`` through :func:`spawned_generators`, which
+        computes the children's PCG64 states for all seeds at once (NumPy's SeedSequence costs
+        about 20 us per run, Python-side).  ``seeds`` must be valid (:func:`seed_value`)."""
+        torque = spawned_generators(seeds, 0) if self._torque is not None else [None] * len(seeds)
+        meas = spawned_generators(seeds, 1) if self._meas is not None else [None] * len(seeds)
+        out = []
+        for t, m in zip(torque, meas):
+            sib = object.__new__(DisturbanceStream)
+            sib.__dict__.update(self.__dict__)
+            sib._torque, sib._meas, sib._next = t, m, 0
+            out.append(sib)
+        return out
+
+
+# numpy.random.SeedSequence's hash (numpy/random/bit_generator.pyx), for a pool of 4 words
+_INIT_A, _MULT_A, _INIT_B, _MULT_B = 0x43B0D7E5, 0x931E8875, 0x8B51F9DD, 0x58F38DED
+_MIX_MULT_L, _MIX_MULT_R, _XSHIFT, _MASK32 = 0xCA01F9DD, 0x4973F715, 16, 0xFFFFFFFF
+
+
+class _SpawnedState(ISeedSequence):
+    """The 4 uint64 words ``SeedSequence(entropy, spawn_key=(child,)).generate_state(4,
+    np.uint64)`` gives, computed beforehand: all that ``PCG64.__init__`` asks of its seed."""
+
+    __slots__ = ("entropy", "spawn_key", "_state")
+
+    def __init__(self, entropy: int, child: int, state: np.ndarray) -> None:
+        self.entropy, self.spawn_key, self._state = entropy, (child,), state
+
+    def generate_state(self, n_words: int, dtype=np.uint32) -> np.ndarray:
+        if n_words != 4 or np.dtype(dtype) != np.uint64:
+            raise ValueError("_SpawnedState holds PCG64's seed only: generate_state(4, np.uint64)")
+        return self._state
+
+
+def spawned_states(seeds: Sequence[int], child: int) -> np.ndarray:
+    """``SeedSequence(seed).spawn(2)[child].generate_state(4, np.uint64)`` for every seed
+    below 2**64, vectorized over the seeds: shape (R, 4) uint64.
+
+    NumPy's algorithm word for word (``mix_entropy``, ``hashmix``, ``mix``, ``generate_state``):
+    a child's entropy is the seed's 32-bit words, padded with zeros to the pool size (4,
+    because the child has a spawn key), then the child's index.  ``tests/test_disturbances.py``
+    holds it to NumPy's own SeedSequence bit for bit.
+    """
+    s = np.asarray(seeds, dtype=np.uint64)
+    R = s.shape[0]
+    u32 = np.uint32
+    entropy = [(s & np.uint64(_MASK32)).astype(u32), (s >> np.uint64(32)).astype(u32),
+               np.zeros(R, u32), np.zeros(R, u32), np.full(R, child, u32)]
+    hc = [_INIT_A]  # the hash constant advances the same way for every seed
+
+    def hashmix(v: np.ndarray) -> np.ndarray:
+        v = v ^ u32(hc[0])
+        hc[0] = (hc[0] * _MULT_A) & _MASK32
+        v = v * u32(hc[0])
+        return v ^ (v >> u32(_XSHIFT))
+
+    def mix(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        r = u32(_MIX_MULT_L) * x - u32(_MIX_MULT_R) * y
+        return r ^ (r >> u32(_XSHIFT))
+
+    pool = [hashmix(entropy[i]) for i in range(4)]
+    for i_src in range(4):
+        for i_dst in range(4):
+            if i_src != i_dst:
+                pool[i_dst] = mix(pool[i_dst], hashmix(pool[i_src]))
+    for i_dst in range(4):  # the fifth entropy word, the child's index
+        pool[i_dst] = mix(pool[i_dst], hashmix(entropy[4]))
+    words = np.empty((R, 8), dtype=u32)
+    hb = _INIT_B
+    for i in range(8):
+        v = pool[i % 4] ^ u32(hb)
+        hb = (hb * _MULT_B) & _MASK32
+        v = v * u32(hb)
+        words[:, i] = v ^ (v >> u32(_XSHIFT))
+    # little-endian word pairs, as generate_state views them
+    return words[:, 0::2].astype(np.uint64) | (words[:, 1::2].astype(np.uint64) << np.uint64(32))
+
+
+def spawned_generators(seeds: Sequence[int], child: int) -> list[np.random.Generator]:
+    """``np.random.default_rng(SeedSequence(seed).spawn(2)[child])`` for every seed, the same
+    generators (same PCG64 state, same draws) at about 2 us each instead of 20 us."""
+    seeds = [int(x) for x in seeds]
+    small = [x < 2**64 for x in seeds]
+    states = spawned_states([x if ok else 0 for x, ok in zip(seeds, small)], child) if seeds else None
+    out = []
+    for i, (seed, ok) in enumerate(zip(seeds, small)):
+        if ok:
+            out.append(np.random.Generator(np.random.PCG64(_SpawnedState(seed, child, states[i]))))
+        else:  # beyond 64 bits: NumPy's own path
+            out.append(np.random.default_rng(np.random.SeedSequence(seed).spawn(2)[child]))
+    return out
