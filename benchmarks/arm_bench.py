@@ -174,27 +174,74 @@ def paper_batch(runs: int, n: int, substeps: int = 2) -> None:
     ditsmc.simulate_batch(scenarios, ditsmc.PaperReference(), duration=n * TS, substeps=substeps)
 
 
-def paper_setup_us(runs: int) -> float:
-    """Set-up per scenario: simulate_batch of one sample (validation, packing, noise streams)."""
+def paper_setup_us(runs: int) -> tuple[float, float]:
+    """Set-up per scenario (wall, CPU µs): simulate_batch of one sample (validation, packing,
+    noise streams)."""
     from ditsmc.paper import PAPER_TORQUE_NOISE_STD, make_controller
 
     ctrl = make_controller("ADITSMC")
     dist = Disturbance(torque_noise_std=PAPER_TORQUE_NOISE_STD)
     scenarios = [ditsmc.Scenario(ctrl, disturbance=dist, seed=i) for i in range(runs)]
     ditsmc.simulate_batch(scenarios[:2], ditsmc.PaperReference(), duration=TS)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     ditsmc.simulate_batch(scenarios, ditsmc.PaperReference(), duration=TS)
-    return (time.perf_counter() - t0) / runs * 1e6
+    return (time.perf_counter() - t0) / runs * 1e6, (time.process_time() - c0) / runs * 1e6
 
 
-def seeding_us(count: int) -> float:
-    """CPU µs to seed one run's generators as DisturbanceStream does (the set-up floor while the
-    noise comes from NumPy's generators)."""
+def seeding_us(count: int) -> tuple[float, float]:
+    """CPU µs to seed one run's torque generator: NumPy's way, as DisturbanceStream does
+    (``SeedSequence(seed).spawn(2)``, ``default_rng``), and the batch's way (the same PCG64
+    states, computed for all seeds at once: ``disturbances.spawned_generators``)."""
+    from ditsmc.disturbances import spawned_generators
+
     c0 = time.process_time()
     for seed in range(count):
         a, _b = np.random.SeedSequence(seed).spawn(2)
         np.random.default_rng(a)
-    return (time.process_time() - c0) / count * 1e6
+    numpy_way = (time.process_time() - c0) / count * 1e6
+    c0 = time.process_time()
+    spawned_generators(range(count), 0)
+    return numpy_way, (time.process_time() - c0) / count * 1e6
+
+
+def paper_kernel_profile(runs: int = 256, n: int = 8_192) -> dict[str, float]:
+    """CPU ns per run-step of the paper's arm batch, by stage: the kernel (``_kernel.advance``,
+    RK4 x2, metrics only, one block of ``runs``) on noise drawn beforehand, and the torque
+    noise (2 draws per run-step) drawn compiled (the engine's way) and by NumPy's
+    ``standard_normal(out=)`` then ``*= sd``."""
+    from ditsmc.disturbances import _scaled_normals
+    from ditsmc.engine import CHUNK, pack_params
+    from ditsmc.engine import _kernel as K
+    from ditsmc.paper import PAPER_TORQUE_NOISE_STD, make_controller
+    from ditsmc.references import sample
+
+    ctrl = make_controller("ADITSMC")
+    _, xr = sample(ditsmc.PaperReference(), TS, n, n_joints=2)
+    P = np.ascontiguousarray(np.repeat(pack_params(ctrl, ctrl.model.arm, state_bound=1e3, late_step=2_000)[:, None],
+                                       runs, axis=1))
+    cqr, empty = np.cos(xr[:, 1]), K.empty3()
+    sd = np.full(2, PAPER_TORQUE_NOISE_STD)
+    gens = [np.random.default_rng(i) for i in range(runs)]
+    D = np.empty((runs, CHUNK, 2))
+    out = {}
+    for label, draw in (("draws_compiled", _scaled_normals),
+                        ("draws_numpy", lambda g, s, o: (g.standard_normal(out=o), o.__imul__(s)))):
+        draw(gens[0], sd, D[0])
+        c0 = time.process_time()
+        for _ in range(n // CHUNK):
+            for r in range(runs):
+                draw(gens[r], sd, D[r])
+        out[label] = (time.process_time() - c0) / (runs * n) * 1e9
+    S = np.zeros((K.N_STATE, runs))
+    S[K.S_X:K.S_X + 2] = xr[0, :2, None]
+    status, stop = np.zeros(runs, np.int64), np.full(runs, n, np.int64)
+    aux, acc = np.zeros((2, runs)), np.zeros((K.N_ACC, runs))
+    K.advance(0, 1, P, S, status, stop, aux, acc, xr, cqr, D, empty, TS, 2, empty)
+    c0 = time.process_time()
+    for k0 in range(1, n - CHUNK, CHUNK):
+        K.advance(k0, k0 + CHUNK, P, S, status, stop, aux, acc, xr, cqr, D, empty, TS, 2, empty)
+    out["kernel"] = (time.process_time() - c0) / (runs * CHUNK * ((n - CHUNK - 1) // CHUNK + 1)) * 1e9
+    return out
 
 
 def paper_single(arm_kind: str, n: int) -> None:
@@ -306,13 +353,22 @@ def main() -> None:
         lines.append(f"| paper's arm (TwoLinkArm kernel), {runs:,} runs × {n_paper:,} steps, RK4 x2, 2 threads "
                      f"| {rs / w:,.0f} | {c / rs * 1e6:.3f} |")
         print(f"paper batch {runs}: {rs / w:,.0f} run-steps/s", flush=True)
-    setup = statistics.median(paper_setup_us(500 if quick else 2_000) for _ in range(reps))
-    seed_floor = statistics.median(seeding_us(2_000) for _ in range(reps))
-    lines += ["", (f"Set-up per scenario of the paper's arm, 2,000 scenarios sharing one controller and one "
-              f"Disturbance (a batch of one sample: validation, packing, noise streams): **{setup:.0f} µs** "
-              f"wall. Of it, seeding each run's NumPy generator (`SeedSequence(seed).spawn(2)`, "
-              f"`default_rng`) alone costs {seed_floor:.0f} µs CPU: the floor while the noise comes from "
-              f"NumPy's generators."), ""]
+    setups = [paper_setup_us(500 if quick else 2_000) for _ in range(reps)]
+    setup, setup_cpu = statistics.median(s[0] for s in setups), statistics.median(s[1] for s in setups)
+    seeds = [seeding_us(2_000) for _ in range(reps)]
+    seed_numpy, seed_ours = statistics.median(s[0] for s in seeds), statistics.median(s[1] for s in seeds)
+    prof = [paper_kernel_profile() for _ in range(reps)]
+    kern = {k: statistics.median(p[k] for p in prof) for k in prof[0]}
+    lines += ["", (f"Where a run-step of the paper's arm batch goes (CPU, one block of 256 runs on one thread): "
+              f"the kernel (control law, metrics, RK4 x2, checks) **{kern['kernel']:.0f} ns**; the torque noise "
+              f"(2 draws) {kern['draws_compiled']:.0f} ns drawn compiled (the engine's way), "
+              f"{kern['draws_numpy']:.0f} ns by NumPy's `standard_normal(out=)`. 20 M run-steps/s on 2 cores "
+              f"needs 100 ns."), ""]
+    lines += [(f"Set-up per scenario of the paper's arm, 2,000 scenarios sharing one controller and one "
+              f"Disturbance (a batch of one sample: validation, packing, noise streams): **{setup:.1f} µs** "
+              f"wall, {setup_cpu:.1f} µs CPU. Seeding a run's torque generator costs {seed_ours:.1f} µs CPU "
+              f"there (the PCG64 states of `SeedSequence(seed).spawn(2)` computed for all seeds at once), "
+              f"{seed_numpy:.1f} µs through NumPy's `SeedSequence` and `default_rng`."), ""]
     lines += ["### The paper's arm: specialised kernel beside the n-joint one", "",
               "| single run, 50,000 steps recorded | µs per step (wall) | µs per step (CPU) | steps per second |",
               "|---|---:|---:|---:|"]

@@ -125,3 +125,29 @@ def test_sibling_streams_draw_what_their_own_streams_draw():
     quiet = Disturbance(load=1.0).stream(n_joints=2, Ts=0.01, seed=0).siblings([3, 4])
     assert all(s._torque is None and s._meas is None for s in quiet)
     np.testing.assert_array_equal(quiet[0].draw(0, 3).d, np.ones((3, 2)))
+
+
+def test_the_compiled_draws_equal_numpys_and_leave_the_generator_where_numpy_would():
+    """``_scaled_normals`` (numba on the generator's state) against ``standard_normal(out=)``
+    then ``*= sd``: equal bit for bit over 200,000 draws in shapes (K, 2) and (K, 4) with a
+    zero level, and both generators' next draw equal afterwards (the state advanced alike)."""
+    from ditsmc.disturbances import _scaled_normals
+
+    for shape, sd in (((50_000, 2), np.array([0.039, 0.5])), ((25_000, 4), np.array([1e-3, 0.0, 2.0, 7.0]))):
+        a, b = np.random.default_rng(3), np.random.default_rng(3)
+        got, want = np.empty(shape), np.empty(shape)
+        _scaled_normals(a, sd, got)
+        b.standard_normal(out=want)
+        want *= sd
+        np.testing.assert_array_equal(got, want)
+        assert np.signbit(got).tolist() == np.signbit(want).tolist()  # -0.0 where sd is 0
+        assert a.standard_normal() == b.standard_normal()
+    # short chunks go NumPy's way, long ones compiled: one stream through both, in turns
+    a, b = np.random.default_rng(5), np.random.default_rng(5)
+    sd = np.array([0.039, 0.039])
+    for rows in (3, 2048, 1, 600, 511, 512, 4096):
+        got, want = np.empty((rows, 2)), np.empty((rows, 2))
+        _scaled_normals(a, sd, got)
+        b.standard_normal(out=want)
+        want *= sd
+        np.testing.assert_array_equal(got, want)

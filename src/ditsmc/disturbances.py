@@ -15,6 +15,7 @@ from dataclasses import dataclass
 from typing import Sequence
 
 import numpy as np
+from numba import njit
 from numpy.random.bit_generator import ISeedSequence
 
 from ._validation import positive_float, positive_int, real_array, real_number, seed_value
@@ -155,6 +156,33 @@ class Disturbance:
         }
 
 
+_COMPILED_FROM = 1_024  # draws: the break-even of the two ways' per-call and per-draw costs
+
+
+@njit(nogil=True, cache=True)
+def _fill_scaled_normals(gen, sd, out):  # pragma: no cover  (compiled)
+    K, n = out.shape
+    for k in range(K):
+        for j in range(n):
+            out[k, j] = gen.standard_normal() * sd[j]
+
+
+def _scaled_normals(gen: np.random.Generator, sd: np.ndarray, out: np.ndarray) -> None:
+    """``gen.standard_normal(out=out); out *= sd``, bit for bit, in compiled code: numba runs
+    NumPy's own ziggurat on the generator's PCG64 state (and advances it), 2-3 times faster
+    than NumPy's call here (13 against 5 ns per draw measured).  Passing a Generator into
+    compiled code costs about 9 us a call (NumPy's call about 1 us), so fewer than
+    ``_COMPILED_FROM`` draws, and any ``out`` the compiled loop does not take, go NumPy's way
+    (which refuses a non-contiguous one).  ``tests/test_disturbances.py`` holds the two ways
+    to each other."""
+    if (out.size >= _COMPILED_FROM and out.flags.c_contiguous and out.ndim == 2
+            and out.dtype == np.float64 and sd.dtype == np.float64):
+        _fill_scaled_normals(gen, sd, out)
+    else:
+        gen.standard_normal(out=out)
+        out *= sd
+
+
 class DisturbanceStream:
     """Draws one run's disturbance chunk by chunk; the concatenated chunks equal
     :meth:`Disturbance.sample` bit for bit (NumPy's generators fill arrays sequentially)."""
@@ -196,8 +224,7 @@ class DisturbanceStream:
             raise ValueError(f"chunks must be drawn in order: expected k0={self._next}, got {k0}")
         self._next = k0 + count
         if self._torque is not None:
-            self._torque.standard_normal(out=d)
-            d *= self.torque_sd
+            _scaled_normals(self._torque, self.torque_sd, d)
         else:
             d[:] = 0.0
         if self.load.any():
@@ -205,8 +232,7 @@ class DisturbanceStream:
         if self._meas is not None:
             if noise is None:
                 raise ValueError("noise buffer required: this stream has measurement noise")
-            self._meas.standard_normal(out=noise)
-            noise *= self.meas_sd
+            _scaled_normals(self._meas, self.meas_sd, noise)
         elif noise is not None:
             noise[:] = 0.0
 
