@@ -407,11 +407,12 @@ def _batch_arm(scenarios, n, *, reference, duration, transient, substeps, state_
 _RUN_STEP = 8 * (K.REC_WIDTH + 2)
 _RESULT_STEP = 8 * (K.REC_WIDTH + 2 + 5)
 _SHARED_STEP = 8 * 10
-# Bytes per run that do not grow with the horizon (tracemalloc, 200 and 600 runs): its noise
-# stream with its NumPy generators (about 2 kB with torque and measurement noise), its
-# parameter columns and accumulators; with keep_trajectories its SimulationResult's config and
-# small fields besides.  And per call: threads, block outputs.
-_RUN_FIXED = 4_096
+# Bytes per run that do not grow with the horizon (tracemalloc, 20 to 600 runs): its noise
+# stream with its NumPy generators (about 2 kB with torque and measurement noise, and 1.6 kB
+# more per generator once it has been passed into compiled code, which caches its ctypes
+# interface), its parameter columns and accumulators; with keep_trajectories its
+# SimulationResult's config and small fields besides.  And per call: threads, block outputs.
+_RUN_FIXED = 8_192
 _RESULT_FIXED = 4_096
 _CALL_FIXED = 65_536
 
@@ -423,8 +424,8 @@ def batch_memory(n_runs: int, n_steps: int, *, keep_trajectories: bool, workers:
     With ``keep_trajectories`` the peak comes as the results are built: 392 B per run-step
     (3.92 MB per run per 10,000 steps), of which 216 B (2.16 MB) stay in the results.  Without
     it, only the per-chunk buffers of the blocks in flight and the shared reference samples
-    (80 B per step).  Besides, about 4 kB per run that does not grow with the horizon (its
-    noise generators, parameters; 8 kB with the kept result's small fields).  Measured with tracemalloc (ADITSMC, PaperReference, torque noise, 100 runs
+    (80 B per step).  Besides, up to 8 kB per run that does not grow with the horizon (its
+    noise generators, parameters; 12 kB with the kept result's small fields).  Measured with tracemalloc (ADITSMC, PaperReference, torque noise, 100 runs
     x 10,000 steps): 3.93 MB peak and 2.165 MB kept per run per 10,000 steps; the peak RSS of
     20 runs x 100,000 steps grew by 3.95 MB per run per 10,000 steps.  ``tests/test_results.py``
     holds the estimate to a tracemalloc measurement.  An arm of ``n_joints`` > 2 (the n-joint
