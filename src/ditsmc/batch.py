@@ -158,8 +158,9 @@ def simulate_batch(
     workers : int, optional
         Threads; default all cores.
     block_size : int
-        Runs advanced together by one kernel call (the paper's arm); a loaded arm's batch is
-        split so that every worker gets a block.  Runs are independent: no split changes a bit.
+        The most runs in one block (one kernel call on one thread).  The runs are split evenly
+        over the workers, so 200 runs on 2 workers are two blocks of 100 (:func:`block_split`).
+        Runs are independent: no split changes a bit.
 
     Returns
     -------
