@@ -353,7 +353,8 @@ def main() -> None:
         lines.append(f"| paper's arm (TwoLinkArm kernel), {runs:,} runs × {n_paper:,} steps, RK4 x2, 2 threads "
                      f"| {rs / w:,.0f} | {c / rs * 1e6:.3f} |")
         print(f"paper batch {runs}: {rs / w:,.0f} run-steps/s", flush=True)
-    setups = [paper_setup_us(500 if quick else 2_000) for _ in range(reps)]
+    n_setup = 500 if quick else 2_000
+    setups = [paper_setup_us(n_setup) for _ in range(reps)]
     setup, setup_cpu = statistics.median(s[0] for s in setups), statistics.median(s[1] for s in setups)
     seeds = [seeding_us(2_000) for _ in range(reps)]
     seed_numpy, seed_ours = statistics.median(s[0] for s in seeds), statistics.median(s[1] for s in seeds)
@@ -364,7 +365,7 @@ def main() -> None:
               f"(2 draws) {kern['draws_compiled']:.0f} ns drawn compiled (the engine's way), "
               f"{kern['draws_numpy']:.0f} ns by NumPy's `standard_normal(out=)`. 20 M run-steps/s on 2 cores "
               f"needs 100 ns."), ""]
-    lines += [(f"Set-up per scenario of the paper's arm, 2,000 scenarios sharing one controller and one "
+    lines += [(f"Set-up per scenario of the paper's arm, {n_setup:,} scenarios sharing one controller and one "
               f"Disturbance (a batch of one sample: validation, packing, noise streams): **{setup:.1f} µs** "
               f"wall, {setup_cpu:.1f} µs CPU. Seeding a run's torque generator costs {seed_ours:.1f} µs CPU "
               f"there (the PCG64 states of `SeedSequence(seed).spawn(2)` computed for all seeds at once), "

@@ -334,5 +334,5 @@ def test_the_control_phase_vectorizes_across_runs():
     fresh(0, np.ones((law.N_LAW_PARAMS, R)), np.zeros((law.N_STATE, R)), np.ones((law.N_WORK, R)),
           np.zeros((law.N_OUT, R)), np.zeros((2, 4)), 1.0, 0.01)
     (asm,) = fresh.inspect_asm().values()
-    packed = len(re.findall(r"^\s+v(?:mul|add|sub|div)pd\s+%[yz]mm", asm, flags=re.M))
+    packed = len(re.findall(r"^\s+v(?:mul|add|sub|div)pd\s+%[yz]mm", asm, flags=re.MULTILINE))
     assert packed >= 50, packed

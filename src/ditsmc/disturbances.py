@@ -11,8 +11,8 @@ Parameter mismatch (a payload, a wrong inertia) is not a disturbance object: giv
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 import numpy as np
 from numba import njit
@@ -237,7 +237,7 @@ class DisturbanceStream:
             noise[:] = 0.0
 
 
-    def siblings(self, seeds: Sequence[int]) -> list["DisturbanceStream"]:
+    def siblings(self, seeds: Sequence[int]) -> list[DisturbanceStream]:
         """Streams with this one's (validated) settings, one per seed, each drawing exactly what
         ``DisturbanceStream(dist, n_joints=n, Ts=Ts, seed=seed)`` draws: its generators are
         seeded from ``SeedSequence(seed).spawn(2)`` through :func:`spawned_generators`, which
@@ -263,7 +263,7 @@ class _SpawnedState(ISeedSequence):
     """The 4 uint64 words ``SeedSequence(entropy, spawn_key=(child,)).generate_state(4,
     np.uint64)`` gives, computed beforehand: all that ``PCG64.__init__`` asks of its seed."""
 
-    __slots__ = ("entropy", "spawn_key", "_state")
+    __slots__ = ("_state", "entropy", "spawn_key")
 
     def __init__(self, entropy: int, child: int, state: np.ndarray) -> None:
         self.entropy, self.spawn_key, self._state = entropy, (child,), state
