@@ -2,8 +2,11 @@
 
 pinocchio cannot be called from numba-compiled code, so :meth:`ditsmc.arms.RigidBodyArm.tree`
 exports the tree as plain arrays and :func:`pack_tree` lays them out as one float64 table that
-the kernels below read.  The algorithms are Featherstone's (*Rigid Body Dynamics Algorithms*,
-2008), written with 3-vectors and 3x3 rotations instead of 6x6 matrices:
+the kernels below read.  They belong to the model stage (beside the loader that exports the
+tree): the controllers' compiled n-joint law (``controllers/_compiled_arm.py``) computes the
+model's M(q_r) with them, the engine (``engine/_arm_kernel.py``) the plant's forward dynamics.
+The algorithms are Featherstone's (*Rigid Body Dynamics Algorithms*, 2008), written with
+3-vectors and 3x3 rotations instead of 6x6 matrices:
 
 * :func:`rnea` -- recursive Newton-Euler, tau = M(q) qdd + C(q, qd) qd + G(q) (paper eq. 1),
   armature included as pinocchio's ``rnea`` includes it (``+ a * qdd``);
@@ -34,6 +37,8 @@ import math
 import numpy as np
 from numba import njit
 
+from .rigid_body import RigidBodyArm
+
 _FM = {"contract", "reassoc", "nsz", "arcp"}  # no nnan/ninf: NaN and inf must still propagate
 
 __all__ = [
@@ -42,8 +47,10 @@ __all__ = [
     "cholesky_solve",
     "crba",
     "forward_dynamics",
+    "is_stock_rigid_body",
     "kinematics",
     "pack_tree",
+    "packed_tree",
     "rnea",
     "workspace",
 ]
@@ -57,7 +64,8 @@ T_MASS = 17
 T_H = 18  # 3: first moment m * com, joint frame
 T_IO = 21  # 9: rotational inertia about the joint frame's origin
 T_ARM, T_DAMP, T_FRIC = 30, 31, 32
-NT = 33
+T_PRINC = 33  # revolute about a principal axis: +-(k + 1) for +-e_k exactly, 0 otherwise
+NT = 34
 # workspace columns, one row per joint
 K_R, K_P = 0, 9  # rotation to parent (9), origin in parent (3)
 K_W, K_V, K_DW, K_DV = 12, 15, 18, 21  # angular/linear velocity, angular/linear acceleration
@@ -81,6 +89,10 @@ def pack_tree(tree) -> np.ndarray:
             raise ValueError(f"tree.joint_types[{i}] must be 'revolute' or 'prismatic', got {kind!r}")
         T[i, T_TYPE] = 0.0 if kind == "revolute" else 1.0
         T[i, T_AXIS:T_AXIS + 3] = tree.axes[i]
+        axis = np.asarray(tree.axes[i], dtype=float)
+        k = int(np.argmax(np.abs(axis)))
+        if kind == "revolute" and abs(axis[k]) == 1.0 and np.count_nonzero(axis) == 1:
+            T[i, T_PRINC] = (k + 1) * np.sign(axis[k])
         T[i, T_R0:T_R0 + 9] = np.asarray(tree.placements[i])[:3, :3].ravel()
         T[i, T_P0:T_P0 + 3] = np.asarray(tree.placements[i])[:3, 3]
         m, c = float(tree.masses[i]), np.asarray(tree.coms[i], dtype=float)
@@ -95,12 +107,33 @@ def pack_tree(tree) -> np.ndarray:
     return T
 
 
+_DYNAMICS = ("mass_matrix", "coriolis_matrix", "gravity", "forward_dynamics", "tree", "passive_torque")
+
+
+def is_stock_rigid_body(arm: object) -> bool:
+    """A RigidBodyArm (or subclass) whose dynamics are RigidBodyArm's own, so that the exported
+    tree is exactly what it computes with."""
+    if not isinstance(arm, RigidBodyArm):
+        return False
+    return all(getattr(type(arm), name) is getattr(RigidBodyArm, name) for name in _DYNAMICS)
+
+
+def packed_tree(arm: RigidBodyArm) -> np.ndarray:
+    """The packed tree of ``arm`` (read-only), kept on the arm (its joints are immutable once built)."""
+    T = getattr(arm, "_ditsmc_packed_tree", None)
+    if T is None:
+        T = pack_tree(arm.tree())
+        T.setflags(write=False)
+        arm._ditsmc_packed_tree = T
+    return T
+
+
 def workspace(n: int) -> np.ndarray:
     """A workspace for the kernels below, shape (n, NK)."""
     return np.zeros((n, NK))
 
 
-@njit(cache=True, nogil=True, error_model="numpy", fastmath=_FM)
+@njit(cache=True, nogil=True, error_model="numpy", fastmath=_FM, no_cfunc_wrapper=True)
 def kinematics(T, q, K):
     """Fill K[:, K_R] and K[:, K_P]: each joint frame's rotation to and origin in its parent."""
     n = T.shape[0] - 1
@@ -108,7 +141,23 @@ def kinematics(T, q, K):
         ax = T[i, T_AXIS]
         ay = T[i, T_AXIS + 1]
         az = T[i, T_AXIS + 2]
-        if T[i, T_TYPE] == 0.0:
+        princ = T[i, T_PRINC]
+        if princ != 0.0:
+            # about +-e_k (the Panda's joints, about local z): R = R0 Rk(+-q) changes two
+            # columns of R0, (i, j) the axes after k in cyclic order -- 12 products, not 45
+            k = int(abs(princ)) - 1
+            ci = (k + 1) % 3
+            cj = (k + 2) % 3
+            s = math.sin(q[i]) if princ > 0.0 else -math.sin(q[i])
+            c = math.cos(q[i])
+            for r in range(3):
+                a_i = T[i, T_R0 + 3 * r + ci]
+                a_j = T[i, T_R0 + 3 * r + cj]
+                K[i, K_R + 3 * r + ci] = c * a_i + s * a_j
+                K[i, K_R + 3 * r + cj] = c * a_j - s * a_i
+                K[i, K_R + 3 * r + k] = T[i, T_R0 + 3 * r + k]
+                K[i, K_P + r] = T[i, T_P0 + r]
+        elif T[i, T_TYPE] == 0.0:
             # Rodrigues: Rj = c 1 + s [a]x + (1 - c) a a^T; R = R0 Rj
             s = math.sin(q[i])
             c = math.cos(q[i])
@@ -141,7 +190,7 @@ def kinematics(T, q, K):
                 K[i, K_P + r] = T[i, T_P0 + r] + (a0 * ax + a1 * ay + a2 * az) * q[i]
 
 
-@njit(cache=True, nogil=True, error_model="numpy", fastmath=_FM)
+@njit(cache=True, nogil=True, error_model="numpy", fastmath=_FM, no_cfunc_wrapper=True)
 def _rnea_after_kinematics(T, qd, qdd, gravity, K, tau):
     """RNEA with the rotations already in K: tau = M qdd + C qd + (G if gravity) + a qdd."""
     n = T.shape[0] - 1
@@ -262,7 +311,7 @@ def _rnea_after_kinematics(T, qd, qdd, gravity, K, tau):
             K[par, K_N + 2] += r20 * n0 + r21 * n1 + r22 * n2 + (p0 * g1 - p1 * g0)
 
 
-@njit(cache=True, nogil=True, error_model="numpy", fastmath=_FM)
+@njit(cache=True, nogil=True, error_model="numpy", fastmath=_FM, no_cfunc_wrapper=True)
 def _crba_after_kinematics(T, K, M):
     """CRBA with the rotations already in K: M = M(q) + diag(armature), full (symmetric)."""
     n = T.shape[0] - 1
@@ -362,7 +411,7 @@ def _crba_after_kinematics(T, K, M):
             par = int(T[j, T_PARENT])
 
 
-@njit(cache=True, nogil=True, error_model="numpy", fastmath=_FM)
+@njit(cache=True, nogil=True, error_model="numpy", fastmath=_FM, no_cfunc_wrapper=True)
 def rnea(T, q, qd, qdd, gravity, K, tau):
     """Inverse dynamics into ``tau`` (n,): M(q) qdd + C(q, qd) qd + G(q) + armature * qdd
     (pinocchio ``rnea``); ``gravity=False`` leaves G out.  No damping or friction."""
@@ -370,14 +419,14 @@ def rnea(T, q, qd, qdd, gravity, K, tau):
     _rnea_after_kinematics(T, qd, qdd, gravity, K, tau)
 
 
-@njit(cache=True, nogil=True, error_model="numpy", fastmath=_FM)
+@njit(cache=True, nogil=True, error_model="numpy", fastmath=_FM, no_cfunc_wrapper=True)
 def crba(T, q, K, M):
     """M(q) + diag(armature) into ``M`` (n, n), both triangles (pinocchio ``crba``)."""
     kinematics(T, q, K)
     _crba_after_kinematics(T, K, M)
 
 
-@njit(cache=True, nogil=True, error_model="numpy", fastmath=_FM)
+@njit(cache=True, nogil=True, error_model="numpy", fastmath=_FM, no_cfunc_wrapper=True)
 def cholesky_solve(M, b):
     """Solve M y = b in place (b becomes y) for a symmetric positive-definite M, which is
     overwritten by its Cholesky factor L (lower triangle, M = L L^T).  Returns False when M is
@@ -391,11 +440,12 @@ def cholesky_solve(M, b):
             return False
         d = math.sqrt(d)
         M[j, j] = d
+        inv = 1.0 / d  # one division per column, not one per entry
         for i in range(j + 1, n):
             s = M[i, j]
             for k in range(j):
                 s -= M[i, k] * M[j, k]
-            M[i, j] = s / d
+            M[i, j] = s * inv
     for i in range(n):
         s = b[i]
         for k in range(i):
@@ -409,7 +459,7 @@ def cholesky_solve(M, b):
     return True
 
 
-@njit(cache=True, nogil=True, error_model="numpy", fastmath=_FM)
+@njit(cache=True, nogil=True, error_model="numpy", fastmath=_FM, no_cfunc_wrapper=True)
 def forward_dynamics(T, q, qd, tau, K, M, zero, qdd):
     """qdd of eq. 1 into ``qdd`` (n,): (M + diag a) qdd = tau - C qd - G - b qd - f sign(qd)
     (as :meth:`~ditsmc.arms.RigidBodyArm.forward_dynamics`).  ``zero`` is an (n,) array of
