@@ -236,7 +236,6 @@ class DisturbanceStream:
         elif noise is not None:
             noise[:] = 0.0
 
-
     def siblings(self, seeds: Sequence[int]) -> list[DisturbanceStream]:
         """Streams with this one's (validated) settings, one per seed, each drawing exactly what
         ``DisturbanceStream(dist, n_joints=n, Ts=Ts, seed=seed)`` draws: its generators are
