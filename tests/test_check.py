@@ -683,3 +683,241 @@ def test_check_design_refuses_what_it_cannot_analyse():
         check_design(ADITSMC(discretize(ARM, TS)), three)
     with pytest.raises(ValueError, match="alpha"):
         two_cycle_amplitude(1.0, 1.0, Fraction(3, 1), 1.0)
+
+
+# ====================================================================== (f) the tracking offset
+# DSMC, corrected, Table 1's other gains, the §4.2 reference, 0.039 N*m torque noise, 100 s, the
+# position weight c swept (issue: `ditsmc check --controller DSMC --c 0.3` said "marginal", the
+# run diverges at 48 s).  Measured on this code (run, max |u| over the run, max |q - q_r|):
+#   c = 0.2   diverged at 37.7 s          c = 0.45  ok, 212 N*m, 1.33 rad
+#   c = 0.3   diverged at 48.0 s          c = 0.6   ok, 211 N*m, 0.638 rad
+#   c = 0.35  ok, bursts of 5.8e4 N*m     c = 1     ok, 209 N*m, 0.259 rad
+#   c = 0.4   ok, bursts of 2.6e4 N*m     c = 5, 20 ok, 207-240 N*m, 0.040 / 0.0103 rad
+# The bursts at 0.35-0.4 are the delay estimate's loop going unstable along the offset and
+# recovering (its rho along the simulated trajectory reaches 1.19 and 1.09); the checker's
+# threshold is the unstable loop itself (rho >= 1 long enough for a growth of 1e6), so those two
+# are "unstable" although the 20 rad state bound is not passed within 100 s.
+OFFSET_SWEEP_C = [0.2, 0.3, 0.4, 0.45, 0.6, 1.0, 5.0, 20.0]
+BURST = 1e4  # N*m: 50x the torque tracking the §4.2 reference needs (~210 N*m)
+
+
+@pytest.mark.parametrize("c", OFFSET_SWEEP_C)
+def test_offset_verdict_against_simulation_over_c(c):
+    """Unstable (c <= 0.4): the run diverges (state bound 20) or the delay estimate's loop
+    bursts (max |u| > BURST), and the loop first reaches rho = 1 along the predicted offset no
+    later than the divergence.  Otherwise (c >= 0.45): the run is ok with max |u| < 300 N*m, and
+    the predicted offset is the simulated max |q_i - q_r,i| within 3 % per joint (measured:
+    within 1 %; the prediction leaves out the torque noise and the sigma transient inside the
+    1 s between checked points)."""
+    ctrl = DSMC(discretize(ARM, TS), c=c)
+    chk = check_design(ctrl, PaperReference(), disturbance=NOISE, duration=100, n_points=101)
+    res = ditsmc.simulate(ctrl, PaperReference(), duration=100, disturbance=NOISE,
+                          on_divergence="return", state_bound=BOUND)
+    off = chk.offset
+    u_max = np.abs(res.u).max()
+    if c <= 0.4:
+        assert chk.verdict == "unstable", chk.format()
+        assert any("Along the tracking offset" in r for r in chk.reasons[:1])
+        assert res.status == "diverged" or u_max > BURST
+        if res.status == "diverged":
+            assert off.first_outside <= res.diverged_at * TS
+    else:
+        assert chk.verdict != "unstable", chk.format()
+        assert off.max_margin < 1.0
+        assert res.status == "ok" and u_max < 300.0
+        e_sim = np.abs(res.q - res.q_ref).max(axis=0)
+        np.testing.assert_allclose(off.max_offset, e_sim, rtol=0.03)
+
+
+def test_offset_trajectory_follows_the_simulated_error():
+    """The predicted e(t) against the simulated q - q_r at the checked points (1 s apart), and the
+    margin along the prediction against rho(I - M(q_r) M(q)^-1) at the *simulated* q (an
+    independent evaluation).  c = 0.3 over the first 30 s, before the delay loop bursts at 36 s
+    (|e| up to 0.95 rad): measured 0.031 rad and 0.048 -> atol 0.04 rad, 0.06.  c = 1 over the
+    whole 100 s (|e| up to 0.26 rad): 0.012 rad, 0.0077 -> 0.02, 0.01.  c = 5 (0.04 rad):
+    4.9e-4 rad, 2.8e-4 -> 1e-3, 5e-4.  The gaps are the 1 s between checked points (sigma's
+    first-sample transient) and the torque noise, which the prediction leaves out."""
+    from ditsmc.check.delay_margin import delay_loop_radius
+
+    for c, t_end, atol_e, atol_rho in ((0.3, 30.0, 0.04, 0.06), (1.0, 100.0, 0.02, 0.01), (5.0, 100.0, 1e-3, 5e-4)):
+        ctrl = DSMC(discretize(ARM, TS), c=c)
+        chk = check_design(ctrl, PaperReference(), disturbance=NOISE, duration=100, n_points=101)
+        res = ditsmc.simulate(ctrl, PaperReference(), duration=100, disturbance=NOISE,
+                              on_divergence="return", state_bound=BOUND)
+        off = chk.offset
+        ks = np.round(off.t / TS).astype(int)
+        sel = (off.t <= t_end) & (ks < len(res.q))
+        e_sim = (res.q - res.q_ref)[ks[sel]]
+        np.testing.assert_allclose(off.offset[sel], e_sim, atol=atol_e)
+        rho_sim = delay_loop_radius(ARM, res.q_ref[ks[sel]], ARM, res.q[ks[sel]])
+        np.testing.assert_allclose(off.margin[sel], rho_sim, atol=atol_rho)
+
+
+def test_cli_dsmc_c_03_is_unstable(capsys):
+    """The issue's command: MARGINAL before part (f), UNSTABLE now, part (f)'s reason first."""
+    assert main(["check", "--controller", "DSMC", "--c", "0.3", "--duration", "100", "--n-points", "101"]) == 1
+    out = capsys.readouterr().out
+    assert "Verdict: UNSTABLE" in out
+    first = out.split("Verdict: UNSTABLE\n")[1].splitlines()[0]
+    assert "Along the tracking offset" in first and "first >= 1 at t = 35.00 s" in first
+    assert "(f) tracking offset" in out
+
+
+# ====================================================================== per-joint gains
+def _weightless() -> TwoLinkArm:
+    """The paper's arm without gravity: at rest its ZOH model is the double integrator with
+    M(q*)^-1, the controller's own model, so the loop decouples into the joints' channels
+    (sigma(k+1) = diag(G) sigma, e_i through its own zero)."""
+    return replace(ARM, g=0.0)
+
+
+@pytest.mark.parametrize("law, gains", [
+    ("ADITSMC", {"c": [20.0, 5.0], "lambda1": [0.975, 2.0], "zeta": [100.0, 0.05]}),
+    ("DITSMC", {"c": [3.0, 40.0], "lambda1": [0.975, 0.5], "lambda2": [1.135, 0.2], "beta": [0.05, 0.2]}),
+    ("DSMC", {"c": [0.5, 20.0], "beta": [0.05, 1.0]}),
+])
+def test_per_joint_design_is_the_scalar_designs_where_the_channels_decouple(law, gains):
+    """Oracle: the scalar checker run once per joint with that joint's gains.  Where the channels
+    decouple (weightless arm at rest, model = plant, fixed at q*), the per-joint loop's spectrum is
+    the union of joint i's modes from scalar run i (each scalar run has every mode twice, one per
+    joint: G_i, z_i = (1 - c_i Ts/2)/(1 + c_i Ts/2) and 3 at 0), to 1e-6 (the zero modes form a
+    Jordan block whose eigenvalues rounding spreads by ~1e-8).  Per-joint G, zeros, 2-cycles and
+    chatter inputs are the scalar runs' to 1e-12; the switching band too where kappa is the same
+    (no disturbance: kappa = kappa_model, 0 at rest); the verdict is the worst scalar run's."""
+    arm = _weightless()
+    q = [0.2, 0.9]
+    model = discretize(arm, TS, q_op=q)
+    kw = dict(plant=arm, duration=5, n_points=6)
+    ctrl = LAWS[law](model, linearization="fixed", **gains)
+    chk = check_design(ctrl, rest_reference(q), **kw)
+    scalar = [check_design(LAWS[law](model, linearization="fixed", **{k: v[i] for k, v in gains.items()}),
+                           rest_reference(q), **kw) for i in range(2)]
+    ev = np.sort_complex(chk.closed_loop.eigenvalues_start)
+    union = []
+    for i, sc in enumerate(scalar):
+        e = np.sort_complex(sc.closed_loop.eigenvalues_start)
+        union += list(e[::2])  # each of joint i's modes appears twice in scalar run i
+    np.testing.assert_allclose(ev, np.sort_complex(np.array(union)), atol=1e-6)
+    for name in ("gain",):
+        np.testing.assert_allclose(getattr(chk.closed_loop, name), [getattr(s.closed_loop, name) for s in scalar], rtol=1e-12)
+    np.testing.assert_allclose(chk.zero_dynamics.expected, [s.zero_dynamics.expected for s in scalar], rtol=1e-12)
+    np.testing.assert_allclose(np.sort(np.abs(chk.zero_dynamics.zeros_start)),
+                               np.sort([abs(s.zero_dynamics.zeros_start[0]) for s in scalar]), atol=1e-9)
+    np.testing.assert_allclose(chk.cycle.amplitude, [s.cycle.amplitude for s in scalar], rtol=1e-12)
+    np.testing.assert_allclose(chk.chatter.input_amplitude, [s.chatter.input_amplitude for s in scalar], rtol=1e-12)
+    if law != "ADITSMC":
+        assert chk.quasi_sliding.kappa == scalar[0].quasi_sliding.kappa == 0.0
+        np.testing.assert_allclose(chk.quasi_sliding.band, [s.quasi_sliding.band for s in scalar], rtol=1e-12)
+    # decoupled: the design is as bad as its worst channel
+    order = ("stable", "marginal", "unstable")
+    assert chk.verdict == max((sc.verdict for sc in scalar), key=order.index)
+    out = json.loads(json.dumps(chk.as_dict(profile=True), allow_nan=False))
+    assert len(out["two_cycle"]["amplitude"]) == 2 and len(out["zero_dynamics"]["expected"]) == 2
+
+
+# (gains, horizon s, faulty joint 1-based or None): §4.2 reference, nominal arm, the paper's noise.
+# zeta = 0.004 puts G = 1 - lambda1 Ts/zeta = -1.44 outside the unit circle (the scalar G6 case
+# diverges in 3 s); 0.006 leaves it at -0.625 (G5, stable).  c = 0.3 on joint 2 leaves the
+# tracking offset of part (f) there, and M(q) depends on q2, so the delay loop breaks (diverges at
+# 46.6 s); on joint 1 the same offset (0.46 rad) leaves M unchanged, margin 0.012 -- bounded.
+# c = 0.01 with lambda2 = 0.1 (SLOW_C: the terminal term too weak to hold sigma, diverges) on joint
+# 2 only: the coupled loop at each joint's own restoring gain is not held (margin 0.58), the run
+# diverges at 8.4 s; on joint 1 only: held (margin 2.9), bounded.
+PER_JOINT_SIM = [
+    ("ADITSMC", {"zeta": [100.0, 0.004]}, 20, 2),
+    ("ADITSMC", {"zeta": [0.004, 100.0]}, 20, 1),
+    ("ADITSMC", {"zeta": [100.0, 0.006]}, 60, None),
+    ("DSMC", {"c": [20.0, 0.3]}, 100, 2),
+    ("DSMC", {"c": [0.3, 20.0]}, 100, None),
+    ("DSMC", {"c": [20.0, 1.0]}, 100, None),
+    ("DITSMC", {"c": 0.01, "lambda2": [1.135, 0.1]}, 20, 2),
+    ("DITSMC", {"c": 0.01, "lambda2": [0.1, 1.135]}, 100, None),
+]
+
+
+@pytest.mark.parametrize("law, gains, horizon, faulty", PER_JOINT_SIM,
+                         ids=[f"{p[0]}-{p[1]}" for p in PER_JOINT_SIM])
+def test_per_joint_verdict_names_the_faulty_joint_against_simulation(law, gains, horizon, faulty):
+    """One joint's gain unstable, the other fine: the verdict is unstable, its first reason names
+    that joint, and the run diverges (|q| or |qd| > 20), no earlier than the checker's first time
+    outside less one checked interval.  Both fine (or the offset where it does no harm): not
+    unstable, and the run is ok with |qd - qd_r| < 2 rad/s; where part (f) predicts an offset,
+    it is the simulated max |q_i - q_r,i| within 1 %."""
+    ctrl = LAWS[law](discretize(ARM, TS), **gains)
+    chk = check_design(ctrl, PaperReference(), disturbance=NOISE, duration=horizon, n_points=horizon + 1)
+    res = ditsmc.simulate(ctrl, PaperReference(), duration=horizon, disturbance=NOISE,
+                          on_divergence="return", state_bound=BOUND)
+    if faulty is not None:
+        assert chk.verdict == "unstable", chk.format()
+        first = chk.reasons[0]
+        assert f"joint {faulty}" in first and f"joint {3 - faulty}" not in first, first
+        assert res.status == "diverged"
+        starts = [x for x in (chk.closed_loop.first_outside, chk.offset.first_outside) if x is not None]
+        assert res.diverged_at * TS >= min(starts) - 1.0
+        if law == "ADITSMC":
+            assert chk.closed_loop.joint_worst == faulty - 1
+    else:
+        assert chk.verdict != "unstable", chk.format()
+        assert res.status == "ok", res.cause
+        assert np.abs(res.qd - res.qd_ref).max() < 2.0
+        if law == "DSMC":
+            np.testing.assert_allclose(chk.offset.max_offset, np.abs(res.q - res.q_ref).max(axis=0), rtol=0.01)
+
+
+def test_per_joint_gain_of_one_value_is_the_scalar_check():
+    """A per-joint gain with the same value on every joint is the scalar design: same verdict,
+    same reasons and the same numbers (the reports print floats, not arrays)."""
+    one = check_design(DSMC(discretize(ARM, TS), c=0.3), PaperReference(), disturbance=NOISE, duration=20, n_points=21)
+    per = check_design(DSMC(discretize(ARM, TS), c=[0.3, 0.3]), PaperReference(), disturbance=NOISE, duration=20, n_points=21)
+    assert per.reasons == one.reasons
+    assert isinstance(per.zero_dynamics.expected, float) and per.zero_dynamics.expected == one.zero_dynamics.expected
+    np.testing.assert_array_equal(per.closed_loop.spectral_radius, one.closed_loop.spectral_radius)
+
+
+def test_per_joint_sliding_hold_is_the_edge_of_the_coupled_loop():
+    """Per-joint lambda2: each joint's terminal term restores its own sigma_i with its secant
+    gain g_i a_i^(alpha-1) (g_i = lambda2_i Ts / lambda1, a_i = max(a_noise_i, 2-cycle_i,
+    |sigma_i(0)|), a_noise_i = (kappa^2 / (2 g_i))^(1/(1+alpha)), all from their closed forms
+    here); the coupled loop at G - s (gamma_1, gamma_2) is inside at s = 1/margin and not at
+    0.99/margin (bisection rtol 1e-3)."""
+    from ditsmc.check.sampling import _controller_models, _feedforward, _plant_zoh, _reference_derivatives
+
+    tol = 1e-3
+    ctrl = DITSMC(discretize(ARM, TS), c=0.01, lambda2=[0.1, 1.135])
+    chk = check_design(ctrl, PaperReference(), disturbance=NOISE, duration=100, n_points=101, tol=tol)
+    ho, qs = chk.sliding_hold, chk.quasi_sliding
+    alpha = float(ctrl.alpha)
+    g = np.array([0.1, 1.135]) * TS / 0.975
+    a_noise = np.maximum((qs.kappa**2 / (2 * g)) ** (1 / (1 + alpha)), qs.kappa)
+    a = np.maximum(np.maximum(a_noise, chk.cycle.amplitude), np.abs(qs.s0 / 0.975))
+    gam = g * a ** (alpha - 1)
+    assert ho.joint == int(np.argmin(gam)) == 0 and ho.gamma_law == pytest.approx(gam.min(), rel=1e-12)
+    ks = np.round(chk.closed_loop.t / TS).astype(int)
+    qr, qdr, qddr = _reference_derivatives(PaperReference(), TS, ks, ks[-1])
+    u_ff = np.stack([_feedforward(ARM, *z) for z in zip(qr, qdr, qddr)])
+    A_p, B_p = _plant_zoh(ARM, qr, qdr, u_ff, TS)
+    A_c, B_c = _controller_models(ctrl, qr)
+
+    def radius(s):
+        phi = closed_loop_matrix(ctrl.S, A_p, B_p, A_c, B_c, 1.0 - s * gam)
+        return np.abs(np.linalg.eigvals(phi)).max()
+
+    s_crit = 1.0 / ho.margin
+    assert radius(s_crit) <= 1 + tol < radius(0.99 * s_crit)
+    assert ho.holds and ho.radius_held == pytest.approx(radius(1.0), rel=1e-12)
+
+
+def test_cli_per_joint_gains(capsys):
+    """``--c 20,0.3``: one gain per joint.  The faulty joint is named (the same design as in
+    PER_JOINT_SIM, which diverges at 46.6 s); a wrong count or a bad entry names the option."""
+    assert main(["check", "--controller", "DSMC", "--c", "20,0.3", "--duration", "60", "--n-points", "61"]) == 1
+    out = capsys.readouterr().out
+    assert "c = (20, 0.3)/s" in out and "most on joint 2" in out
+    assert main(["check", "--controller", "DSMC", "--c", "20,20", "--json", "--duration", "20", "--n-points", "21"]) == 0
+    (c,) = json.loads(capsys.readouterr().out)["checks"]
+    assert c["design"]["c"] == [20.0, 20.0] and c["verdict"] == "stable"
+    for bad in ("20,0.3,1", "20,x", "-1,2"):
+        with pytest.raises(SystemExit) as exc:
+            main(["check", "--controller", "DSMC", f"--c={bad}"])
+        assert exc.value.code == 2
+        assert "argument --c" in capsys.readouterr().err
