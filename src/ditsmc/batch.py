@@ -6,7 +6,6 @@ scenario's result depends only on the scenario: the same bits alone, in any batc
 
 from __future__ import annotations
 
-import copy
 from dataclasses import dataclass
 from typing import Sequence
 
@@ -159,8 +158,9 @@ def simulate_batch(
     workers : int, optional
         Threads; default all cores.
     block_size : int
-        Runs advanced together by one kernel call (the paper's arm); a loaded arm's batch is
-        split so that every worker gets a block.  Runs are independent: no split changes a bit.
+        The most runs in one block (one kernel call on one thread).  The runs are split evenly
+        over the workers, so 200 runs on 2 workers are two blocks of 100 (:func:`block_split`).
+        Runs are independent: no split changes a bit.
 
     Returns
     -------
@@ -188,29 +188,32 @@ def simulate_batch(
         raise ValueError(f"workers must be an integer >= 1, got {workers!r}")
     Ts = None
     route = None
-    routes: dict[tuple[int, int], tuple[str | None, str | None]] = {}  # scenarios share controllers
+    # scenarios share controllers, plants and disturbances: each distinct pair is routed (and
+    # its Ts and joints checked) once, each distinct Disturbance validated once
+    routes: dict[tuple[int, int], tuple[str | None, str | None]] = {}
+    seeds = [0] * len(scenarios)
     for i, sc in enumerate(scenarios):
-        if not isinstance(sc, Scenario):
+        if type(sc) is not Scenario and not isinstance(sc, Scenario):
             raise ValueError(f"scenarios[{i}] must be a Scenario, got {type(sc).__name__}")
-        if not isinstance(sc.controller, SlidingModeController):
-            raise ValueError(f"scenarios[{i}].controller must be DSMC, DITSMC or ADITSMC")
-        plant = sc.plant or sc.controller.model.arm
+        plant = sc.plant or sc.controller.model.arm if isinstance(sc.controller, SlidingModeController) else None
         key = (id(sc.controller), id(plant))
         if key not in routes:
-            routes[key] = compiled_route(sc.controller, plant, state_bound=state_bound)
-        this, why = routes[key]
-        if why:
-            raise ValueError(f"scenarios[{i}]: {why}")
-        if route is None:
-            route, n = this, sc.controller.n_joints
-        elif this != route or sc.controller.n_joints != n:
-            raise ValueError(f"scenarios[{i}] runs a {sc.controller.n_joints}-joint {type(plant).__name__}, "
-                             f"scenarios[0] a {n}-joint arm of another kind: one batch, one kind of arm")
-        if Ts is None:
-            Ts = sc.controller.Ts
-        elif sc.controller.Ts != Ts:
-            raise ValueError(f"scenarios[{i}] has Ts={sc.controller.Ts}, scenarios[0] has Ts={Ts}")
-        seed_value(f"scenarios[{i}].seed", sc.seed)
+            if not isinstance(sc.controller, SlidingModeController):
+                raise ValueError(f"scenarios[{i}].controller must be DSMC, DITSMC or ADITSMC")
+            routes[key] = this, why = compiled_route(sc.controller, plant, state_bound=state_bound)
+            if why:
+                raise ValueError(f"scenarios[{i}]: {why}")
+            if route is None:
+                route, n = this, sc.controller.n_joints
+            elif this != route or sc.controller.n_joints != n:
+                raise ValueError(f"scenarios[{i}] runs a {sc.controller.n_joints}-joint {type(plant).__name__}, "
+                                 f"scenarios[0] a {n}-joint arm of another kind: one batch, one kind of arm")
+            if Ts is None:
+                Ts = sc.controller.Ts
+            elif sc.controller.Ts != Ts:
+                raise ValueError(f"scenarios[{i}] has Ts={sc.controller.Ts}, scenarios[0] has Ts={Ts}")
+        seed = sc.seed
+        seeds[i] = seed if type(seed) is int and seed >= 0 else seed_value(f"scenarios[{i}].seed", seed)
         if sc.disturbance is not None and not isinstance(sc.disturbance, Disturbance):
             raise ValueError(f"scenarios[{i}].disturbance must be a Disturbance, got {type(sc.disturbance).__name__}")
     ref_n = getattr(reference, "n_joints", n)
@@ -233,14 +236,11 @@ def simulate_batch(
     late_step = int(late[0]) if late.size else n_steps + 1
 
     x0 = np.empty((R, 2 * n))
-    streams = []
-    templates: dict[int, DisturbanceStream] = {}
+    x0[:] = np.r_[xr_all[0, :n], np.zeros(n)]  # the default [q_r(0), 0]
     for i, sc in enumerate(scenarios):
-        x0[i] = (np.r_[xr_all[0, :n], np.zeros(n)] if sc.x0 is None else vector(f"scenarios[{i}].x0", sc.x0, 2 * n))
-        try:  # built here, so that a bad disturbance is named by its scenario
-            streams.append(_stream(sc.disturbance or _NO_DISTURBANCE, n, Ts, int(sc.seed), templates))
-        except ValueError as exc:
-            raise ValueError(f"scenarios[{i}].disturbance: {exc}") from None
+        if sc.x0 is not None:
+            x0[i] = vector(f"scenarios[{i}].x0", sc.x0, 2 * n)
+    streams = _streams(scenarios, seeds, n, Ts)
     run = dict(reference=reference, duration=duration, transient=transient, substeps=substeps,
                state_bound=state_bound, keep_trajectories=keep_trajectories, workers=workers,
                block_size=block_size, t_all=t_all, xr_all=xr_all, late_step=late_step, n_steps=n_steps,
@@ -253,20 +253,31 @@ def simulate_batch(
 _NO_DISTURBANCE = Disturbance()
 
 
-def _stream(dist: Disturbance, n: int, Ts: float, seed: int, templates: dict[int, DisturbanceStream]) -> DisturbanceStream:
-    """``dist.stream(n_joints=n, Ts=Ts, seed=seed)``, validating each distinct Disturbance once:
-    later scenarios sharing it get a copy of the first stream with their own generators, seeded
-    exactly as :class:`DisturbanceStream` seeds them (``SeedSequence(seed).spawn(2)``)."""
-    first = templates.get(id(dist))
-    if first is None:
-        first = templates[id(dist)] = dist.stream(n_joints=n, Ts=Ts, seed=seed)
-        return first
-    out = copy.copy(first)
-    torque_ss, meas_ss = np.random.SeedSequence(seed).spawn(2)
-    out._torque = np.random.default_rng(torque_ss) if first._torque is not None else None
-    out._meas = np.random.default_rng(meas_ss) if first._meas is not None else None
-    out._next = 0
-    return out
+def block_split(n_runs: int, workers: int, block_size: int) -> int:
+    """Runs per block: ``n_runs`` split evenly over ``workers`` (every run costs about the same),
+    at most ``block_size``.  The last block may be shorter."""
+    return max(1, min(block_size, -(-n_runs // workers)))
+
+
+def _streams(scenarios: tuple[Scenario, ...], seeds: list[int], n: int, Ts: float) -> list[DisturbanceStream]:
+    """Every scenario's ``disturbance.stream(n_joints=n, Ts=Ts, seed=seed)``, the same draws:
+    each distinct Disturbance is validated once (a bad one is named by the first scenario that
+    holds it), and the generators of the scenarios sharing it are seeded together
+    (:meth:`DisturbanceStream.siblings`)."""
+    groups: dict[int, list[int]] = {}
+    for i, sc in enumerate(scenarios):
+        groups.setdefault(id(sc.disturbance or _NO_DISTURBANCE), []).append(i)
+    streams: list[DisturbanceStream | None] = [None] * len(scenarios)
+    for members in groups.values():
+        first = members[0]
+        dist = scenarios[first].disturbance or _NO_DISTURBANCE
+        try:  # built here, so that a bad disturbance is named by its scenario
+            template = dist.stream(n_joints=n, Ts=Ts, seed=seeds[first])
+        except ValueError as exc:
+            raise ValueError(f"scenarios[{first}].disturbance: {exc}") from None
+        for i, stream in zip(members, template.siblings([seeds[i] for i in members])):
+            streams[i] = stream
+    return streams
 
 
 def _batch_two_link(scenarios, *, reference, duration, transient, substeps, state_bound, keep_trajectories,
@@ -281,13 +292,14 @@ def _batch_two_link(scenarios, *, reference, duration, transient, substeps, stat
             packed[key] = pack_params(sc.controller, plant, state_bound=state_bound, late_step=late_step)
         params[:, i] = packed[key]
 
-    # Blocks of block_size runs (200 runs are one block on one core).  Splitting a small batch
-    # into one block per worker would use both cores, but it changes the memory profile that
-    # batch_memory() models and tests/test_results.py holds to a tracemalloc measurement.
-    starts = list(range(0, len(scenarios), block_size))
+    # every run costs about the same: split evenly over the workers (at most block_size per
+    # block), so that 200 runs use both cores rather than one block of 256
+    R = len(scenarios)
+    size = block_split(R, workers, block_size)
+    starts = list(range(0, R, size))
 
     def work(a: int) -> BlockOutput:
-        b = min(a + block_size, len(scenarios))
+        b = min(a + size, R)
         return run_block(params[:, a:b], x0[a:b], streams[a:b], xr_all, n_steps=n_steps, Ts=Ts,
                          substeps=substeps, record=keep_trajectories)
 
@@ -342,8 +354,7 @@ def _batch_arm(scenarios, n, *, reference, duration, transient, substeps, state_
         if key not in packed:  # one packing per distinct controller and plant
             packed[key] = EA.pack_arm(sc.controller, plant, state_bound=state_bound, late_step=late_step)
         P[i], TM[i], TP[i] = packed[key]
-    # every run costs about the same: split evenly over the workers (at most block_size per block)
-    size = max(1, min(block_size, -(-R // workers)))
+    size = block_split(R, workers, block_size)  # evenly over the workers, as the paper's arm
     starts = list(range(0, R, size))
 
     def work(a: int) -> EA.ArmBlockOutput:
@@ -397,6 +408,14 @@ def _batch_arm(scenarios, n, *, reference, duration, transient, substeps, state_
 _RUN_STEP = 8 * (K.REC_WIDTH + 2)
 _RESULT_STEP = 8 * (K.REC_WIDTH + 2 + 5)
 _SHARED_STEP = 8 * 10
+# Bytes per run that do not grow with the horizon (tracemalloc, 20 to 600 runs): its noise
+# stream with its NumPy generators (about 2 kB with torque and measurement noise, and 1.6 kB
+# more per generator once it has been passed into compiled code, which caches its ctypes
+# interface), its parameter columns and accumulators; with keep_trajectories its
+# SimulationResult's config and small fields besides.  And per call: threads, block outputs.
+_RUN_FIXED = 8_192
+_RESULT_FIXED = 4_096
+_CALL_FIXED = 65_536
 
 
 def batch_memory(n_runs: int, n_steps: int, *, keep_trajectories: bool, workers: int = 1,
@@ -406,24 +425,27 @@ def batch_memory(n_runs: int, n_steps: int, *, keep_trajectories: bool, workers:
     With ``keep_trajectories`` the peak comes as the results are built: 392 B per run-step
     (3.92 MB per run per 10,000 steps), of which 216 B (2.16 MB) stay in the results.  Without
     it, only the per-chunk buffers of the blocks in flight and the shared reference samples
-    (80 B per step).  Measured with tracemalloc (ADITSMC, PaperReference, torque noise, 100 runs
+    (80 B per step).  Besides, up to 8 kB per run that does not grow with the horizon (its
+    noise generators, parameters; 12 kB with the kept result's small fields).  Measured with tracemalloc (ADITSMC, PaperReference, torque noise, 100 runs
     x 10,000 steps): 3.93 MB peak and 2.165 MB kept per run per 10,000 steps; the peak RSS of
     20 runs x 100,000 steps grew by 3.95 MB per run per 10,000 steps.  ``tests/test_results.py``
     holds the estimate to a tracemalloc measurement.  An arm of ``n_joints`` > 2 (the n-joint
     engine) holds about n/2 times as much per run-step.
     """
-    in_flight = min(n_runs, workers * block_size)
-    # d, noise and (kept) record of one chunk; a last, shorter chunk gets fresh buffers while
-    # the full-size ones are still held
-    steps = min(CHUNK, n_steps) + (n_steps % CHUNK if n_steps > CHUNK else 0)
+    # the runs in flight: every worker's block (blocks are split evenly over the workers)
+    in_flight = min(n_runs, workers * block_split(n_runs, workers, block_size))
+    # d, noise and (kept) record of one chunk per run in flight (a block reuses its buffers;
+    # the last, shorter chunk's replace them, never held beside them)
+    steps = min(CHUNK, n_steps)
     per_joint = max(n_joints, 2) / 2  # an n-joint arm's channels are n/2 times the paper's arm's
     chunk = int(8 * steps * (6 + (K.REC_WIDTH if keep_trajectories else 0)) * per_joint)
     shared = _SHARED_STEP * (n_steps + 1)
     run_step = int(_RUN_STEP * per_joint)
     result_step = int(_RESULT_STEP * per_joint)
+    fixed = _CALL_FIXED + n_runs * _RUN_FIXED
     running = in_flight * chunk + shared + (n_runs * run_step * n_steps if keep_trajectories else 0)
-    building = n_runs * (run_step + result_step) * n_steps + shared if keep_trajectories else 0
-    return max(running, building)
+    building = n_runs * (run_step + result_step) * n_steps + shared + n_runs * _RESULT_FIXED if keep_trajectories else 0
+    return fixed + max(running, building)
 
 
 def _as_result(sc, rec, d, t_all, xr_all, x0, keep, code, cause, duration, n_steps, substeps, state_bound, reference):
