@@ -863,12 +863,12 @@ def run(args: argparse.Namespace) -> int:
         study = _seeds_beside_beyond(study, n_seeds, beyond=not getattr(args, "no_beyond", False), log=log)
         from .claims_map import swept_beside
 
-        with swept_beside(study, out, skip=bool(getattr(args, "no_claims_map", False)), log=log) as study:
-            try:
+        try:  # the claims map writes its stores (beside --out) too: a full disk there is a write failure
+            with swept_beside(study, out, skip=bool(getattr(args, "no_claims_map", False)), log=log) as study:
                 written = write_outputs(study, out, jobs=args.jobs, log=log, ahead=ahead)
-            except (OSError, ValueError) as exc:
-                return fail(f"could not write --out {args.out}: {exc}; the previous output, if any, is kept",
-                            EXIT_WRITE_FAILED)
+        except (OSError, ValueError) as exc:
+            return fail(f"could not write --out {args.out}: {exc}; the previous output, if any, is kept",
+                        EXIT_WRITE_FAILED)
     finally:
         if ahead is not None:
             ahead.close()
