@@ -456,7 +456,7 @@ def test_controllers_do_not_import_the_stages_above_them():
 
     # ditsmc.arms._compiled: the model stage's compiled rigid-body algorithms (the n-joint law's M(q_r))
     allowed = {"ditsmc._validation", "ditsmc._fastmath", "ditsmc.model", "ditsmc.discretize", "ditsmc.arms._compiled",
-               "ditsmc._compile_notice"}
+               "ditsmc._compile_notice", "ditsmc._interrupt"}
     root = pathlib.Path(ditsmc.__file__).parent / "controllers"
     for path in root.glob("*.py"):
         for node in ast.walk(ast.parse(path.read_text())):

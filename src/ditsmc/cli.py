@@ -17,6 +17,8 @@ import sys
 
 from threadpoolctl import threadpool_limits
 
+from ._interrupt import is_interrupt
+
 SUBCOMMANDS = {
     "reproduce": ("ditsmc.reproduce", "reproduce the paper's Section 4: Table 2, Figures 3-12, report"),
     "check": ("ditsmc.check", "predict whether a controller design is internally stable"),
@@ -77,6 +79,9 @@ def main(argv: list[str] | None = None) -> int:
             pass
         return EXIT_BROKEN_PIPE
     except Exception as exc:
+        if is_interrupt(exc):  # Ctrl-C during a compiled call arrives as a SystemError caused by it
+            print(f"ditsmc {args.command}: interrupted", file=sys.stderr, flush=True)
+            return EXIT_INTERRUPTED
         if os.environ.get("DITSMC_TRACEBACK"):
             raise
         # A bug, not bad input (that is refused by name before this): still one line.

@@ -41,11 +41,12 @@ from __future__ import annotations
 import sys
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import Any, Literal, NoReturn
 
 import numpy as np
 
 from .._compile_notice import announce_compile
+from .._interrupt import is_interrupt
 from .._validation import (
     NonFiniteResult,
     gain,
@@ -560,6 +561,15 @@ def _step_arguments(x: Any, xr: Any, xr_next: Any, size: int) -> list[np.ndarray
     return args
 
 
+def _reraise_interrupt(exc: SystemError) -> NoReturn:
+    """A Ctrl-C that lands while the compiled step runs comes back from numba's dispatcher as
+    ``SystemError: ... returned a result with an exception set``, caused by the
+    KeyboardInterrupt: raise it as the KeyboardInterrupt it is (anything else as it came)."""
+    if is_interrupt(exc):
+        raise KeyboardInterrupt from None
+    raise exc
+
+
 def _refusal(code: int, args: list[np.ndarray]) -> ValueError:
     """The error for a compiled step's refusal ``code`` (a ``_compiled.STEP_*``)."""
     if code == _compiled.STEP_OVERFLOW:
@@ -590,8 +600,11 @@ class _FastStep:
 
     def step(self, x: np.ndarray, xr: np.ndarray, xr_next: np.ndarray) -> np.ndarray:
         args = _step_arguments(x, xr, xr_next, 4)
-        code, u = _compiled.contract_step(args[0], args[1], args[2], self.P, self.S, self.W, self.O,
-                                          self.work, self.Ts)
+        try:
+            code, u = _compiled.contract_step(args[0], args[1], args[2], self.P, self.S, self.W, self.O,
+                                              self.work, self.Ts)
+        except SystemError as exc:
+            _reraise_interrupt(exc)
         if code:
             raise _refusal(code, args)
         return u
@@ -640,7 +653,10 @@ class _ArmFastStep:
 
     def step(self, x: np.ndarray, xr: np.ndarray, xr_next: np.ndarray) -> np.ndarray:
         args = _step_arguments(x, xr, xr_next, 2 * self.n)
-        code, u = self.kernel(args[0], args[1], args[2], self.B)
+        try:
+            code, u = self.kernel(args[0], args[1], args[2], self.B)
+        except SystemError as exc:
+            _reraise_interrupt(exc)
         if code:
             raise _refusal(code, args)
         return u

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 
+from ..._interrupt import is_interrupt
 from . import fail
 
 
@@ -50,6 +51,8 @@ def run(args: argparse.Namespace) -> int:
     except OSError as exc:
         return fail("sweep", f"{type(exc).__name__}: {exc}; finished runs are kept in {args.out}", 1)
     except Exception as exc:  # a run or the cluster failed: say so in one line, keep the store
+        if is_interrupt(exc):  # Ctrl-C during a compiled call: a SystemError caused by it
+            return fail("sweep", f"interrupted; finished runs are in {args.out}: rerun the same command to resume", 130)
         return fail("sweep", f"{type(exc).__name__}: {exc}; finished runs are kept in {args.out}, "
                              "rerun the same command to resume", 1)
     if not args.quiet:

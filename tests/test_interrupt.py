@@ -1,0 +1,67 @@
+"""Ctrl-C during a compiled call: numba's dispatcher hands it back as a SystemError caused by the
+KeyboardInterrupt; the step and the commands treat it as the interruption it is."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import ditsmc
+from ditsmc import cli
+from ditsmc._interrupt import is_interrupt
+from ditsmc.controllers import _compiled
+
+
+def _disguised() -> SystemError:
+    try:
+        try:
+            raise KeyboardInterrupt
+        except KeyboardInterrupt as ki:
+            raise SystemError("CPUDispatcher(<function contract_step>) returned a result with an exception set") from ki
+    except SystemError as exc:
+        return exc
+
+
+def test_is_interrupt_follows_the_cause_chain():
+    assert is_interrupt(KeyboardInterrupt())
+    assert is_interrupt(_disguised())
+    assert not is_interrupt(SystemError("a real one"))
+    try:
+        try:
+            raise ValueError("x")
+        except ValueError:
+            raise SystemError("y")  # context, not a Ctrl-C
+    except SystemError as exc:
+        assert not is_interrupt(exc)
+
+
+def test_step_turns_the_disguised_interrupt_back_into_keyboardinterrupt(monkeypatch):
+    ctrl = ditsmc.ADITSMC(ditsmc.discretize(ditsmc.TwoLinkArm(), 0.01))
+    x = np.array([0.3, -0.2, 0.1, 0.05])
+    ctrl.step(x, x, x)  # the compiled step is built
+
+    def interrupted(*args):
+        raise _disguised()
+
+    monkeypatch.setattr(_compiled, "contract_step", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        ctrl.step(x, x, x)
+
+    def broken(*args):
+        raise SystemError("a real one")
+
+    monkeypatch.setattr(_compiled, "contract_step", broken)
+    with pytest.raises(SystemError, match="a real one"):
+        ctrl.step(x, x, x)
+
+
+def test_the_cli_says_interrupted_not_internal_error(monkeypatch, capsys):
+    from ditsmc import reproduce
+
+    def run(args):
+        raise _disguised()
+
+    monkeypatch.setattr(reproduce, "run", run)
+    code = cli.main(["reproduce", "--out", "unused", "--quiet"])
+    assert code == 130
+    assert capsys.readouterr().err == "ditsmc reproduce: interrupted\n"
