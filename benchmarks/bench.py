@@ -32,6 +32,9 @@ from ditsmc.mjcf import two_link_mjcf
 from ditsmc.paper import PAPER_TORQUE_NOISE_STD, make_controller
 
 HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+import hand_loop  # benchmarks/hand_loop.py, beside this file
+
 TS = 0.01
 
 
@@ -224,6 +227,7 @@ def main() -> None:
     reps = 1 if quick else args.repeats
 
     ours("compiled", 100)  # load the compile cache before timing
+    hand_loop.run_hand(100)
     ours_batch(2, 100, 1)
     rows: list[tuple[str, int, float]] = []  # (way, steps timed, seconds)
 
@@ -246,6 +250,8 @@ def main() -> None:
         print("mujoco not installed: skipped")
     add("ditsmc Python reference (engine='python')", n_slow, lambda: ours("python", n_slow))
     add("ditsmc compiled single run (RK4 x2, every step recorded)", n_fast, lambda: ours("compiled", n_fast))
+    add("hand-written @njit loop, same law and integrator (hand_loop.py; x, u recorded)", n_fast,
+        lambda: hand_loop.run_hand(n_fast))
     for sub in (2, 1):
         add(f"ditsmc batch, {runs} runs, 2 threads, RK4 x{sub} (per run-step)", runs * n_fast,
             lambda sub=sub: ours_batch(runs, n_fast, sub))
@@ -259,7 +265,12 @@ def main() -> None:
         table.append(f"| {name} | {per * 1e6:.3f} | {1 / per:,.0f} | {per / base:.2f} |")
     table.append(f"| `ctrl.step()` through the public contract (one call) | {step_us:.2f} | {1e6 / step_us:,.0f} | — |")
 
-    extra = []
+    hand_per = next(sec / steps for name, steps, sec in rows if name.startswith("hand-written"))
+    extra = [(f"- Our compiled single run over the hand-written loop (issue 10's target: <= 1.2x): "
+              f"**{base / hand_per:.2f}x** (wall, table above). Timed again below, interleaved, with CPU times "
+              "and where the difference goes:"), ""]
+    extra += hand_loop.summary(hand_loop.compare(n_fast, 3 if quick else 5))
+    extra.append("")
     if not quick:
         with tempfile.TemporaryDirectory() as cold:
             t_cold = reproduce_wall(cold)

@@ -25,7 +25,7 @@ loop; the torque noise (0.039 N*m) is drawn beforehand with the package's genera
 and u are recorded, as ``ditsmc.simulate`` records them.  No divergence checks, no metrics, no
 internals: that is what the package adds, and what the ratio prices.
 
-``tests/test_hand_loop.py`` holds this loop and ``ditsmc.simulate`` to 1e-10 rad over 50 s.
+``tests/test_hand_loop.py`` holds this loop and ``ditsmc.simulate`` to 1e-12 rad over 50 s.
 """
 
 from __future__ import annotations
@@ -189,9 +189,10 @@ def compare(n_steps: int = 50_000, repeats: int = 5) -> dict[str, object]:
     """Time the package's single run against the hand loop, interleaved, after a warm-up.
 
     Returns per-step wall and CPU seconds for ``simulate``, the hand run (noise drawn, record
-    allocated, loop), the hand loop alone, and ``simulate``'s engine kernel alone
+    allocated, loop), the hand loop alone, and ``simulate``'s engine alone
     (``ditsmc.engine.run_block`` on packed parameters: chunked noise draws, the record of 20
-    floats per step, metrics, divergence checks), with the load average before and after.
+    floats per step, metrics, divergence checks; and the same without the record), with the
+    load average before and after.
     """
     import ditsmc
     from ditsmc.engine import pack_params, run_block
@@ -205,16 +206,17 @@ def compare(n_steps: int = 50_000, repeats: int = 5) -> dict[str, object]:
     X = np.empty((n_steps, 4))
     U = np.empty((n_steps, 2))
 
-    def kernel_only():
+    def kernel_only(record: bool):
         _, xr = sample(ref, TS, n_steps, n_joints=2)
         params = pack_params(ctrl, ctrl.model.arm, state_bound=1e3, late_step=n_steps)[:, None]
         x0 = np.array([[xr[0, 0], xr[0, 1], 0.0, 0.0]])
         run_block(params, x0, [dist.stream(n_joints=2, Ts=TS, seed=0)], xr, n_steps=n_steps, Ts=TS,
-                  substeps=SUBSTEPS, record=True)
+                  substeps=SUBSTEPS, record=record)
 
     ways = {
         "simulate": lambda: run_package(n_steps),
-        "engine": kernel_only,
+        "engine": lambda: kernel_only(True),
+        "engine_norec": lambda: kernel_only(False),
         "hand": lambda: run_hand(n_steps),
         "hand_loop": lambda: hand_loop(d, TS, SUBSTEPS, X, U),
     }
@@ -247,19 +249,20 @@ def summary(res: dict[str, object]) -> list[str]:
     l1 = ", ".join(f"{v:.1f}" for v in res["load_after"])
     verdict = "met" if ratio <= 1.2 else f"missed by {ratio / 1.2 - 1:.0%}"
     return [
-        f"Single run of the paper's arm against a hand-written compiled loop (`benchmarks/hand_loop.py`): "
-        f"{res['n_steps']:,} steps, median of {res['repeats']} interleaved repeats after a warm-up; load average "
-        f"(1, 5, 15 min) {l0} before, {l1} after (2 cores, shared).",
+        (f"Single run of the paper's arm against a hand-written compiled loop (`benchmarks/hand_loop.py`): "
+         f"{res['n_steps']:,} steps, median of {res['repeats']} interleaved repeats after a warm-up; load average "
+         f"(1, 5, 15 min) {l0} before, {l1} after (2 cores, shared)."),
         "",
         "| way | µs per step (wall) | µs per step (CPU) | `simulate` CPU over this |",
         "|---|---:|---:|---:|",
         row("`ditsmc.simulate` (compiled, every step recorded)", "simulate"),
         row("its engine alone (`run_block`: noise by chunk, 20-float record, metrics, checks)", "engine"),
+        row("its engine without the record (metrics and checks only)", "engine_norec"),
         row("hand-written `@njit` loop, with its noise drawn and x, u allocated", "hand"),
         row("hand-written `@njit` loop alone", "hand_loop"),
         "",
-        f"`simulate` / hand-written run: **{ratio:.2f}x CPU** ({ratio_wall:.2f}x wall) against issue 10's "
-        f"target of 1.2x: {verdict}. The two trajectories agree to 1e-10 rad (`tests/test_hand_loop.py`).",
+        (f"`simulate` / hand-written run: **{ratio:.2f}x CPU** ({ratio_wall:.2f}x wall) against issue 10's "
+         f"target of 1.2x: {verdict}. The two trajectories agree to 1e-12 rad over 50 s (`tests/test_hand_loop.py`)."),
     ]
 
 

@@ -18,7 +18,7 @@ import ditsmc
 import ditsmc.paper
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
-import hand_loop as H  # noqa: E402
+import hand_loop as H
 
 N = 5_000  # 50 s at Ts = 10 ms: a period's fifth of the reference, q2 swept from 1 to 0.3 rad
 
