@@ -65,3 +65,22 @@ def test_the_tolerances_see_a_different_integrator_or_constant(runs, change):
     res = ditsmc.simulate(ctrl, ditsmc.PaperReference(), duration=N * H.TS, seed=0,
                           disturbance=ditsmc.Disturbance(torque_noise_std=H.NOISE_STD), **kw)
     assert not _equal_to_hand(res, X, U)
+
+
+def test_hand_loop_as_engine_is_the_same_loop(runs):
+    """The benchmark's variant that also records internals, scores and checks (to price those
+    features) runs the same trajectory: to 1e-12 rad against the plain hand loop (only the
+    sin/cos differ, fdlibm against libm), its internals equal the package's to 1e-9 (s and sigma
+    are O(1e-2..1), D_hat O(1e-4)), and its squared-error sum is the package's recorded errors'."""
+    (X, U), res = runs
+    X2, U2, I2, acc = np.empty((N, 4)), np.empty((N, 2)), np.empty((N, 14)), np.zeros(8)
+    assert H.hand_loop_as_engine(H.torque_noise(N), H.TS, 2, X2, U2, I2, acc, 1e3) == -1
+    assert np.abs(X2[:, :2] - X[:, :2]).max() <= 1e-12
+    for j, key in ((0, "sigma"), (2, "s"), (4, "E"), (6, "beta_hat"), (8, "switching"), (10, "D_hat")):
+        width = res.internals[key].shape[1]
+        assert np.abs(I2[:, j:j + width] - res.internals[key]).max() <= 1e-9, key
+    e = res.x[:, :2] - res.xr[:, :2]
+    assert acc[0] == pytest.approx((e**2).sum(), rel=1e-9)
+    assert acc[2] == pytest.approx(np.abs(np.diff(res.u, axis=0)).sum(), rel=1e-9)
+    # the checks stop a run: a bound below the reference's 1 rad stops it at the first step
+    assert H.hand_loop_as_engine(H.torque_noise(N), H.TS, 2, X2, U2, I2, np.zeros(8), 0.5) == 1
