@@ -386,6 +386,17 @@ def summary(res: dict[str, object]) -> list[str]:
         "",
         (f"`simulate` / hand-written run: **{ratio:.2f}x CPU** ({ratio_wall:.2f}x wall) against issue 10's "
          f"target of 1.2x: {verdict}. The two trajectories agree to 1e-12 rad over 50 s (`tests/test_hand_loop.py`)."),
+        "",
+        (f"Where the difference goes: the package's features (fdlibm sin/cos, internals recorded, metrics, checks) "
+         f"written into the scalar loop cost {res['hand_as_engine'][1] / res['hand_loop'][1]:.2f}x the loop alone; "
+         f"the engine without its record (`run_block` with the reference sampled, the scenario packed, the noise "
+         f"drawn: the hand run's noise and allocation cost {(res['hand'][1] - res['hand_loop'][1]) * 1e9:.0f} ns "
+         f"per step) costs {res['engine_norec'][1] / res['hand_as_engine'][1]:.2f}x that loop, its record "
+         f"{(res['engine'][1] - res['engine_norec'][1]) * 1e9:.0f} ns per step more, `simulate` around it "
+         f"(validation, the result) {(res['simulate'][1] - res['engine'][1]) * 1e9:.0f} ns. What is left is the "
+         "batch layout of a run of one: the state, work and outputs in (rows x runs) arrays written and reread "
+         "phase by phase, the law and the RK4 substep as calls over those arrays, the parameters read from the "
+         "packed column in every substep."),
     ]
 
 
