@@ -684,7 +684,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "0 for none, else at least 2)")
     parser.add_argument("--no-claims-map", action="store_true",
                         help="skip the report's claims map (where the paper's claims hold over beta's scaling, "
-                             "zeta, the noise and c: about 1,300 runs in a few seconds, stored in OUT/claims_map)")
+                             "zeta, the noise and c: about 1,300 runs in a few seconds, stored in OUT/claims_map; "
+                             "the map always runs the corrected formulation with its own noise axes, whatever "
+                             "--variant and --noise say; its runs last 120 s, or --horizon if shorter)")
     parser.add_argument("--jobs", type=int, default=min(_cpu_count(), 4), metavar="N",
                         help="processes drawing the figures (default: the CPUs available, at most 4)")
     parser.add_argument("--quiet", action="store_true", help="no progress on stderr (errors still show)")
