@@ -3,6 +3,7 @@ statement of the paper's claims at the default settings (pinned), and the pieces
 
 import contextlib
 import csv
+import dataclasses
 import errno
 import hashlib
 import io
@@ -408,7 +409,9 @@ def test_the_readmes_sample_output_is_what_the_code_prints_now(default_study):
     sample = _readme_sample()
     # ``ditsmc reproduce`` adds Table 2 over the default number of seeds (one batch, about 3 s)
     study = reproduce.with_seeds(default_study, reproduce.DEFAULT_SEEDS)
-    expected = reproduce.summary_text(study, n_files=22, out="results/paper", total=1.0,
+    # ... and the claims map, whose sweeps' time the closing line gives (only its time is printed)
+    study = dataclasses.replace(study, claims_map=types.SimpleNamespace(elapsed=1.0))
+    expected = reproduce.summary_text(study, n_files=98, out="results/paper", total=1.0,
                                       times={"figures": 1.0, "report": 1.0, "data": 1.0}).split("\n")
     assert expected[0] == ""  # the blank line between the progress on stderr and the summary
     expected = expected[1:]

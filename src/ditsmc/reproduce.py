@@ -765,6 +765,8 @@ def summary_text(study: Study, *, n_files: int, out: str, total: float, times: d
     beyond = f", beyond the paper {study.beyond.elapsed:.1f} s" if study.beyond is not None else ""
     if study.seeds is not None:
         beyond = f", Table 2 over seeds {study.seeds.elapsed:.1f} s" + beyond
+    if getattr(study, "claims_map", None) is not None:  # its sweeps, before the figures
+        beyond += f", claims map {study.claims_map.elapsed:.1f} s"
     lines = ["", f"Table 2 -- ours beside the paper's: {study.settings.describe()}",
              f"Machine: {study.machine.describe()}", format_table2(study)]
     c = study.complex
