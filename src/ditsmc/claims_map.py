@@ -237,23 +237,10 @@ def load_text(text: str, name: str) -> tuple[Any, Any]:
     ------
     ditsmc.experiments.ConfigError
     """
-    from .experiments import Builder, ConfigError, parse_text
-    from .experiments.build import _point_name, grid_points, resolve
+    from .experiments import parse_text
+    from .experiments.build import prepare
 
-    exp = parse_text(text, name=name, path=Path(name))
-    builder = Builder(exp)
-    try:
-        first = builder.point({})
-        for values in grid_points(exp):
-            try:
-                builder.point(values)
-            except ConfigError as exc:
-                raise ConfigError(f"sweep point {_point_name(values)}: {exc}") from None
-    except ConfigError as exc:
-        raise ConfigError(f"{name}: {exc}") from None
-    exp = replace(exp, resolved=resolve(exp, first, builder))
-    builder.exp = exp
-    return exp, builder
+    return prepare(parse_text(text, name=name, path=Path(name)))
 
 
 def run_map(root: str | Path, settings: MapSettings = MapSettings(), *, axes: Sequence[Axis] = AXES,

@@ -366,6 +366,18 @@ def load(path: str | Path, *, keep_trajectories: bool | None = None) -> tuple[Ex
         base = dict(exp.base)
         base["run"] = {**base["run"], "keep_trajectories": keep_trajectories}
         exp = replace(exp, base=base)
+    return prepare(exp)
+
+
+def prepare(exp: Experiment) -> tuple[Experiment, Builder]:
+    """Build every grid point of a parsed experiment (so that a bad one is refused before
+    anything runs) and resolve it: ``exp`` with ``resolved`` filled, and its Builder.
+
+    Raises
+    ------
+    ConfigError
+        Naming the experiment, the grid point and the dotted key.
+    """
     builder = Builder(exp)
     try:
         first = builder.point({})
@@ -376,8 +388,7 @@ def load(path: str | Path, *, keep_trajectories: bool | None = None) -> tuple[Ex
                 raise ConfigError(f"sweep point {_point_name(values)}: {exc}") from None
     except ConfigError as exc:
         raise ConfigError(f"{exp.name}: {exc}") from None
-    resolved = resolve(exp, first, builder)
-    exp = replace(exp, resolved=resolved)
+    exp = replace(exp, resolved=resolve(exp, first, builder))
     builder.exp = exp
     return exp, builder
 
