@@ -561,6 +561,18 @@ def _step_arguments(x: Any, xr: Any, xr_next: Any, size: int) -> list[np.ndarray
     return args
 
 
+def _compiled_torque(kernel: Any, args: list[np.ndarray], *state: Any) -> np.ndarray:
+    """u(k) from a compiled step ``kernel(x, xr, xr_next, *state) -> (code, u)``; a refusal
+    (code != 0, the state untouched) raises the error naming the argument."""
+    try:
+        code, u = kernel(args[0], args[1], args[2], *state)
+    except SystemError as exc:
+        _reraise_interrupt(exc)
+    if code:
+        raise _refusal(code, args)
+    return u
+
+
 def _reraise_interrupt(exc: SystemError) -> NoReturn:
     """A Ctrl-C that lands while the compiled step runs comes back from numba's dispatcher as
     ``SystemError: ... returned a result with an exception set``, caused by the
@@ -600,14 +612,7 @@ class _FastStep:
 
     def step(self, x: np.ndarray, xr: np.ndarray, xr_next: np.ndarray) -> np.ndarray:
         args = _step_arguments(x, xr, xr_next, 4)
-        try:
-            code, u = _compiled.contract_step(args[0], args[1], args[2], self.P, self.S, self.W, self.O,
-                                              self.work, self.Ts)
-        except SystemError as exc:
-            _reraise_interrupt(exc)
-        if code:
-            raise _refusal(code, args)
-        return u
+        return _compiled_torque(_compiled.contract_step, args, self.P, self.S, self.W, self.O, self.work, self.Ts)
 
     def internals(self) -> StepInternals | None:
         C = _compiled
@@ -652,14 +657,7 @@ class _ArmFastStep:
         return self
 
     def step(self, x: np.ndarray, xr: np.ndarray, xr_next: np.ndarray) -> np.ndarray:
-        args = _step_arguments(x, xr, xr_next, 2 * self.n)
-        try:
-            code, u = self.kernel(args[0], args[1], args[2], self.B)
-        except SystemError as exc:
-            _reraise_interrupt(exc)
-        if code:
-            raise _refusal(code, args)
-        return u
+        return _compiled_torque(self.kernel, _step_arguments(x, xr, xr_next, 2 * self.n), self.B)
 
     def internals(self) -> StepInternals | None:
         from ._compiled_arm import B_K
