@@ -19,7 +19,7 @@ from ..disturbances import Disturbance, DisturbanceStream
 from . import _kernel as K
 from .pack import pack_params, unsupported_reason
 
-__all__ = ["CHUNK", "BlockOutput", "cause_text", "compiled_route", "pack_params", "run_block", "split_record", "state_bound_cause",
+__all__ = ["CHUNK", "BlockOutput", "cause_text", "compiled_route", "drive_chunks", "pack_params", "run_block", "split_record", "state_bound_cause",
            "state_nonfinite_cause", "unsupported_reason"]
 
 CHUNK = 2048  # samples per kernel call: bounds the noise and record buffers of a block
@@ -102,20 +102,54 @@ def run_block(
     aux = np.zeros((2, R))
     acc = np.zeros((K.N_ACC, R))
     cqr = np.cos(xr[:, 1])
+
+    def advance(k0: int, k1: int, D: np.ndarray, NZ: np.ndarray, rec: np.ndarray) -> None:
+        K.advance(k0, k1, P, S, status, stop, aux, acc, xr, cqr, D, NZ, Ts, substeps, rec)
+
+    rec_all, d_all, last_d = drive_chunks(streams, advance, status, stop, n_steps=n_steps, chunk=chunk,
+                                          n_torque=2, width=K.REC_WIDTH, record=record)
+    return BlockOutput(status=status, stop=stop, aux=aux, acc=acc, last_u=S[K.S_UP:K.S_UP + 2].T.copy(),
+                       rec=rec_all, d=d_all, last_d=last_d)
+
+
+def drive_chunks(streams: Sequence[DisturbanceStream], advance, status: np.ndarray, stop: np.ndarray, *,
+                 n_steps: int, chunk: int, n_torque: int, width: int, record: bool
+                 ) -> tuple[np.ndarray | None, np.ndarray | None, np.ndarray]:
+    """Run a block's kernel chunk by chunk: draw each run's disturbance for the chunk, call
+    ``advance(k0, k1, D, NZ, rec)``, keep the record and the disturbance, stop when no run is live.
+
+    Shared by both kernels (:mod:`._kernel`, :mod:`._arm_kernel`: the same status codes).
+    ``status`` and ``stop`` (R,) are the kernel's, updated in place by ``advance``.
+
+    Returns
+    -------
+    rec_all : ndarray (R, n_steps, width) or None
+        Every step's record, if ``record``.
+    d_all : ndarray (R, n_steps, n_torque) or None
+        The torque disturbance applied, if ``record``.
+    last_d : ndarray (R, n_torque)
+        For a run stopped by its state: the disturbance of the sample that took it there.
+    """
+    R = len(streams)
     noisy = any(s.has_measurement_noise for s in streams)
-    rec_all = np.empty((R, n_steps, K.REC_WIDTH)) if record else None  # every kept row is written
-    d_all = np.zeros((R, n_steps, 2)) if record else None
+    rec_all = np.empty((R, n_steps, width)) if record else None  # every kept row is written
+    d_all = np.zeros((R, n_steps, n_torque)) if record else None
     empty = K.empty3()
-    last_d = np.zeros((R, 2))
+    last_d = np.zeros((R, n_torque))
+
+    def buffers(count: int) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+        return (np.empty((R, count, n_torque)), np.empty((R, count, 2 * n_torque)) if noisy else empty,
+                np.empty((R, count, width)) if record and R > 1 else None)
+
     # one set of chunk buffers, reused chunk after chunk; the last, shorter chunk gets fresh
     # C-contiguous ones (so the kernel keeps one compiled signature: no second compile), made
     # after the full-size ones are released, so that a block never holds both
-    D, NZ, REC = _chunk_buffers(R, min(chunk, n_steps), noisy, record and R > 1)
+    D, NZ, REC = buffers(min(chunk, n_steps))
     for k0 in range(0, n_steps, chunk):
         count = min(chunk, n_steps - k0)
         if count < D.shape[1]:
             D = NZ = REC = rec = None  # drop the full-size buffers first
-            D, NZ, REC = _chunk_buffers(R, count, noisy, record and R > 1)
+            D, NZ, REC = buffers(count)
         for r, stream in enumerate(streams):
             stream.draw_into(k0, D[r], NZ[r] if noisy else None)
         if not record:
@@ -125,7 +159,7 @@ def run_block(
         else:
             rec = REC  # the kernel takes contiguous arrays; copied into rec_all below
         live = status == K.OK
-        K.advance(k0, k0 + count, P, S, status, stop, aux, acc, xr, cqr, D, NZ, Ts, substeps, rec)
+        advance(k0, k0 + count, D, NZ, rec)
         for r in np.flatnonzero(live & ((status == K.STATE_NONFINITE) | (status == K.STATE_BOUND))):
             last_d[r] = D[r, stop[r] - 1 - k0]  # the state stops at k + 1 after sample k's torque
         if record:
@@ -134,16 +168,7 @@ def run_block(
             d_all[:, k0:k0 + count] = D
         if not (status == K.OK).any():
             break
-    return BlockOutput(status=status, stop=stop, aux=aux, acc=acc, last_u=S[K.S_UP:K.S_UP + 2].T.copy(),
-                       rec=rec_all, d=d_all, last_d=last_d)
-
-
-def _chunk_buffers(R: int, count: int, noisy: bool, record: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
-    """The disturbance, measurement-noise and record buffers of one chunk of ``count`` samples
-    (the noise and record ones empty when not needed)."""
-    empty = K.empty3()
-    return (np.empty((R, count, 2)), np.empty((R, count, 4)) if noisy else empty,
-            np.empty((R, count, K.REC_WIDTH)) if record else None)
+    return rec_all, d_all, last_d
 
 
 def split_record(rec: np.ndarray) -> tuple[np.ndarray, np.ndarray, dict[str, np.ndarray]]:

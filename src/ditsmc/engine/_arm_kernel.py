@@ -42,8 +42,8 @@ from ..controllers._compiled_arm import (  # noqa: F401 -- the parameter row's l
     offsets,
 )
 
-# status codes (as the two-link kernel's)
-OK, TORQUE_NONFINITE, STATE_NONFINITE, STATE_BOUND = 0, 1, 2, 3
+# status codes: the two-link kernel's, so that one chunk loop (engine.drive_chunks) reads both
+from ._kernel import OK, STATE_BOUND, STATE_NONFINITE, TORQUE_NONFINITE  # noqa: F401
 
 # accumulators: squared error, IAFV, samples, late samples; then per joint max |e|, late e^2, clips
 A_SE2, A_IAFV, A_N, A_NLATE, A_END = 0, 1, 2, 3, 4

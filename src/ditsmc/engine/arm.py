@@ -18,6 +18,7 @@ from ..arms._compiled import is_stock_rigid_body
 from ..controllers import _compiled_arm as law
 from ..disturbances import DisturbanceStream
 from . import _arm_kernel as AK
+from . import drive_chunks
 
 __all__ = ["ArmBlockOutput", "arm_unsupported_reason", "is_stock_rigid_body", "pack_arm", "run_arm_block"]
 
@@ -117,36 +118,14 @@ def run_arm_block(P: np.ndarray, TM: np.ndarray, TP: np.ndarray, x0: np.ndarray,
     stop = np.full(R, n_steps, dtype=np.int64)
     aux = np.zeros((R, 2))
     acc = np.zeros((R, AK.n_acc(n)))
-    noisy = any(s.has_measurement_noise for s in streams)
-    width = 11 * n
-    rec_all = np.empty((R, n_steps, width)) if record else None
-    d_all = np.zeros((R, n_steps, n)) if record else None
-    empty = np.zeros((0, 0, 0))
-    last_d = np.zeros((R, n))
     P, TM, TP, xr = (_kernel_array(a) for a in (P, TM, TP, xr))
     announce_compile(AK.advance, "the arm engine", "about 10 s")
-    for k0 in range(0, n_steps, chunk):
-        count = min(chunk, n_steps - k0)
-        D = np.empty((R, count, n))
-        NZ = np.empty((R, count, 2 * n)) if noisy else empty
-        for r, stream in enumerate(streams):
-            stream.draw_into(k0, D[r], NZ[r] if noisy else None)
-        if not record:
-            rec = empty
-        elif R == 1:
-            rec = rec_all[:, k0:k0 + count]  # contiguous already: the kernel writes in place
-        else:
-            rec = np.zeros((R, count, width))
-        live = status == AK.OK
-        AK.advance(k0, k0 + count, P, TM, TP, S, status, stop, aux, acc, xr, D, NZ, Ts, substeps, rec)
-        for r in np.flatnonzero(live & ((status == AK.STATE_NONFINITE) | (status == AK.STATE_BOUND))):
-            last_d[r] = D[r, stop[r] - 1 - k0]  # the state stops at k + 1 after sample k's torque
-        if record:
-            if R > 1:
-                rec_all[:, k0:k0 + count] = rec
-            d_all[:, k0:k0 + count] = D
-        if not (status == AK.OK).any():
-            break
+
+    def advance(k0: int, k1: int, D: np.ndarray, NZ: np.ndarray, rec: np.ndarray) -> None:
+        AK.advance(k0, k1, P, TM, TP, S, status, stop, aux, acc, xr, D, NZ, Ts, substeps, rec)
+
+    rec_all, d_all, last_d = drive_chunks(streams, advance, status, stop, n_steps=n_steps, chunk=chunk,
+                                          n_torque=n, width=11 * n, record=record)
     return ArmBlockOutput(status=status, stop=stop, aux=aux, acc=acc, last_u=S[:, 5 * n:6 * n].copy(),
                           rec=rec_all, d=d_all, last_d=last_d)
 
