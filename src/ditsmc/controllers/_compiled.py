@@ -272,6 +272,20 @@ def _measured(a):
     return True
 
 
+@njit(inline="always", cache=True, nogil=True, error_model="numpy")
+def refused_measurement(x, xr, xn):
+    """``STEP_BAD_X``, ``STEP_BAD_XR`` or ``STEP_BAD_XN`` for the first of the step's three
+    measurements with an entry that is not finite or exceeds ``MEASUREMENT_LIMIT``, else
+    ``STEP_OK`` (the check of both compiled steps, two-link and n-joint)."""
+    if not _measured(x):
+        return STEP_BAD_X
+    if not _measured(xr):
+        return STEP_BAD_XR
+    if not _measured(xn):
+        return STEP_BAD_XN
+    return STEP_OK
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def contract_step(x, xr, xn, P, S, W, O, work_f, Ts):
     """One ``Controller.step`` for one run: the batch kernel's phases with R = 1.
@@ -284,12 +298,9 @@ def contract_step(x, xr, xn, P, S, W, O, work_f, Ts):
     or prediction (the law's arithmetic overflowed).
     """
     u = np.empty(2)
-    if not _measured(x):
-        return STEP_BAD_X, u
-    if not _measured(xr):
-        return STEP_BAD_XR, u
-    if not _measured(xn):
-        return STEP_BAD_XN, u
+    code = refused_measurement(x, xr, xn)
+    if code != STEP_OK:
+        return code, u
     S2 = S.copy()
     W2 = np.empty_like(W)
     O2 = np.empty_like(O)

@@ -52,12 +52,9 @@ from ..arms._compiled import (
     packed_tree,
 )
 from ._compiled import (
-    MEASUREMENT_LIMIT,
-    STEP_BAD_X,
-    STEP_BAD_XN,
-    STEP_BAD_XR,
     STEP_OK,
     STEP_OVERFLOW,
+    refused_measurement,
 )
 
 __all__ = ["contract_step", "control", "law_params", "n_params", "n_state", "offsets", "step_array", "unsupported_reason"]
@@ -314,14 +311,6 @@ def control(k, P, Tm, S, xm, xr, xn, Ts, K, Mm, Mw, zero, out_u, out_rec, ax, bu
         S[S_E + i] = E_[i]
 
 
-@njit(cache=True, nogil=True, error_model="numpy", no_cfunc_wrapper=True)
-def _measured(a):
-    for v in a:
-        if not abs(v) <= MEASUREMENT_LIMIT:  # false for NaN too
-            return False
-    return True
-
-
 # contract_step's one array (one argument: numba's dispatch costs about 0.2 us per argument):
 # Ts, k (samples stepped since reset), then P, the model's tree, S, the internals I, scratch
 B_TS, B_K, B_P = 0, 1, 2
@@ -374,12 +363,9 @@ def contract_step(x, xr, xn, B):
     m = x.shape[0]
     n = m // 2
     u = np.empty(n)
-    if not _measured(x):
-        return STEP_BAD_X, u
-    if not _measured(xr):
-        return STEP_BAD_XR, u
-    if not _measured(xn):
-        return STEP_BAD_XN, u
+    code = refused_measurement(x, xr, xn)
+    if code != STEP_OK:
+        return code, u
     o_P, o_T, o_S, o_I, o_W, o_K, o_M, end = _blob_layout(n)
     P = B[o_P:o_T]
     Tm = B[o_T:o_S].reshape((n + 1, NT))
