@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 
@@ -102,16 +103,13 @@ def _verdict(loop, zd, dm, qs, cy, ch, tol, growth_limit, hold=None, off=None) -
                 "outside the unit circle: sigma -> 0 does not make x -> x_r."
             )
     # (b) delay margin
-    if dm.max_discrete >= 1.0:
-        txt = (f"The delay estimate's loop is unstable where rho(I - (S B_model)^-1 S B_plant) = "
-               f"{dm.max_discrete:.4g} >= 1 (t = {dm.t_worst:.2f} s, q_r = {_vec(dm.q_worst)} rad; "
-               f"inertia form {dm.max_inertia:.4g})")
-        if dm.growth >= lg:
-            unstable.append(txt + ".")
-        else:
-            marginal.append(txt + f", but {_brief(dm.growth, dm.discrete, 0.0, growth_limit)}.")
-    elif dm.max_discrete >= 1.0 - 10 * tol:
-        marginal.append(f"The delay-estimation margin is close to 1 (max {dm.max_discrete:.4g}).")
+    _margin_rule(
+        dm.max_discrete, dm.growth, dm.discrete,
+        lambda: f"The delay estimate's loop is unstable where rho(I - (S B_model)^-1 S B_plant) = "
+        f"{dm.max_discrete:.4g} >= 1 (t = {dm.t_worst:.2f} s, q_r = {_vec(dm.q_worst)} rad; "
+        f"inertia form {dm.max_inertia:.4g})",
+        lambda: f"The delay-estimation margin is close to 1 (max {dm.max_discrete:.4g}).",
+        tol=tol, lg=lg, growth_limit=growth_limit, unstable=unstable, marginal=marginal)
     # (f) the delay margin along the tracking offset the reaching law leaves (part (b) is along
     # the reference itself; a margin already >= 1 there is reported above)
     if off is not None and dm.max_discrete < 1.0:
@@ -120,18 +118,15 @@ def _verdict(loop, zd, dm, qs, cy, ch, tol, growth_limit, hold=None, off=None) -
                  f"{u}, the one-sample disturbance D the delay estimate applies a sample late, eq. 16) only "
                  f"slowly, so the arm runs off the reference by up to {_vec(off.max_offset, '.3g')} rad{_most(off.max_offset)} "
                  f"(at t = {off.t[j]:.2f} s), while the model is linearized at q_r")
-        if off.max_margin >= 1.0:
-            txt = (f"Along the tracking offset the law leaves, the delay estimate's loop is unstable: {where}; "
-                   f"there rho(I - M_model M_plant(q_r + e)^-1) = {_fmt_rho(off.max_margin)} at t = "
-                   f"{off.t_worst:.2f} s, first >= 1 at t = {off.first_outside:.2f} s (part (f))")
-            if off.growth >= lg:
-                unstable.append(txt + ".")
-            else:
-                marginal.append(txt + f", but {_brief(off.growth, off.margin, 0.0, growth_limit)}.")
-        elif off.max_margin >= 1.0 - 10 * tol:
-            marginal.append(f"Along the tracking offset the law leaves, the delay-estimation margin is close to 1 "
-                            f"(max {off.max_margin:.4g}): {where} (part (f)).")
-        elif off.max_offset.max() > OFFSET_NOTE:
+        reported = _margin_rule(
+            off.max_margin, off.growth, off.margin,
+            lambda: f"Along the tracking offset the law leaves, the delay estimate's loop is unstable: {where}; "
+            f"there rho(I - M_model M_plant(q_r + e)^-1) = {_fmt_rho(off.max_margin)} at t = "
+            f"{off.t_worst:.2f} s, first >= 1 at t = {off.first_outside:.2f} s (part (f))",
+            lambda: f"Along the tracking offset the law leaves, the delay-estimation margin is close to 1 "
+            f"(max {off.max_margin:.4g}): {where} (part (f)).",
+            tol=tol, lg=lg, growth_limit=growth_limit, unstable=unstable, marginal=marginal)
+        if not reported and off.max_offset.max() > OFFSET_NOTE:
             notes.append(f"The {off.restoring} leaves a tracking offset of up to {_vec(off.max_offset, '.3g')} rad "
                          f"(part (f)); the delay-estimation margin along it stays at {off.max_margin:.3g} (stable below 1).")
     # (d) cycle
@@ -178,6 +173,25 @@ def _verdict(loop, zd, dm, qs, cy, ch, tol, growth_limit, hold=None, off=None) -
     if marginal:
         return "marginal", marginal + notes
     return "stable", notes
+
+
+def _margin_rule(margin: float, growth: float, series: np.ndarray, unstable_text: Callable[[], str],
+                 close_text: Callable[[], str], *,
+                 tol: float, lg: float, growth_limit: float, unstable: list[str], marginal: list[str]) -> bool:
+    """The delay margin's rule, for part (b) along the reference and part (f) along the offset:
+    a margin >= 1 is unstable if the loop grows by ``lg`` or more while it lasts, else marginal;
+    within ``10 tol`` of 1 it is marginal.  Appends the words (made only when they apply: the worst
+    point's fields are None otherwise); True if it reported anything."""
+    if margin >= 1.0:
+        if growth >= lg:
+            unstable.append(unstable_text() + ".")
+        else:
+            marginal.append(unstable_text() + f", but {_brief(growth, series, 0.0, growth_limit)}.")
+        return True
+    if margin >= 1.0 - 10 * tol:
+        marginal.append(close_text())
+        return True
+    return False
 
 
 def _brief(growth: float, radius: np.ndarray, tol: float, limit: float) -> str:
