@@ -25,6 +25,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from _results import write_section  # this folder: run as a script
 
 import ditsmc
 from ditsmc import ADITSMC, Disturbance, FunctionReference, robots
@@ -377,20 +378,6 @@ def first_panda_run(cache_dir: str) -> tuple[float, float, float, float, bool]:
     return wall, cpu, step_wall, step_cpu, NOTICE in out.stderr
 
 
-def write_section(text: str) -> None:
-    path = HERE / "RESULTS.md"
-    old = path.read_text() if path.exists() else "# Benchmark results\n"
-    block = f"{BEGIN}\n{text.rstrip()}\n{END}\n"
-    if BEGIN in old and END in old:
-        a, b = old.index(BEGIN), old.index(END) + len(END)
-        new = old[:a] + block.rstrip("\n") + old[b:]
-    else:
-        new = old.rstrip("\n") + "\n\n" + block
-    tmp = path.with_suffix(".md.tmp")
-    tmp.write_text(new)
-    os.replace(tmp, path)
-
-
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="small sizes; print only")
@@ -509,7 +496,7 @@ def main() -> None:
     text = "\n".join(head + lines) + "\n"
     print("\n" + text)
     if not quick:
-        write_section(text)
+        write_section(f"{BEGIN}\n{text.rstrip()}\n{END}\n", BEGIN, END)
 
 
 if __name__ == "__main__":

@@ -27,6 +27,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from _results import write_section  # this folder: run as a script
+
 import ditsmc
 
 PACKAGE = Path(ditsmc.__file__).resolve().parent
@@ -143,10 +145,7 @@ def main() -> None:
     text = "\n".join(lines)
     print(text)
     if opts.write:
-        old = RESULTS.read_text()
-        new = (old[:old.index(START)] + text + old[old.index(END) + len(END):] if START in old
-               else old.rstrip("\n") + "\n\n" + text + "\n")
-        RESULTS.write_text(new)
+        write_section(text, START, END, RESULTS)
 
 
 if __name__ == "__main__":

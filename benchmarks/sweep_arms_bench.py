@@ -18,7 +18,6 @@ from __future__ import annotations
 import argparse
 import os
 import platform
-import re
 import shutil
 import statistics
 import sys
@@ -28,6 +27,7 @@ from pathlib import Path
 from unittest import mock
 
 import numpy as np
+from _results import write_section  # this folder: run as a script
 
 from ditsmc.experiments import Store, load, run_sweep
 
@@ -133,13 +133,7 @@ def main(argv: list[str] | None = None) -> int:
     section = "\n".join(lines)
     print(section)
     if not args.quick:
-        results = HERE / "RESULTS.md"
-        text = results.read_text() if results.exists() else "# Benchmark results\n"
-        if START in text:
-            text = re.sub(re.escape(START) + ".*?" + re.escape(END), lambda _: section, text, flags=re.DOTALL)
-        else:
-            text = text.rstrip("\n") + "\n\n" + section + "\n"
-        results.write_text(text)
+        write_section(section, START, END)
     return 0
 
 
