@@ -315,24 +315,24 @@ class Builder:
         return ref
 
     @staticmethod
-    def _disturbance(sec: Mapping[str, Any], n: int, Ts: float) -> Disturbance:
+    def _streamed(section: str, cls: type, sec: Mapping[str, Any], n: int, Ts: float) -> Any:
+        """``cls(**sec)`` (a Disturbance or a Sensor), with its per-joint lengths checked against
+        the arm by making a stream; an error names the section's key."""
         args = {k: tuple(v) if isinstance(v, list) else v for k, v in sec.items()}
         try:
-            dist = Disturbance(**args)
-            dist.stream(n_joints=n, Ts=Ts, seed=0)  # per-joint lengths against the arm
+            obj = cls(**args)
+            obj.stream(n_joints=n, Ts=Ts, seed=0)  # per-joint lengths against the arm
         except ValueError as exc:
-            raise _named("disturbance", exc, sec) from None
-        return dist
+            raise _named(section, exc, sec) from None
+        return obj
 
+    @classmethod
+    def _disturbance(cls, sec: Mapping[str, Any], n: int, Ts: float) -> Disturbance:
+        return cls._streamed("disturbance", Disturbance, sec, n, Ts)
 
-    @staticmethod
-    def _sensor(sec: Mapping[str, Any], n: int, Ts: float) -> Sensor | None:
-        args = {k: tuple(v) if isinstance(v, list) else v for k, v in sec.items()}
-        try:
-            sensor = Sensor(**args)
-            sensor.stream(n_joints=n, Ts=Ts, seed=0)  # per-joint lengths against the arm
-        except ValueError as exc:
-            raise _named("sensor", exc, sec) from None
+    @classmethod
+    def _sensor(cls, sec: Mapping[str, Any], n: int, Ts: float) -> Sensor | None:
+        sensor = cls._streamed("sensor", Sensor, sec, n, Ts)
         return None if sensor.ideal else sensor
 
 
