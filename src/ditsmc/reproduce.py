@@ -729,21 +729,12 @@ def _checked(args: argparse.Namespace) -> tuple[StudyPlan, Path]:
 
 
 def _engine_will_compile() -> bool:
-    """Whether the first simulation compiles the engine: it is not loaded in this process and
-    numba's on-disk cache holds nothing for its current source.
-
-    Reads numba's cache index through numba internals (``Dispatcher._cache``); where they cannot
-    be read, True: better to announce a compilation that does not come than to stay silent.
-    """
+    """Whether the first simulation compiles the engine (:func:`ditsmc._compile_notice.will_compile`
+    of the two-link kernel)."""
+    from ._compile_notice import will_compile
     from .engine import _kernel
 
-    kernel = _kernel.advance
-    if kernel.signatures:
-        return False
-    try:
-        return not kernel._cache._cache_file._load_index()
-    except Exception:  # noqa: BLE001 -- any change in numba's internals
-        return True
+    return will_compile(_kernel.advance)
 
 
 def summary_text(study: Study, *, n_files: int, out: str, total: float, times: dict[str, float]) -> str:
