@@ -36,7 +36,7 @@ from numba import njit
 from .._fastmath import abs_pow
 from ..model import is_stock_two_link
 
-__all__ = ["MEASUREMENT_LIMIT", "contract_step", "law_params", "unsupported_reason"]
+__all__ = ["MEASUREMENT_LIMIT", "contract_step", "kernel_array", "law_params", "refused_measurement", "unsupported_reason"]
 
 # parameter rows of the law (the engine's plant rows follow, from N_LAW_PARAMS)
 (P_CS, P_VS, P_L1, P_L2, P_ALPHA, P_W, P_KZ, P_BETA, P_LINREF,
@@ -262,6 +262,15 @@ def _all_finite(a):
         if not math.isfinite(v):
             return False
     return True
+
+
+def kernel_array(a: np.ndarray) -> np.ndarray:
+    """``a`` as a writable C-contiguous float64 array (copied only if it is not one), as the
+    compiled kernels take their arrays: a read-only array is another numba type, which would
+    compile a kernel a second time (seconds) for it."""
+    if a.dtype == np.float64 and a.flags.c_contiguous and a.flags.writeable:
+        return a
+    return np.array(a, dtype=np.float64, order="C")
 
 
 @njit(inline="always", cache=True, nogil=True, error_model="numpy")

@@ -60,7 +60,7 @@ from .._validation import (
 from ..discretize import DiscreteModel
 from ..model import TwoLinkArm
 from . import _compiled
-from ._compiled import MEASUREMENT_LIMIT
+from ._compiled import MEASUREMENT_LIMIT, kernel_array
 from .estimators import Estimator, make_estimator
 
 __all__ = ["Controller", "IntegralTerminal", "SlidingModeController", "StepInternals", "SwitchingGain", "sig"]
@@ -544,17 +544,15 @@ def _law_overflow(x: np.ndarray, xr: np.ndarray, xr_next: np.ndarray, why: str =
 def _step_arguments(x: Any, xr: Any, xr_next: Any, size: int) -> list[np.ndarray]:
     """The three measurements as float64 C arrays of shape (size,), for a compiled step.
 
-    Writable float64 arrays go straight to the kernel, which checks the entries and refuses
-    (state untouched) in compiled code; anything else is checked (and copied) here first.  A
-    read-only array is copied too: numba types it apart from a writable one, and would compile
-    the whole step a second time (seconds) for it."""
+    Float64 arrays go to the kernel, which checks the entries and refuses (state untouched) in
+    compiled code; anything else is checked here first.  Each is passed as the kernels take their
+    arrays (:func:`ditsmc.controllers._compiled.kernel_array`: a read-only or strided one is copied, or
+    numba would compile the whole step a second time for it)."""
     args = []
     for name, v in (("x", x), ("xr", xr), ("xr_next", xr_next)):
-        if not (type(v) is np.ndarray and v.dtype == np.float64 and v.flags.c_contiguous
-                and v.flags.writeable):
-            v = np.ascontiguousarray(real_array(name, v))
-            if not v.flags.writeable:
-                v = v.copy()
+        if not (type(v) is np.ndarray and v.dtype == np.float64):
+            v = real_array(name, v)
+        v = kernel_array(v)
         if v.shape != (size,):
             raise ValueError(f"{name} must have shape ({size},), got shape {v.shape}")
         args.append(v)

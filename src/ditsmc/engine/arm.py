@@ -16,6 +16,7 @@ from .._compile_notice import announce_compile
 from ..arms import _compiled as rb
 from ..arms._compiled import is_stock_rigid_body
 from ..controllers import _compiled_arm as law
+from ..controllers._compiled import kernel_array
 from ..disturbances import DisturbanceStream
 from . import _arm_kernel as AK
 from . import drive_chunks
@@ -86,14 +87,6 @@ class ArmBlockOutput:
     last_d: np.ndarray | None = None
 
 
-def _kernel_array(a: np.ndarray) -> np.ndarray:
-    """``a`` as a writable C-contiguous float64 array (copied only if it is not one): a
-    read-only array is another numba type, which would compile ``advance`` a second time."""
-    if a.dtype == np.float64 and a.flags.c_contiguous and a.flags.writeable:
-        return a
-    return np.array(a, dtype=np.float64, order="C")
-
-
 def run_arm_block(P: np.ndarray, TM: np.ndarray, TP: np.ndarray, x0: np.ndarray,
                   streams: Sequence[DisturbanceStream], xr: np.ndarray, *, n_steps: int, Ts: float,
                   substeps: int, record: bool, chunk: int = 2048) -> ArmBlockOutput:
@@ -118,7 +111,7 @@ def run_arm_block(P: np.ndarray, TM: np.ndarray, TP: np.ndarray, x0: np.ndarray,
     stop = np.full(R, n_steps, dtype=np.int64)
     aux = np.zeros((R, 2))
     acc = np.zeros((R, AK.n_acc(n)))
-    P, TM, TP, xr = (_kernel_array(a) for a in (P, TM, TP, xr))
+    P, TM, TP, xr = (kernel_array(a) for a in (P, TM, TP, xr))
     announce_compile(AK.advance, "the arm engine", "about 10 s")
 
     def advance(k0: int, k1: int, D: np.ndarray, NZ: np.ndarray, rec: np.ndarray) -> None:
