@@ -753,6 +753,31 @@ def test_offset_trajectory_follows_the_simulated_error():
         np.testing.assert_allclose(off.margin[sel], rho_sim, atol=atol_rho)
 
 
+def test_offset_follows_the_simulated_error_where_the_reference_acceleration_matters():
+    """Oracle: simulation, on a case where S D(k) is the reference's acceleration, not gravity:
+    the weightless arm (g = 0) along q_r = 0.5 (1 - cos 2t) + (0, 1) (at rest at t = 0, so sigma(0)
+    = 0; qdd_r up to 2 rad/s^2), DSMC with c = 20, 10 s checked at 201 points.  The predicted e(t)
+    is the simulated q - q_r at the checked points within 2.5e-4 rad (measured 8.0e-5, 1.3e-4
+    rad against offsets of 1.4e-3, 2.2e-3 rad; the gap is sigma's transient inside the 0.05 s
+    between points).  Left out, the feed-forward's M(q) qdd_r term of S D(k) moves the prediction
+    by 1.2e-3 rad per joint -- the offset's own size."""
+    arm = replace(ARM, g=0.0)
+
+    def q_ref(t):
+        s = 0.5 * (1.0 - np.cos(2.0 * t))
+        return np.stack([s, 1.0 + s], axis=-1), np.stack([np.sin(2.0 * t)] * 2, axis=-1)
+
+    ref = FunctionReference(q_ref)
+    ctrl = DSMC(discretize(arm, TS), c=20.0)
+    off = check_design(ctrl, ref, duration=10, n_points=201).offset
+    res = ditsmc.simulate(ctrl, ref, duration=10)
+    ks = np.round(off.t / TS).astype(int)
+    sel = ks < len(res.q)
+    e_sim = (res.q - res.q_ref)[ks[sel]]
+    assert np.abs(e_sim).max(axis=0).min() > 1e-3  # the offset is there to be predicted
+    np.testing.assert_allclose(off.offset[sel], e_sim, rtol=0, atol=2.5e-4)
+
+
 def test_cli_dsmc_c_03_is_unstable(capsys):
     """The issue's command: MARGINAL before part (f), UNSTABLE now, part (f)'s reason first."""
     assert main(["check", "--controller", "DSMC", "--c", "0.3", "--duration", "100", "--n-points", "101"]) == 1
