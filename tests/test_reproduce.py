@@ -280,6 +280,51 @@ def test_a_failed_write_exits_4_and_keeps_the_previous_output(previous_output, t
     assert sorted(p.name for p in tmp_path.iterdir()) == ["paper"]
 
 
+def test_a_value_error_in_the_claims_map_is_an_internal_error_not_a_failed_write(previous_output, tmp_path,
+                                                                                  capsys, monkeypatch):
+    """The options are checked before anything runs, so a ValueError from computing the claims
+    map is a bug: exit 70 with its message (cli.main's internal error), not "could not write
+    --out" with exit 4 (which said the disk had failed).  The previous output is kept, and the
+    map's sweep directory is gone."""
+    from ditsmc import claims_map
+
+    out = tmp_path / "paper"
+    shutil.copytree(previous_output, out)
+    before = _snapshot(out)
+
+    def broken(*args, **kwargs):
+        raise ValueError("point 'x' lacks replicas [3]")
+
+    monkeypatch.setattr(claims_map, "with_claims_map", broken)
+    rc = main(["reproduce", "--horizon", "2", "--seed", "1", "--noise-levels", "", "--seeds", "0", "--no-beyond",
+               "--quiet", "--out", str(out)])
+    err = capsys.readouterr().err.strip()
+    assert rc == 70 and len(err.splitlines()) == 1, err
+    assert err.startswith("ditsmc reproduce: internal error: ValueError: point 'x' lacks replicas [3]")
+    assert "could not write" not in err
+    assert _snapshot(out) == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["paper"]
+
+
+def test_an_output_directory_spoilt_after_the_check_is_a_failed_write(tmp_path, capsys, monkeypatch):
+    """--out checked fine before the runs, refused when writing (a file put in it meanwhile):
+    that is the directory's problem, exit 4 "could not write --out", and the stranger is kept."""
+    out = tmp_path / "paper"
+    real = reproduce.simulate_plan
+
+    def and_meanwhile(*args, **kwargs):
+        out.mkdir()
+        (out / "notes.txt").write_text("mine")
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(reproduce, "simulate_plan", and_meanwhile)
+    rc = main(["reproduce", "--horizon", "2", "--noise-levels", "", "--seeds", "0", "--no-beyond", "--quiet",
+               "--no-claims-map", "--out", str(out)])
+    err = capsys.readouterr().err.strip()
+    assert rc == 4 and err.startswith(f"ditsmc reproduce: error: could not write --out {out}: "), err
+    assert "notes.txt" in err and (out / "notes.txt").read_text() == "mine"
+
+
 def test_a_directory_swap_is_one_step(tmp_path):
     """The swap itself: afterwards the directory is the new one and the stage holds the old."""
     from ditsmc import _outdir

@@ -24,12 +24,18 @@ from collections.abc import Iterator, Mapping
 from contextlib import contextmanager
 from pathlib import Path
 
-__all__ = ["PARTIAL_SUFFIX", "STORES", "check", "staged"]
+__all__ = ["PARTIAL_SUFFIX", "STORES", "OutputDirError", "check", "staged"]
 
 _SUFFIX = ".partial"
 #: The suffix of a staged sibling; a sibling named ``.<out name>.<pid>.*<suffix>`` whose process no
 #: longer runs is removed by the next :func:`staged` of the same directory.
 PARTIAL_SUFFIX = _SUFFIX
+
+
+class OutputDirError(ValueError):
+    """An output directory :func:`check` refuses: a ValueError of its own, so that a caller that
+    checks again just before writing can tell the directory's problem (a write failure) from any
+    other ValueError raised while it computes what to write (a bug, not the directory)."""
 
 
 def check(path: str | os.PathLike[str], *, name: str, ours: Mapping[str, str | None]) -> Path:
@@ -55,37 +61,37 @@ def check(path: str | os.PathLike[str], *, name: str, ours: Mapping[str, str | N
 
     Raises
     ------
-    ValueError
-        Naming ``name`` and what is wrong: empty, not a directory, under a file, the current
-        directory, holding other files, or a parent that cannot be written.
+    OutputDirError
+        A ValueError naming ``name`` and what is wrong: empty, not a directory, under a file,
+        the current directory, holding other files, or a parent that cannot be written.
     """
     text = os.fspath(path)
     if not isinstance(text, str) or not text.strip():
-        raise ValueError(f"{name} must name a directory, got {text!r}")
+        raise OutputDirError(f"{name} must name a directory, got {text!r}")
     out = Path(text).expanduser().resolve()
     cwd = Path.cwd().resolve()
     if out == cwd or out in cwd.parents:
-        raise ValueError(f"{name} {text!r} is the current directory or holds it; the output directory is "
-                         "replaced whole by each run: name a directory of its own")
+        raise OutputDirError(f"{name} {text!r} is the current directory or holds it; the output directory is "
+                             "replaced whole by each run: name a directory of its own")
     if out.exists() or out.is_symlink():
         if not out.is_dir():
-            raise ValueError(f"{name} {text!r} exists and is not a directory")
+            raise OutputDirError(f"{name} {text!r} exists and is not a directory")
         if not os.access(out, os.W_OK | os.X_OK):
-            raise ValueError(f"{name} {text!r} is a read-only directory")
+            raise OutputDirError(f"{name} {text!r} is a read-only directory")
         stranger = _foreign_entry(out, ours)
         if stranger is not None:
-            raise ValueError(f"{name} {text!r} holds {stranger}, which a run did not write; each run "
-                             "replaces the whole directory, so name an empty or new one")
+            raise OutputDirError(f"{name} {text!r} holds {stranger}, which a run did not write; each run "
+                                 "replaces the whole directory, so name an empty or new one")
     ancestor = out.parent
     while not ancestor.exists():
         ancestor = ancestor.parent
     if not ancestor.is_dir():
-        raise ValueError(f"{name} {text!r} is under {str(ancestor)!r}, which is not a directory")
+        raise OutputDirError(f"{name} {text!r} is under {str(ancestor)!r}, which is not a directory")
     try:  # a write probe: permission bits do not bind root, a read-only mount does
         os.rmdir(tempfile.mkdtemp(dir=ancestor, prefix=".ditsmc-probe-"))
     except OSError as exc:
-        raise ValueError(f"{name} {text!r}: cannot create files in {str(ancestor)!r} "
-                         f"({exc.strerror or exc})") from None
+        raise OutputDirError(f"{name} {text!r}: cannot create files in {str(ancestor)!r} "
+                             f"({exc.strerror or exc})") from None
     return out
 
 

@@ -549,8 +549,8 @@ def check_output_dir(out_dir: str | os.PathLike[str], *, name: str = "out_dir") 
 
     Raises
     ------
-    ValueError
-        Naming ``name`` and what is wrong: empty, an existing file (``/dev/null`` too), under a
+    ditsmc._outdir.OutputDirError
+        A ValueError naming ``name`` and what is wrong: empty, an existing file (``/dev/null`` too), under a
         file, the current directory, a directory holding other files, a parent that cannot be
         written.
     """
@@ -580,8 +580,8 @@ def write_outputs(
 
     Raises
     ------
-    ValueError
-        From :func:`check_output_dir`, before anything is written.
+    ditsmc._outdir.OutputDirError
+        A ValueError from :func:`check_output_dir`, before anything is written.
     OSError
         When writing fails; ``out_dir`` is then as it was.
     """
@@ -858,10 +858,14 @@ def run(args: argparse.Namespace) -> int:
         study = _seeds_beside_beyond(study, n_seeds, beyond=not getattr(args, "no_beyond", False), log=log)
         from .claims_map import swept_beside
 
-        try:  # the claims map writes its stores (beside --out) too: a full disk there is a write failure
+        # The claims map writes its stores (beside --out) too: a full disk there is a write failure.
+        # Only the output directory's own refusal (checked again before writing) joins OSError
+        # here: any other ValueError is a bug in what is being computed, not a failed write, and
+        # goes on to cli.main (exit 70); the previous output is kept all the same.
+        try:
             with swept_beside(study, out, skip=bool(getattr(args, "no_claims_map", False)), log=log) as study:
                 written = write_outputs(study, out, jobs=args.jobs, log=log, ahead=ahead)
-        except (OSError, ValueError) as exc:
+        except (OSError, _outdir.OutputDirError) as exc:
             return fail(f"could not write --out {args.out}: {exc}; the previous output, if any, is kept",
                         EXIT_WRITE_FAILED)
     finally:
