@@ -778,6 +778,23 @@ def test_offset_follows_the_simulated_error_where_the_reference_acceleration_mat
     np.testing.assert_allclose(off.offset[sel], e_sim, rtol=0, atol=2.5e-4)
 
 
+def test_offset_says_what_it_leaves_out_of_the_settings(capsys):
+    """Part (f) leaves out the torque noise, measurement noise and a load: the report says which
+    of them were set (text and JSON), and says nothing where none was (--noise 0); the paper's
+    arm has no torque limits, so the plant line names none."""
+    dist = Disturbance(torque_noise_std=0.039, position_noise_std=[1e-4, 0.0], load=2.0, load_time=5.0)
+    chk = check_design(DSMC(discretize(ARM, TS)), PaperReference(), disturbance=dist, duration=5, n_points=6)
+    assert chk.offset.left_out == ("torque noise std 0.039 N*m", "position noise std (0.0001, 0) rad",
+                                   "load 2 N*m from t = 5 s")
+    assert json.loads(json.dumps(chk.as_dict()))["offset"]["left_out"] == list(chk.offset.left_out)
+    assert main(["check", "--controller", "DSMC", "--duration", "5", "--n-points", "6"]) == 0
+    out = capsys.readouterr().out
+    assert "\n    left out of (f)'s prediction, though set: torque noise std 0.039 N*m\n" in out
+    assert "torque limits" not in out
+    assert main(["check", "--controller", "DSMC", "--duration", "5", "--n-points", "6", "--noise", "0"]) == 0
+    assert "left out of (f)" not in capsys.readouterr().out
+
+
 def test_cli_dsmc_c_03_is_unstable(capsys):
     """The issue's command: MARGINAL before part (f), UNSTABLE now, part (f)'s reason first."""
     assert main(["check", "--controller", "DSMC", "--c", "0.3", "--duration", "100", "--n-points", "101"]) == 1

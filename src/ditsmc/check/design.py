@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -15,7 +15,7 @@ from ..model import Arm
 from ..references import Reference
 from .closed_loop import LoopReport, _loop_report, closed_loop_matrix, linear_part_gain
 from .delay_margin import DelayMarginReport, _margin_report
-from .offset import OffsetReport, _offset_report
+from .offset import OffsetReport, _offset_report, left_out
 from .output import (
     _arm_dict,
     _disturbance_text,
@@ -241,6 +241,7 @@ def check_design(
     # ---------------------------------------------------------------- (f) the offset the law
     # leaves, and (b) along it
     off = _offset_report(controller, law, plant, S, A_c, B_c, ks, t, qr, qdr, qddr, x0, weights)
+    off = replace(off, left_out=left_out(disturbance, plant))
 
     # ---------------------------------------------------------------- (c) band, reaching
     qs = _quasi_sliding(

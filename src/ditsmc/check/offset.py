@@ -39,8 +39,9 @@ offset crosses 1 between c = 0.4 (1.37) and 0.45 (0.77): c = 0.2 and 0.3 diverge
 ``growth_limit`` -- unstable; >= 1 more briefly, or within 10 tol of 1 -- marginal; an offset
 above ``OFFSET_NOTE`` (0.05 rad) is remarked on.
 
-What it leaves out: the torque noise (it enters S D(k) white, not summed), the start-up fade and
-torque limits of other arms, estimators other than eq. 16's, and what happens between checked
+What it leaves out (the report says which of these the check's settings set, :func:`left_out`):
+the torque noise (it enters S D(k) white, not summed), measurement noise, a load, the plant's
+damping and friction, the start-up fade and torque limits of other arms, estimators other than eq. 16's, and what happens between checked
 points -- a fast reaching law's start transient is not resolved (DITSMC with c = 0.3: 0.061 rad
 at 1.3 s in simulation, 0.025 rad predicted at 1 s; after 20 s 0.015 rad): for the terminal laws
 the prediction is the order of magnitude, for DSMC's slow relay the offset itself (1 %).
@@ -93,6 +94,9 @@ class OffsetReport:
         The offset exceeds ``RUNAWAY`` rad.
     restoring : str
         The restoring term, in words.
+    left_out : tuple of str
+        What of the check's settings the prediction leaves out, in words (:func:`left_out`):
+        empty when nothing that was set is left out.
     """
 
     t: np.ndarray
@@ -107,6 +111,35 @@ class OffsetReport:
     converged: bool
     runaway: bool
     restoring: str
+    left_out: tuple[str, ...] = ()
+
+
+def left_out(disturbance, plant) -> tuple[str, ...]:
+    """What part (f) leaves out of a check's ``disturbance`` and ``plant``, where they set it:
+    the torque noise (white in S D(k), not summed), measurement noise, a load (a step in S D(k)
+    after ``load_time``), and the plant's damping or dry friction (the feed-forward u is
+    M qdd_r + C qd_r + G).  Said beside the prediction so that no setting is silently ignored.
+    (The plant's torque limits no part of the check models: the settings line says so.)"""
+    d = disturbance.describe()
+    out = []
+    for key, label, unit in (("torque_noise_std", "torque noise std", "N*m"),
+                             ("position_noise_std", "position noise std", "rad"),
+                             ("velocity_noise_std", "velocity noise std", "rad/s"),
+                             ("load", "load", "N*m")):
+        v = np.asarray(d[key], float)
+        if v.any():
+            text = f"{label} {_values(v)} {unit}"
+            out.append(text + (f" from t = {d['load_time']:g} s" if key == "load" else ""))
+    for name in ("damping", "friction"):
+        v = np.asarray(getattr(plant, name, 0.0), float)
+        if v.any():
+            out.append(f"the plant's {name} {_values(v)}")
+    return tuple(out)
+
+
+def _values(v: np.ndarray) -> str:
+    v = np.atleast_1d(v)
+    return f"{float(v[0]):g}" if np.all(v == v[0]) else "(" + ", ".join(f"{x:g}" for x in v) + ")"
 
 
 def _restore(law: str, controller, sigma: np.ndarray, steps: float) -> np.ndarray:

@@ -92,6 +92,7 @@ def check_as_dict(check: Any, *, profile: bool = False) -> dict[str, Any]:
         "converged": off.converged,
         "runaway": off.runaway,
         "restoring": off.restoring,
+        "left_out": list(off.left_out),
     }
     if profile and off is not None:
         out["offset"]["offset"] = off.offset.tolist()
@@ -193,6 +194,8 @@ def format_check(check: Any) -> str:
             + (" (runs away)" if off.runaway else "")
             + f"; delay margin along it max {off.max_margin:.4g} at t = {off.t_worst:.2f} s (stable below 1)"
         )
+        if off.left_out:
+            lines.append(f"    left out of (f)'s prediction, though set: {'; '.join(off.left_out)}")
     return "\n".join(lines)
 
 
@@ -298,10 +301,17 @@ def _arm_dict(arm: Arm) -> dict[str, Any]:
 
 def _plant_text(plant: Arm, model_arm: Arm) -> str:
     if plant == model_arm:
-        return f"{type(plant).__name__} (the model's own parameters)"
-    d = _arm_dict(plant)
-    keys = [k for k in ("v", "q01", "q02", "g1", "g2") if k in d]
-    return f"{type(plant).__name__}(" + ", ".join(f"{k}={d[k]:.4g}" for k in keys) + ") -- differs from the model"
+        text = f"{type(plant).__name__} (the model's own parameters)"
+    else:
+        d = _arm_dict(plant)
+        keys = [k for k in ("v", "q01", "q02", "g1", "g2") if k in d]
+        text = f"{type(plant).__name__}(" + ", ".join(f"{k}={d[k]:.4g}" for k in keys) + ") -- differs from the model"
+    limits = getattr(plant, "torque_limits", None)
+    if limits is not None and np.isfinite(np.asarray(limits, float)).any():
+        v = np.asarray(limits, float)
+        shown = f"{v[0]:g}" if np.all(v == v[0]) else "(" + ", ".join(f"{x:g}" for x in v) + ")"
+        text += f", torque limits {shown} N*m not modelled (every part of the check is unsaturated)"
+    return text
 
 
 def _disturbance_text(dist: Disturbance) -> str:
