@@ -446,3 +446,13 @@ def test_missing_file_and_not_xml(tmp_path):
     other.write_text("<sdf/>")
     with pytest.raises(ValueError, match="^" + re.escape(f"{other}: neither URDF (<robot>) nor MJCF (<mujoco>)")):
         load_arm(other)
+
+
+def test_a_directory_or_device_is_not_called_missing(tmp_path):
+    """A path that exists but is no file is said to be what it is, not "no such file"."""
+    folder = tmp_path / "arm.urdf"
+    folder.mkdir()
+    with pytest.raises(ValueError, match="^" + re.escape(f"{folder}: is a directory; load_arm reads")):
+        load_arm(folder)
+    with pytest.raises(ValueError, match="^" + re.escape("/dev/null: is not a regular file")):
+        load_arm("/dev/null")

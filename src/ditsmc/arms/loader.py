@@ -64,7 +64,8 @@ def load_arm(path: str | os.PathLike, *, gravity=None) -> RigidBodyArm:
         raise ValueError(f"path must be a file path (str or os.PathLike), got {type(path).__name__}")
     p = Path(path)
     if not p.is_file():
-        raise ValueError(f"{p}: no such file")
+        what = ("is a directory" if p.is_dir() else "is not a regular file" if p.exists() else "no such file")
+        raise ValueError(f"{p}: {what}; load_arm reads a URDF (.urdf) or MJCF (.xml) file")
     g = None
     if gravity is not None:
         g = np.asarray(gravity, dtype=float) if _is_numeric(gravity) else None
