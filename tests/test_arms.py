@@ -384,6 +384,13 @@ BAD_URDF = {
     "revolute without range": (URDF_HEAD + LINK.format(name="l1")
                                + joint("j1", "revolute", "base", "l1", '<limit effort="1" velocity="1"/>') + "</robot>",
                                "<joint name='j1'>: <limit lower=0.0 upper=0.0> leaves no range of motion"),
+    # urdfdom and pinocchio take a negative one: a joint that puts energy in
+    "negative damping": (URDF_HEAD + LINK.format(name="l1")
+                         + joint("j1", "revolute", "base", "l1", LIMIT + '<dynamics damping="-1"/>') + "</robot>",
+                         "<joint name='j1'>: <dynamics damping=-1> must be >= 0"),
+    "negative friction": (URDF_HEAD + LINK.format(name="l1")
+                          + joint("j1", "revolute", "base", "l1", LIMIT + '<dynamics friction="-0.5"/>') + "</robot>",
+                          "<joint name='j1'>: <dynamics friction=-0.5> must be >= 0"),
 }
 
 
@@ -411,6 +418,13 @@ BAD_MJCF = {
                  + MJ_BODY.format(name="b", joint="j2", attrs='axis="0 0 1"') + "</body></body></worldbody>"
                  '<equality><joint name="e" joint1="j1" joint2="j2"/></equality>',
                  "<equality name='e'>: equality constraints"),
+    # MuJoCo compiles a negative one
+    "negative damping": ('<worldbody>' + MJ_BODY.format(name="a", joint="j1", attrs='axis="0 0 1" damping="-1"')
+                         + "</body></worldbody>", "<joint name='j1'> has damping=-1; it must be >= 0"),
+    "negative frictionloss": ('<worldbody>' + MJ_BODY.format(name="a", joint="j1", attrs='axis="0 0 1" frictionloss="-2"')
+                              + "</body></worldbody>", "<joint name='j1'> has frictionloss=-2; it must be >= 0"),
+    "negative armature": ('<worldbody>' + MJ_BODY.format(name="a", joint="j1", attrs='axis="0 0 1" armature="-1"')
+                          + "</body></worldbody>", "<joint name='j1'> has armature=-1; it must be >= 0"),
     "stiffness": ('<worldbody>' + MJ_BODY.format(name="a", joint="j1", attrs='axis="0 0 1" stiffness="5"')
                   + "</body></worldbody>", "<joint name='j1'> has stiffness=5"),
     "two joints in a body": (('<worldbody><body name="a"><joint name="j1" axis="0 0 1"/><joint name="j2" axis="0 1 0"/>'

@@ -138,6 +138,10 @@ def _urdf_joints(p: Path, root: ET.Element) -> tuple[list[JointData], np.ndarray
             limits[name] = (lo, hi)
         if lim is not None and lim.get("effort") is not None and _attr_float(p, lim, "effort", name) < 0:
             raise ValueError(f"{p}: {_el('joint', name)}: <limit effort> must be >= 0")
+        dyn = j.find("dynamics")
+        for key in ("damping", "friction"):  # urdfdom refuses nan, not a negative one (energy in)
+            if dyn is not None and dyn.get(key) is not None and _attr_float(p, dyn, key, name) < 0:
+                raise ValueError(f"{p}: {_el('joint', name)}: <dynamics {key}={dyn.get(key)}> must be >= 0")
     for link in root.iter("link"):
         _check_urdf_inertial(p, link)
     if movable == 0:
@@ -259,6 +263,11 @@ def _mjcf_joints(p: Path) -> tuple[list[JointData], np.ndarray]:
                      int(mujoco.mjtJoint.mjJNT_BALL): "a ball joint"}.get(jt, f"joint type {jt}")
             raise ValueError(f"{p}: {_el('joint', nm(OBJ.mjOBJ_JOINT, j))} is {label}; ditsmc loads "
                              "fixed-base trees of hinge and slide joints")
+        for key, values in (("damping", m.dof_damping), ("frictionloss", m.dof_frictionloss),
+                            ("armature", m.dof_armature)):
+            if values[m.jnt_dofadr[j]] < 0:  # MuJoCo compiles a negative one: energy in, or M not > 0
+                raise ValueError(f"{p}: {_el('joint', nm(OBJ.mjOBJ_JOINT, j))} has {key}="
+                                 f"{values[m.jnt_dofadr[j]]:g}; it must be >= 0")
         if m.jnt_stiffness[j] != 0:
             raise ValueError(f"{p}: {_el('joint', nm(OBJ.mjOBJ_JOINT, j))} has stiffness="
                              f"{m.jnt_stiffness[j]:g}, a spring a rigid-body arm model would drop")
