@@ -87,6 +87,10 @@ MALFORMED = [
     (GOOD + "Ts = 0.001\nduration = 0.0005\n", "exp.toml:"),
     # the plant
     (GOOD + "[plant]\npayload = -1.0\n", "plant.payload must be >= 0, got -1.0"),
+    (GOOD + "[plant]\npayload = 1e308\n",  # v q01 - q02^2 overflowed: an internal error (exit 70)
+     "plant.payload = 1e+308 kg, plant.payload_distance = 0.875 m: mass=1e+308 kg at distance=0.875 m overflows"),
+    (GOOD.replace('name = "paper"', 'path = "folder.urdf"'), "folder.urdf is a directory, not a file"),  # not "no such file"
+    (GOOD + '[reference]\nkind = "csv"\npath = "folder.urdf"\n', "folder.urdf is a directory, not a file"),
     (GOOD + '[plant]\nkind = "mujoco"\n', 'plant.path is required with plant.kind = "mujoco"'),
     (GOOD + '[plant]\nkind = "mujoco"\npath = "missing.xml"\n', "plant"),
     (GOOD + '[plant]\npath = "arm.xml"\n', 'plant.path applies only to plant.kind = "mujoco"'),
@@ -153,6 +157,7 @@ def folder(tmp_path: Path) -> Path:
     (tmp_path / "three.csv").write_text("t,q1,q2,q3\n0,0,0,0\n100,1,1,1\n")  # 3 joints for a 2-joint arm
     (tmp_path / "short.csv").write_text("0,0,1\n1,0.1,1\n")
     (tmp_path / "text.csv").write_text("t,q1,q2\n0,0,1\n1,zero,1\n")
+    (tmp_path / "folder.urdf").mkdir()
     return tmp_path
 
 

@@ -100,6 +100,12 @@ def test_payload_adds_a_point_mass():
         assert getattr(a, name) == pytest.approx(getattr(b, name), abs=1e-12)
 
 
+def test_a_payload_that_overflows_the_inertia_is_refused_by_name():
+    """1e308 kg: v q01 - q02^2 raised OverflowError from inside the arm's check."""
+    with pytest.raises(ValueError, match=r"^mass=1e\+308 kg at distance=0\.875 m overflows the arm's inertia"):
+        ditsmc.TwoLinkArm().with_payload(1e308)
+
+
 def test_bad_parameters_name_the_argument():
     with pytest.raises(ValueError, match=r"^v must be > 0"):
         ditsmc.TwoLinkArm(v=-1)

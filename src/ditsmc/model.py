@@ -216,14 +216,17 @@ class TwoLinkArm:
         """
         m = positive_float("mass", mass, allow_zero=True)
         r = finite_float("distance", distance)
-        return replace(
-            self,
-            v=self.v + m * self.l1**2,
-            q01=self.q01 + m * r**2,
-            q02=self.q02 + m * self.l1 * r,
-            g1=self.g1 + m * self.l1,
-            g2=self.g2 + m * r,
-        )
+        try:
+            return replace(
+                self,
+                v=self.v + m * self.l1**2,
+                q01=self.q01 + m * r**2,
+                q02=self.q02 + m * self.l1 * r,
+                g1=self.g1 + m * self.l1,
+                g2=self.g2 + m * r,
+            )
+        except ArithmeticError:  # v q01 - q02^2 overflows before the arm can check it
+            raise ValueError(f"mass={m:g} kg at distance={r:g} m overflows the arm's inertia parameters") from None
 
     # ------------------------------------------------------------------ Arm data
     @property

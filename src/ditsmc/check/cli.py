@@ -122,10 +122,8 @@ def run(args: argparse.Namespace) -> int:
         model_arm = TwoLinkArm()
         try:
             plant = TwoLinkArm().with_payload(args.payload or 0.0)
-        except ValueError as exc:
+        except ValueError as exc:  # with_payload refuses a mass that overflows the inertia too
             return fail("payload", str(exc))
-        except ArithmeticError:  # v q01 - q02^2 overflows before the arm can refuse it
-            return fail("payload", f"{args.payload:g} kg overflows the arm's inertia parameters")
         reference = reference_by_name(setup)
     else:
         if args.setup is not None:

@@ -40,6 +40,13 @@ def _named(section: str, exc: Exception, keys: Any) -> ConfigError:
     return ConfigError(f"{section}: {msg}")
 
 
+def _not_a_file(path: Path) -> str:
+    """Why ``path``, which a key names as a file, is not one: missing, a directory, or neither."""
+    if path.is_dir():
+        return f"{path} is a directory, not a file"
+    return f"{path} is not a regular file" if path.exists() else f"no such file {path}"
+
+
 # --------------------------------------------------------------------------- arm and plant
 def _optional(module: str) -> Any:
     """``ditsmc.<module>`` if this ditsmc has it, else None (arms and plants of later issues)."""
@@ -78,7 +85,7 @@ def resolve_arm(section: Mapping[str, Any], base_dir: Path) -> Any:
         raise ConfigError(f"arm.path = {section['path']!r}: arms from files are not available yet in this "
                           f"ditsmc (ditsmc.load_arm); use arm.name = 'paper'")
     if not path.is_file():
-        raise ConfigError(f"arm.path: no such file {path}")
+        raise ConfigError(f"arm.path: {_not_a_file(path)}")
     try:
         return load_arm(path)
     except (ValueError, OSError) as exc:
@@ -98,7 +105,7 @@ def resolve_plant(section: Mapping[str, Any], arm: Any, base_dir: Path) -> Any:
         path = Path(section["path"])
         path = path if path.is_absolute() else base_dir / path
         if not path.is_file():
-            raise ConfigError(f"plant.path: no such file {path}")
+            raise ConfigError(f"plant.path: {_not_a_file(path)}")
         try:
             plant = cls(path, **{k: section[k] for k in ("integrator", "timestep", "use_actuators") if k in section})
         except (ValueError, OSError, TypeError) as exc:
@@ -115,6 +122,9 @@ def resolve_plant(section: Mapping[str, Any], arm: Any, base_dir: Path) -> Any:
     try:
         return base.with_payload(payload, distance=section["payload_distance"])
     except ValueError as exc:
+        if str(exc).startswith(("mass", "distance")):  # with_payload's own names for the two keys
+            raise ConfigError(f"plant.payload = {payload:g} kg, plant.payload_distance = "
+                              f"{section['payload_distance']:g} m: {exc}") from None
         raise _named("plant", exc, ("payload", "payload_distance")) from None
 
 
@@ -309,7 +319,7 @@ class Builder:
         path = Path(params["path"])
         path = path if path.is_absolute() else self.exp.base_dir / path
         if not path.is_file():
-            raise ConfigError(f"reference.path: no such file {path}")
+            raise ConfigError(f"reference.path: {_not_a_file(path)}")
         ref, digest = read_csv_reference(path, n)
         self.csv_sha256[params["path"]] = digest
         return ref
