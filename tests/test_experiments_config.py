@@ -83,6 +83,9 @@ MALFORMED = [
     (GOOD + "seed = 1.5\n", "run.seed must be an integer, got 1.5"),
     (GOOD + "keep_trajectories = 'yes'\n", "run.keep_trajectories must be true or false, got a string 'yes'"),
     (GOOD + "x0 = [0.0, 1.0, 0.0]\n", "run.x0 has 3 values; the arm has 2 joints, so give 2 x 2 = 4"),
+    # samples that cannot fit: NumPy's "Maximum allowed size exceeded" (1e300 s), a MemoryError (1e9 s, exit 70)
+    (GOOD.replace("duration = 2.0", "duration = 1e300"),
+     "run.duration = 1e+300 s (1e+302 samples of run.Ts = 0.01 s) needs about 7.2e+303 B of memory"),
     (GOOD + "substeps = 0\n", "run.substeps must be an integer >= 1, got 0"),
     (GOOD + "Ts = 0.001\nduration = 0.0005\n", "exp.toml:"),
     # the plant
@@ -187,6 +190,20 @@ def test_not_utf8_and_missing_file(tmp_path: Path, capsys) -> None:
     assert "not UTF-8 text (byte 14)" in capsys.readouterr().err
     assert main(["run", str(tmp_path / "none.toml")]) == 2
     assert capsys.readouterr().err == f"ditsmc run: {tmp_path / 'none.toml'}: no such file\n"
+
+
+def test_a_mujoco_timestep_that_does_not_divide_ts_is_refused_before_the_runs(tmp_path: Path, capsys) -> None:
+    """It was found only when the first run started (exit 1, "finished runs are kept")."""
+    pytest.importorskip("mujoco")
+    from ditsmc import robots
+
+    exp = tmp_path / "exp.toml"
+    exp.write_text(GOOD + f'[plant]\nkind = "mujoco"\npath = "{robots.path("paper", "mjcf")}"\ntimestep = 0.003\n')
+    assert main(["sweep", str(exp), "--out", str(tmp_path / "s"), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"ditsmc sweep: {exp}: run.Ts = 0.01 s and plant.timestep: the sampling period Ts = 0.01 s "
+                          "is not an integer multiple of MuJoCo's timestep 0.003 s") and err.count("\n") == 1, err
+    assert not (tmp_path / "s").exists()
 
 
 def test_run_refuses_a_sweep_file(tmp_path: Path, capsys) -> None:

@@ -20,6 +20,7 @@ from typing import Any
 
 import numpy as np
 
+from .._memory import check_memory, format_count
 from ..discretize import discretize
 from ..disturbances import Disturbance
 from ..model import TwoLinkArm
@@ -281,6 +282,12 @@ class Builder:
 
         ctrl = self._get("controller", f"{j['arm']}|{Ts!r}|{j['controller']}", controller)
         plant = self._get("plant", f"{j['arm']}|{j['plant']}", lambda: resolve_plant(cfg["plant"], arm, base_dir))
+        if hasattr(plant, "substeps"):  # a MujocoPlant: each sample must end on one of its steps
+            try:
+                plant.substeps(Ts)
+            except ValueError as exc:
+                key = "plant.timestep" if "timestep" in cfg["plant"] else "plant.path (its <option timestep>)"
+                raise ConfigError(f"run.Ts = {Ts:g} s and {key}: {exc}") from None
         ref = self._get("reference", f"{j['reference']}|{n}", lambda: self._reference(cfg["reference"], n))
         dist = self._get("disturbance", f"{j['disturbance']}|{n}|{Ts!r}",
                          lambda: self._disturbance(cfg["disturbance"], n, Ts))
@@ -291,6 +298,13 @@ class Builder:
         n_steps = int(round(run["duration"] / Ts))
 
         def sampled() -> bool:
+            # the samples, and the reference's own arrays for them, must fit before anything runs
+            # (1e9 s asked for 745 GiB: a MemoryError, exit 70; 1e300 s NumPy's "Maximum allowed size")
+            try:
+                check_memory((n_steps + 1) * 8 * (1 + 4 * n), f"run.duration = {run['duration']:g} s "
+                             f"({format_count(n_steps)} samples of run.Ts = {Ts:g} s)", "shorten run.duration")
+            except ValueError as exc:
+                raise ConfigError(str(exc)) from None
             try:
                 sample(ref, Ts, n_steps, n_joints=n)
             except ValueError as exc:
