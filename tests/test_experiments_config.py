@@ -106,6 +106,8 @@ MALFORMED = [
     (GOOD + '[sweep]\ngrid = { "controller.lambda1" = 0.9 }\n', "sweep.grid.controller.lambda1 must be a non-empty array of values, got 0.9"),
     (GOOD + '[sweep]\ngrid = { "controller.lambda1" = [] }\n', "sweep.grid.controller.lambda1 must be a non-empty array"),
     (GOOD + '[sweep]\ngrid = { "controller.lambda1" = [0.9, 0.9] }\n', "sweep.grid.controller.lambda1[1] repeats 0.9"),
+    (GOOD + '[sweep]\ngrid = { "controller.lambda1" = [1, 1.0] }\n', "sweep.grid.controller.lambda1[1] repeats 1.0"),
+    (GOOD + '[sweep]\ngrid = { "controller.c" = [[20, 5], [20.0, 5.0]] }\n', "sweep.grid.controller.c[1] repeats [20.0, 5.0]"),
     (GOOD + '[sweep]\ngrid = { "controller.lambda1" = [0.9, -1.0] }\n', "sweep point controller.lambda1 = -1.0: controller.lambda1 must be > 0, got -1.0"),
     (GOOD + '[sweep]\ngrid = { "run.seed" = [1, 2] }\n', "sweep.grid.run.seed: run.seed cannot be swept"),
     (GOOD + '[sweep]\ngrid = { "controller.alpha" = ["17/19", "1/2"] }\n', "sweep point controller.alpha = '1/2': controller.alpha must be a ratio of odd integers"),

@@ -43,6 +43,15 @@ class ConfigError(ValueError):
     """A problem in an experiment file; ``str(err)`` is one line, ready for the terminal."""
 
 
+def _numbers_as_floats(value: Any) -> Any:
+    """``value`` with every int (not bool) as a float, in arrays too: how a grid's values compare."""
+    if isinstance(value, list):
+        return [_numbers_as_floats(v) for v in value]
+    if isinstance(value, int) and not isinstance(value, bool) and abs(value) < 2**1023:
+        return float(value)
+    return value
+
+
 def canonical_json(obj: Any) -> str:
     """One text per value: sorted keys, no spaces, floats by ``repr`` (exact round trip)."""
     return json.dumps(obj, sort_keys=True, separators=(",", ":"), allow_nan=False)
@@ -521,7 +530,8 @@ def _experiment(data: dict[str, Any], *, text: str, base_dir: Path, path: Path |
         for i, v in enumerate(values):
             if isinstance(v, dict):
                 raise ConfigError(f"{where}[{i}] must be a value, got {_show(v)}")
-            c = canonical_json(v) if not (isinstance(v, float) and not math.isfinite(v)) else repr(v)
+            # 1 and 1.0 are one value of a number key (two points with the same runs otherwise)
+            c = canonical_json(_numbers_as_floats(v)) if not (isinstance(v, float) and not math.isfinite(v)) else repr(v)
             if c in seen:
                 raise ConfigError(f"{where}[{i}] repeats {v!r}: each value once (use sweep.seeds for replicas)")
             seen.append(c)
