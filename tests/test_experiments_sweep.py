@@ -297,6 +297,29 @@ def test_a_directory_that_is_not_a_store_is_refused(tmp_path: Path, reference_st
         Store.read(tmp_path / "d")
 
 
+def test_an_output_path_that_cannot_be_a_store_is_refused_by_name(tmp_path: Path, reference_store, capsys) -> None:
+    """A store under a file (NotADirectoryError: exit 1 from run, 70 from summarize, plot --out
+    onto a file FileExistsError: 70) and an empty --out (run: not saved; sweep: the current
+    directory): exit 2, one line, nothing written."""
+    path, ref = reference_store
+    single = write(tmp_path, SWEEP.split("[sweep]")[0], "single.toml")
+    afile = tmp_path / "afile"
+    afile.write_text("mine")
+    cases = [(["sweep", str(path), "--out", str(afile / "s")], f"{afile / 's'}: is under {afile}, which is not a directory"),
+             (["run", str(single), "--out", str(afile / "s")], f"{afile / 's'}: is under {afile}, which is not a directory"),
+             (["sweep", str(path), "--out", ""], "--out must name a store directory, got ''"),
+             (["run", str(single), "--out", " "], "--out must name a store directory, got ' '"),
+             (["summarize", str(afile)], f"{afile}: not a ditsmc store (a file, not a directory)"),
+             (["plot", str(ref), "--out", str(afile)], f"--out {afile}: exists and is not a directory"),
+             (["plot", str(ref), "--out", str(afile / "p")], f"--out {afile / 'p'}: is under {afile}, which is not a directory")]
+    for argv, message in cases:
+        assert main(argv) == 2, argv
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and message in err, (argv, err)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["afile", "single.toml"]  # nothing written
+    assert afile.read_text() == "mine"
+
+
 def test_manifest_and_csv_columns(reference_store) -> None:
     path, ref = reference_store
     man = json.loads((ref / "manifest.json").read_text())

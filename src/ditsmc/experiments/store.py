@@ -114,6 +114,11 @@ class Store:
         store = cls(root)
         if store.root.exists() and not store.root.is_dir():
             raise StoreError(f"{store.root}: exists and is not a directory")
+        ancestor = store.root.parent
+        while not ancestor.exists():
+            ancestor = ancestor.parent
+        if not ancestor.is_dir():  # mkdir would raise NotADirectoryError once the runs are planned
+            raise StoreError(f"{store.root}: is under {ancestor}, which is not a directory")
         if store.manifest_path.exists():
             old = _upgrade(store.manifest.get("resolved", {}), exp.resolved)
             diff = differing_keys(old, exp.resolved)
@@ -153,6 +158,10 @@ class Store:
                 self._manifest = json.loads(self.manifest_path.read_text())
             except FileNotFoundError:
                 raise StoreError(f"{self.root}: not a ditsmc store (no manifest.json)") from None
+            except NotADirectoryError:  # the store path is a file (or under one)
+                raise StoreError(f"{self.root}: not a ditsmc store (a file, not a directory)") from None
+            except IsADirectoryError:
+                raise StoreError(f"{self.manifest_path}: is a directory, not a store's manifest") from None
             except (json.JSONDecodeError, UnicodeDecodeError) as exc:
                 raise StoreError(f"{self.manifest_path}: not readable JSON ({exc})") from None
             if self._manifest.get("format") != FORMAT:

@@ -21,6 +21,8 @@ def run(args: argparse.Namespace) -> int:
     from ..store import StoreError
     from ..sweep import make_blocks, run_sweep
 
+    if args.out is not None and not args.out.strip():  # was read as no --out: the run was not saved
+        return fail("run", f"--out must name a store directory, got {args.out!r}")
     try:
         exp, builder = load(args.experiment, keep_trajectories=True if args.out else None)
         if exp.is_sweep:

@@ -28,6 +28,8 @@ def run(args: argparse.Namespace) -> int:
         return fail("sweep", "--scheduler applies only to --executor dask")
     if args.scheduler is not None and args.workers is not None:
         return fail("sweep", "--workers sizes the LocalCluster; with --scheduler the cluster's own workers run")
+    if not args.out.strip():  # Path("") is the current directory
+        return fail("sweep", f"--out must name a store directory, got {args.out!r}")
     for name in ("workers", "block_size"):
         v = getattr(args, name)
         if v is not None and v < 1:
