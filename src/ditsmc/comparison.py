@@ -475,13 +475,18 @@ def _plant(mujoco: bool) -> Any:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``ditsmc compare``; 0 when done, 2 for bad options (named, no traceback)."""
+    from ._memory import check_memory, format_count
     from ._validation import positive_float
+    from .simulation import BYTES_PER_STEP
 
     try:
         sensor = Sensor(angle_noise_std=args.angle_noise, velocity=args.velocity,
                         velocity_filter_bandwidth=args.velocity_filter)
+        items = args.sweep.split(",") if args.sweep.strip() else []
+        if not all(v.strip() for v in items):  # "1,,2" was read as 1,2
+            raise ValueError(f"--sweep must be comma-separated numbers with none empty, got {args.sweep!r}")
         try:
-            levels = [float(v) for v in args.sweep.split(",") if v.strip()]
+            levels = [float(v) for v in items]
         except ValueError:
             raise ValueError(f"--sweep must be comma-separated numbers, got {args.sweep!r}") from None
         for lv in levels:
@@ -490,6 +495,10 @@ def run(args: argparse.Namespace) -> int:
         positive_float("--bandwidth", args.bandwidth)
         if args.duration <= TRANSIENT:
             raise ValueError(f"--duration must exceed the {TRANSIENT:g} s transient, got {args.duration:g}")
+        # each run keeps its samples (Python engine): refused here, not as simulate's error mid-way
+        n_steps = int(round(args.duration / PAPER_TS))
+        check_memory(n_steps * BYTES_PER_STEP["python"], f"--duration {args.duration:g} s "
+                     f"({format_count(n_steps)} steps of Ts = {PAPER_TS:g} s per run)", "shorten --duration")
         plant = _plant(args.mujoco)
     except ValueError as exc:
         print(f"ditsmc compare: error: {exc}", file=sys.stderr)
