@@ -426,6 +426,15 @@ def test_keep_trajectories_must_be_a_bool(model, flag):
         simulate_batch([Scenario(ADITSMC(model))], PaperReference(), duration=0.1, keep_trajectories=flag)
 
 
+@pytest.mark.parametrize("what", ["controller", "scenario", "string", "number"])
+def test_simulate_batch_of_something_that_is_not_scenarios_names_the_argument(model, what):
+    # before: TypeError "'ADITSMC' object is not iterable" (a controller passed for [Scenario(controller)])
+    ctrl = ADITSMC(model)
+    value = {"controller": ctrl, "scenario": Scenario(ctrl), "string": "ADITSMC", "number": 3}[what]
+    with pytest.raises(ValueError, match=r"^scenarios must be a sequence of Scenario"):
+        simulate_batch(value, PaperReference(), duration=0.1)
+
+
 @pytest.mark.parametrize("flag", ["no", 1, None])
 def test_dynamics_jacobian_include_gravity_must_be_a_bool(arm, flag):
     with pytest.raises(ValueError, match=r"^include_gravity must be True or False"):

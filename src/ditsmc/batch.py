@@ -7,6 +7,7 @@ scenario's result depends only on the scenario: the same bits alone, in any batc
 from __future__ import annotations
 
 from dataclasses import dataclass
+from collections.abc import Iterable
 from typing import Sequence
 
 import numpy as np
@@ -173,6 +174,9 @@ def simulate_batch(
         runs, if the batch would need more memory than is available (runs x steps, bytes
         needed and available).
     """
+    if isinstance(scenarios, Scenario) or not isinstance(scenarios, Iterable) or isinstance(scenarios, (str, bytes)):
+        raise ValueError(f"scenarios must be a sequence of Scenario (e.g. [Scenario(controller)]), "
+                         f"got {type(scenarios).__name__}")
     scenarios = tuple(scenarios)
     if not scenarios:
         raise ValueError("scenarios must hold at least one Scenario")
