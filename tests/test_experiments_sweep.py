@@ -78,6 +78,20 @@ def reference_store(tmp_path_factory) -> tuple[Path, Path]:
 
 
 # --------------------------------------------------------------------------- runs and seeds
+def test_a_run_that_diverged_before_the_transient_says_so_not_nan(tmp_path: Path, capsys) -> None:
+    """The literal formulation diverges within a few samples (diverged_at is ditsmc.simulate's):
+    the line gives the step and cause, and for the after-transient metrics that the run never
+    reached "no sample", where it printed "max|e1| nan rad"."""
+    import re
+
+    text = SWEEP.split("[sweep]")[0].replace('law = "ADITSMC"', 'law = "ADITSMC"\nformulation = "literal"')
+    assert main(["run", str(write(tmp_path, text))]) == 0
+    out = capsys.readouterr().out
+    step = int(re.search(r"diverged at step (\d+): ", out).group(1))
+    assert 1 <= step < 100 and "nan" not in out, out
+    assert f"no sample (the run stopped at t = {step * 0.01:g} s)" in out, out
+
+
 def test_one_run_equals_the_library(tmp_path: Path, capsys) -> None:
     """`ditsmc run --out` keeps the run ditsmc.simulate gives with the same seed, bit for bit;
     its metrics agree with ditsmc.evaluate (another summation order) to 1e-13 relative."""

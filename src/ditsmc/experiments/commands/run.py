@@ -48,6 +48,9 @@ def run(args: argparse.Namespace) -> int:
         return "nan" if v is None else f"{v:.4g}"
     n = sum(1 for k in m if k.startswith("max_abs_e"))
     late = ", ".join(f"max|e{j}| {g(m[f'max_abs_e{j}'])} rad, rms e{j} {g(m[f'rms_e{j}'])} rad" for j in range(1, n + 1))
+    if rec["status"] != "ok" and all(m[f"max_abs_e{j}"] is None for j in range(1, n + 1)):
+        Ts = exp.base["run"]["Ts"]  # the run stopped before the transient ended: nothing to score, not "nan"
+        late = f"no sample (the run stopped at t = {rec['diverged_at'] * Ts:g} s)"
     status = rec["status"] if rec["status"] == "ok" else f"{rec['status']} at step {rec['diverged_at']}: {rec['cause']}"
     print(f"{exp.name}: {status}; MSE {g(m['mse'])} rad², IAFV {g(m['iafv'])} N·m; after "
           f"{exp.base['run']['transient']:g} s: {late}" + (f"; saved in {args.out}" if args.out else ""))
