@@ -392,6 +392,19 @@ def test_sinusoid_and_csv_references(tmp_path: Path) -> None:
 
 
 # --------------------------------------------------------------------------- summary and plots
+def test_a_point_whose_runs_all_diverged_is_said_so_in_the_table(tmp_path: Path, capsys) -> None:
+    """Every run of the literal formulation diverges: the table says "no ok run" per metric where
+    it printed "nan" (the JSON keeps null, with ok = 0 beside it)."""
+    text = SWEEP.replace('law = "ADITSMC"', 'law = "ADITSMC"\nformulation = "literal"').replace(
+        'grid = { "controller.lambda1" = [0.95, 0.975], "disturbance.torque_noise_std" = [0.02, 0.05] }\n', "")
+    text = text.replace("seeds = 3", "seeds = 2")
+    assert main(["sweep", str(write(tmp_path, text)), "--out", str(tmp_path / "s"), "--quiet"]) == 0
+    capsys.readouterr()
+    assert main(["summarize", str(tmp_path / "s")]) == 0
+    row = capsys.readouterr().out.splitlines()[-1].split()
+    assert row[:2] == ["2", "2"] and "nan" not in row and " ".join(row[2:]) == " ".join(["no ok run"] * 6), row
+
+
 def test_summary_against_scipy(reference_store, capsys) -> None:
     from scipy import stats
 

@@ -121,7 +121,9 @@ def format_table(groups: list[GroupStats], *, metrics: list[str] | None = None) 
         cells = [str(g.point[k]) for k in keys] + [str(g.runs), str(g.diverged)]
         for m in names:
             s = g.metrics[m]
-            if s.ci95 is None:
+            if s.n == 0:  # every run of the point diverged (or none reached the transient's end)
+                cells.append("no ok run" if g.ok == 0 else "none scored")
+            elif s.ci95 is None:
                 cells.append(_g(s.mean))
             else:
                 cells.append(f"{_g(s.mean)} ± {_g(s.ci95[1] - s.mean)} ({_g(s.std)})")
