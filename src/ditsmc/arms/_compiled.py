@@ -48,6 +48,7 @@ __all__ = [
     "NT",
     "CompiledDynamics",
     "aba",
+    "aba_x",
     "cholesky_solve",
     "crba",
     "forward_dynamics",
@@ -569,9 +570,23 @@ def aba(T, q, qd, tau, K, qdd):
     RNEA + CRBA + Cholesky.  The armature enters each joint's D = S^T IA S + a (the rotor's
     inertia about its own axis, as pinocchio adds ``model.armature``); gravity as the base
     acceleration -g.  Returns False when a pivot D is not positive (M + diag a then is not
-    positive definite; qdd is meaningless)."""
+    positive definite; qdd is meaningless).  (:func:`aba_x` with q and qd in one array.)"""
     n = T.shape[0] - 1
-    kinematics(T, q, K)
+    x = np.empty(2 * n)
+    for i in range(n):
+        x[i] = q[i]
+        x[n + i] = qd[i]
+    return aba_x(T, x, tau, K, qdd, 0)
+
+
+@njit(**_J)
+def aba_x(T, x, tau, K, out, o):
+    """:func:`aba` on a state x = [q, qd] (2n,), qdd into ``out[o:o + n]``: the engine's call,
+    with whole arrays and offsets (a slice passed to a compiled function costs a reference
+    count up and down, about 0.1 us per ABA call on the Panda).  Returns False when a pivot
+    is not positive."""
+    n = T.shape[0] - 1
+    kinematics(T, x, K)  # reads q = x[:n]
     # pass 1 (root to tips): velocities, velocity-product accelerations c, bias forces pA,
     # articulated inertias initialised to the body's own
     for i in range(n):
@@ -596,7 +611,7 @@ def aba(T, q, qd, tau, K, qdd):
         v1 = r01 * lv0 + r11 * lv1 + r21 * lv2
         v2 = r02 * lv0 + r12 * lv1 + r22 * lv2
         ax, ay, az = T[i, T_AXIS], T[i, T_AXIS + 1], T[i, T_AXIS + 2]
-        sd0, sd1, sd2 = ax * qd[i], ay * qd[i], az * qd[i]
+        sd0, sd1, sd2 = ax * x[n + i], ay * x[n + i], az * x[n + i]
         if T[i, T_TYPE] == 0.0:  # S = (a, 0): c = v x S qd = (w x sd, v x sd)
             w0 += sd0
             w1 += sd1
@@ -653,7 +668,7 @@ def aba(T, q, qd, tau, K, qdd):
         B = _ld9(K, i, K_IB)
         C = _ld9(K, i, K_IC)
         ax, ay, az = T[i, T_AXIS], T[i, T_AXIS + 1], T[i, T_AXIS + 2]
-        w = qd[i]
+        w = x[n + i]
         sgn = (w > 0.0) - (w < 0.0)
         princ = T[i, T_PRINC]
         if princ != 0.0:  # revolute about +-e_k: U = +-(column k of A, row k of B)
@@ -768,7 +783,7 @@ def aba(T, q, qd, tau, K, qdd):
         dv2 = r02 * la0 + r12 * la1 + r22 * la2 + K[i, K_C + 5]
         acc = (K[i, K_UU] - (K[i, K_U] * dw0 + K[i, K_U + 1] * dw1 + K[i, K_U + 2] * dw2
                              + K[i, K_U + 3] * dv0 + K[i, K_U + 4] * dv1 + K[i, K_U + 5] * dv2)) / K[i, K_D]
-        qdd[i] = acc
+        out[o + i] = acc
         ax, ay, az = T[i, T_AXIS], T[i, T_AXIS + 1], T[i, T_AXIS + 2]
         if T[i, T_TYPE] == 0.0:
             dw0 += ax * acc

@@ -4,7 +4,7 @@ The control phase is the controllers' compiled n-joint law
 (:func:`ditsmc.controllers._compiled_arm.control`, the laws' one implementation generic in n,
 with its parameter row, memory layout and equations); the plant is RK4 x substeps of
 (M + diag a) qdd = tau - C qd - G - b qd - f sign(qd) over the plant's tree, by the
-articulated-body algorithm (:func:`ditsmc.arms._compiled.aba`; cheaper per call here than
+articulated-body algorithm (:func:`ditsmc.arms._compiled.aba_x`; cheaper per call here than
 RNEA + CRBA + Cholesky, :func:`~ditsmc.arms._compiled.forward_dynamics`), torque u(k) + d(k)
 held over the sample.
 
@@ -99,7 +99,7 @@ def advance(k0, k1, P, TM, TP, S, status, stop, aux, acc, XR, D, NZ, Ts, substep
     bu = np.zeros(n)
     y = np.zeros(n)
     tmp = np.zeros(2 * m)
-    ks = np.zeros((4, m))
+    ks = np.zeros(4 * m)  # the RK4 stages' derivatives, one after another
     xs = np.zeros(m)
     inner = np.zeros(8 * n)
     S_UP, S_HASPREV = 5 * n, 8 * n
@@ -168,16 +168,17 @@ def advance(k0, k1, P, TM, TP, S, status, stop, aux, acc, XR, D, NZ, Ts, substep
                 for i in range(m):
                     xs[i] = x[i]
                 for st in range(4):
-                    ksi = ks[st]
+                    ko = st * m
                     for i in range(n):
-                        ksi[i] = xs[n + i]
-                    ok &= rb.aba(Tr, xs[:n], xs[n:], tau, K, ksi[n:])
+                        ks[ko + i] = xs[n + i]
+                    # whole arrays and offsets, no slices: a view costs a reference count up and down
+                    ok &= rb.aba_x(Tr, xs, tau, K, ks, ko + n)
                     if st < 3:
                         c = h if st == 2 else 0.5 * h
                         for i in range(m):
-                            xs[i] = x[i] + c * ksi[i]
+                            xs[i] = x[i] + c * ks[ko + i]
                 for i in range(m):
-                    x[i] = x[i] + h / 6.0 * (ks[0, i] + 2.0 * ks[1, i] + 2.0 * ks[2, i] + ks[3, i])
+                    x[i] = x[i] + h / 6.0 * (ks[i] + 2.0 * ks[m + i] + 2.0 * ks[2 * m + i] + ks[3 * m + i])
                 if not ok:
                     for i in range(m):
                         x[i] = np.nan
