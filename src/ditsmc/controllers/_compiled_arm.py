@@ -173,8 +173,10 @@ def control(k, P, Tm, S, xm, xr, xn, Ts, K, Mm, Mw, zero, out_u, out_rec, ax, bu
     S_E, S_XP, S_OFF = 2 * n, 3 * n, 6 * n
     S_HASPREV, S_HASOFF = 8 * n, 8 * n + 1
     Tf = P[H_FADE]
-    xr_f = tmp[:m]
-    xn_f = tmp[m:2 * m]
+    # x_r(k) + [p, p'] in tmp[:m], x_r(k+1) + [p, p'] in tmp[m:2m]; the internals in out_rec at
+    # the offsets R_*.  Whole arrays and offsets, no slices: a view costs a reference count up
+    # and down (the engine calls this every sample)
+    R_SIG, R_S, R_E, R_BH, R_J, R_D, R_CLIP = 0, n, 2 * n, 3 * n, 4 * n, 5 * n, 7 * n
     if Tf > 0.0 and S[S_HASOFF] == 0.0:
         for i in range(m):
             S[S_OFF + i] = xm[i] - xr[i]
@@ -183,21 +185,21 @@ def control(k, P, Tm, S, xm, xr, xn, Ts, K, Mm, Mw, zero, out_u, out_rec, ax, bu
     # smoothstep, only the position offset faded; the two samples in one loop (one copy of the code)
     for j in range(2):
         ref = xr if j == 0 else xn
-        out = xr_f if j == 0 else xn_f
+        o = j * m
         tau = (k + j) * Ts / Tf if Tf > 0.0 else 1.0
         if tau >= 1.0:
             for i in range(m):
-                out[i] = ref[i]
+                tmp[o + i] = ref[i]
         else:
             h = 1 - tau**3 * (10 - 15 * tau + 6 * tau**2)
             hd = -30 * tau**2 * (1 - tau) ** 2
             for i in range(n):
-                out[i] = ref[i] + h * S[S_OFF + i]
-                out[n + i] = ref[n + i] + (hd / Tf) * S[S_OFF + i]
+                tmp[o + i] = ref[i] + h * S[S_OFF + i]
+                tmp[o + n + i] = ref[n + i] + (hd / Tf) * S[S_OFF + i]
     half_ts2 = 0.5 * Ts * Ts
     # A x: double integrator (reference) or the fixed A
     if linref:
-        kinematics(Tm, xr_f[:n], K)
+        kinematics(Tm, tmp, K)  # reads q_r(k) = tmp[:n]
         _crba_after_kinematics(Tm, K, Mm)
         for i in range(n):
             ax[i] = xm[i] + Ts * xm[n + i]
@@ -209,18 +211,11 @@ def control(k, P, Tm, S, xm, xr, xn, Ts, K, Mm, Mw, zero, out_u, out_rec, ax, bu
                 acc += P[o_A + i * m + j] * xm[j]
             ax[i] = acc
     # D_hat (eq. 16)
-    sig_ = out_rec[:n]
-    s_ = out_rec[n:2 * n]
-    E_ = out_rec[2 * n:3 * n]
-    bh_ = out_rec[3 * n:4 * n]
-    J_ = out_rec[4 * n:5 * n]
-    D_ = out_rec[5 * n:7 * n]
-    clip_ = out_rec[7 * n:8 * n]
     if S[S_HASPREV] != 0.0:
         for i in range(m):
-            D_[i] = xm[i] - S[S_XP + i]
+            out_rec[R_D + i] = xm[i] - S[S_XP + i]
     elif P[H_DGRAV] != 0.0:
-        kinematics(Tm, xm[:n], K)  # (M(q_r) is in Mm already)
+        kinematics(Tm, xm, K)  # q(0) = xm[:n] (M(q_r) is in Mm already)
         _rnea_after_kinematics(Tm, zero, zero, True, K, y)  # y = G(q(0))
         if linref:  # -B G = -[Ts^2/2; Ts] M^-1 G
             for i in range(n):
@@ -228,22 +223,22 @@ def control(k, P, Tm, S, xm, xr, xn, Ts, K, Mm, Mw, zero, out_u, out_rec, ax, bu
                     Mw[i, j] = Mm[i, j]
             cholesky_solve(Mw, y)
             for i in range(n):
-                D_[i] = -(half_ts2 * y[i])
-                D_[n + i] = -(Ts * y[i])
+                out_rec[R_D + i] = -(half_ts2 * y[i])
+                out_rec[R_D + n + i] = -(Ts * y[i])
         else:
             for i in range(m):
                 acc = 0.0
                 for j in range(n):
                     acc += P[o_B + i * n + j] * y[j]
-                D_[i] = -acc
+                out_rec[R_D + i] = -acc
     else:
         for i in range(m):
-            D_[i] = 0.0
+            out_rec[R_D + i] = 0.0
     # sliding variable, integral, switching, target, rhs
     for i in range(n):
         cS = P[o_cs + i]
-        sg = cS * (xm[i] - xr_f[i]) + vS * (xm[n + i] - xr_f[n + i])
-        sig_[i] = sg
+        sg = cS * (xm[i] - tmp[i]) + vS * (xm[n + i] - tmp[n + i])
+        out_rec[R_SIG + i] = sg
         l1 = P[o_l1 + i]
         l2 = P[o_l2 + i]
         Ep = S[S_E + i]
@@ -254,13 +249,13 @@ def control(k, P, Tm, S, xm, xr, xn, Ts, K, Mm, Mw, zero, out_u, out_rec, ax, bu
         kz = P[o_kz + i]
         beta = P[o_beta + i]
         J = beta * sgn_s + (kz * abs(s)) * sgn_s
-        s_[i] = s
-        E_[i] = E
-        bh_[i] = kz * abs(s) + beta
-        J_[i] = J
+        out_rec[R_S + i] = s
+        out_rec[R_E + i] = E
+        out_rec[R_BH + i] = kz * abs(s) + beta
+        out_rec[R_J + i] = J
         target = (s - l2 * E) / l1 - J
-        bu[i] = target + (cS * xn_f[i] + vS * xn_f[n + i]) - (cS * ax[i] + vS * ax[n + i]) \
-            - (cS * D_[i] + vS * D_[n + i])
+        bu[i] = target + (cS * tmp[m + i] + vS * tmp[m + n + i]) - (cS * ax[i] + vS * ax[n + i]) \
+            - (cS * out_rec[R_D + i] + vS * out_rec[R_D + n + i])
     # u = (S B)^-1 rhs
     if linref:
         for i in range(n):
@@ -279,7 +274,7 @@ def control(k, P, Tm, S, xm, xr, xn, Ts, K, Mm, Mw, zero, out_u, out_rec, ax, bu
     # torque limits, anti-windup
     clipped = False
     for i in range(n):
-        clip_[i] = 0.0
+        out_rec[R_CLIP + i] = 0.0
     if P[H_SAT] != 0.0:
         for i in range(n):
             lim = P[o_lim + i]
@@ -287,8 +282,8 @@ def control(k, P, Tm, S, xm, xr, xn, Ts, K, Mm, Mw, zero, out_u, out_rec, ax, bu
             a = min(max(u, -lim), lim)
             if a != u:
                 clipped = True
-                clip_[i] = 1.0
-                E_[i] = S[S_E + i]
+                out_rec[R_CLIP + i] = 1.0
+                out_rec[R_E + i] = S[S_E + i]
                 out_u[i] = a
     # prediction A x + B u
     if linref:
@@ -308,7 +303,7 @@ def control(k, P, Tm, S, xm, xr, xn, Ts, K, Mm, Mw, zero, out_u, out_rec, ax, bu
                 acc += P[o_B + i * n + j] * out_u[j]
             S[S_XP + i] = ax[i] + acc
     for i in range(n):
-        S[S_E + i] = E_[i]
+        S[S_E + i] = out_rec[R_E + i]
 
 
 # contract_step's one array (one argument: numba's dispatch costs about 0.2 us per argument):

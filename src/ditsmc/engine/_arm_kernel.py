@@ -102,6 +102,8 @@ def advance(k0, k1, P, TM, TP, S, status, stop, aux, acc, XR, D, NZ, Ts, substep
     ks = np.zeros(4 * m)  # the RK4 stages' derivatives, one after another
     xs = np.zeros(m)
     inner = np.zeros(8 * n)
+    xr0 = np.zeros(m)  # x_r(k), x_r(k+1): copies, not views of XR (a view costs a reference count)
+    xr1 = np.zeros(m)
     S_UP, S_HASPREV = 5 * n, 8 * n
     a_max, a_lse, a_clip = A_END, A_END + n, A_END + 2 * n
     for r in range(R):
@@ -109,6 +111,7 @@ def advance(k0, k1, P, TM, TP, S, status, stop, aux, acc, XR, D, NZ, Ts, substep
             continue
         Pr = P[r]
         Sr = S[r]
+        Tmr = TM[r]
         x = Sr[:m]
         late = Pr[H_LATE]
         bound = Pr[H_BOUND]
@@ -116,7 +119,9 @@ def advance(k0, k1, P, TM, TP, S, status, stop, aux, acc, XR, D, NZ, Ts, substep
             j = k - k0
             for i in range(m):
                 xm[i] = x[i] + NZ[r, j, i] if has_noise else x[i]
-            control(k, Pr, TM[r], Sr, xm, XR[k], XR[k + 1], Ts, K, Mm, Mw, zero, u, inner, ax, bu, y, tmp)
+                xr0[i] = XR[k, i]
+                xr1[i] = XR[k + 1, i]
+            control(k, Pr, Tmr, Sr, xm, xr0, xr1, Ts, K, Mm, Mw, zero, u, inner, ax, bu, y, tmp)
             finite = True
             for i in range(n):
                 if not math.isfinite(u[i]):
@@ -126,13 +131,12 @@ def advance(k0, k1, P, TM, TP, S, status, stop, aux, acc, XR, D, NZ, Ts, substep
                 stop[r] = k
                 break
             if record:
-                o = rec[r, j]
                 for i in range(m):
-                    o[i] = x[i]
+                    rec[r, j, i] = x[i]
                 for i in range(n):
-                    o[m + i] = u[i]
+                    rec[r, j, m + i] = u[i]
                 for i in range(8 * n):
-                    o[m + n + i] = inner[i]
+                    rec[r, j, m + n + i] = inner[i]
             # metrics of sample k
             se = 0.0
             for i in range(n):
