@@ -233,3 +233,51 @@ def test_paper_arm_from_urdf_on_the_arm_engine_equals_two_link_arm():
                  seed=5)
     assert a.config["engine"] == b.config["engine"] == "compiled"
     assert np.abs(a.x - b.x).max() <= 1e-10
+
+
+_SPLIT_PROBE = """
+import json, sys
+import numpy as np
+from numba.core import event
+compiled = []
+class Listener(event.Listener):
+    def on_start(self, ev): pass
+    def on_end(self, ev): compiled.append(ev.data["dispatcher"].py_func.__name__)
+event.register("numba:compile", Listener())
+from ditsmc import ADITSMC, Disturbance, FunctionReference, discretize, robots, simulate
+home = np.array([1.0, -0.8, 0.6])
+w = np.linspace(0.2, 0.6, 3)
+ref = FunctionReference(lambda t: (home + 0.3 * np.sin(w * t[:, None]), 0.3 * w * np.cos(w * t[:, None])), n_joints=3)
+r = simulate(ADITSMC(discretize(robots.load("planar3"), 0.01)), ref, duration=1.0,
+             disturbance=Disturbance(torque_noise_std=0.02), seed=3)
+assert r.config["engine"] == "compiled"
+np.save(sys.argv[1], r.x)
+print(json.dumps({"compiled": compiled}))
+"""
+
+
+def test_the_arm_engine_compiled_in_two_processes_is_the_arm_engine(tmp_path):
+    """A first run in a fresh process with an empty cache (NUMBA_CACHE_DIR of its own): it says
+    on stderr that it compiles; a forked child compiles the plant's ABA, this process does not
+    (numba's compile events) but the law and ``advance``; and the run gives the bits of the
+    same run on the engine compiled the usual way (this process's)."""
+    import json
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    src = str(Path(ditsmc.__file__).resolve().parents[1])
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache"),
+           "PYTHONPATH": os.pathsep.join([src, os.environ.get("PYTHONPATH", "")])}
+    out = subprocess.run([sys.executable, "-c", _SPLIT_PROBE, str(tmp_path / "x.npy")], env=env,
+                         capture_output=True, text=True, check=True, timeout=300)
+    assert "ditsmc: compiling the arm engine (first run only" in out.stderr
+    got = json.loads(out.stdout.strip().splitlines()[-1])["compiled"]
+    assert {"advance", "control", "kinematics"} <= set(got)
+    assert "aba_x" not in got  # loaded from the child's cache entry
+    assert got.count("control") == 1 and got.count("advance") == 1  # one specialization each
+    home = PLANAR3_HOME
+    r = simulate(ADITSMC(ditsmc.discretize(robots.load("planar3"), 0.01)), sines_about(home), duration=1.0,
+                 disturbance=Disturbance(torque_noise_std=0.02), seed=3)
+    np.testing.assert_array_equal(np.load(tmp_path / "x.npy"), r.x)

@@ -20,6 +20,7 @@ row of every array, so a run's bits do not depend on the batch it is in.
 from __future__ import annotations
 
 import math
+import os
 
 import numpy as np
 from numba import njit
@@ -205,3 +206,63 @@ def advance(k0, k1, P, TM, TP, S, status, stop, aux, acc, XR, D, NZ, Ts, substep
                 aux[r, 0] = big
                 aux[r, 1] = val
                 break
+
+
+def compile_in_two_processes(n: int) -> bool:
+    """Compile the arm engine on two cores (the two-link engine's
+    :func:`~ditsmc.engine._kernel.compile_in_two_processes`, for :func:`advance`): a forked child
+    compiles the plant's ABA (:func:`ditsmc.arms._compiled.aba_x`, about a third of the
+    compilation, into numba's on-disk cache) while this process compiles the law
+    (:func:`ditsmc.controllers._compiled_arm.control`); then :func:`advance`, compiled on the
+    first run, loads the ABA from the cache instead of compiling it.
+
+    The two share one kernel, :func:`~ditsmc.arms._compiled.kinematics`: it is compiled here
+    before the fork (the child inherits it), so that the two processes never write the same
+    cache file (numba caches each function in files of its own).  The types compiled are the
+    ones :func:`advance` passes (C-contiguous float64 arrays, int64, float64) for an arm of ``n``
+    joints (the compiled code does not depend on n).
+
+    For a cold cache only: it does nothing (and returns False) where the platform cannot fork,
+    another thread runs, or the ABA or the law is compiled or cached already.  The child ignores
+    Ctrl-C and is killed if this process is interrupted or fails while it runs; if the child
+    fails, the first run compiles the ABA itself, as without this call.  Returns whether the
+    child compiled the ABA.
+    """
+    import multiprocessing
+    import signal
+    import threading
+
+    from numba import typeof
+
+    from .._compile_notice import will_compile
+
+    if "fork" not in multiprocessing.get_all_start_methods() or threading.active_count() != 1:
+        return False
+    if not (will_compile(rb.aba_x) and will_compile(control)):
+        return False
+    m = 2 * n
+    T, K, M = np.zeros((n + 1, rb.NT)), np.zeros((n, rb.NK)), np.zeros((n, n))
+    vn, vm = np.zeros(n), np.zeros(m)
+
+    def sig(*args: object) -> tuple:
+        return tuple(typeof(a) for a in args)
+
+    rb.kinematics.compile(sig(T, vm, K))
+    pid = os.fork()
+    if pid == 0:  # the child: the ABA, then out (no atexit handlers, no buffers flushed twice)
+        code = 1
+        try:
+            signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle
+            rb.aba_x.compile(sig(T, vm, vn, K, np.zeros(4 * m), n))
+            code = 0
+        finally:
+            os._exit(code)
+    try:
+        control.compile(sig(0, np.zeros(n_params(n)), T, np.zeros(n_state(n)), vm, vm, vm, 0.01, K, M, M,
+                            vn, vn, np.zeros(8 * n), vm, vn, vn, np.zeros(2 * m)))
+        _, status = os.waitpid(pid, 0)
+    except BaseException:
+        os.kill(pid, signal.SIGKILL)
+        os.waitpid(pid, 0)
+        raise
+    return os.WIFEXITED(status) and os.WEXITSTATUS(status) == 0

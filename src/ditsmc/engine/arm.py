@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._compile_notice import announce_compile
+from .._compile_notice import announce_compile, will_compile
 from ..arms import _compiled as rb
 from ..arms._compiled import is_stock_rigid_body
 from ..controllers import _compiled_arm as law
@@ -113,6 +113,8 @@ def run_arm_block(P: np.ndarray, TM: np.ndarray, TP: np.ndarray, x0: np.ndarray,
     acc = np.zeros((R, AK.n_acc(n)))
     P, TM, TP, xr = (kernel_array(a) for a in (P, TM, TP, xr))
     announce_compile(AK.advance, "the arm engine", "about 10 s")
+    if will_compile(AK.advance):
+        AK.compile_in_two_processes(n)  # a cold cache: the plant and the law on two cores
 
     def advance(k0: int, k1: int, D: np.ndarray, NZ: np.ndarray, rec: np.ndarray) -> None:
         AK.advance(k0, k1, P, TM, TP, S, status, stop, aux, acc, xr, D, NZ, Ts, substeps, rec)
