@@ -71,6 +71,8 @@ def run_all() -> dict[str, np.ndarray]:
         out[f"{name}/u"] = r.u
         out[f"{name}/d"] = r.d
         out[f"{name}/diverged_at"] = np.array(-1 if r.diverged_at is None else r.diverged_at)
+        if r.saturation is not None:
+            out[f"{name}/saturation"] = r.saturation
         for k, v in r.internals.items():
             out[f"{name}/int/{k}"] = np.asarray(v)
     # a batch of Panda runs (seeds), each run's arrays

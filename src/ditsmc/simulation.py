@@ -325,9 +325,12 @@ def _run_compiled_arm(controller, plant, x, xr_all, stream, n_steps, substeps, s
                                                                         n, out.last_d[0]))
     keep = n_steps if stop is None else stop[0]
     x_rec, u_rec, cols = EA.split_arm_record(out.rec[0, :keep], n)
-    clipped = cols.pop("saturated")
+    cols.pop("saturated")
     saturation = None
     if controller.torque_limits is not None and keep:
-        saturation = clipped.mean(axis=0)
+        # the share of samples clipped, from the kernel's count of the kept samples' flags: the
+        # bits of the recorded column's mean (sums of 0/1 are exact) without its strided pass
+        # (6.5 ms per 50,000 Panda samples)
+        saturation = out.acc[0, EA.AK.A_END + 2 * n:EA.AK.A_END + 3 * n] / keep
     controller.reset()  # the controller object was not stepped; leave it as a fresh one
     return keep, x_rec, u_rec, out.d[0, :keep], cols, stop, saturation
