@@ -112,7 +112,8 @@ def advance(k0, k1, P, TM, TP, S, status, stop, aux, acc, XR, D, NZ, Ts, substep
             continue
         Pr = P[r]
         Sr = S[r]
-        Tmr = TM[r]
+        Tmr = TM[r]  # the model's and the plant's trees: one view per run, not per sample
+        Tr = TP[r]
         x = Sr[:m]
         late = Pr[H_LATE]
         bound = Pr[H_BOUND]
@@ -167,7 +168,6 @@ def advance(k0, k1, P, TM, TP, S, status, stop, aux, acc, XR, D, NZ, Ts, substep
             # (benchmarks/arm_bench.py --panda, RESULTS.md); one path for all n.  It costs about
             # 4-5 s more compilation on a first run (RESULTS.md).  One call of the dynamics in a loop over the stages (each
             # call site of a compiled function is compiled again: numba links and LLVM inlines it)
-            Tr = TP[r]
             for _ in range(substeps):
                 ok = True
                 for i in range(m):
