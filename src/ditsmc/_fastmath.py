@@ -13,7 +13,9 @@ from __future__ import annotations
 
 import math
 
-from numba import njit
+from llvmlite import ir
+from numba import njit, types
+from numba.extending import intrinsic
 
 from . import _vectorize  # noqa: F401  (LLVM's alias-check limit, before anything compiles)
 
@@ -79,6 +81,59 @@ _SQRT2 = 1.41421356237309504880
 _TINY = 2.2250738585072014e-308  # smallest normal double
 
 
+@intrinsic
+def _bits(typingctx, x):
+    """The bit pattern of a float64 as an int64 (what ``view(np.int64)`` gives an array)."""
+    if x != types.float64:
+        return None
+
+    def codegen(context, builder, signature, args):
+        return builder.bitcast(args[0], ir.IntType(64))
+
+    return types.int64(types.float64), codegen
+
+
+@intrinsic
+def _from_bits(typingctx, b):
+    """The float64 whose bit pattern is the int64 ``b``."""
+    if b != types.int64:
+        return None
+
+    def codegen(context, builder, signature, args):
+        return builder.bitcast(args[0], ir.DoubleType())
+
+    return types.float64(types.int64), codegen
+
+
+_MANTISSA = 0x000FFFFFFFFFFFFF
+_ONE_BITS = 0x3FF0000000000000
+
+
+@njit(inline="always", cache=True, nogil=True, error_model="numpy")
+def _exp_alpha_log(m, e, alpha):
+    """exp(alpha (e ln2 + log m)) for m in [1, 2) as (r, n) with the result r 2^n: fdlibm's
+    log and exp kernels, the arithmetic of both :func:`abs_pow` and :func:`abs_pow1`."""
+    big = m > _SQRT2
+    m = 0.5 * m if big else m
+    e = e + 1.0 if big else e
+    f = m - 1.0
+    s = f / (2.0 + f)
+    z = s * s
+    w = z * z
+    t1 = w * (_LG2 + w * (_LG4 + w * _LG6))
+    t2 = z * (_LG1 + w * (_LG3 + w * (_LG5 + w * _LG7)))
+    hfsq = 0.5 * f * f
+    log_m = f - (hfsq - s * (hfsq + (t1 + t2)))
+    y = alpha * (e * _LN2_HI + (log_m + e * _LN2_LO))
+    n = math.floor(y * _INV_LN2 + 0.5)
+    hi = y - n * _LN2_HI
+    lo = n * _LN2_LO
+    r = hi - lo
+    rr = r * r
+    c = r - rr * (_P1 + rr * (_P2 + rr * (_P3 + rr * (_P4 + rr * _P5))))
+    return 1.0 - ((lo - (r * c) / (2.0 - c)) - hi), n
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def abs_pow(x, alpha, out, work_f, work_i):
     """out[i] = |x[i]| ** alpha for 0 < alpha < 1, vectorizable (see :func:`sincos`).
@@ -86,7 +141,7 @@ def abs_pow(x, alpha, out, work_f, work_i):
     fdlibm's log and exp kernels with the exponent split by integer operations on the bit
     pattern (arrays viewed as int64, so the loops stay free of calls).  Relative error about
     3e-15 against ``numpy.power`` (``tests/test_engine.py``); |x| below the smallest normal
-    double gives 0.
+    double gives 0.  :func:`abs_pow1` is the same arithmetic for one number (the same bits).
 
     Parameters
     ----------
@@ -101,31 +156,10 @@ def abs_pow(x, alpha, out, work_f, work_i):
     for i in range(R):
         b = work_i[i]
         out[i] = float(((b >> 52) & 0x7FF) - 1023)
-        work_i[i] = (b & 0x000FFFFFFFFFFFFF) | 0x3FF0000000000000
+        work_i[i] = (b & _MANTISSA) | _ONE_BITS
     # 2. y = alpha (e ln2 + log m); the exponent n of exp(y) = 2^n exp(r)
     for i in range(R):
-        m = work_f[i]
-        e = out[i]
-        big = m > _SQRT2
-        m = 0.5 * m if big else m
-        e = e + 1.0 if big else e
-        f = m - 1.0
-        s = f / (2.0 + f)
-        z = s * s
-        w = z * z
-        t1 = w * (_LG2 + w * (_LG4 + w * _LG6))
-        t2 = z * (_LG1 + w * (_LG3 + w * (_LG5 + w * _LG7)))
-        hfsq = 0.5 * f * f
-        log_m = f - (hfsq - s * (hfsq + (t1 + t2)))
-        y = alpha[i] * (e * _LN2_HI + (log_m + e * _LN2_LO))
-        n = math.floor(y * _INV_LN2 + 0.5)
-        hi = y - n * _LN2_HI
-        lo = n * _LN2_LO
-        r = hi - lo
-        rr = r * r
-        c = r - rr * (_P1 + rr * (_P2 + rr * (_P3 + rr * (_P4 + rr * _P5))))
-        out[i] = 1.0 - ((lo - (r * c) / (2.0 - c)) - hi)
-        work_f[i] = n
+        out[i], work_f[i] = _exp_alpha_log(work_f[i], out[i], alpha[i])
     # 3. scale by 2^n through the exponent bits; |x| tiny or zero gives 0
     for i in range(R):
         n = int(work_f[i])
@@ -133,3 +167,14 @@ def abs_pow(x, alpha, out, work_f, work_i):
     for i in range(R):
         v = out[i] * work_f[i]
         out[i] = v if abs(x[i]) >= _TINY else 0.0
+
+
+@njit(inline="always", cache=True, nogil=True, error_model="numpy")
+def abs_pow1(x, alpha):
+    """|x| ** alpha for one float: :func:`abs_pow`'s steps on the bits of one number (the
+    single-run kernel's; inline, no arrays), bit for bit what :func:`abs_pow` gives."""
+    b = _bits(abs(x))
+    e = float(((b >> 52) & 0x7FF) - 1023)
+    r, n = _exp_alpha_log(_from_bits((b & _MANTISSA) | _ONE_BITS), e, alpha)
+    v = r * _from_bits((int(n) + 1023) << 52)
+    return v if abs(x) >= _TINY else 0.0

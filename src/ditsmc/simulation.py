@@ -296,13 +296,12 @@ def _run_python(controller, advance, x, xr_all, stream, n_steps, state_bound, se
 
 
 def _run_compiled(controller, plant, x, xr_all, stream, n_steps, substeps, state_bound):
-    """The compiled engine as a batch of one, every step recorded."""
+    """The compiled engine's single-run kernel, every step recorded (the batch kernel's bits)."""
     from .engine import _kernel as K
-    from .engine import cause_text, pack_params, run_block, split_record
+    from .engine import cause_text, pack_params, run_single, split_record
 
-    params = pack_params(controller, plant, state_bound=state_bound, late_step=n_steps)[:, None]
-    out = run_block(params, x[None, :], [stream], xr_all, n_steps=n_steps, Ts=controller.Ts,
-                    substeps=substeps, record=True)
+    params = pack_params(controller, plant, state_bound=state_bound, late_step=n_steps)
+    out = run_single(params, x, stream, xr_all, n_steps=n_steps, Ts=controller.Ts, substeps=substeps, record=True)
     code = int(out.status[0])
     stop = None if code == K.OK else (int(out.stop[0]), cause_text(code, out.aux[:, 0], out.last_u[0], state_bound,
                                                                     out.last_d[0]))

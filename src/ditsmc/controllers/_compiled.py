@@ -115,6 +115,14 @@ def law_params(controller) -> np.ndarray:
 
 
 @njit(inline="always", cache=True, nogil=True, error_model="numpy")
+def _sigma(P, r, m0, m1, m2, m3, xr0, xr1, xr2, xr3):
+    """sigma = S (x - x_r) of run ``r`` for its measured state m (eq. 10 / departure 1)."""
+    cS = P[P_CS, r]
+    vS = P[P_VS, r]
+    return cS * (m0 - xr0) + vS * (m2 - xr2), cS * (m1 - xr1) + vS * (m3 - xr3)
+
+
+@njit(inline="always", cache=True, nogil=True, error_model="numpy")
 def _sliding_error(k, j, P, S, XR, NZ, has_noise, W):
     """Measured state (x + noise) and sigma = S (x - x_r) for every run (eq. 10 / departure 1)."""
     R = S.shape[1]
@@ -136,15 +144,86 @@ def _sliding_error(k, j, P, S, XR, NZ, has_noise, W):
         W[W_M + 1, r] = m1
         W[W_M + 2, r] = m2
         W[W_M + 3, r] = m3
-        cS = P[P_CS, r]
-        vS = P[P_VS, r]
-        W[W_SG, r] = cS * (m0 - xr0) + vS * (m2 - xr2)
-        W[W_SG + 1, r] = cS * (m1 - xr1) + vS * (m3 - xr3)
+        W[W_SG, r], W[W_SG + 1, r] = _sigma(P, r, m0, m1, m2, m3, xr0, xr1, xr2, xr3)
+
+
+@njit(inline="always", cache=True, nogil=True, error_model="numpy")
+def _law(P, r, m0, m1, m2, m3, sg0, sg1, pw0, pw1, E0p, E1p, prev, p0, p1, p2, p3,
+         xn0, xn1, xn2, xn3, cq, Ts, half_ts2):
+    """u(k) of run ``r`` (eq. 11-21, 61-62 in the one form of the module docstring): the law's
+    arithmetic, shared by the batch's control phase and the single-run kernel
+    (:mod:`ditsmc.engine._single`), so that the two give the same bits.
+
+    Takes the measured state m, sigma and |sigma|^alpha, E(k-1), whether there is a previous
+    step and the prediction p = x_pred(k-1), x_r(k+1), cos q_r2(k); returns u (2), s (2), E(k)
+    (2), beta_hat (2), J (2), D_hat (4) and the prediction x_pred(k) (4), in the order of the
+    output rows (``O_U`` ... ``O_XP``).
+    """
+    # model at this step: A fixed; B fixed or from M_model(q_r(k))^-1 (reference)
+    mq01 = P[P_MQ01, r]
+    mq02 = P[P_MQ02, r]
+    mm11 = P[P_MV, r] + mq01 + P[P_MK11, r] * mq02 * cq
+    mm12 = mq01 + mq02 * cq
+    mdet = mm11 * mq01 - mm12 * mm12
+    i11 = mq01 / mdet
+    i12 = -mm12 / mdet
+    i22 = mm11 / mdet
+    ref = P[P_LINREF, r] != 0.0
+    b00 = half_ts2 * i11 if ref else P[P_B, r]
+    b01 = half_ts2 * i12 if ref else P[P_B + 1, r]
+    b10 = half_ts2 * i12 if ref else P[P_B + 2, r]
+    b11 = half_ts2 * i22 if ref else P[P_B + 3, r]
+    b20 = Ts * i11 if ref else P[P_B + 4, r]
+    b21 = Ts * i12 if ref else P[P_B + 5, r]
+    b30 = Ts * i12 if ref else P[P_B + 6, r]
+    b31 = Ts * i22 if ref else P[P_B + 7, r]
+    ax0 = P[P_A, r] * m0 + P[P_A + 1, r] * m1 + P[P_A + 2, r] * m2 + P[P_A + 3, r] * m3
+    ax1 = P[P_A + 4, r] * m0 + P[P_A + 5, r] * m1 + P[P_A + 6, r] * m2 + P[P_A + 7, r] * m3
+    ax2 = P[P_A + 8, r] * m0 + P[P_A + 9, r] * m1 + P[P_A + 10, r] * m2 + P[P_A + 11, r] * m3
+    ax3 = P[P_A + 12, r] * m0 + P[P_A + 13, r] * m1 + P[P_A + 14, r] * m2 + P[P_A + 15, r] * m3
+    # delay estimate, eq. 16 (D_hat(0) = 0)
+    d0 = m0 - p0 if prev else 0.0
+    d1 = m1 - p1 if prev else 0.0
+    d2 = m2 - p2 if prev else 0.0
+    d3 = m3 - p3 if prev else 0.0
+    cS = P[P_CS, r]
+    vS = P[P_VS, r]
+    l1 = P[P_L1, r]
+    l2 = P[P_L2, r]
+    wE = P[P_W, r]
+    kz = P[P_KZ, r]
+    beta = P[P_BETA, r]
+    s0 = l1 * sg0 + l2 * E0p
+    s1 = l1 * sg1 + l2 * E1p
+    E0 = E0p + wE * (((sg0 > 0.0) - (sg0 < 0.0)) * pw0)
+    E1 = E1p + wE * (((sg1 > 0.0) - (sg1 < 0.0)) * pw1)
+    sgn_s0 = (s0 > 0.0) - (s0 < 0.0)
+    sgn_s1 = (s1 > 0.0) - (s1 < 0.0)
+    J0 = beta * sgn_s0 + (kz * abs(s0)) * sgn_s0
+    J1 = beta * sgn_s1 + (kz * abs(s1)) * sgn_s1
+    t0 = (s0 - l2 * E0) / l1 - J0
+    t1 = (s1 - l2 * E1) / l1 - J1
+    rhs0 = t0 + (cS * xn0 + vS * xn2) - (cS * ax0 + vS * ax2) - (cS * d0 + vS * d2)
+    rhs1 = t1 + (cS * xn1 + vS * xn3) - (cS * ax1 + vS * ax3) - (cS * d1 + vS * d3)
+    sb00 = cS * b00 + vS * b20
+    sb01 = cS * b01 + vS * b21
+    sb10 = cS * b10 + vS * b30
+    sb11 = cS * b11 + vS * b31
+    det = sb00 * sb11 - sb01 * sb10
+    u0 = (sb11 * rhs0 - sb01 * rhs1) / det
+    u1 = (sb00 * rhs1 - sb10 * rhs0) / det
+    # controller memory for the next step: the prediction A x(k) + B u(k)
+    xp0 = ax0 + (b00 * u0 + b01 * u1)
+    xp1 = ax1 + (b10 * u0 + b11 * u1)
+    xp2 = ax2 + (b20 * u0 + b21 * u1)
+    xp3 = ax3 + (b30 * u0 + b31 * u1)
+    return (u0, u1, s0, s1, E0, E1, kz * abs(s0) + beta, kz * abs(s1) + beta, J0, J1,
+            d0, d1, d2, d3, xp0, xp1, xp2, xp3)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
 def _control_phase(k, P, S, W, O, XR, cq, Ts):
-    """u(k) for every run (eq. 11-21, 61-62 in the one form of the module docstring).
+    """u(k) for every run: :func:`_law` over the runs.
 
     Branch-free, and writing one array only (``O``; LLVM gives up vectorizing when it must
     check many arrays for overlap), so the loop vectorizes across runs; stopped runs are
@@ -157,87 +236,12 @@ def _control_phase(k, P, S, W, O, XR, cq, Ts):
     xn2 = XR[k + 1, 2]
     xn3 = XR[k + 1, 3]
     for r in range(R):
-        m0 = W[W_M, r]
-        m1 = W[W_M + 1, r]
-        m2 = W[W_M + 2, r]
-        m3 = W[W_M + 3, r]
-        # model at this step: A fixed; B fixed or from M_model(q_r(k))^-1 (reference)
-        mq01 = P[P_MQ01, r]
-        mq02 = P[P_MQ02, r]
-        mm11 = P[P_MV, r] + mq01 + P[P_MK11, r] * mq02 * cq
-        mm12 = mq01 + mq02 * cq
-        mdet = mm11 * mq01 - mm12 * mm12
-        i11 = mq01 / mdet
-        i12 = -mm12 / mdet
-        i22 = mm11 / mdet
-        ref = P[P_LINREF, r] != 0.0
-        b00 = half_ts2 * i11 if ref else P[P_B, r]
-        b01 = half_ts2 * i12 if ref else P[P_B + 1, r]
-        b10 = half_ts2 * i12 if ref else P[P_B + 2, r]
-        b11 = half_ts2 * i22 if ref else P[P_B + 3, r]
-        b20 = Ts * i11 if ref else P[P_B + 4, r]
-        b21 = Ts * i12 if ref else P[P_B + 5, r]
-        b30 = Ts * i12 if ref else P[P_B + 6, r]
-        b31 = Ts * i22 if ref else P[P_B + 7, r]
-        ax0 = P[P_A, r] * m0 + P[P_A + 1, r] * m1 + P[P_A + 2, r] * m2 + P[P_A + 3, r] * m3
-        ax1 = P[P_A + 4, r] * m0 + P[P_A + 5, r] * m1 + P[P_A + 6, r] * m2 + P[P_A + 7, r] * m3
-        ax2 = P[P_A + 8, r] * m0 + P[P_A + 9, r] * m1 + P[P_A + 10, r] * m2 + P[P_A + 11, r] * m3
-        ax3 = P[P_A + 12, r] * m0 + P[P_A + 13, r] * m1 + P[P_A + 14, r] * m2 + P[P_A + 15, r] * m3
-        # delay estimate, eq. 16 (D_hat(0) = 0)
-        prev = S[S_HASPREV, r] != 0.0
-        d0 = m0 - S[S_XP, r] if prev else 0.0
-        d1 = m1 - S[S_XP + 1, r] if prev else 0.0
-        d2 = m2 - S[S_XP + 2, r] if prev else 0.0
-        d3 = m3 - S[S_XP + 3, r] if prev else 0.0
-        cS = P[P_CS, r]
-        vS = P[P_VS, r]
-        l1 = P[P_L1, r]
-        l2 = P[P_L2, r]
-        wE = P[P_W, r]
-        kz = P[P_KZ, r]
-        beta = P[P_BETA, r]
-        sg0 = W[W_SG, r]
-        sg1 = W[W_SG + 1, r]
-        E0p = S[S_E, r]
-        E1p = S[S_E + 1, r]
-        s0 = l1 * sg0 + l2 * E0p
-        s1 = l1 * sg1 + l2 * E1p
-        E0 = E0p + wE * (((sg0 > 0.0) - (sg0 < 0.0)) * W[W_PW, r])
-        E1 = E1p + wE * (((sg1 > 0.0) - (sg1 < 0.0)) * W[W_PW + 1, r])
-        sgn_s0 = (s0 > 0.0) - (s0 < 0.0)
-        sgn_s1 = (s1 > 0.0) - (s1 < 0.0)
-        J0 = beta * sgn_s0 + (kz * abs(s0)) * sgn_s0
-        J1 = beta * sgn_s1 + (kz * abs(s1)) * sgn_s1
-        t0 = (s0 - l2 * E0) / l1 - J0
-        t1 = (s1 - l2 * E1) / l1 - J1
-        rhs0 = t0 + (cS * xn0 + vS * xn2) - (cS * ax0 + vS * ax2) - (cS * d0 + vS * d2)
-        rhs1 = t1 + (cS * xn1 + vS * xn3) - (cS * ax1 + vS * ax3) - (cS * d1 + vS * d3)
-        sb00 = cS * b00 + vS * b20
-        sb01 = cS * b01 + vS * b21
-        sb10 = cS * b10 + vS * b30
-        sb11 = cS * b11 + vS * b31
-        det = sb00 * sb11 - sb01 * sb10
-        u0 = (sb11 * rhs0 - sb01 * rhs1) / det
-        u1 = (sb00 * rhs1 - sb10 * rhs0) / det
-        O[O_U, r] = u0
-        O[O_U + 1, r] = u1
-        O[O_S, r] = s0
-        O[O_S + 1, r] = s1
-        O[O_E, r] = E0
-        O[O_E + 1, r] = E1
-        O[O_BH, r] = kz * abs(s0) + beta
-        O[O_BH + 1, r] = kz * abs(s1) + beta
-        O[O_J, r] = J0
-        O[O_J + 1, r] = J1
-        O[O_D, r] = d0
-        O[O_D + 1, r] = d1
-        O[O_D + 2, r] = d2
-        O[O_D + 3, r] = d3
-        # controller memory for the next step
-        O[O_XP, r] = ax0 + (b00 * u0 + b01 * u1)
-        O[O_XP + 1, r] = ax1 + (b10 * u0 + b11 * u1)
-        O[O_XP + 2, r] = ax2 + (b20 * u0 + b21 * u1)
-        O[O_XP + 3, r] = ax3 + (b30 * u0 + b31 * u1)
+        out = _law(P, r, W[W_M, r], W[W_M + 1, r], W[W_M + 2, r], W[W_M + 3, r], W[W_SG, r], W[W_SG + 1, r],
+                   W[W_PW, r], W[W_PW + 1, r], S[S_E, r], S[S_E + 1, r], S[S_HASPREV, r] != 0.0,
+                   S[S_XP, r], S[S_XP + 1, r], S[S_XP + 2, r], S[S_XP + 3, r], xn0, xn1, xn2, xn3, cq, Ts, half_ts2)
+        (O[O_U, r], O[O_U + 1, r], O[O_S, r], O[O_S + 1, r], O[O_E, r], O[O_E + 1, r],
+         O[O_BH, r], O[O_BH + 1, r], O[O_J, r], O[O_J + 1, r], O[O_D, r], O[O_D + 1, r],
+         O[O_D + 2, r], O[O_D + 3, r], O[O_XP, r], O[O_XP + 1, r], O[O_XP + 2, r], O[O_XP + 3, r]) = out
 
 
 @njit(inline="always", cache=True, nogil=True, error_model="numpy")

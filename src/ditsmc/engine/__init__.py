@@ -1,9 +1,11 @@
 """The compiled engine: one numba kernel for single runs and batches.
 
-A single run through :func:`ditsmc.simulate` (``engine="compiled"``, the default where it
-applies) is a batch of one with every step recorded; :func:`simulate_batch` runs many scenarios
-in blocks on all cores.  Each run's arithmetic and random draws depend only on its own scenario,
-so a scenario gives the same bits alone, in any batch, in any block or on any worker.
+A single run of the paper's arm through :func:`ditsmc.simulate` (``engine="compiled"``, the
+default where it applies) runs on the single-run kernel (:func:`run_single`, every step
+recorded); :func:`simulate_batch` runs many scenarios in blocks on all cores (:func:`run_block`).
+Each run's arithmetic and random draws depend only on its own scenario, and the two kernels do
+the same arithmetic in the same order, so a scenario gives the same bits alone, in any batch,
+in any block or on any worker.
 """
 
 from __future__ import annotations
@@ -17,9 +19,10 @@ import numpy as np
 
 from ..disturbances import Disturbance, DisturbanceStream
 from . import _kernel as K
+from . import _single
 from .pack import pack_params, unsupported_reason
 
-__all__ = ["CHUNK", "BlockOutput", "cause_text", "compiled_route", "drive_chunks", "pack_params", "run_block", "split_record", "state_bound_cause",
+__all__ = ["CHUNK", "BlockOutput", "cause_text", "compiled_route", "drive_chunks", "pack_params", "run_block", "run_single", "split_record", "state_bound_cause",
            "state_nonfinite_cause", "unsupported_reason"]
 
 CHUNK = 2048  # samples per kernel call: bounds the noise and record buffers of a block
@@ -91,6 +94,43 @@ def run_block(
     chunk : int
         Samples per kernel call (bounds the noise and record buffers).
     """
+    return _run_two_link(K.advance, params, x0, streams, xr, n_steps=n_steps, Ts=Ts, substeps=substeps,
+                         record=record, chunk=chunk)
+
+
+def run_single(
+    params: np.ndarray,
+    x0: np.ndarray,
+    stream: DisturbanceStream,
+    xr: np.ndarray,
+    *,
+    n_steps: int,
+    Ts: float,
+    substeps: int,
+    record: bool,
+    chunk: int = CHUNK,
+) -> BlockOutput:
+    """One packed scenario on the single-run kernel (:mod:`._single`): what :func:`run_block`
+    returns for it as a block of one (or as any column of any block), bit for bit, at about
+    half the cost per step.
+
+    Parameters
+    ----------
+    params : ndarray (N_PARAMS,)
+        A column from :func:`pack_params`.
+    x0 : ndarray (4,)
+    stream : DisturbanceStream
+    xr, n_steps, Ts, substeps, record, chunk
+        As for :func:`run_block`.
+    """
+    if params.shape != (K.N_PARAMS,) or np.shape(x0) != (4,):
+        raise ValueError(f"params must have shape ({K.N_PARAMS},) and x0 (4,), got {params.shape} and {np.shape(x0)}")
+    return _run_two_link(_single.advance, params[:, None], np.asarray(x0)[None, :], [stream], xr, n_steps=n_steps,
+                         Ts=Ts, substeps=substeps, record=record, chunk=chunk)
+
+
+def _run_two_link(kernel, params, x0, streams, xr, *, n_steps, Ts, substeps, record, chunk) -> BlockOutput:
+    """Set up a block's arrays and drive ``kernel`` (either two-link kernel: the same arguments)."""
     if xr.shape != (n_steps + 1, 4):
         raise ValueError(f"xr must have shape ({n_steps + 1}, 4), got {xr.shape}")
     R = params.shape[1]
@@ -104,7 +144,7 @@ def run_block(
     cqr = np.cos(xr[:, 1])
 
     def advance(k0: int, k1: int, D: np.ndarray, NZ: np.ndarray, rec: np.ndarray) -> None:
-        K.advance(k0, k1, P, S, status, stop, aux, acc, xr, cqr, D, NZ, Ts, substeps, rec)
+        kernel(k0, k1, P, S, status, stop, aux, acc, xr, cqr, D, NZ, Ts, substeps, rec)
 
     rec_all, d_all, last_d = drive_chunks(streams, advance, status, stop, n_steps=n_steps, chunk=chunk,
                                           n_torque=2, width=K.REC_WIDTH, record=record)

@@ -106,6 +106,24 @@ def _record(j, S, status, W, O, rec):
 
 
 @njit(inline="always", cache=True, nogil=True, error_model="numpy")
+def _score(k, late, e0, e1, u0, u1, prev, up0, up1, se2, iafv, max1, max2, lse1, lse2, nlate, n):
+    """Sample k's scores added to the accumulators (in the order of the rows ``M_SE2`` ... ``M_N``):
+    e = q(k) - q_r(k), the torque change from u(k-1) when there is one, and from step ``late``
+    on the late maxima and sums (both kernels')."""
+    se2 += e0 * e0 + e1 * e1
+    n += 1.0
+    if prev:
+        iafv += abs(u0 - up0) + abs(u1 - up1)
+    if k >= late:
+        max1 = max(max1, abs(e0))
+        max2 = max(max2, abs(e1))
+        lse1 += e0 * e0
+        lse2 += e1 * e1
+        nlate += 1.0
+    return se2, iafv, max1, max2, lse1, lse2, nlate, n
+
+
+@njit(inline="always", cache=True, nogil=True, error_model="numpy")
 def _metrics_phase(k, j, P, S, status, stop, O, TQ, XR, D, M):
     """Check u(k); score sample k; form the held torque u(k) + d(k) for the plant."""
     R = S.shape[1]
@@ -126,23 +144,31 @@ def _metrics_phase(k, j, P, S, status, stop, O, TQ, XR, D, M):
             TQ[0, r] = 0.0
             TQ[1, r] = 0.0
             continue
-        e0 = S[S_X, r] - xr0
-        e1 = S[S_X + 1, r] - xr1
-        M[M_SE2, r] += e0 * e0 + e1 * e1
-        M[M_N, r] += 1.0
-        if S[S_HASPREV, r] != 0.0:
-            M[M_IAFV, r] += abs(u0 - S[S_UP, r]) + abs(u1 - S[S_UP + 1, r])
-        if k >= P[P_LATE, r]:
-            M[M_MAX1, r] = max(M[M_MAX1, r], abs(e0))
-            M[M_MAX2, r] = max(M[M_MAX2, r], abs(e1))
-            M[M_LSE1, r] += e0 * e0
-            M[M_LSE2, r] += e1 * e1
-            M[M_NLATE, r] += 1.0
+        (M[M_SE2, r], M[M_IAFV, r], M[M_MAX1, r], M[M_MAX2, r], M[M_LSE1, r], M[M_LSE2, r], M[M_NLATE, r],
+         M[M_N, r]) = _score(k, P[P_LATE, r], S[S_X, r] - xr0, S[S_X + 1, r] - xr1, u0, u1, S[S_HASPREV, r] != 0.0,
+                             S[S_UP, r], S[S_UP + 1, r], M[M_SE2, r], M[M_IAFV, r], M[M_MAX1, r], M[M_MAX2, r],
+                             M[M_LSE1, r], M[M_LSE2, r], M[M_NLATE, r], M[M_N, r])
         S[S_HASPREV, r] = 1.0
         S[S_UP, r] = u0
         S[S_UP + 1, r] = u1
         TQ[0, r] = u0 + D[r, j, 0]
         TQ[1, r] = u1 + D[r, j, 1]
+
+
+@njit(inline="always", cache=True, nogil=True, error_model="numpy")
+def _rk4(q1, q2, w1, w2, ta, tb, h, pv, pq01, pq02, pg, pg1, pg2, pk11):
+    """One RK4 step of eq. 57-60 over h, torque (ta, tb) held: the new state (both kernels')."""
+    k1a, k1b, k1c, k1d = _rhs(q1, q2, w1, w2, ta, tb, pv, pq01, pq02, pg, pg1, pg2, pk11)
+    k2a, k2b, k2c, k2d = _rhs(q1 + 0.5 * h * k1a, q2 + 0.5 * h * k1b, w1 + 0.5 * h * k1c,
+                              w2 + 0.5 * h * k1d, ta, tb, pv, pq01, pq02, pg, pg1, pg2, pk11)
+    k3a, k3b, k3c, k3d = _rhs(q1 + 0.5 * h * k2a, q2 + 0.5 * h * k2b, w1 + 0.5 * h * k2c,
+                              w2 + 0.5 * h * k2d, ta, tb, pv, pq01, pq02, pg, pg1, pg2, pk11)
+    k4a, k4b, k4c, k4d = _rhs(q1 + h * k3a, q2 + h * k3b, w1 + h * k3c, w2 + h * k3d,
+                              ta, tb, pv, pq01, pq02, pg, pg1, pg2, pk11)
+    return (q1 + h / 6.0 * (k1a + 2.0 * k2a + 2.0 * k3a + k4a),
+            q2 + h / 6.0 * (k1b + 2.0 * k2b + 2.0 * k3b + k4b),
+            w1 + h / 6.0 * (k1c + 2.0 * k2c + 2.0 * k3c + k4c),
+            w2 + h / 6.0 * (k1d + 2.0 * k2d + 2.0 * k3d + k4d))
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -152,30 +178,31 @@ def _plant_substep(S, TQ, P, h):
     under gravity, finite and ignored)."""
     R = S.shape[1]
     for r in range(R):
-        q1 = S[S_X, r]
-        q2 = S[S_X + 1, r]
-        w1 = S[S_X + 2, r]
-        w2 = S[S_X + 3, r]
-        ta = TQ[0, r]
-        tb = TQ[1, r]
-        pv = P[P_PV, r]
-        pq01 = P[P_PQ01, r]
-        pq02 = P[P_PQ02, r]
-        pg = P[P_PG, r]
-        pg1 = P[P_PG1, r]
-        pg2 = P[P_PG2, r]
-        pk11 = P[P_PK11, r]
-        k1a, k1b, k1c, k1d = _rhs(q1, q2, w1, w2, ta, tb, pv, pq01, pq02, pg, pg1, pg2, pk11)
-        k2a, k2b, k2c, k2d = _rhs(q1 + 0.5 * h * k1a, q2 + 0.5 * h * k1b, w1 + 0.5 * h * k1c,
-                                  w2 + 0.5 * h * k1d, ta, tb, pv, pq01, pq02, pg, pg1, pg2, pk11)
-        k3a, k3b, k3c, k3d = _rhs(q1 + 0.5 * h * k2a, q2 + 0.5 * h * k2b, w1 + 0.5 * h * k2c,
-                                  w2 + 0.5 * h * k2d, ta, tb, pv, pq01, pq02, pg, pg1, pg2, pk11)
-        k4a, k4b, k4c, k4d = _rhs(q1 + h * k3a, q2 + h * k3b, w1 + h * k3c, w2 + h * k3d,
-                                  ta, tb, pv, pq01, pq02, pg, pg1, pg2, pk11)
-        S[S_X, r] = q1 + h / 6.0 * (k1a + 2.0 * k2a + 2.0 * k3a + k4a)
-        S[S_X + 1, r] = q2 + h / 6.0 * (k1b + 2.0 * k2b + 2.0 * k3b + k4b)
-        S[S_X + 2, r] = w1 + h / 6.0 * (k1c + 2.0 * k2c + 2.0 * k3c + k4c)
-        S[S_X + 3, r] = w2 + h / 6.0 * (k1d + 2.0 * k2d + 2.0 * k3d + k4d)
+        S[S_X, r], S[S_X + 1, r], S[S_X + 2, r], S[S_X + 3, r] = _rk4(
+            S[S_X, r], S[S_X + 1, r], S[S_X + 2, r], S[S_X + 3, r], TQ[0, r], TQ[1, r], h,
+            P[P_PV, r], P[P_PQ01, r], P[P_PQ02, r], P[P_PG, r], P[P_PG1, r], P[P_PG2, r], P[P_PK11, r])
+
+
+@njit(inline="always", cache=True, nogil=True, error_model="numpy")
+def _state_check(q1, q2, w1, w2, bound):
+    """``(OK, 0, 0.0)`` for a state x(k+1) that is finite and within ``bound``; else
+    ``(STATE_NONFINITE, 0, 0.0)`` or ``(STATE_BOUND, component, |value|)`` (both kernels')."""
+    if not (math.isfinite(q1) and math.isfinite(q2) and math.isfinite(w1) and math.isfinite(w2)):
+        return STATE_NONFINITE, 0, 0.0
+    big = 0
+    val = abs(q1)
+    if abs(q2) > val:
+        big = 1
+        val = abs(q2)
+    if abs(w1) > val:
+        big = 2
+        val = abs(w1)
+    if abs(w2) > val:
+        big = 3
+        val = abs(w2)
+    if val <= bound:
+        return OK, 0, 0.0
+    return STATE_BOUND, big, val
 
 
 @njit(inline="always", cache=True, nogil=True, error_model="numpy")
@@ -185,29 +212,12 @@ def _check_phase(k, P, S, status, stop, aux):
     for r in range(R):
         if status[r] != OK:
             continue
-        q1 = S[S_X, r]
-        q2 = S[S_X + 1, r]
-        w1 = S[S_X + 2, r]
-        w2 = S[S_X + 3, r]
-        if not (math.isfinite(q1) and math.isfinite(q2) and math.isfinite(w1) and math.isfinite(w2)):
-            status[r] = STATE_NONFINITE
-            stop[r] = k + 1
-        else:
-            big = 0
-            val = abs(q1)
-            if abs(q2) > val:
-                big = 1
-                val = abs(q2)
-            if abs(w1) > val:
-                big = 2
-                val = abs(w1)
-            if abs(w2) > val:
-                big = 3
-                val = abs(w2)
-            if val <= P[P_BOUND, r]:
-                continue
-            status[r] = STATE_BOUND
-            stop[r] = k + 1
+        code, big, val = _state_check(S[S_X, r], S[S_X + 1, r], S[S_X + 2, r], S[S_X + 3, r], P[P_BOUND, r])
+        if code == OK:
+            continue
+        status[r] = code
+        stop[r] = k + 1
+        if code == STATE_BOUND:
             aux[0, r] = big
             aux[1, r] = val
         for i in range(4):

@@ -1,0 +1,205 @@
+"""The compiled closed loop for one run: the batch kernel's arithmetic in a scalar loop.
+
+:func:`ditsmc.simulate` runs the paper's arm here; :func:`ditsmc.simulate_batch` runs
+:func:`ditsmc.engine._kernel.advance`.  With one run, the batch layout costs about as much as
+the arithmetic (RESULTS.md): the state, the law's work and outputs kept in (rows x runs) arrays
+written and reread phase by phase, the law and the RK4 substep called over those arrays.  This
+kernel keeps the run's state, memory and metric accumulators in local variables for a whole
+chunk and calls the same inline pieces as the batch kernel -- the law
+(:func:`ditsmc.controllers._compiled._law`, sigma, |sigma|^alpha by ``abs_pow1``, the
+batch's ``abs_pow`` for one number), RK4 (``_rk4``), the scores
+(``_score``), the state check (``_state_check``) -- in the same order, so it gives the batch
+kernel's bits for the same scenario (no fast-math in either: nothing reassociated; tested over
+every option in ``tests/test_single_kernel.py``).
+
+It takes the batch kernel's arrays with R = 1, so the chunk loop
+(:func:`ditsmc.engine.drive_chunks`) and the outputs are the same.  Numba's cache keys a
+function on its own file only: after editing ``_kernel.py``, ``controllers/_compiled.py`` or
+``_fastmath.py``, clear the ``__pycache__`` directories.
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+from .._fastmath import abs_pow1
+from ..controllers._compiled import _law, _sigma
+from ._kernel import (
+    M_IAFV,
+    M_LSE1,
+    M_LSE2,
+    M_MAX1,
+    M_MAX2,
+    M_N,
+    M_NLATE,
+    M_SE2,
+    OK,
+    P_ALPHA,
+    P_BOUND,
+    P_LATE,
+    P_PG,
+    P_PG1,
+    P_PG2,
+    P_PK11,
+    P_PQ01,
+    P_PQ02,
+    P_PV,
+    S_E,
+    S_HASPREV,
+    S_UP,
+    S_X,
+    S_XP,
+    STATE_BOUND,
+    TORQUE_NONFINITE,
+    _rk4,
+    _score,
+    _state_check,
+)
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def advance(k0, k1, P, S, status, stop, aux, M, XR, CQR, D, NZ, Ts, substeps, rec):
+    """Advance the one run (column 0 of the arrays) from sample k0 to k1, or until it stops.
+
+    The arguments are :func:`ditsmc.engine._kernel.advance`'s with R = 1, and so are the
+    updates of what a run reports: ``status``, ``stop``, ``aux``, ``M``, ``rec`` and the last
+    torque ``S[S_UP:S_UP + 2]``, bit for bit.  Where the run stops, this kernel stops (state
+    parked at zero); the batch kernel goes on computing a stopped run and ignores it, so the
+    rest of ``S`` differs after a stop, and nothing reads it.
+    """
+    if status[0] != OK:
+        return
+    h = Ts / substeps
+    half_ts2 = 0.5 * Ts * Ts
+    has_noise = NZ.shape[0] > 0
+    record = rec.shape[0] > 0
+    # the plant's and the run's parameters, read once
+    pv = P[P_PV, 0]
+    pq01 = P[P_PQ01, 0]
+    pq02 = P[P_PQ02, 0]
+    pg = P[P_PG, 0]
+    pg1 = P[P_PG1, 0]
+    pg2 = P[P_PG2, 0]
+    pk11 = P[P_PK11, 0]
+    bound = P[P_BOUND, 0]
+    late = P[P_LATE, 0]
+    alpha = P[P_ALPHA, 0]
+    # the run's state, memory and accumulators, in registers for the chunk
+    q1 = S[S_X, 0]
+    q2 = S[S_X + 1, 0]
+    w1 = S[S_X + 2, 0]
+    w2 = S[S_X + 3, 0]
+    E0p = S[S_E, 0]
+    E1p = S[S_E + 1, 0]
+    p0 = S[S_XP, 0]
+    p1 = S[S_XP + 1, 0]
+    p2 = S[S_XP + 2, 0]
+    p3 = S[S_XP + 3, 0]
+    prev = S[S_HASPREV, 0] != 0.0
+    up0 = S[S_UP, 0]
+    up1 = S[S_UP + 1, 0]
+    se2 = M[M_SE2, 0]
+    iafv = M[M_IAFV, 0]
+    max1 = M[M_MAX1, 0]
+    max2 = M[M_MAX2, 0]
+    lse1 = M[M_LSE1, 0]
+    lse2 = M[M_LSE2, 0]
+    nlate = M[M_NLATE, 0]
+    n = M[M_N, 0]
+    code = OK
+    k_stop = k1
+    big = 0
+    val = 0.0
+    for k in range(k0, k1):
+        j = k - k0
+        # measured state and sigma (the batch's _sliding_error)
+        m0 = q1
+        m1 = q2
+        m2 = w1
+        m3 = w2
+        if has_noise:
+            m0 += NZ[0, j, 0]
+            m1 += NZ[0, j, 1]
+            m2 += NZ[0, j, 2]
+            m3 += NZ[0, j, 3]
+        sg0, sg1 = _sigma(P, 0, m0, m1, m2, m3, XR[k, 0], XR[k, 1], XR[k, 2], XR[k, 3])
+        (u0, u1, s0, s1, E0, E1, bh0, bh1, J0, J1, d0, d1, d2, d3, xp0, xp1, xp2, xp3) = _law(
+            P, 0, m0, m1, m2, m3, sg0, sg1, abs_pow1(sg0, alpha), abs_pow1(sg1, alpha), E0p, E1p, prev, p0, p1, p2, p3,
+            XR[k + 1, 0], XR[k + 1, 1], XR[k + 1, 2], XR[k + 1, 3], CQR[k], Ts, half_ts2)
+        if record:
+            o = rec[0, j]
+            o[0] = q1
+            o[1] = q2
+            o[2] = w1
+            o[3] = w2
+            o[4] = u0
+            o[5] = u1
+            o[6] = sg0
+            o[7] = sg1
+            o[8] = s0
+            o[9] = s1
+            o[10] = E0
+            o[11] = E1
+            o[12] = bh0
+            o[13] = bh1
+            o[14] = J0
+            o[15] = J1
+            o[16] = d0
+            o[17] = d1
+            o[18] = d2
+            o[19] = d3
+        # the memory (the batch's _remember)
+        E0p = E0
+        E1p = E1
+        p0 = xp0
+        p1 = xp1
+        p2 = xp2
+        p3 = xp3
+        # check u(k), score sample k (the batch's _metrics_phase)
+        if not (math.isfinite(u0) and math.isfinite(u1)):
+            code = TORQUE_NONFINITE
+            k_stop = k
+            break
+        se2, iafv, max1, max2, lse1, lse2, nlate, n = _score(
+            k, late, q1 - XR[k, 0], q2 - XR[k, 1], u0, u1, prev, up0, up1, se2, iafv, max1, max2, lse1, lse2, nlate, n)
+        prev = True
+        up0 = u0
+        up1 = u1
+        ta = u0 + D[0, j, 0]
+        tb = u1 + D[0, j, 1]
+        for _ in range(substeps):
+            q1, q2, w1, w2 = _rk4(q1, q2, w1, w2, ta, tb, h, pv, pq01, pq02, pg, pg1, pg2, pk11)
+        code, big, val = _state_check(q1, q2, w1, w2, bound)
+        if code != OK:
+            k_stop = k + 1
+            break
+    if code != OK:  # parked, as the batch kernel leaves a stopped run
+        status[0] = code
+        stop[0] = k_stop
+        if code == STATE_BOUND:
+            aux[0, 0] = big
+            aux[1, 0] = val
+        q1 = q2 = w1 = w2 = 0.0
+    S[S_X, 0] = q1
+    S[S_X + 1, 0] = q2
+    S[S_X + 2, 0] = w1
+    S[S_X + 3, 0] = w2
+    S[S_E, 0] = E0p
+    S[S_E + 1, 0] = E1p
+    S[S_XP, 0] = p0
+    S[S_XP + 1, 0] = p1
+    S[S_XP + 2, 0] = p2
+    S[S_XP + 3, 0] = p3
+    S[S_HASPREV, 0] = 1.0 if prev else 0.0
+    S[S_UP, 0] = up0
+    S[S_UP + 1, 0] = up1
+    M[M_SE2, 0] = se2
+    M[M_IAFV, 0] = iafv
+    M[M_MAX1, 0] = max1
+    M[M_MAX2, 0] = max2
+    M[M_LSE1, 0] = lse1
+    M[M_LSE2, 0] = lse2
+    M[M_NLATE, 0] = nlate
+    M[M_N, 0] = n
