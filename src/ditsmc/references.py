@@ -48,8 +48,9 @@ class PaperReference:
     def __call__(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         t = _times(t)
         w = self.omega
-        q = np.stack([np.sin(w * t), np.cos(w * t)], axis=-1)
-        qd = np.stack([w * np.cos(w * t), -w * np.sin(w * t)], axis=-1)
+        sin, cos = np.sin(w * t), np.cos(w * t)  # each once (a long run's sampling is half trig)
+        q = np.stack([sin, cos], axis=-1)
+        qd = np.stack([w * cos, -w * sin], axis=-1)
         return q, qd
 
 
@@ -239,7 +240,7 @@ def sample(
     n_steps = positive_int("n_steps", n_steps, allow_zero=True)
     if n_joints is not None:
         n_joints = positive_int("n_joints", n_joints)
-    t = np.arange(n_steps + 1) * Ts
+    t = np.arange(n_steps + 1, dtype=np.float64) * Ts  # the integers exactly, as float64 (faster than int64)
     out = reference(t)
     if not isinstance(out, (tuple, list)) or len(out) != 2:
         raise ValueError(f"reference must return (q_r, qd_r), got {type(out).__name__}")
@@ -257,7 +258,9 @@ def sample(
             f"reference returns q of shape {q.shape} and qd of shape {qd.shape}; expected both "
             f"({N}, n_joints) for {N} sample times"
         )
-    xr = np.hstack([q, qd])
+    xr = np.empty((N, 2 * q.shape[1]))  # not np.hstack: for a long run that took as long as the trig
+    xr[:, :q.shape[1]] = q
+    xr[:, q.shape[1]:] = qd
     if not np.all(np.isfinite(xr)):
         k = int(np.argmax(~np.all(np.isfinite(xr), axis=1)))
         raise ValueError(f"reference is not finite at t = {t[k]} s (sample {k})")

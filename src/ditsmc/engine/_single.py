@@ -128,28 +128,27 @@ def advance(k0, k1, P, S, status, stop, aux, M, XR, CQR, D, NZ, Ts, substeps, re
         (u0, u1, s0, s1, E0, E1, bh0, bh1, J0, J1, d0, d1, d2, d3, xp0, xp1, xp2, xp3) = _law(
             P, 0, m0, m1, m2, m3, sg0, sg1, abs_pow1(sg0, alpha), abs_pow1(sg1, alpha), E0p, E1p, prev, p0, p1, p2, p3,
             XR[k + 1, 0], XR[k + 1, 1], XR[k + 1, 2], XR[k + 1, 3], CQR[k], Ts, half_ts2)
-        if record:
-            o = rec[0, j]
-            o[0] = q1
-            o[1] = q2
-            o[2] = w1
-            o[3] = w2
-            o[4] = u0
-            o[5] = u1
-            o[6] = sg0
-            o[7] = sg1
-            o[8] = s0
-            o[9] = s1
-            o[10] = E0
-            o[11] = E1
-            o[12] = bh0
-            o[13] = bh1
-            o[14] = J0
-            o[15] = J1
-            o[16] = d0
-            o[17] = d1
-            o[18] = d2
-            o[19] = d3
+        if record:  # element by element: a row view would cost a reference count per step
+            rec[0, j, 0] = q1
+            rec[0, j, 1] = q2
+            rec[0, j, 2] = w1
+            rec[0, j, 3] = w2
+            rec[0, j, 4] = u0
+            rec[0, j, 5] = u1
+            rec[0, j, 6] = sg0
+            rec[0, j, 7] = sg1
+            rec[0, j, 8] = s0
+            rec[0, j, 9] = s1
+            rec[0, j, 10] = E0
+            rec[0, j, 11] = E1
+            rec[0, j, 12] = bh0
+            rec[0, j, 13] = bh1
+            rec[0, j, 14] = J0
+            rec[0, j, 15] = J1
+            rec[0, j, 16] = d0
+            rec[0, j, 17] = d1
+            rec[0, j, 18] = d2
+            rec[0, j, 19] = d3
         # the memory (the batch's _remember)
         E0p = E0
         E1p = E1
