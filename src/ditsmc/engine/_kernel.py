@@ -106,24 +106,6 @@ def _record(j, S, status, W, O, rec):
 
 
 @njit(inline="always", cache=True, nogil=True, error_model="numpy")
-def _score(k, late, e0, e1, u0, u1, prev, up0, up1, se2, iafv, max1, max2, lse1, lse2, nlate, n):
-    """Sample k's scores added to the accumulators (in the order of the rows ``M_SE2`` ... ``M_N``):
-    e = q(k) - q_r(k), the torque change from u(k-1) when there is one, and from step ``late``
-    on the late maxima and sums (both kernels')."""
-    se2 += e0 * e0 + e1 * e1
-    n += 1.0
-    if prev:
-        iafv += abs(u0 - up0) + abs(u1 - up1)
-    if k >= late:
-        max1 = max(max1, abs(e0))
-        max2 = max(max2, abs(e1))
-        lse1 += e0 * e0
-        lse2 += e1 * e1
-        nlate += 1.0
-    return se2, iafv, max1, max2, lse1, lse2, nlate, n
-
-
-@njit(inline="always", cache=True, nogil=True, error_model="numpy")
 def _metrics_phase(k, j, P, S, status, stop, O, TQ, XR, D, M):
     """Check u(k); score sample k; form the held torque u(k) + d(k) for the plant."""
     R = S.shape[1]
@@ -144,31 +126,23 @@ def _metrics_phase(k, j, P, S, status, stop, O, TQ, XR, D, M):
             TQ[0, r] = 0.0
             TQ[1, r] = 0.0
             continue
-        (M[M_SE2, r], M[M_IAFV, r], M[M_MAX1, r], M[M_MAX2, r], M[M_LSE1, r], M[M_LSE2, r], M[M_NLATE, r],
-         M[M_N, r]) = _score(k, P[P_LATE, r], S[S_X, r] - xr0, S[S_X + 1, r] - xr1, u0, u1, S[S_HASPREV, r] != 0.0,
-                             S[S_UP, r], S[S_UP + 1, r], M[M_SE2, r], M[M_IAFV, r], M[M_MAX1, r], M[M_MAX2, r],
-                             M[M_LSE1, r], M[M_LSE2, r], M[M_NLATE, r], M[M_N, r])
+        e0 = S[S_X, r] - xr0
+        e1 = S[S_X + 1, r] - xr1
+        M[M_SE2, r] += e0 * e0 + e1 * e1
+        M[M_N, r] += 1.0
+        if S[S_HASPREV, r] != 0.0:
+            M[M_IAFV, r] += abs(u0 - S[S_UP, r]) + abs(u1 - S[S_UP + 1, r])
+        if k >= P[P_LATE, r]:
+            M[M_MAX1, r] = max(M[M_MAX1, r], abs(e0))
+            M[M_MAX2, r] = max(M[M_MAX2, r], abs(e1))
+            M[M_LSE1, r] += e0 * e0
+            M[M_LSE2, r] += e1 * e1
+            M[M_NLATE, r] += 1.0
         S[S_HASPREV, r] = 1.0
         S[S_UP, r] = u0
         S[S_UP + 1, r] = u1
         TQ[0, r] = u0 + D[r, j, 0]
         TQ[1, r] = u1 + D[r, j, 1]
-
-
-@njit(inline="always", cache=True, nogil=True, error_model="numpy")
-def _rk4(q1, q2, w1, w2, ta, tb, h, pv, pq01, pq02, pg, pg1, pg2, pk11):
-    """One RK4 step of eq. 57-60 over h, torque (ta, tb) held: the new state (both kernels')."""
-    k1a, k1b, k1c, k1d = _rhs(q1, q2, w1, w2, ta, tb, pv, pq01, pq02, pg, pg1, pg2, pk11)
-    k2a, k2b, k2c, k2d = _rhs(q1 + 0.5 * h * k1a, q2 + 0.5 * h * k1b, w1 + 0.5 * h * k1c,
-                              w2 + 0.5 * h * k1d, ta, tb, pv, pq01, pq02, pg, pg1, pg2, pk11)
-    k3a, k3b, k3c, k3d = _rhs(q1 + 0.5 * h * k2a, q2 + 0.5 * h * k2b, w1 + 0.5 * h * k2c,
-                              w2 + 0.5 * h * k2d, ta, tb, pv, pq01, pq02, pg, pg1, pg2, pk11)
-    k4a, k4b, k4c, k4d = _rhs(q1 + h * k3a, q2 + h * k3b, w1 + h * k3c, w2 + h * k3d,
-                              ta, tb, pv, pq01, pq02, pg, pg1, pg2, pk11)
-    return (q1 + h / 6.0 * (k1a + 2.0 * k2a + 2.0 * k3a + k4a),
-            q2 + h / 6.0 * (k1b + 2.0 * k2b + 2.0 * k3b + k4b),
-            w1 + h / 6.0 * (k1c + 2.0 * k2c + 2.0 * k3c + k4c),
-            w2 + h / 6.0 * (k1d + 2.0 * k2d + 2.0 * k3d + k4d))
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -178,31 +152,30 @@ def _plant_substep(S, TQ, P, h):
     under gravity, finite and ignored)."""
     R = S.shape[1]
     for r in range(R):
-        S[S_X, r], S[S_X + 1, r], S[S_X + 2, r], S[S_X + 3, r] = _rk4(
-            S[S_X, r], S[S_X + 1, r], S[S_X + 2, r], S[S_X + 3, r], TQ[0, r], TQ[1, r], h,
-            P[P_PV, r], P[P_PQ01, r], P[P_PQ02, r], P[P_PG, r], P[P_PG1, r], P[P_PG2, r], P[P_PK11, r])
-
-
-@njit(inline="always", cache=True, nogil=True, error_model="numpy")
-def _state_check(q1, q2, w1, w2, bound):
-    """``(OK, 0, 0.0)`` for a state x(k+1) that is finite and within ``bound``; else
-    ``(STATE_NONFINITE, 0, 0.0)`` or ``(STATE_BOUND, component, |value|)`` (both kernels')."""
-    if not (math.isfinite(q1) and math.isfinite(q2) and math.isfinite(w1) and math.isfinite(w2)):
-        return STATE_NONFINITE, 0, 0.0
-    big = 0
-    val = abs(q1)
-    if abs(q2) > val:
-        big = 1
-        val = abs(q2)
-    if abs(w1) > val:
-        big = 2
-        val = abs(w1)
-    if abs(w2) > val:
-        big = 3
-        val = abs(w2)
-    if val <= bound:
-        return OK, 0, 0.0
-    return STATE_BOUND, big, val
+        q1 = S[S_X, r]
+        q2 = S[S_X + 1, r]
+        w1 = S[S_X + 2, r]
+        w2 = S[S_X + 3, r]
+        ta = TQ[0, r]
+        tb = TQ[1, r]
+        pv = P[P_PV, r]
+        pq01 = P[P_PQ01, r]
+        pq02 = P[P_PQ02, r]
+        pg = P[P_PG, r]
+        pg1 = P[P_PG1, r]
+        pg2 = P[P_PG2, r]
+        pk11 = P[P_PK11, r]
+        k1a, k1b, k1c, k1d = _rhs(q1, q2, w1, w2, ta, tb, pv, pq01, pq02, pg, pg1, pg2, pk11)
+        k2a, k2b, k2c, k2d = _rhs(q1 + 0.5 * h * k1a, q2 + 0.5 * h * k1b, w1 + 0.5 * h * k1c,
+                                  w2 + 0.5 * h * k1d, ta, tb, pv, pq01, pq02, pg, pg1, pg2, pk11)
+        k3a, k3b, k3c, k3d = _rhs(q1 + 0.5 * h * k2a, q2 + 0.5 * h * k2b, w1 + 0.5 * h * k2c,
+                                  w2 + 0.5 * h * k2d, ta, tb, pv, pq01, pq02, pg, pg1, pg2, pk11)
+        k4a, k4b, k4c, k4d = _rhs(q1 + h * k3a, q2 + h * k3b, w1 + h * k3c, w2 + h * k3d,
+                                  ta, tb, pv, pq01, pq02, pg, pg1, pg2, pk11)
+        S[S_X, r] = q1 + h / 6.0 * (k1a + 2.0 * k2a + 2.0 * k3a + k4a)
+        S[S_X + 1, r] = q2 + h / 6.0 * (k1b + 2.0 * k2b + 2.0 * k3b + k4b)
+        S[S_X + 2, r] = w1 + h / 6.0 * (k1c + 2.0 * k2c + 2.0 * k3c + k4c)
+        S[S_X + 3, r] = w2 + h / 6.0 * (k1d + 2.0 * k2d + 2.0 * k3d + k4d)
 
 
 @njit(inline="always", cache=True, nogil=True, error_model="numpy")
@@ -212,12 +185,29 @@ def _check_phase(k, P, S, status, stop, aux):
     for r in range(R):
         if status[r] != OK:
             continue
-        code, big, val = _state_check(S[S_X, r], S[S_X + 1, r], S[S_X + 2, r], S[S_X + 3, r], P[P_BOUND, r])
-        if code == OK:
-            continue
-        status[r] = code
-        stop[r] = k + 1
-        if code == STATE_BOUND:
+        q1 = S[S_X, r]
+        q2 = S[S_X + 1, r]
+        w1 = S[S_X + 2, r]
+        w2 = S[S_X + 3, r]
+        if not (math.isfinite(q1) and math.isfinite(q2) and math.isfinite(w1) and math.isfinite(w2)):
+            status[r] = STATE_NONFINITE
+            stop[r] = k + 1
+        else:
+            big = 0
+            val = abs(q1)
+            if abs(q2) > val:
+                big = 1
+                val = abs(q2)
+            if abs(w1) > val:
+                big = 2
+                val = abs(w1)
+            if abs(w2) > val:
+                big = 3
+                val = abs(w2)
+            if val <= P[P_BOUND, r]:
+                continue
+            status[r] = STATE_BOUND
+            stop[r] = k + 1
             aux[0, r] = big
             aux[1, r] = val
         for i in range(4):
@@ -275,17 +265,24 @@ def empty3() -> np.ndarray:
     return np.zeros((0, 0, 0))
 
 
+_BEHIND: list[int] = []  # read ends of pipes whose write end a background compilation holds open
+
+
 def compile_in_two_processes() -> bool:
     """Compile the engine on two cores: a forked child compiles the plant (``_plant_substep``,
     the largest piece, into numba's on-disk cache) while this process compiles the law
     (``_control_phase``, ``abs_pow``) and ``Controller.step``'s ``contract_step``; then
     ``advance``, compiled on the first run, loads the plant from the cache instead of compiling
     it.  The pieces go to different cache files, so the two processes never write the same one.
+    The child then leaves a process of its own behind that compiles the single-run kernel
+    (:mod:`._single`, what ``simulate`` runs) into the cache while this one goes on, so that a
+    later ``simulate`` loads it instead of compiling it (:func:`wait_behind` waits for it).
 
     For a cold start only (``ditsmc reproduce`` calls it when the cache is empty): it forks, so
     it does nothing (and returns False) where the platform cannot or another thread runs.  If
-    the child fails, the first run compiles the plant itself, as without this call.  Returns
-    whether the child compiled the plant.
+    the child fails, the first run compiles the plant itself, as without this call; if the
+    process behind it fails or is not done yet, the first ``simulate`` compiles its kernel.
+    Returns whether the child compiled the plant.
     """
     import multiprocessing
     import signal
@@ -296,15 +293,20 @@ def compile_in_two_processes() -> bool:
     if "fork" not in multiprocessing.get_all_start_methods() or threading.active_count() != 1:
         return False
     S, TQ, P = np.zeros((N_STATE, 1)), np.zeros((2, 1)), np.zeros((N_PARAMS, 1))
+    behind_r, behind_w = os.pipe()
     pid = os.fork()
     if pid == 0:  # the child: the plant, then out (no atexit handlers, no buffers flushed twice)
         code = 1
         try:
+            os.close(behind_r)
             signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle
             _plant_substep(S, TQ, P, 0.005)
             code = 0
+            _leave_single_behind(behind_w)
         finally:
             os._exit(code)
+    os.close(behind_w)  # the process behind holds the other copy: end of file when it is done
+    _BEHIND.append(behind_r)
     try:
         # the types advance and Controller.step pass (float64 C arrays, one column)
         contract_step(np.zeros(4), np.zeros(4), np.zeros(4), P[:N_LAW_PARAMS].copy(), S.copy(),
@@ -315,3 +317,41 @@ def compile_in_two_processes() -> bool:
         os.waitpid(pid, 0)
         raise
     return os.WIFEXITED(status) and os.WEXITSTATUS(status) == 0
+
+
+def _leave_single_behind(holding: int) -> None:
+    """In the child: fork a process that compiles the single-run kernel into numba's cache
+    (with the argument types ``engine.run_single`` passes) and exits; it holds ``holding``
+    open until then and writes nothing to the terminal.  Its parent (the child) exits at once,
+    so nobody waits for it."""
+    from .._compile_notice import will_compile
+    from . import _single
+
+    if not will_compile(_single.advance) or os.fork() != 0:
+        return
+    try:
+        quiet = os.open(os.devnull, os.O_RDWR)
+        for fd in (0, 1, 2):
+            os.dup2(quiet, fd)
+        i1 = np.zeros(1, dtype=np.int64)
+        _single.advance(0, 1, np.zeros((N_PARAMS, 1)), np.zeros((N_STATE, 1)), i1, i1.copy(), np.zeros((2, 1)),
+                        np.zeros((N_ACC, 1)), np.zeros((2, 4)), np.zeros(2), np.zeros((1, 1, 2)), empty3(), 0.01, 1,
+                        np.zeros((1, 1, REC_WIDTH)))
+    finally:
+        os._exit(0)
+
+
+def wait_behind(timeout: float | None = None) -> bool:
+    """Wait until the compilations that :func:`compile_in_two_processes` left behind are done
+    (at most ``timeout`` s each); returns whether they are.  Nothing in the package waits for
+    them: for tests and benchmarks."""
+    import select
+
+    while _BEHIND:
+        fd = _BEHIND[0]
+        ready, _, _ = select.select([fd], [], [], timeout)
+        if not ready:
+            return False
+        if os.read(fd, 1) == b"":  # end of file: the last holder exited
+            os.close(_BEHIND.pop(0))
+    return True

@@ -5,12 +5,15 @@
 the arithmetic (RESULTS.md): the state, the law's work and outputs kept in (rows x runs) arrays
 written and reread phase by phase, the law and the RK4 substep called over those arrays.  This
 kernel keeps the run's state, memory and metric accumulators in local variables for a whole
-chunk and calls the same inline pieces as the batch kernel -- the law
-(:func:`ditsmc.controllers._compiled._law`, sigma, |sigma|^alpha by ``abs_pow1``, the
-batch's ``abs_pow`` for one number), RK4 (``_rk4``), the scores
-(``_score``), the state check (``_state_check``) -- in the same order, so it gives the batch
-kernel's bits for the same scenario (no fast-math in either: nothing reassociated; tested over
-every option in ``tests/test_single_kernel.py``).
+chunk.  It calls the batch kernel's inline pieces -- the law
+(:func:`ditsmc.controllers._compiled._law` and ``_sigma``; |sigma|^alpha by ``abs_pow1``, the
+batch's ``abs_pow`` for one number) and eq. 57-60 (``_rhs``) -- and writes out the rest as the
+batch kernel's phases do (the four RK4 stages of ``_plant_substep``, the scores of
+``_metrics_phase``, the checks of ``_check_phase``), in the same order, so it gives the batch
+kernel's bits for the same scenario (no fast-math in either kernel: nothing is reassociated or
+contracted; tested over every option in ``tests/test_single_kernel.py``).  Why written out:
+shared through inline helpers, numba took 3-4 s longer to compile the batch kernel (nested
+inlining: the plant 2 s, the phases 1-2 s), which ``ditsmc reproduce`` pays on a cold start.
 
 It takes the batch kernel's arrays with R = 1, so the chunk loop
 (:func:`ditsmc.engine.drive_chunks`) and the outputs are the same.  Numba's cache keys a
@@ -52,10 +55,9 @@ from ._kernel import (
     S_X,
     S_XP,
     STATE_BOUND,
+    STATE_NONFINITE,
     TORQUE_NONFINITE,
-    _rk4,
-    _score,
-    _state_check,
+    _rhs,
 )
 
 
@@ -161,17 +163,53 @@ def advance(k0, k1, P, S, status, stop, aux, M, XR, CQR, D, NZ, Ts, substeps, re
             code = TORQUE_NONFINITE
             k_stop = k
             break
-        se2, iafv, max1, max2, lse1, lse2, nlate, n = _score(
-            k, late, q1 - XR[k, 0], q2 - XR[k, 1], u0, u1, prev, up0, up1, se2, iafv, max1, max2, lse1, lse2, nlate, n)
+        e0 = q1 - XR[k, 0]
+        e1 = q2 - XR[k, 1]
+        se2 += e0 * e0 + e1 * e1
+        n += 1.0
+        if prev:
+            iafv += abs(u0 - up0) + abs(u1 - up1)
+        if k >= late:
+            max1 = max(max1, abs(e0))
+            max2 = max(max2, abs(e1))
+            lse1 += e0 * e0
+            lse2 += e1 * e1
+            nlate += 1.0
         prev = True
         up0 = u0
         up1 = u1
         ta = u0 + D[0, j, 0]
         tb = u1 + D[0, j, 1]
-        for _ in range(substeps):
-            q1, q2, w1, w2 = _rk4(q1, q2, w1, w2, ta, tb, h, pv, pq01, pq02, pg, pg1, pg2, pk11)
-        code, big, val = _state_check(q1, q2, w1, w2, bound)
-        if code != OK:
+        for _ in range(substeps):  # RK4, as the batch's _plant_substep (written out in both: see the docstring)
+            k1a, k1b, k1c, k1d = _rhs(q1, q2, w1, w2, ta, tb, pv, pq01, pq02, pg, pg1, pg2, pk11)
+            k2a, k2b, k2c, k2d = _rhs(q1 + 0.5 * h * k1a, q2 + 0.5 * h * k1b, w1 + 0.5 * h * k1c,
+                                      w2 + 0.5 * h * k1d, ta, tb, pv, pq01, pq02, pg, pg1, pg2, pk11)
+            k3a, k3b, k3c, k3d = _rhs(q1 + 0.5 * h * k2a, q2 + 0.5 * h * k2b, w1 + 0.5 * h * k2c,
+                                      w2 + 0.5 * h * k2d, ta, tb, pv, pq01, pq02, pg, pg1, pg2, pk11)
+            k4a, k4b, k4c, k4d = _rhs(q1 + h * k3a, q2 + h * k3b, w1 + h * k3c, w2 + h * k3d,
+                                      ta, tb, pv, pq01, pq02, pg, pg1, pg2, pk11)
+            q1 = q1 + h / 6.0 * (k1a + 2.0 * k2a + 2.0 * k3a + k4a)
+            q2 = q2 + h / 6.0 * (k1b + 2.0 * k2b + 2.0 * k3b + k4b)
+            w1 = w1 + h / 6.0 * (k1c + 2.0 * k2c + 2.0 * k3c + k4c)
+            w2 = w2 + h / 6.0 * (k1d + 2.0 * k2d + 2.0 * k3d + k4d)
+        # the new state x(k+1) (the batch's _check_phase)
+        if not (math.isfinite(q1) and math.isfinite(q2) and math.isfinite(w1) and math.isfinite(w2)):
+            code = STATE_NONFINITE
+            k_stop = k + 1
+            break
+        big = 0
+        val = abs(q1)
+        if abs(q2) > val:
+            big = 1
+            val = abs(q2)
+        if abs(w1) > val:
+            big = 2
+            val = abs(w1)
+        if abs(w2) > val:
+            big = 3
+            val = abs(w2)
+        if val > bound:
+            code = STATE_BOUND
             k_stop = k + 1
             break
     if code != OK:  # parked, as the batch kernel leaves a stopped run
