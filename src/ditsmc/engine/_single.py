@@ -8,12 +8,14 @@ kernel keeps the run's state, memory and metric accumulators in local variables 
 chunk.  It calls the batch kernel's inline pieces -- the law
 (:func:`ditsmc.controllers._compiled._law` and ``_sigma``; |sigma|^alpha by ``abs_pow1``, the
 batch's ``abs_pow`` for one number) and eq. 57-60 (``_rhs``) -- and writes out the rest as the
-batch kernel's phases do (the four RK4 stages of ``_plant_substep``, the scores of
-``_metrics_phase``, the checks of ``_check_phase``), in the same order, so it gives the batch
-kernel's bits for the same scenario (no fast-math in either kernel: nothing is reassociated or
-contracted; tested over every option in ``tests/test_single_kernel.py``).  Why written out:
-shared through inline helpers, numba took 3-4 s longer to compile the batch kernel (nested
-inlining: the plant 2 s, the phases 1-2 s), which ``ditsmc reproduce`` pays on a cold start.
+batch kernel's phases do (RK4 as ``_plant_substep``, the scores of ``_metrics_phase``, the
+checks of ``_check_phase``), in the same order, so it gives the batch kernel's bits for the same
+scenario (no fast-math in either kernel: nothing is reassociated or contracted; tested over every
+option in ``tests/test_single_kernel.py``).  Why written out: shared through inline helpers,
+numba took 3-4 s longer to compile the batch kernel (nested inlining: the plant 2 s, the phases
+1-2 s), which ``ditsmc reproduce`` pays on a cold start.  RK4's last three stages are a loop
+here (one inlined copy of eq. 57-60 for them, not three: a third less to compile; LLVM unrolls
+it), which the batch kernel cannot afford (its loop over runs would vectorize less well).
 
 It takes the batch kernel's arrays with R = 1, so the chunk loop
 (:func:`ditsmc.engine.drive_chunks`) and the outputs are the same.  Numba's cache keys a
@@ -180,18 +182,25 @@ def advance(k0, k1, P, S, status, stop, aux, M, XR, CQR, D, NZ, Ts, substeps, re
         up1 = u1
         ta = u0 + D[0, j, 0]
         tb = u1 + D[0, j, 1]
-        for _ in range(substeps):  # RK4, as the batch's _plant_substep (written out in both: see the docstring)
-            k1a, k1b, k1c, k1d = _rhs(q1, q2, w1, w2, ta, tb, pv, pq01, pq02, pg, pg1, pg2, pk11)
-            k2a, k2b, k2c, k2d = _rhs(q1 + 0.5 * h * k1a, q2 + 0.5 * h * k1b, w1 + 0.5 * h * k1c,
-                                      w2 + 0.5 * h * k1d, ta, tb, pv, pq01, pq02, pg, pg1, pg2, pk11)
-            k3a, k3b, k3c, k3d = _rhs(q1 + 0.5 * h * k2a, q2 + 0.5 * h * k2b, w1 + 0.5 * h * k2c,
-                                      w2 + 0.5 * h * k2d, ta, tb, pv, pq01, pq02, pg, pg1, pg2, pk11)
-            k4a, k4b, k4c, k4d = _rhs(q1 + h * k3a, q2 + h * k3b, w1 + h * k3c, w2 + h * k3d,
+        for _ in range(substeps):  # RK4, the arithmetic of the batch's _plant_substep, stages 2-4 as a loop
+            ka, kb, kc, kd = _rhs(q1, q2, w1, w2, ta, tb, pv, pq01, pq02, pg, pg1, pg2, pk11)
+            sa = ka
+            sb = kb
+            sc = kc
+            sd = kd
+            for stage in range(1, 4):
+                c = 0.5 if stage < 3 else 1.0  # (1.0 * h) * k is h * k exactly
+                ka, kb, kc, kd = _rhs(q1 + c * h * ka, q2 + c * h * kb, w1 + c * h * kc, w2 + c * h * kd,
                                       ta, tb, pv, pq01, pq02, pg, pg1, pg2, pk11)
-            q1 = q1 + h / 6.0 * (k1a + 2.0 * k2a + 2.0 * k3a + k4a)
-            q2 = q2 + h / 6.0 * (k1b + 2.0 * k2b + 2.0 * k3b + k4b)
-            w1 = w1 + h / 6.0 * (k1c + 2.0 * k2c + 2.0 * k3c + k4c)
-            w2 = w2 + h / 6.0 * (k1d + 2.0 * k2d + 2.0 * k3d + k4d)
+                wt = 2.0 if stage < 3 else 1.0  # and 1.0 * k is k: k1 + 2 k2 + 2 k3 + k4, summed left to right
+                sa = sa + wt * ka
+                sb = sb + wt * kb
+                sc = sc + wt * kc
+                sd = sd + wt * kd
+            q1 = q1 + h / 6.0 * sa
+            q2 = q2 + h / 6.0 * sb
+            w1 = w1 + h / 6.0 * sc
+            w2 = w2 + h / 6.0 * sd
         # the new state x(k+1) (the batch's _check_phase)
         if not (math.isfinite(q1) and math.isfinite(q2) and math.isfinite(w1) and math.isfinite(w2)):
             code = STATE_NONFINITE
