@@ -373,22 +373,22 @@ from ditsmc import Scenario, simulate, simulate_batch
 from ditsmc.engine import _kernel
 from ditsmc.paper import make_controller, setup
 ok = _kernel.compile_in_two_processes()
-behind = _kernel.wait_behind(300)
 su = setup("paper", noise=0.039)
 b = simulate_batch([Scenario(make_controller("ADITSMC"), disturbance=su.disturbance)], su.reference, duration=2.0,
                    keep_trajectories=True)
 r = simulate(make_controller("ADITSMC"), su.reference, duration=2.0, disturbance=su.disturbance, seed=0)
 np.save(sys.argv[1], r.x)
 np.save(sys.argv[2], b.results[0].x)
-print(json.dumps({"ok": ok, "behind": behind, "compiled": compiled}))
+print(json.dumps({"ok": ok, "compiled": compiled}))
 """
 
 
 def test_the_engine_compiled_in_two_processes_is_the_engine(tmp_path):
-    """Cold start in a fresh process with an empty cache (NUMBA_CACHE_DIR of its own): the child
-    compiles the plant and the process it leaves behind the single-run kernel, the parent
-    neither (numba's compile events), and runs on both kernels give the bits of runs on the
-    engine compiled the usual way (this process's)."""
+    """Cold start in a fresh process with an empty cache (NUMBA_CACHE_DIR of its own), as
+    ``ditsmc reproduce`` runs it: the child compiles the plant, the parent does not (numba's
+    compile events); a simulate after the batch does not compile the single-run kernel either
+    (``engine.single_kernel_pays``: it runs on the batch kernel, loaded); and both runs give the
+    bits of a run on the engine compiled the usual way (this process's single-run kernel)."""
     import json
     import os
     import subprocess
@@ -401,14 +401,15 @@ def test_the_engine_compiled_in_two_processes_is_the_engine(tmp_path):
     out = subprocess.run([sys.executable, "-c", _SPLIT_PROBE, str(tmp_path / "x.npy"), str(tmp_path / "xb.npy")],
                          env=env, capture_output=True, text=True, check=True)
     got = json.loads(out.stdout.strip().splitlines()[-1])
-    assert got["ok"] is True and got["behind"] is True
+    assert got["ok"] is True
     assert {"engine._kernel.advance", "controllers._compiled.contract_step",
             "controllers._compiled._control_phase"} <= set(got["compiled"])
     assert "engine._kernel._plant_substep" not in got["compiled"]  # loaded from the child's cache entry
-    assert "engine._single.advance" not in got["compiled"]  # loaded from the entry of the process behind
+    assert "engine._single.advance" not in got["compiled"]  # simulate ran on the batch kernel
     from ditsmc.paper import make_controller, setup
 
     su = setup("paper", noise=0.039)
     r = simulate(make_controller("ADITSMC"), su.reference, duration=2.0, disturbance=su.disturbance, seed=0)
     np.testing.assert_array_equal(np.load(tmp_path / "xb.npy"), r.x)
+    np.testing.assert_array_equal(np.load(tmp_path / "x.npy"), r.x)
     np.testing.assert_array_equal(np.load(tmp_path / "x.npy"), r.x)

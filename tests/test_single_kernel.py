@@ -16,6 +16,7 @@ import pytest
 import ditsmc
 from ditsmc import ADITSMC, DITSMC, DSMC, Disturbance, Scenario, simulate, simulate_batch
 from ditsmc._fastmath import abs_pow, abs_pow1
+from ditsmc import engine
 from ditsmc.engine import _single, pack_params, run_block, run_single
 from ditsmc.engine import _kernel as K
 from ditsmc.references import sample
@@ -165,19 +166,36 @@ def test_simulate_equals_simulate_batch_bit_for_bit(name):
 
 
 def test_simulate_runs_the_single_kernel_and_simulate_batch_the_batch_kernel(monkeypatch):
-    calls = []
-    real = _single.advance
+    kernels = []
+    real = engine._run_two_link
 
-    def spy(*args):
-        calls.append(args[2].shape)
-        return real(*args)
+    def spy(kernel, *args, **kwargs):
+        kernels.append(kernel)
+        return real(kernel, *args, **kwargs)
 
-    monkeypatch.setattr(_single, "advance", spy)
     model = ditsmc.discretize(ditsmc.TwoLinkArm(), 0.01)
+    p, x0, stream, xr = _column(CASES["ADITSMC"], 0)
+    run_single(p, x0, stream, xr, n_steps=N, Ts=0.01, substeps=2, record=False)  # loaded (or compiled) here
+    assert engine.single_kernel_pays()
+    monkeypatch.setattr(engine, "_run_two_link", spy)
     simulate(ADITSMC(model), ditsmc.PaperReference(), duration=0.5)
-    assert calls == [(K.N_PARAMS, 1)]
+    assert kernels == [_single.advance]
     simulate_batch([Scenario(ADITSMC(model))], ditsmc.PaperReference(), duration=0.5)
-    assert len(calls) == 1
+    assert kernels == [_single.advance, K.advance]
+
+
+def test_a_process_with_the_batch_kernel_does_not_compile_the_single_one(monkeypatch):
+    """Where the single-run kernel would compile (numba's cache empty for it) and the batch
+    kernel is loaded, simulate runs on the batch kernel (the same bits); otherwise on the
+    single-run one.  (A fresh process with an empty cache: ``tests/test_engine.py``'s split probe.)"""
+    from ditsmc import _compile_notice
+
+    assert K.advance.signatures or simulate_batch([Scenario(ADITSMC(ditsmc.discretize(ditsmc.TwoLinkArm(), 0.01)))],
+                                                  ditsmc.PaperReference(), duration=0.1)
+    monkeypatch.setattr(_compile_notice, "will_compile", lambda kernel: kernel is _single.advance)
+    assert not engine.single_kernel_pays()
+    monkeypatch.setattr(_compile_notice, "will_compile", lambda kernel: False)
+    assert engine.single_kernel_pays()
 
 
 def test_run_single_refuses_a_block():

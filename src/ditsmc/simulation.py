@@ -296,12 +296,17 @@ def _run_python(controller, advance, x, xr_all, stream, n_steps, state_bound, se
 
 
 def _run_compiled(controller, plant, x, xr_all, stream, n_steps, substeps, state_bound):
-    """The compiled engine's single-run kernel, every step recorded (the batch kernel's bits)."""
+    """The compiled engine's single-run kernel, every step recorded; or the batch kernel with a
+    block of one where that one is loaded and the single-run kernel would compile (the same bits)."""
     from .engine import _kernel as K
-    from .engine import cause_text, pack_params, run_single, split_record
+    from .engine import cause_text, pack_params, run_block, run_single, single_kernel_pays, split_record
 
     params = pack_params(controller, plant, state_bound=state_bound, late_step=n_steps)
-    out = run_single(params, x, stream, xr_all, n_steps=n_steps, Ts=controller.Ts, substeps=substeps, record=True)
+    kw = dict(n_steps=n_steps, Ts=controller.Ts, substeps=substeps, record=True)
+    if single_kernel_pays():
+        out = run_single(params, x, stream, xr_all, **kw)
+    else:
+        out = run_block(params[:, None], x[None, :], [stream], xr_all, **kw)
     code = int(out.status[0])
     stop = None if code == K.OK else (int(out.stop[0]), cause_text(code, out.aux[:, 0], out.last_u[0], state_bound,
                                                                     out.last_d[0]))

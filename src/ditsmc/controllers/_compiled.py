@@ -18,8 +18,9 @@ hold the two to 1e-12 rad over 500 s).  Each law class states its coefficients
 runs compiled, so a subclass that changes the law falls back to NumPy.
 
 Numba's cache keys a compiled function on its own file only (numba/numba#1833): the engine's
-``advance`` (``engine/_kernel.py``) inlines the phases below, so after editing this file (or
-``_fastmath.py``) clear the ``__pycache__`` directories, or the engine may run the old law.
+``advance`` (``engine/_kernel.py``) inlines the phases below, and its single-run kernel
+(``engine/_single.py``) the law itself (:func:`_law`, :func:`_sigma`), so after editing this file
+(or ``_fastmath.py``) clear the ``__pycache__`` directories, or the engine may run the old law.
 
 Arrays hold one run per column.  Rows of the parameter column ``P`` (the law's, then the
 engine appends the plant's), of the memory ``S``, the work array ``W`` and the outputs ``O``

@@ -2,7 +2,7 @@
 
 A single run of the paper's arm through :func:`ditsmc.simulate` (``engine="compiled"``, the
 default where it applies) runs on the single-run kernel (:func:`run_single`, every step
-recorded); :func:`simulate_batch` runs many scenarios in blocks on all cores (:func:`run_block`).
+recorded; see :func:`single_kernel_pays` for the one exception); :func:`simulate_batch` runs many scenarios in blocks on all cores (:func:`run_block`).
 Each run's arithmetic and random draws depend only on its own scenario, and the two kernels do
 the same arithmetic in the same order, so a scenario gives the same bits alone, in any batch,
 in any block or on any worker.
@@ -22,7 +22,7 @@ from . import _kernel as K
 from . import _single
 from .pack import pack_params, unsupported_reason
 
-__all__ = ["CHUNK", "BlockOutput", "cause_text", "compiled_route", "drive_chunks", "pack_params", "run_block", "run_single", "split_record", "state_bound_cause",
+__all__ = ["CHUNK", "BlockOutput", "cause_text", "compiled_route", "drive_chunks", "pack_params", "run_block", "run_single", "single_kernel_pays", "split_record", "state_bound_cause",
            "state_nonfinite_cause", "unsupported_reason"]
 
 CHUNK = 2048  # samples per kernel call: bounds the noise and record buffers of a block
@@ -127,6 +127,17 @@ def run_single(
         raise ValueError(f"params must have shape ({K.N_PARAMS},) and x0 (4,), got {params.shape} and {np.shape(x0)}")
     return _run_two_link(_single.advance, params[:, None], np.asarray(x0)[None, :], [stream], xr, n_steps=n_steps,
                          Ts=Ts, substeps=substeps, record=record, chunk=chunk)
+
+
+def single_kernel_pays() -> bool:
+    """Whether a single run should go to the single-run kernel (:func:`run_single`): yes, unless
+    it would have to be compiled (about 5 s, numba's cache holding nothing for it) in a process
+    that has the batch kernel loaded already -- e.g. ``ditsmc reproduce``, whose comparison
+    runs a few short runs through ``simulate`` after its batches.  Both give the same bits; this
+    only keeps a second compilation off a cold start that gains microseconds per step."""
+    from .._compile_notice import will_compile
+
+    return not (K.advance.signatures and will_compile(_single.advance))
 
 
 def _run_two_link(kernel, params, x0, streams, xr, *, n_steps, Ts, substeps, record, chunk) -> BlockOutput:

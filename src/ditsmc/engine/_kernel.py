@@ -5,7 +5,8 @@ layout).  The control phase is the laws' one compiled arithmetic form, which liv
 laws in :mod:`ditsmc.controllers._compiled` (``Controller.step`` runs it too); this module adds
 the plant (eq. 57-60 by RK4), the metrics, the per-step record and the divergence checks.  A
 run that diverges is marked with its step and cause, its state is parked at zero, and the
-other runs go on.
+other runs go on.  ``simulate`` runs one run on :mod:`._single` instead, which does this
+kernel's arithmetic in a scalar loop (the same bits); ``simulate_batch`` runs this one.
 """
 
 from __future__ import annotations
@@ -265,24 +266,17 @@ def empty3() -> np.ndarray:
     return np.zeros((0, 0, 0))
 
 
-_BEHIND: list[int] = []  # read ends of pipes whose write end a background compilation holds open
-
-
 def compile_in_two_processes() -> bool:
     """Compile the engine on two cores: a forked child compiles the plant (``_plant_substep``,
     the largest piece, into numba's on-disk cache) while this process compiles the law
     (``_control_phase``, ``abs_pow``) and ``Controller.step``'s ``contract_step``; then
     ``advance``, compiled on the first run, loads the plant from the cache instead of compiling
     it.  The pieces go to different cache files, so the two processes never write the same one.
-    The child then leaves a process of its own behind that compiles the single-run kernel
-    (:mod:`._single`, what ``simulate`` runs) into the cache while this one goes on, so that a
-    later ``simulate`` loads it instead of compiling it (:func:`wait_behind` waits for it).
 
     For a cold start only (``ditsmc reproduce`` calls it when the cache is empty): it forks, so
     it does nothing (and returns False) where the platform cannot or another thread runs.  If
-    the child fails, the first run compiles the plant itself, as without this call; if the
-    process behind it fails or is not done yet, the first ``simulate`` compiles its kernel.
-    Returns whether the child compiled the plant.
+    the child fails, the first run compiles the plant itself, as without this call.  Returns
+    whether the child compiled the plant.
     """
     import multiprocessing
     import signal
@@ -293,20 +287,15 @@ def compile_in_two_processes() -> bool:
     if "fork" not in multiprocessing.get_all_start_methods() or threading.active_count() != 1:
         return False
     S, TQ, P = np.zeros((N_STATE, 1)), np.zeros((2, 1)), np.zeros((N_PARAMS, 1))
-    behind_r, behind_w = os.pipe()
     pid = os.fork()
     if pid == 0:  # the child: the plant, then out (no atexit handlers, no buffers flushed twice)
         code = 1
         try:
-            os.close(behind_r)
             signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle
             _plant_substep(S, TQ, P, 0.005)
             code = 0
-            _leave_single_behind(behind_w)
         finally:
             os._exit(code)
-    os.close(behind_w)  # the process behind holds the other copy: end of file when it is done
-    _BEHIND.append(behind_r)
     try:
         # the types advance and Controller.step pass (float64 C arrays, one column)
         contract_step(np.zeros(4), np.zeros(4), np.zeros(4), P[:N_LAW_PARAMS].copy(), S.copy(),
@@ -317,41 +306,3 @@ def compile_in_two_processes() -> bool:
         os.waitpid(pid, 0)
         raise
     return os.WIFEXITED(status) and os.WEXITSTATUS(status) == 0
-
-
-def _leave_single_behind(holding: int) -> None:
-    """In the child: fork a process that compiles the single-run kernel into numba's cache
-    (with the argument types ``engine.run_single`` passes) and exits; it holds ``holding``
-    open until then and writes nothing to the terminal.  Its parent (the child) exits at once,
-    so nobody waits for it."""
-    from .._compile_notice import will_compile
-    from . import _single
-
-    if not will_compile(_single.advance) or os.fork() != 0:
-        return
-    try:
-        quiet = os.open(os.devnull, os.O_RDWR)
-        for fd in (0, 1, 2):
-            os.dup2(quiet, fd)
-        i1 = np.zeros(1, dtype=np.int64)
-        _single.advance(0, 1, np.zeros((N_PARAMS, 1)), np.zeros((N_STATE, 1)), i1, i1.copy(), np.zeros((2, 1)),
-                        np.zeros((N_ACC, 1)), np.zeros((2, 4)), np.zeros(2), np.zeros((1, 1, 2)), empty3(), 0.01, 1,
-                        np.zeros((1, 1, REC_WIDTH)))
-    finally:
-        os._exit(0)
-
-
-def wait_behind(timeout: float | None = None) -> bool:
-    """Wait until the compilations that :func:`compile_in_two_processes` left behind are done
-    (at most ``timeout`` s each); returns whether they are.  Nothing in the package waits for
-    them: for tests and benchmarks."""
-    import select
-
-    while _BEHIND:
-        fd = _BEHIND[0]
-        ready, _, _ = select.select([fd], [], [], timeout)
-        if not ready:
-            return False
-        if os.read(fd, 1) == b"":  # end of file: the last holder exited
-            os.close(_BEHIND.pop(0))
-    return True
