@@ -8,9 +8,7 @@ with the cache filled, wall and CPU time, and what each compiled function costs 
 under its ``__pycache__`` directories, numba's default place) are deleted before the run; with
 ``NUMBA_CACHE_DIR`` set the script refuses, as it would clear the wrong place.  Every command
 runs in a fresh process (``python -m ditsmc reproduce --quiet --out <temporary>``); its CPU
-time is the process's and its descendants' (the figure-drawing processes, and on a cold start the
-process that compiles the single-run kernel behind it: adopted as their subreaper and waited
-for), from ``getrusage``.
+time is the process's and its children's (the figure-drawing processes), from ``getrusage``.
 The cores are shared on the project machine: the load average is printed beside every number.
 """
 
@@ -57,13 +55,13 @@ from ditsmc.paper import make_controller, setup
 su = setup("paper", noise=0.039)
 from ditsmc import Scenario, simulate_batch
 c0 = time.process_time()
-simulate_batch([Scenario(make_controller("ADITSMC"), disturbance=su.disturbance)], su.reference, duration=0.1)
-c1 = time.process_time()
 simulate(make_controller("ADITSMC"), su.reference, duration=0.1, disturbance=su.disturbance, seed=0)
+c1 = time.process_time()
+simulate_batch([Scenario(make_controller("ADITSMC"), disturbance=su.disturbance)], su.reference, duration=0.1)
 c2 = time.process_time()
 make_controller("ADITSMC").step(np.zeros(4), np.zeros(4), np.zeros(4))
 c3 = time.process_time()
-print(json.dumps({"engine": c1 - c0, "single": c2 - c1, "step": c3 - c2, "events": events}))
+print(json.dumps({"single": c1 - c0, "engine": c2 - c1, "step": c3 - c2, "events": events}))
 """
 
 
@@ -82,29 +80,8 @@ def _env() -> dict[str, str]:
     return env
 
 
-def _adopt_orphans() -> None:
-    """Make this process the subreaper of its descendants (Linux): the process that a cold
-    start leaves behind to compile the single-run kernel (``engine._kernel.compile_in_two_processes``)
-    outlives its parent, and its CPU time counts only if this process waits for it."""
-    import ctypes
-
-    try:
-        ctypes.CDLL(None, use_errno=True).prctl(36, 1, 0, 0, 0)  # PR_SET_CHILD_SUBREAPER
-    except (OSError, AttributeError):
-        pass
-
-
-def _reap_orphans() -> None:
-    """Wait for every descendant adopted by :func:`_adopt_orphans` (their CPU into RUSAGE_CHILDREN)."""
-    while True:
-        try:
-            os.waitpid(-1, 0)
-        except ChildProcessError:
-            return
-
-
 def timed(args: list[str]) -> dict[str, float]:
-    """Wall and CPU time (this child and its descendants) of ``python -m ditsmc reproduce ARGS``."""
+    """Wall and CPU time (this child and its children) of ``python -m ditsmc reproduce ARGS``."""
     with tempfile.TemporaryDirectory() as tmp:
         before = resource.getrusage(resource.RUSAGE_CHILDREN)
         load0 = os.getloadavg()[0]
@@ -112,7 +89,6 @@ def timed(args: list[str]) -> dict[str, float]:
         proc = subprocess.run([sys.executable, "-m", "ditsmc", "reproduce", "--quiet", "--out",
                                str(Path(tmp) / "paper"), *args], env=_env(), capture_output=True, text=True, check=False)
         wall = time.perf_counter() - t0
-        _reap_orphans()
         after = resource.getrusage(resource.RUSAGE_CHILDREN)
     if proc.returncode != 0:
         raise SystemExit(f"ditsmc reproduce {' '.join(args)} failed ({proc.returncode}): {proc.stderr}")
@@ -140,7 +116,6 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=2, help="runs of each case (default 2)")
     parser.add_argument("--write", action="store_true", help=f"write the section into {RESULTS.name}")
     opts = parser.parse_args()
-    _adopt_orphans()
     cases = {"default (Table 2 over 100 seeds, beyond the paper)": [], "--seeds 0 --no-beyond": []}
     rows = []
     for label, extra in zip(cases, ([], ["--seeds", "0", "--no-beyond"])):
@@ -155,7 +130,7 @@ def main() -> None:
     lines = [START, "## Cold start: `ditsmc reproduce` with an empty numba cache (issue 10)", "",
              (f"Produced by `python benchmarks/cold_start.py` on {stamp}; {platform.machine()}, "
               f"{os.cpu_count()} CPUs, Python {platform.python_version()}. Each case {opts.repeats} times "
-              "(median, and range); CPU = the process and its descendants (figure-drawing processes, the compilation left behind on a cold start), user + system. "
+              "(median, and range); CPU = the process and its figure-drawing children, user + system. "
               "The 2 cores are shared with other work: the load average (1 min) is given beside each case."), "",
              "| command | cold wall (s) | cold CPU (s) | load | warm wall (s) | warm CPU (s) | load |",
              "|---|---:|---:|---|---:|---:|---|"]
@@ -163,10 +138,10 @@ def main() -> None:
         lines.append(f"| `ditsmc reproduce` {label} | {cw} | {cc} | {cl} | {ww} | {wc} | {wl} |")
     lines += ["", "Last warm run's own account: " + "; ".join(f"{label}: `{line}`" for label, *_, line in rows), "",
               (f"Compilation in a fresh process with the cache cleared, CPU seconds (numba's compile events; "
-               f"a nested function is compiled inside its caller's time): the batch engine (first `simulate_batch`, "
-               f"what `ditsmc reproduce`'s runs use) **{compiled['engine']:.1f} s**, then the single-run kernel "
-               f"(first `simulate`; on a cold `ditsmc reproduce` a process left behind compiles it) "
-               f"**{compiled['single']:.1f} s**, then `Controller.step`'s contract **{compiled['step']:.1f} s**."), "",
+               f"a nested function is compiled inside its caller's time): the single-run kernel (a first `simulate`) "
+               f"**{compiled['single']:.1f} s**, the batch engine (a first `simulate_batch`, what `ditsmc reproduce` "
+               f"compiles; its later `simulate` calls run on it) **{compiled['engine']:.1f} s**, then "
+               f"`Controller.step`'s contract **{compiled['step']:.1f} s**."), "",
               "| function | compile CPU (s) |", "|---|---:|"]
     for depth, name, t in compiled["events"]:
         if t >= 0.05:
