@@ -111,8 +111,8 @@ def run_single(
     chunk: int = CHUNK,
 ) -> BlockOutput:
     """One packed scenario on the single-run kernel (:mod:`._single`): what :func:`run_block`
-    returns for it as a block of one (or as any column of any block), bit for bit, at about
-    half the cost per step.
+    returns for it as a block of one (or as any column of any block), bit for bit; that block of one
+    costs 1.6-1.7x as much per step (``benchmarks/hand_loop.py``).
 
     Parameters
     ----------
