@@ -14,11 +14,19 @@ import numpy as np
 import pytest
 
 import ditsmc
-from ditsmc import ADITSMC, DITSMC, DSMC, Disturbance, Scenario, simulate, simulate_batch
+from ditsmc import (
+    ADITSMC,
+    DITSMC,
+    DSMC,
+    Disturbance,
+    Scenario,
+    engine,
+    simulate,
+    simulate_batch,
+)
 from ditsmc._fastmath import abs_pow, abs_pow1
-from ditsmc import engine
-from ditsmc.engine import _single, pack_params, run_block, run_single
 from ditsmc.engine import _kernel as K
+from ditsmc.engine import _single, pack_params, run_block, run_single
 from ditsmc.references import sample
 
 N = 2500  # 25 s: past the first 2048-sample noise chunk

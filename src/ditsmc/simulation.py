@@ -302,7 +302,7 @@ def _run_compiled(controller, plant, x, xr_all, stream, n_steps, substeps, state
     from .engine import cause_text, pack_params, run_block, run_single, single_kernel_pays, split_record
 
     params = pack_params(controller, plant, state_bound=state_bound, late_step=n_steps)
-    kw = dict(n_steps=n_steps, Ts=controller.Ts, substeps=substeps, record=True)
+    kw = {"n_steps": n_steps, "Ts": controller.Ts, "substeps": substeps, "record": True}
     if single_kernel_pays():
         out = run_single(params, x, stream, xr_all, **kw)
     else:
