@@ -53,12 +53,15 @@ event.register("numba:compile", Listener())
 from ditsmc import simulate
 from ditsmc.paper import make_controller, setup
 su = setup("paper", noise=0.039)
+from ditsmc import Scenario, simulate_batch
 c0 = time.process_time()
 simulate(make_controller("ADITSMC"), su.reference, duration=0.1, disturbance=su.disturbance, seed=0)
 c1 = time.process_time()
-make_controller("ADITSMC").step(np.zeros(4), np.zeros(4), np.zeros(4))
+simulate_batch([Scenario(make_controller("ADITSMC"), disturbance=su.disturbance)], su.reference, duration=0.1)
 c2 = time.process_time()
-print(json.dumps({"engine": c1 - c0, "step": c2 - c1, "events": events}))
+make_controller("ADITSMC").step(np.zeros(4), np.zeros(4), np.zeros(4))
+c3 = time.process_time()
+print(json.dumps({"single": c1 - c0, "engine": c2 - c1, "step": c3 - c2, "events": events}))
 """
 
 
@@ -135,8 +138,10 @@ def main() -> None:
         lines.append(f"| `ditsmc reproduce` {label} | {cw} | {cc} | {cl} | {ww} | {wc} | {wl} |")
     lines += ["", "Last warm run's own account: " + "; ".join(f"{label}: `{line}`" for label, *_, line in rows), "",
               (f"Compilation in a fresh process with the cache cleared, CPU seconds (numba's compile events; "
-               f"a nested function is compiled inside its caller's time): the engine (first `simulate`) "
-               f"**{compiled['engine']:.1f} s**, then `Controller.step`'s contract **{compiled['step']:.1f} s**."), "",
+               f"a nested function is compiled inside its caller's time): the single-run kernel (a first `simulate`) "
+               f"**{compiled['single']:.1f} s**, the batch engine (a first `simulate_batch`, what `ditsmc reproduce` "
+               f"compiles; its later `simulate` calls run on it) **{compiled['engine']:.1f} s**, then "
+               f"`Controller.step`'s contract **{compiled['step']:.1f} s**."), "",
               "| function | compile CPU (s) |", "|---|---:|"]
     for depth, name, t in compiled["events"]:
         if t >= 0.05:
