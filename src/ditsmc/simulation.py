@@ -296,13 +296,17 @@ def _run_python(controller, advance, x, xr_all, stream, n_steps, state_bound, se
 
 
 def _run_compiled(controller, plant, x, xr_all, stream, n_steps, substeps, state_bound):
-    """The compiled engine as a batch of one, every step recorded."""
+    """The compiled engine's single-run kernel, every step recorded; or the batch kernel with a
+    block of one where that one is loaded and the single-run kernel would compile (the same bits)."""
     from .engine import _kernel as K
-    from .engine import cause_text, pack_params, run_block, split_record
+    from .engine import cause_text, pack_params, run_block, run_single, single_kernel_pays, split_record
 
-    params = pack_params(controller, plant, state_bound=state_bound, late_step=n_steps)[:, None]
-    out = run_block(params, x[None, :], [stream], xr_all, n_steps=n_steps, Ts=controller.Ts,
-                    substeps=substeps, record=True)
+    params = pack_params(controller, plant, state_bound=state_bound, late_step=n_steps)
+    kw = {"n_steps": n_steps, "Ts": controller.Ts, "substeps": substeps, "record": True}
+    if single_kernel_pays():
+        out = run_single(params, x, stream, xr_all, **kw)
+    else:
+        out = run_block(params[:, None], x[None, :], [stream], xr_all, **kw)
     code = int(out.status[0])
     stop = None if code == K.OK else (int(out.stop[0]), cause_text(code, out.aux[:, 0], out.last_u[0], state_bound,
                                                                     out.last_d[0]))
@@ -325,9 +329,12 @@ def _run_compiled_arm(controller, plant, x, xr_all, stream, n_steps, substeps, s
                                                                         n, out.last_d[0]))
     keep = n_steps if stop is None else stop[0]
     x_rec, u_rec, cols = EA.split_arm_record(out.rec[0, :keep], n)
-    clipped = cols.pop("saturated")
+    cols.pop("saturated")
     saturation = None
     if controller.torque_limits is not None and keep:
-        saturation = clipped.mean(axis=0)
+        # the share of samples clipped, from the kernel's count of the kept samples' flags: the
+        # bits of the recorded column's mean (sums of 0/1 are exact) without its strided pass
+        # (6.5 ms per 50,000 Panda samples)
+        saturation = out.acc[0, EA.AK.A_END + 2 * n:EA.AK.A_END + 3 * n] / keep
     controller.reset()  # the controller object was not stepped; leave it as a fresh one
     return keep, x_rec, u_rec, out.d[0, :keep], cols, stop, saturation

@@ -4,7 +4,7 @@ The control phase is the controllers' compiled n-joint law
 (:func:`ditsmc.controllers._compiled_arm.control`, the laws' one implementation generic in n,
 with its parameter row, memory layout and equations); the plant is RK4 x substeps of
 (M + diag a) qdd = tau - C qd - G - b qd - f sign(qd) over the plant's tree, by the
-articulated-body algorithm (:func:`ditsmc.arms._compiled.aba`; cheaper per call here than
+articulated-body algorithm (:func:`ditsmc.arms._compiled.aba_x`; cheaper per call here than
 RNEA + CRBA + Cholesky, :func:`~ditsmc.arms._compiled.forward_dynamics`), torque u(k) + d(k)
 held over the sample.
 
@@ -20,6 +20,7 @@ row of every array, so a run's bits do not depend on the batch it is in.
 from __future__ import annotations
 
 import math
+import os
 
 import numpy as np
 from numba import njit
@@ -99,9 +100,11 @@ def advance(k0, k1, P, TM, TP, S, status, stop, aux, acc, XR, D, NZ, Ts, substep
     bu = np.zeros(n)
     y = np.zeros(n)
     tmp = np.zeros(2 * m)
-    ks = np.zeros((4, m))
+    ks = np.zeros(4 * m)  # the RK4 stages' derivatives, one after another
     xs = np.zeros(m)
     inner = np.zeros(8 * n)
+    xr0 = np.zeros(m)  # x_r(k), x_r(k+1): copies, not views of XR (a view costs a reference count)
+    xr1 = np.zeros(m)
     S_UP, S_HASPREV = 5 * n, 8 * n
     a_max, a_lse, a_clip = A_END, A_END + n, A_END + 2 * n
     for r in range(R):
@@ -109,6 +112,8 @@ def advance(k0, k1, P, TM, TP, S, status, stop, aux, acc, XR, D, NZ, Ts, substep
             continue
         Pr = P[r]
         Sr = S[r]
+        Tmr = TM[r]  # the model's and the plant's trees: one view per run, not per sample
+        Tr = TP[r]
         x = Sr[:m]
         late = Pr[H_LATE]
         bound = Pr[H_BOUND]
@@ -116,7 +121,9 @@ def advance(k0, k1, P, TM, TP, S, status, stop, aux, acc, XR, D, NZ, Ts, substep
             j = k - k0
             for i in range(m):
                 xm[i] = x[i] + NZ[r, j, i] if has_noise else x[i]
-            control(k, Pr, TM[r], Sr, xm, XR[k], XR[k + 1], Ts, K, Mm, Mw, zero, u, inner, ax, bu, y, tmp)
+                xr0[i] = XR[k, i]
+                xr1[i] = XR[k + 1, i]
+            control(k, Pr, Tmr, Sr, xm, xr0, xr1, Ts, K, Mm, Mw, zero, u, inner, ax, bu, y, tmp)
             finite = True
             for i in range(n):
                 if not math.isfinite(u[i]):
@@ -126,13 +133,12 @@ def advance(k0, k1, P, TM, TP, S, status, stop, aux, acc, XR, D, NZ, Ts, substep
                 stop[r] = k
                 break
             if record:
-                o = rec[r, j]
                 for i in range(m):
-                    o[i] = x[i]
+                    rec[r, j, i] = x[i]
                 for i in range(n):
-                    o[m + i] = u[i]
+                    rec[r, j, m + i] = u[i]
                 for i in range(8 * n):
-                    o[m + n + i] = inner[i]
+                    rec[r, j, m + n + i] = inner[i]
             # metrics of sample k
             se = 0.0
             for i in range(n):
@@ -162,22 +168,22 @@ def advance(k0, k1, P, TM, TP, S, status, stop, aux, acc, XR, D, NZ, Ts, substep
             # (benchmarks/arm_bench.py --panda, RESULTS.md); one path for all n.  It costs about
             # 4-5 s more compilation on a first run (RESULTS.md).  One call of the dynamics in a loop over the stages (each
             # call site of a compiled function is compiled again: numba links and LLVM inlines it)
-            Tr = TP[r]
             for _ in range(substeps):
                 ok = True
                 for i in range(m):
                     xs[i] = x[i]
                 for st in range(4):
-                    ksi = ks[st]
+                    ko = st * m
                     for i in range(n):
-                        ksi[i] = xs[n + i]
-                    ok &= rb.aba(Tr, xs[:n], xs[n:], tau, K, ksi[n:])
+                        ks[ko + i] = xs[n + i]
+                    # whole arrays and offsets, no slices: a view costs a reference count up and down
+                    ok &= rb.aba_x(Tr, xs, tau, K, ks, ko + n)
                     if st < 3:
                         c = h if st == 2 else 0.5 * h
                         for i in range(m):
-                            xs[i] = x[i] + c * ksi[i]
+                            xs[i] = x[i] + c * ks[ko + i]
                 for i in range(m):
-                    x[i] = x[i] + h / 6.0 * (ks[0, i] + 2.0 * ks[1, i] + 2.0 * ks[2, i] + ks[3, i])
+                    x[i] = x[i] + h / 6.0 * (ks[i] + 2.0 * ks[m + i] + 2.0 * ks[2 * m + i] + ks[3 * m + i])
                 if not ok:
                     for i in range(m):
                         x[i] = np.nan
@@ -200,3 +206,63 @@ def advance(k0, k1, P, TM, TP, S, status, stop, aux, acc, XR, D, NZ, Ts, substep
                 aux[r, 0] = big
                 aux[r, 1] = val
                 break
+
+
+def compile_in_two_processes(n: int) -> bool:
+    """Compile the arm engine on two cores (the two-link engine's
+    :func:`~ditsmc.engine._kernel.compile_in_two_processes`, for :func:`advance`): a forked child
+    compiles the plant's ABA (:func:`ditsmc.arms._compiled.aba_x`, about a third of the
+    compilation, into numba's on-disk cache) while this process compiles the law
+    (:func:`ditsmc.controllers._compiled_arm.control`); then :func:`advance`, compiled on the
+    first run, loads the ABA from the cache instead of compiling it.
+
+    The two share one kernel, :func:`~ditsmc.arms._compiled.kinematics`: it is compiled here
+    before the fork (the child inherits it), so that the two processes never write the same
+    cache file (numba caches each function in files of its own).  The types compiled are the
+    ones :func:`advance` passes (C-contiguous float64 arrays, int64, float64) for an arm of ``n``
+    joints (the compiled code does not depend on n).
+
+    For a cold cache only: it does nothing (and returns False) where the platform cannot fork,
+    another thread runs, or the ABA or the law is compiled or cached already.  The child ignores
+    Ctrl-C and is killed if this process is interrupted or fails while it runs; if the child
+    fails, the first run compiles the ABA itself, as without this call.  Returns whether the
+    child compiled the ABA.
+    """
+    import multiprocessing
+    import signal
+    import threading
+
+    from numba import typeof
+
+    from .._compile_notice import will_compile
+
+    if "fork" not in multiprocessing.get_all_start_methods() or threading.active_count() != 1:
+        return False
+    if not (will_compile(rb.aba_x) and will_compile(control)):
+        return False
+    m = 2 * n
+    T, K, M = np.zeros((n + 1, rb.NT)), np.zeros((n, rb.NK)), np.zeros((n, n))
+    vn, vm = np.zeros(n), np.zeros(m)
+
+    def sig(*args: object) -> tuple:
+        return tuple(typeof(a) for a in args)
+
+    rb.kinematics.compile(sig(T, vm, K))
+    pid = os.fork()
+    if pid == 0:  # the child: the ABA, then out (no atexit handlers, no buffers flushed twice)
+        code = 1
+        try:
+            signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle
+            rb.aba_x.compile(sig(T, vm, vn, K, np.zeros(4 * m), n))
+            code = 0
+        finally:
+            os._exit(code)
+    try:
+        control.compile(sig(0, np.zeros(n_params(n)), T, np.zeros(n_state(n)), vm, vm, vm, 0.01, K, M, M,
+                            vn, vn, np.zeros(8 * n), vm, vn, vn, np.zeros(2 * m)))
+        _, status = os.waitpid(pid, 0)
+    except BaseException:
+        os.kill(pid, signal.SIGKILL)
+        os.waitpid(pid, 0)
+        raise
+    return os.WIFEXITED(status) and os.WEXITSTATUS(status) == 0
