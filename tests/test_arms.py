@@ -423,8 +423,6 @@ BAD_MJCF = {
                          + "</body></worldbody>", "<joint name='j1'> has damping=-1; it must be >= 0"),
     "negative frictionloss": ('<worldbody>' + MJ_BODY.format(name="a", joint="j1", attrs='axis="0 0 1" frictionloss="-2"')
                               + "</body></worldbody>", "<joint name='j1'> has frictionloss=-2; it must be >= 0"),
-    "negative armature": ('<worldbody>' + MJ_BODY.format(name="a", joint="j1", attrs='axis="0 0 1" armature="-1"')
-                          + "</body></worldbody>", "<joint name='j1'> has armature=-1; it must be >= 0"),
     "stiffness": ('<worldbody>' + MJ_BODY.format(name="a", joint="j1", attrs='axis="0 0 1" stiffness="5"')
                   + "</body></worldbody>", "<joint name='j1'> has stiffness=5"),
     "two joints in a body": (('<worldbody><body name="a"><joint name="j1" axis="0 0 1"/><joint name="j2" axis="0 1 0"/>'

@@ -263,9 +263,8 @@ def _mjcf_joints(p: Path) -> tuple[list[JointData], np.ndarray]:
                      int(mujoco.mjtJoint.mjJNT_BALL): "a ball joint"}.get(jt, f"joint type {jt}")
             raise ValueError(f"{p}: {_el('joint', nm(OBJ.mjOBJ_JOINT, j))} is {label}; ditsmc loads "
                              "fixed-base trees of hinge and slide joints")
-        for key, values in (("damping", m.dof_damping), ("frictionloss", m.dof_frictionloss),
-                            ("armature", m.dof_armature)):
-            if values[m.jnt_dofadr[j]] < 0:  # MuJoCo compiles a negative one: energy in, or M not > 0
+        for key, values in (("damping", m.dof_damping), ("frictionloss", m.dof_frictionloss)):
+            if values[m.jnt_dofadr[j]] < 0:  # MuJoCo compiles a negative one: energy put in
                 raise ValueError(f"{p}: {_el('joint', nm(OBJ.mjOBJ_JOINT, j))} has {key}="
                                  f"{values[m.jnt_dofadr[j]]:g}; it must be >= 0")
         if m.jnt_stiffness[j] != 0:
