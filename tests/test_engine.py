@@ -287,6 +287,8 @@ def test_bad_batches_name_the_problem(model):
                        ditsmc.PaperReference(), duration=1.0)
     with pytest.raises(ValueError, match=r"^scenarios\[0\].disturbance must"):
         simulate_batch([Scenario(ADITSMC(model), disturbance=0.1)], ditsmc.PaperReference(), duration=1.0)
+    with pytest.raises(ValueError, match=r"^substeps = 1,000,000,000 is more than 10,000"):
+        simulate_batch([Scenario(ADITSMC(model))], ditsmc.PaperReference(), duration=0.01, substeps=10**9)
     three = ditsmc.FunctionReference(lambda t: np.zeros((t.size, 3)), n_joints=3)
     with pytest.raises(ValueError, match="3 joints"):
         simulate_batch([Scenario(ADITSMC(model))], three, duration=1.0)

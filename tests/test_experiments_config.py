@@ -87,6 +87,7 @@ MALFORMED = [
     (GOOD.replace("duration = 2.0", "duration = 1e300"),
      "run.duration = 1e+300 s (1e+302 samples of run.Ts = 0.01 s) needs about 7.2e+303 B of memory"),
     (GOOD + "substeps = 0\n", "run.substeps must be an integer >= 1, got 0"),
+    (GOOD + "substeps = 1000000000\n", "run.substeps must be an integer <= 10,000, got 1,000,000,000: past that RK4"),
     (GOOD + "Ts = 0.001\nduration = 0.0005\n", "exp.toml:"),
     # the plant
     (GOOD + "[plant]\npayload = -1.0\n", "plant.payload must be >= 0, got -1.0"),

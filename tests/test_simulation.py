@@ -157,6 +157,13 @@ def test_bad_simulation_arguments_name_themselves(model, kw, name):
         simulate(ADITSMC(model), ditsmc.PaperReference(), **{"duration": 1.0, **kw})
 
 
+def test_absurd_substeps_are_refused_not_run(model):
+    """substeps = 10**9 would take hours for one 0.01 s sample: refused before anything runs."""
+    with pytest.raises(ValueError, match=r"^substeps = 1,000,000,000 is more than 10,000 RK4 steps per sample"):
+        simulate(ADITSMC(model), ditsmc.PaperReference(), duration=0.01, substeps=10**9)
+    assert simulate(ADITSMC(model), ditsmc.PaperReference(), duration=0.01, substeps=10_000).ok
+
+
 def test_bad_disturbances_name_themselves():
     with pytest.raises(ValueError, match="torque_noise_std"):
         Disturbance(torque_noise_std=-1)

@@ -91,6 +91,21 @@ def positive_int(name: str, value: Any, *, allow_zero: bool = False) -> int:
     return int(value)
 
 
+MAX_SUBSTEPS = 10_000
+"""The most RK4 steps per sample accepted.  RK4's truncation error falls as h**4, so at the
+paper's Ts = 0.01 s it is below double rounding near 100 steps per sample; past ~10,000 more
+steps only add rounding and time (10**9 would take hours for one 0.01 s sample)."""
+
+
+def substeps_count(name: str, value: Any) -> int:
+    """Return ``value`` as an int in 1 .. :data:`MAX_SUBSTEPS`, else raise ValueError naming ``name``."""
+    out = positive_int(name, value)
+    if out > MAX_SUBSTEPS:
+        raise ValueError(f"{name} = {out:,} is more than {MAX_SUBSTEPS:,} RK4 steps per sample: past that "
+                         f"RK4's error is below double rounding and more steps only cost time")
+    return out
+
+
 _PLAIN_NUMBERS = {float, int}  # type(True) is bool, not int
 
 

@@ -13,7 +13,7 @@ from typing import Sequence
 import numpy as np
 
 from ._memory import check_memory, format_count
-from ._validation import flag, positive_float, positive_int, seed_value, vector
+from ._validation import flag, positive_float, positive_int, seed_value, substeps_count, vector
 from .controllers.base import SlidingModeController
 from .disturbances import Disturbance, DisturbanceStream
 from .engine import (
@@ -183,7 +183,7 @@ def simulate_batch(
     duration = positive_float("duration", duration)
     transient = positive_float("transient", transient, allow_zero=True)
     state_bound = positive_float("state_bound", state_bound)
-    substeps = positive_int("substeps", substeps)
+    substeps = substeps_count("substeps", substeps)
     block_size = positive_int("block_size", block_size)
     keep_trajectories = flag("keep_trajectories", keep_trajectories)
     if workers is None:

@@ -14,7 +14,7 @@ from typing import Callable
 
 import numpy as np
 
-from ._validation import NonFiniteResult, positive_int
+from ._validation import NonFiniteResult, substeps_count
 from .model import Arm, TwoLinkArm, is_stock_two_link
 
 __all__ = ["DEFAULT_SUBSTEPS", "make_sample_map"]
@@ -74,7 +74,7 @@ def make_sample_map(
         return _dop853_map(plant, Ts)
     if integrator != "rk4":
         raise ValueError(f"integrator must be 'rk4' or 'dop853', got {integrator!r}")
-    substeps = positive_int("substeps", substeps)
+    substeps = substeps_count("substeps", substeps)
     h = Ts / substeps
     if is_stock_two_link(plant):
         f = _two_link_rhs(plant)

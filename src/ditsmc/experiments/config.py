@@ -27,6 +27,8 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
+from .._validation import MAX_SUBSTEPS
+
 __all__ = [
     "SECTIONS",
     "ConfigError",
@@ -91,12 +93,14 @@ def number(*, lo: float | None = None, lo_open: bool = False, default: Any = Non
     return Kind(lambda p, v: _number(p, v, lo=lo, lo_open=lo_open), default, required)
 
 
-def integer(*, lo: int = 0, default: Any = None) -> Kind:
+def integer(*, lo: int = 0, hi: int | None = None, why: str = "", default: Any = None) -> Kind:
     def check(p: str, v: Any) -> int:
         if isinstance(v, bool) or not isinstance(v, int):
             raise ConfigError(f"{p} must be an integer, got {_show(v)}")
         if v < lo:
             raise ConfigError(f"{p} must be an integer >= {lo}, got {v}")
+        if hi is not None and v > hi:
+            raise ConfigError(f"{p} must be an integer <= {hi:,}, got {v:,}{why}")
         return v
     return Kind(check, default)
 
@@ -193,7 +197,8 @@ RUN_KEYS = {
     "seed": integer(lo=0, default=0),
     "transient": number(lo=0.0, default=20.0),
     "Ts": number(lo=0.0, lo_open=True, default=0.01),
-    "substeps": integer(lo=1, default=2),
+    "substeps": integer(lo=1, hi=MAX_SUBSTEPS, default=2,
+                        why=": past that RK4's error is below double rounding and more steps only cost time"),
     "state_bound": number(lo=0.0, lo_open=True, default=1e3),
     "keep_trajectories": boolean(default=False),
     "x0": numbers(),
