@@ -264,7 +264,7 @@ def paper_batch(runs: int, n: int, substeps: int = 2) -> None:
     ctrl = make_controller("ADITSMC")
     dist = Disturbance(torque_noise_std=PAPER_TORQUE_NOISE_STD)
     scenarios = [ditsmc.Scenario(ctrl, disturbance=dist, seed=i) for i in range(runs)]
-    ditsmc.simulate_batch(scenarios, ditsmc.PaperReference(), duration=n * TS, substeps=substeps)
+    ditsmc.simulate_batch(scenarios, ditsmc.PaperReference(), duration=n * TS, transient=0.0, substeps=substeps)
 
 
 def paper_setup_us(runs: int) -> tuple[float, float]:
@@ -275,9 +275,9 @@ def paper_setup_us(runs: int) -> tuple[float, float]:
     ctrl = make_controller("ADITSMC")
     dist = Disturbance(torque_noise_std=PAPER_TORQUE_NOISE_STD)
     scenarios = [ditsmc.Scenario(ctrl, disturbance=dist, seed=i) for i in range(runs)]
-    ditsmc.simulate_batch(scenarios[:2], ditsmc.PaperReference(), duration=TS)
+    ditsmc.simulate_batch(scenarios[:2], ditsmc.PaperReference(), duration=TS, transient=0.0)
     t0, c0 = time.perf_counter(), time.process_time()
-    ditsmc.simulate_batch(scenarios, ditsmc.PaperReference(), duration=TS)
+    ditsmc.simulate_batch(scenarios, ditsmc.PaperReference(), duration=TS, transient=0.0)
     return (time.perf_counter() - t0) / runs * 1e6, (time.process_time() - c0) / runs * 1e6
 
 

@@ -159,7 +159,7 @@ def ours_batch(runs: int, n: int, substeps: int) -> None:
     ctrl = make_controller("ADITSMC")
     dist = ditsmc.Disturbance(torque_noise_std=PAPER_TORQUE_NOISE_STD)
     scenarios = [ditsmc.Scenario(ctrl, disturbance=dist, seed=i) for i in range(runs)]
-    ditsmc.simulate_batch(scenarios, ditsmc.PaperReference(), duration=n * TS, substeps=substeps)
+    ditsmc.simulate_batch(scenarios, ditsmc.PaperReference(), duration=n * TS, transient=0.0, substeps=substeps)
 
 
 def contract_step_us(calls: int) -> float:
@@ -192,7 +192,7 @@ def batch_memory_mb(runs: int, n: int) -> tuple[float, float]:
         "from ditsmc.paper import make_controller\n"
         f"c = make_controller('ADITSMC'); sc = [ditsmc.Scenario(c, disturbance=ditsmc.Disturbance(torque_noise_std=0.039), seed=i) for i in range({runs})]\n"
         "t0 = time.perf_counter()\n"
-        f"b = ditsmc.simulate_batch(sc, ditsmc.PaperReference(), duration={n * TS}, substeps=1)\n"
+        f"b = ditsmc.simulate_batch(sc, ditsmc.PaperReference(), duration={n * TS}, transient=0.0, substeps=1)\n"
         "print(time.perf_counter() - t0, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)\n"
     )
     out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True).stdout.split()

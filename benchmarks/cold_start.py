@@ -57,7 +57,7 @@ from ditsmc import Scenario, simulate_batch
 c0 = time.process_time()
 simulate(make_controller("ADITSMC"), su.reference, duration=0.1, disturbance=su.disturbance, seed=0)
 c1 = time.process_time()
-simulate_batch([Scenario(make_controller("ADITSMC"), disturbance=su.disturbance)], su.reference, duration=0.1)
+simulate_batch([Scenario(make_controller("ADITSMC"), disturbance=su.disturbance)], su.reference, duration=0.1, transient=0.0)
 c2 = time.process_time()
 make_controller("ADITSMC").step(np.zeros(4), np.zeros(4), np.zeros(4))
 c3 = time.process_time()

@@ -146,10 +146,10 @@ def test_a_small_batch_is_split_evenly_over_the_workers_and_keeps_its_bits(model
         return real(params, *args, **kwargs)
 
     monkeypatch.setattr(B, "run_block", spy)
-    split = simulate_batch(scenarios, ref, duration=20.0, keep_trajectories=True, workers=2)
+    split = simulate_batch(scenarios, ref, duration=20.0, transient=10.0, keep_trajectories=True, workers=2)
     assert sorted(sizes) == [12, 13]
     sizes.clear()
-    whole = simulate_batch(scenarios, ref, duration=20.0, keep_trajectories=True, workers=1)
+    whole = simulate_batch(scenarios, ref, duration=20.0, transient=10.0, keep_trajectories=True, workers=1)
     assert sizes == [25]
     assert B.block_split(200, 2, 256) == 100 and B.block_split(1000, 2, 256) == 256
     assert B.block_split(3, 8, 256) == 1
@@ -289,6 +289,10 @@ def test_bad_batches_name_the_problem(model):
         simulate_batch([Scenario(ADITSMC(model), disturbance=0.1)], ditsmc.PaperReference(), duration=1.0)
     with pytest.raises(ValueError, match=r"^substeps = 1,000,000,000 is more than 10,000"):
         simulate_batch([Scenario(ADITSMC(model))], ditsmc.PaperReference(), duration=0.01, substeps=10**9)
+    # a transient no sample passes: refused (it scored NaN max |e| and RMS for finished runs)
+    for kw in ({"duration": 1.0}, {"duration": 1.0, "transient": 1.0}, {"duration": 0.014, "transient": 0.012}):
+        with pytest.raises(ValueError, match=r"^transient = [\d.]+ s must be shorter than duration"):
+            simulate_batch([Scenario(ADITSMC(model))], ditsmc.PaperReference(), **kw)
     three = ditsmc.FunctionReference(lambda t: np.zeros((t.size, 3)), n_joints=3)
     with pytest.raises(ValueError, match="3 joints"):
         simulate_batch([Scenario(ADITSMC(model))], three, duration=1.0)
@@ -377,7 +381,7 @@ from ditsmc.paper import make_controller, setup
 ok = _kernel.compile_in_two_processes()
 su = setup("paper", noise=0.039)
 b = simulate_batch([Scenario(make_controller("ADITSMC"), disturbance=su.disturbance)], su.reference, duration=2.0,
-                   keep_trajectories=True)
+                   transient=1.0, keep_trajectories=True)
 r = simulate(make_controller("ADITSMC"), su.reference, duration=2.0, disturbance=su.disturbance, seed=0)
 np.save(sys.argv[1], r.x)
 np.save(sys.argv[2], b.results[0].x)

@@ -220,7 +220,7 @@ def test_the_batch_memory_estimate_holds_to_a_measurement(model):
 
     ref, dist = ditsmc.PaperReference(), Disturbance(torque_noise_std=0.039, velocity_noise_std=1e-4)
     ditsmc.simulate_batch([ditsmc.Scenario(ADITSMC(model), disturbance=dist)] * 2, ref, duration=0.5,
-                          keep_trajectories=True)  # compiled and warm before measuring
+                          transient=0.0, keep_trajectories=True)  # compiled and warm before measuring
     R, N = 20, 10_000
     scenarios = [ditsmc.Scenario(ADITSMC(model), disturbance=dist, seed=i) for i in range(R)]
     batch, peak, kept = _traced(lambda: ditsmc.simulate_batch(scenarios, ref, duration=N * 0.01,
@@ -235,7 +235,7 @@ def test_the_batch_memory_estimate_holds_to_a_measurement(model):
     # many short runs: the fixed bytes per run (noise generators, parameters) dominate
     R, N = 300, 500
     scenarios = [ditsmc.Scenario(ADITSMC(model), disturbance=dist, seed=i) for i in range(R)]
-    _, peak, _ = _traced(lambda: ditsmc.simulate_batch(scenarios, ref, duration=N * 0.01, workers=2))
+    _, peak, _ = _traced(lambda: ditsmc.simulate_batch(scenarios, ref, duration=N * 0.01, transient=0.0, workers=2))
     estimate = batch_memory(R, N, keep_trajectories=False, workers=2)
     assert peak <= estimate <= 1.20 * peak, (peak, estimate)
 
@@ -259,4 +259,4 @@ def test_a_batch_too_big_for_the_machine_is_refused_before_it_runs(model, monkey
         ditsmc.simulate_batch(scenarios[:4], ditsmc.PaperReference(), duration=10.0, keep_trajectories=True)
     monkeypatch.undo()
     monkeypatch.setattr(_memory, "available_bytes", lambda: None)  # nothing to compare with: run
-    assert len(ditsmc.simulate_batch(scenarios[:4], ditsmc.PaperReference(), duration=1.0).mse) == 4
+    assert len(ditsmc.simulate_batch(scenarios[:4], ditsmc.PaperReference(), duration=1.0, transient=0.0).mse) == 4

@@ -344,7 +344,7 @@ def test_huge_torque_noise_is_blamed_and_not_scored_as_perfect(model):
         assert np.isnan(m.mse) and np.isnan(m.iafv) and m.n_samples == 1 and "DIVERGED" in str(m)
     with np.errstate(all="ignore"):
         batch = ditsmc.simulate_batch([ditsmc.Scenario(ADITSMC(model), disturbance=dist, seed=4)],
-                                      ditsmc.PaperReference(), duration=1.0)
+                                      ditsmc.PaperReference(), duration=1.0, transient=0.0)
     causes.append(batch.cause[0])
     assert causes[0] == causes[1] == causes[2]
     assert causes[0].startswith(f"state is not finite after the torque disturbance d(k) = {d0} N*m")

@@ -188,7 +188,7 @@ def test_simulate_runs_the_single_kernel_and_simulate_batch_the_batch_kernel(mon
     monkeypatch.setattr(engine, "_run_two_link", spy)
     simulate(ADITSMC(model), ditsmc.PaperReference(), duration=0.5)
     assert kernels == [_single.advance]
-    simulate_batch([Scenario(ADITSMC(model))], ditsmc.PaperReference(), duration=0.5)
+    simulate_batch([Scenario(ADITSMC(model))], ditsmc.PaperReference(), duration=0.5, transient=0.0)
     assert kernels == [_single.advance, K.advance]
 
 
@@ -199,7 +199,7 @@ def test_a_process_with_the_batch_kernel_does_not_compile_the_single_one(monkeyp
     from ditsmc import _compile_notice
 
     assert K.advance.signatures or simulate_batch([Scenario(ADITSMC(ditsmc.discretize(ditsmc.TwoLinkArm(), 0.01)))],
-                                                  ditsmc.PaperReference(), duration=0.1)
+                                                  ditsmc.PaperReference(), duration=0.1, transient=0.0)
     monkeypatch.setattr(_compile_notice, "will_compile", lambda kernel: kernel is _single.advance)
     assert not engine.single_kernel_pays()
     monkeypatch.setattr(_compile_notice, "will_compile", lambda kernel: False)

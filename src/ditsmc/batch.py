@@ -75,7 +75,7 @@ class BatchResult:
         Eq. 65 and 66 over the samples each run kept, rad^2 and N*m; NaN for a run that kept
         fewer than two (see :class:`~ditsmc.metrics.Metrics`).
     max_abs_error, rms_error : ndarray (R, n)
-        After ``transient``, rad; NaN for a run that stopped before the transient ended.
+        After ``transient``, rad; NaN only for a run that stopped before the transient ended.
     status : tuple of str
         ``"ok"`` or ``"diverged"``.
     diverged_at : ndarray (R,) int
@@ -145,7 +145,9 @@ def simulate_batch(
     duration : float
         s.
     transient : float
-        s excluded from max |e| and RMS (eq. 65-66 use the whole run).
+        s excluded from max |e| and RMS (eq. 65-66 use the whole run); must be shorter than
+        ``duration`` (the default 20 s, as for :func:`~ditsmc.metrics.evaluate`, is refused for a
+        shorter run rather than scoring no sample).
     substeps : int
         RK4 steps per sample.
     state_bound : float
@@ -236,8 +238,6 @@ def simulate_batch(
         check_memory(need, f"duration={duration:g} s ({R:,} runs × {format_count(n_steps)} steps of Ts={Ts:g} s)",
                      "shorten duration")
     t_all, xr_all = sample(reference, Ts, n_steps, n_joints=n)
-    late = np.flatnonzero(t_all >= transient - 1e-9)  # the samples evaluate() counts as late
-    late_step = int(late[0]) if late.size else n_steps + 1
 
     x0 = np.empty((R, 2 * n))
     x0[:] = np.r_[xr_all[0, :n], np.zeros(n)]  # the default [q_r(0), 0]
@@ -245,6 +245,13 @@ def simulate_batch(
         if sc.x0 is not None:
             x0[i] = vector(f"scenarios[{i}].x0", sc.x0, 2 * n)
     streams = _streams(scenarios, seeds, n, Ts)
+    late = np.flatnonzero(t_all >= transient - 1e-9)  # the samples evaluate() counts as late
+    if transient >= duration or not late.size:
+        # as run.transient in an experiment: else a finished run's max |e| and RMS would be NaN
+        raise ValueError(f"transient = {transient:g} s must be shorter than duration = {duration:g} s (the run "
+                         f"ends at t = {t_all[-1]:g} s): max |e| and RMS are scored after it (default 20 s, "
+                         f"as for evaluate); pass a smaller transient, e.g. transient=0")
+    late_step = int(late[0])
     run = dict(reference=reference, duration=duration, transient=transient, substeps=substeps,
                state_bound=state_bound, keep_trajectories=keep_trajectories, workers=workers,
                block_size=block_size, t_all=t_all, xr_all=xr_all, late_step=late_step, n_steps=n_steps,
