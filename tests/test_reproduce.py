@@ -209,7 +209,10 @@ def test_literal_variant_exits_non_zero_and_keeps_what_ran(tmp_path, capsys):
 
 
 @pytest.mark.parametrize("argv, name", [(["--horizon", "-1"], "--horizon"), (["--noise", "-0.1"], "--noise"),
-                                        (["--jobs", "0"], "--jobs"), (["--noise-levels", "0,-1"], "--noise-levels")])
+                                        (["--jobs", "0"], "--jobs"), (["--noise-levels", "0,-1"], "--noise-levels"),
+                                        # 3e8 runs: refused by their memory estimate, before any is built
+                                        (["--seeds", "100000000"], "--seeds 100,000,000 (300,000,000 runs"),
+                                        (["--seeds", "1"], "--seeds")])
 def test_bad_options_exit_2_naming_the_option(tmp_path, capsys, argv, name):
     rc = main(["reproduce", "--out", str(tmp_path / "x"), *argv])
     assert rc == 2

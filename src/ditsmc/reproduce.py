@@ -36,7 +36,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from . import _outdir
-from ._memory import available_bytes, format_bytes, format_count
+from ._memory import available_bytes, check_memory, format_bytes, format_count
 from ._validation import flag, one_of, positive_float, positive_int, seed_value
 from .batch import _RESULT_STEP, Scenario, batch_memory, simulate_batch
 from .metrics import Metrics, evaluate
@@ -438,6 +438,26 @@ def _n_seeds(name: str, n: Any) -> int:
     return n
 
 
+#: Bytes of one seed run's RunSpec and Scenario (controller, disturbance) before the batch starts:
+#: 3.1 kB measured with tracemalloc (600 Table 2 scenarios), rounded up.
+_SCENARIO_BYTES = 4_096
+
+
+def _check_seed_memory(name: str, n_seeds: int, horizon: float, workers: int) -> None:
+    """Refuse ``n_seeds`` seeds of Table 2 (3 runs each, one metrics-only batch) that cannot fit
+    in memory, naming ``name`` and the estimate, before any scenario is built (10**8 seeds
+    would build 3e8 scenarios first)."""
+    runs = len(TABLE2_ORDER) * n_seeds
+    need = runs * _SCENARIO_BYTES + batch_memory(runs, _n_steps(horizon), keep_trajectories=False, workers=workers)
+    check_memory(need, f"{name} {n_seeds:,} ({format_count(runs)} runs of {horizon:g} s, metrics only)",
+                 f"pass fewer seeds (about {n_seeds * _available_fraction(need):,.0f} fit)")
+
+
+def _available_fraction(need: int) -> float:
+    avail = available_bytes()
+    return 1.0 if avail is None else avail[0] / need
+
+
 def run_seeds(settings: Settings, n_seeds: int, *, workers: int | None = None) -> "SeedTable":
     """Table 2's three runs at seeds ``settings.seed`` .. ``settings.seed + n_seeds - 1``.
 
@@ -459,6 +479,7 @@ def run_seeds(settings: Settings, n_seeds: int, *, workers: int | None = None) -
     n_seeds = _n_seeds("n_seeds", n_seeds)
     if not n_seeds:
         raise ValueError("n_seeds must be at least 2 (0 means no seed statistics: do not call run_seeds)")
+    _check_seed_memory("n_seeds", n_seeds, settings.horizon, 1 if workers is None else workers)
     seeds = tuple(range(settings.seed, settings.seed + n_seeds))
     specs = [RunSpec(controller=name, formulation=settings.variant, noise=settings.noise, horizon=settings.horizon,
                      seed=seed) for seed in seeds for name in TABLE2_ORDER]
@@ -717,8 +738,10 @@ def _checked(args: argparse.Namespace) -> tuple[StudyPlan, Path]:
     for level in args.noise_levels:
         positive_float("--noise-levels", level, allow_zero=True)
     seed_value("--seed", args.seed)
-    _n_seeds("--seeds", getattr(args, "seeds", 0))
+    n_seeds = _n_seeds("--seeds", getattr(args, "seeds", 0))
     positive_int("--jobs", args.jobs)
+    if n_seeds:
+        _check_seed_memory("--seeds", n_seeds, horizon, _cpu_count())
     plan = plan_study(variant=args.variant, horizon=horizon, seed=args.seed, noise=args.noise,
                       noise_levels=args.noise_levels)
     problem = _memory_problem(plan.specs, _cpu_count())
