@@ -27,6 +27,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
+from .._memory import available_bytes, format_bytes, format_count
 from .._validation import MAX_SUBSTEPS
 
 __all__ = [
@@ -546,8 +547,27 @@ def _experiment(data: dict[str, Any], *, text: str, base_dir: Path, path: Path |
             except ConfigError as exc:
                 raise ConfigError(f"{where}[{i}]: {exc}") from None
         grid[key] = list(values)
+    _check_plan_size(grid, sweep["seeds"])
     return Experiment(path=path, text=text, base=base, grid=grid, seeds=sweep["seeds"],
                       seed_scope=sweep["seed_scope"], base_dir=base_dir)
+
+
+#: Bytes the plan holds per run (its RunSpec, key and seed; measured with tracemalloc, 254 B on
+#: examples/encoder.toml at 12,000 runs) with the store's metrics row beside it, rounded up.
+PLAN_BYTES_PER_RUN = 512
+
+
+def _check_plan_size(grid: Mapping[str, list[Any]], seeds: int) -> None:
+    """Refuse a sweep whose plan alone cannot fit in memory (``sweep.seeds = 1e9`` would
+    otherwise plan for hours and die there), naming sweep.seeds and the estimate."""
+    points = math.prod(len(v) for v in grid.values())
+    runs = points * seeds
+    avail = available_bytes()
+    if avail is not None and runs * PLAN_BYTES_PER_RUN > avail[0]:
+        raise ConfigError(f"sweep.seeds = {seeds:,} x {points:,} grid point(s) = {format_count(runs)} runs: "
+                          f"their plan alone needs about {format_bytes(runs * PLAN_BYTES_PER_RUN)} of memory "
+                          f"({PLAN_BYTES_PER_RUN} B per run), and {format_bytes(avail[0])} is available "
+                          f"({avail[1]}); lower sweep.seeds or the grid")
 
 
 def _flatten_grid(grid: Mapping[str, Any]) -> list[tuple[str, Any]]:
