@@ -45,7 +45,10 @@ def test_compare_cli_names_bad_options(capsys):
     from ditsmc.cli import main
 
     for argv, name in ((["--duration", "-1"], "--duration"), (["--sweep", "x"], "--sweep"),
-                       (["--velocity-filter", "50"], "velocity_filter_bandwidth"),
+                       (["--velocity-filter", "50"], "--velocity-filter applies only to --velocity difference"),
+                       (["--velocity", "difference", "--velocity-filter", "-1"], "--velocity-filter must be > 0"),
+                       (["--angle-noise", "-1"], "--angle-noise must be >= 0"),
+                       (["--angle-noise", "nan"], "--angle-noise must be finite"),
                        # read as 1,2 and run; simulate's memory error from inside the runs (exit 70)
                        (["--sweep", "1e-4,,1e-3"], "--sweep must be comma-separated numbers with none empty"),
                        (["--duration", "1e12"], "--duration 1e+12 s (100,000,000,000,000 steps")):

@@ -480,6 +480,13 @@ def run(args: argparse.Namespace) -> int:
     from .simulation import BYTES_PER_STEP
 
     try:
+        # checked by the options' own names (Sensor would name its arguments)
+        positive_float("--angle-noise", args.angle_noise, allow_zero=True)
+        if args.velocity_filter is not None:
+            positive_float("--velocity-filter", args.velocity_filter)
+            if args.velocity != "difference":
+                raise ValueError("--velocity-filter applies only to --velocity difference "
+                                 "(a measured velocity is not filtered)")
         sensor = Sensor(angle_noise_std=args.angle_noise, velocity=args.velocity,
                         velocity_filter_bandwidth=args.velocity_filter)
         items = args.sweep.split(",") if args.sweep.strip() else []
