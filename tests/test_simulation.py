@@ -150,7 +150,10 @@ def test_save_and_load(model, tmp_path):
      ({"x0": [0, 1]}, "x0"), ({"substeps": 0}, "substeps"), ({"state_bound": -1}, "state_bound"),
      ({"on_divergence": "ignore"}, "on_divergence"), ({"integrator": "euler"}, "integrator"),
      ({"seed": True}, "seed"), ({"plant": "x"}, "plant"), ({"disturbance": 0.1}, "disturbance"),
-     ({"integrator": "dop853", "substeps": 2}, "substeps")],
+     ({"integrator": "dop853", "substeps": 2}, "substeps"),
+     ({"duration": "5"}, "^duration must be a real number, not a string"),
+     ({"duration": True}, "^duration must be a real number, not a bool"),
+     ({"state_bound": "1e3"}, "^state_bound must be a real number, not a string")],
 )
 def test_bad_simulation_arguments_name_themselves(model, kw, name):
     with pytest.raises(ValueError, match=name):

@@ -477,3 +477,28 @@ def test_references_refuse_times_of_the_wrong_shape_or_kind(reference):
         reference(np.array([0.0, np.nan]))
     q, qd = reference(np.array([0.0, 1.0]))
     assert q.shape == qd.shape == (2, 2)
+
+
+def test_run_arguments_refuse_strings_parameters_read_them():
+    """simulate's, simulate_batch's and evaluate's run arguments refuse a string
+    (``duration="5"`` ran 5 s); the parameters of arms, references and disturbances keep reading
+    a numeric string as the number it spells (documented on TwoLinkArm)."""
+    from ditsmc._validation import finite_float, positive_float, real_number
+
+    for check in (real_number, positive_float, finite_float):
+        for text in ("5", np.str_("5")):
+            with pytest.raises(ValueError, match="^x must be a real number, not a string"):
+                check("x", text, strings=False)
+        assert check("x", "5") == 5.0
+    model = ditsmc.discretize(ditsmc.TwoLinkArm(), 0.01)
+    ref = PaperReference()
+    for name, call in (("duration", lambda: simulate(ADITSMC(model), ref, duration="0.1")),
+                       ("state_bound", lambda: simulate(ADITSMC(model), ref, duration=0.1, state_bound="1e3")),
+                       ("duration", lambda: simulate_batch([Scenario(ADITSMC(model))], ref, duration="0.1")),
+                       ("transient", lambda: simulate_batch([Scenario(ADITSMC(model))], ref, duration=0.1,
+                                                            transient="0")),
+                       ("transient", lambda: ditsmc.evaluate(simulate(ADITSMC(model), ref, duration=0.1),
+                                                             transient="0"))):
+        with pytest.raises(ValueError, match=f"^{name} must be a real number, not a string"):
+            call()
+    assert ditsmc.TwoLinkArm(q01="9.5").q01 == 9.5

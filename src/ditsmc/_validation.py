@@ -28,15 +28,19 @@ def overflow(what: str, args: dict[str, Any], detail: str) -> NonFiniteResult:
     return NonFiniteResult(f"{name} = {value} makes {what} overflow ({detail})")
 
 
-def real_number(name: str, value: Any) -> float:
+def real_number(name: str, value: Any, *, strings: bool = True) -> float:
     """``value`` as a float; bools, complex numbers and non-numbers refused, naming ``name``.
 
-    A numeric string ("0.01") is read as the number it spells (documented on TwoLinkArm);
+    A numeric string ("0.01") is read as the number it spells (documented on TwoLinkArm: the
+    parameters of arms, references and disturbances may come from text); ``strings=False``
+    refuses it, as simulate's run arguments do (``duration="5"`` is a mistake, not 5 s).
     ``True`` is not 1.0 here, unlike ``float(True)``.
     """
     kind = getattr(getattr(value, "dtype", None), "kind", None)
     if isinstance(value, bool) or kind == "b":
         raise ValueError(f"{name} must be a real number, not a bool (got {value!r})")
+    if not strings and (isinstance(value, (str, bytes)) or kind in ("U", "S")):
+        raise ValueError(f"{name} must be a real number, not a string (got {value!r})")
     if kind == "c" or isinstance(value, complex):
         raise ValueError(f"{name} must be a real number, got the complex {value!r}")
     try:
@@ -45,12 +49,13 @@ def real_number(name: str, value: Any) -> float:
         raise ValueError(f"{name} must be a real number, got {value!r}") from None
 
 
-def positive_float(name: str, value: Any, *, allow_zero: bool = False) -> float:
+def positive_float(name: str, value: Any, *, allow_zero: bool = False, strings: bool = True) -> float:
     """Return ``value`` as a finite float > 0 (or >= 0), else raise ValueError naming ``name``.
 
-    Bools and complex numbers are refused (``True`` is not a 1 s sampling period).
+    Bools and complex numbers are refused (``True`` is not a 1 s sampling period), and with
+    ``strings=False`` strings too (see :func:`real_number`).
     """
-    out = real_number(name, value)
+    out = real_number(name, value, strings=strings)
     if not np.isfinite(out):
         raise ValueError(f"{name} must be finite, got {out!r}")
     if out < 0 or (out == 0 and not allow_zero):
@@ -59,10 +64,10 @@ def positive_float(name: str, value: Any, *, allow_zero: bool = False) -> float:
     return out
 
 
-def finite_float(name: str, value: Any) -> float:
+def finite_float(name: str, value: Any, *, strings: bool = True) -> float:
     """Return ``value`` as a finite float, else raise ValueError naming ``name`` (bools and
-    complex numbers refused)."""
-    out = real_number(name, value)
+    complex numbers refused; strings too with ``strings=False``)."""
+    out = real_number(name, value, strings=strings)
     if not np.isfinite(out):
         raise ValueError(f"{name} must be finite, got {out!r}")
     return out

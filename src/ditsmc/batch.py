@@ -182,9 +182,9 @@ def simulate_batch(
     scenarios = tuple(scenarios)
     if not scenarios:
         raise ValueError("scenarios must hold at least one Scenario")
-    duration = positive_float("duration", duration)
-    transient = positive_float("transient", transient, allow_zero=True)
-    state_bound = positive_float("state_bound", state_bound)
+    duration = positive_float("duration", duration, strings=False)
+    transient = positive_float("transient", transient, allow_zero=True, strings=False)
+    state_bound = positive_float("state_bound", state_bound, strings=False)
     substeps = substeps_count("substeps", substeps)
     block_size = positive_int("block_size", block_size)
     keep_trajectories = flag("keep_trajectories", keep_trajectories)

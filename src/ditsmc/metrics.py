@@ -143,7 +143,7 @@ def evaluate(result: SimulationResult, *, transient: float = 20.0) -> Metrics:
         If a run that did not diverge has no sample after ``transient``, or the result holds
         non-finite values.
     """
-    transient = positive_float("transient", transient, allow_zero=True)
+    transient = positive_float("transient", transient, allow_zero=True, strings=False)
     n = result.u.shape[1] if result.u.ndim == 2 else 0
     N = len(result.t)
     if N == 0 and result.ok:

@@ -115,12 +115,12 @@ def simulate(
     if not isinstance(controller, Controller):
         raise ValueError(f"controller must be a ditsmc Controller, got {type(controller).__name__}")
     Ts = controller.Ts
-    duration = positive_float("duration", duration)
+    duration = positive_float("duration", duration, strings=False)
     n_steps = int(round(duration / Ts))
     if n_steps < 1:
         raise ValueError(f"duration={duration} s is shorter than one sample (Ts={Ts} s)")
     seed = seed_value("seed", seed)
-    state_bound = positive_float("state_bound", state_bound)
+    state_bound = positive_float("state_bound", state_bound, strings=False)
     one_of("on_divergence", on_divergence, ("raise", "return"))
     one_of("engine", engine, ("auto", "compiled", "python"))
     n = controller.n_joints
