@@ -103,8 +103,8 @@ MALFORMED = [
     # the sweep
     (GOOD + "[sweep]\nseeds = 0\n", "sweep.seeds must be an integer >= 1, got 0"),
     # a plan that cannot fit: refused by its estimate before planning (it stalled there)
-    (GOOD + "[sweep]\nseeds = 1000000000000\n", "sweep.seeds = 1,000,000,000,000 x 1 grid point(s) = "
-     "1,000,000,000,000 runs: their plan alone needs about 512 TB of memory"),
+    (GOOD + "[sweep]\nseeds = 1000000000000\n", ("sweep.seeds = 1,000,000,000,000 x 1 grid point(s) = "
+                                                 "1,000,000,000,000 runs: their plan alone needs about 512 TB of memory")),
     (GOOD + '[sweep]\nseed_scope = "global"\n', "sweep.seed_scope must be one of 'replica', 'run'"),
     (GOOD + '[sweep]\ngrid = [1, 2]\n', "sweep.grid must be a table of dotted keys to arrays"),
     (GOOD + '[sweep]\ngrid = { "controller.lambda1" = 0.9 }\n', "sweep.grid.controller.lambda1 must be a non-empty array of values, got 0.9"),
