@@ -450,12 +450,7 @@ def _check_seed_memory(name: str, n_seeds: int, horizon: float, workers: int) ->
     runs = len(TABLE2_ORDER) * n_seeds
     need = runs * _SCENARIO_BYTES + batch_memory(runs, _n_steps(horizon), keep_trajectories=False, workers=workers)
     check_memory(need, f"{name} {n_seeds:,} ({format_count(runs)} runs of {horizon:g} s, metrics only)",
-                 f"pass fewer seeds (about {n_seeds * _available_fraction(need):,.0f} fit)")
-
-
-def _available_fraction(need: int) -> float:
-    avail = available_bytes()
-    return 1.0 if avail is None else avail[0] / need
+                 "pass fewer seeds or a shorter horizon")
 
 
 def run_seeds(settings: Settings, n_seeds: int, *, workers: int | None = None) -> "SeedTable":
@@ -740,13 +735,13 @@ def _checked(args: argparse.Namespace) -> tuple[StudyPlan, Path]:
     seed_value("--seed", args.seed)
     n_seeds = _n_seeds("--seeds", getattr(args, "seeds", 0))
     positive_int("--jobs", args.jobs)
-    if n_seeds:
-        _check_seed_memory("--seeds", n_seeds, horizon, _cpu_count())
     plan = plan_study(variant=args.variant, horizon=horizon, seed=args.seed, noise=args.noise,
                       noise_levels=args.noise_levels)
     problem = _memory_problem(plan.specs, _cpu_count())
     if problem:
         raise ValueError(f"--horizon {horizon:g} s {problem}")
+    if n_seeds:  # after the horizon's own check: a horizon too long for one run is its fault
+        _check_seed_memory("--seeds", n_seeds, horizon, _cpu_count())
     out = check_output_dir(args.out, name="--out")
     return plan, out
 
