@@ -290,8 +290,8 @@ def test_bad_batches_name_the_problem(model):
     with pytest.raises(ValueError, match=r"^substeps = 1,000,000,000 is more than 10,000"):
         simulate_batch([Scenario(ADITSMC(model))], ditsmc.PaperReference(), duration=0.01, substeps=10**9)
     # a transient no sample passes: refused (it scored NaN max |e| and RMS for finished runs)
-    for kw in ({"duration": 1.0}, {"duration": 1.0, "transient": 1.0}, {"duration": 0.014, "transient": 0.012}):
-        with pytest.raises(ValueError, match=r"^transient = [\d.]+ s must be shorter than duration"):
+    for kw in ({"duration": 1.0}, {"duration": 1.0, "transient": 1.5}, {"duration": 0.014, "transient": 0.012}):
+        with pytest.raises(ValueError, match=r"^transient = [\d.]+ s leaves no sample: the run ends at t = "):
             simulate_batch([Scenario(ADITSMC(model))], ditsmc.PaperReference(), **kw)
     three = ditsmc.FunctionReference(lambda t: np.zeros((t.size, 3)), n_joints=3)
     with pytest.raises(ValueError, match="3 joints"):

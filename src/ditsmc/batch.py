@@ -145,9 +145,9 @@ def simulate_batch(
     duration : float
         s.
     transient : float
-        s excluded from max |e| and RMS (eq. 65-66 use the whole run); must be shorter than
-        ``duration`` (the default 20 s, as for :func:`~ditsmc.metrics.evaluate`, is refused for a
-        shorter run rather than scoring no sample).
+        s excluded from max |e| and RMS (eq. 65-66 use the whole run); must leave a sample, as
+        for :func:`~ditsmc.metrics.evaluate` (the default 20 s is refused for a shorter run
+        rather than scoring none).
     substeps : int
         RK4 steps per sample.
     state_bound : float
@@ -246,11 +246,11 @@ def simulate_batch(
             x0[i] = vector(f"scenarios[{i}].x0", sc.x0, 2 * n)
     streams = _streams(scenarios, seeds, n, Ts)
     late = np.flatnonzero(t_all >= transient - 1e-9)  # the samples evaluate() counts as late
-    if transient >= duration or not late.size:
-        # as run.transient in an experiment: else a finished run's max |e| and RMS would be NaN
-        raise ValueError(f"transient = {transient:g} s must be shorter than duration = {duration:g} s (the run "
-                         f"ends at t = {t_all[-1]:g} s): max |e| and RMS are scored after it (default 20 s, "
-                         f"as for evaluate); pass a smaller transient, e.g. transient=0")
+    if not late.size:
+        # evaluate's rule: else a finished run's max |e| and RMS would be NaN
+        raise ValueError(f"transient = {transient:g} s leaves no sample: the run ends at t = {t_all[-1]:g} s "
+                         f"(duration = {duration:g} s), and max |e| and RMS are scored from transient on "
+                         f"(default 20 s, as for evaluate); pass a smaller transient, e.g. transient=0")
     late_step = int(late[0])
     run = dict(reference=reference, duration=duration, transient=transient, substeps=substeps,
                state_bound=state_bound, keep_trajectories=keep_trajectories, workers=workers,

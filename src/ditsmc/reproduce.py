@@ -208,8 +208,10 @@ def simulate_runs(
 
     def simulate(spec: RunSpec) -> Run:
         start = time.perf_counter()
+        # the batch's own metrics are not used (_metrics scores the kept trajectory, its transient
+        # capped at the run's end): any transient that leaves a sample will do
         batch = simulate_batch([_scenario(spec)], setup(spec.reference).reference, duration=spec.horizon,
-                               transient=transient, keep_trajectories=True, workers=1)
+                               transient=0.0, keep_trajectories=True, workers=1)
         result = batch.results[0]
         return Run(spec=spec, result=result, metrics=_metrics(result, transient),
                    elapsed=time.perf_counter() - start)
@@ -480,7 +482,9 @@ def run_seeds(settings: Settings, n_seeds: int, *, workers: int | None = None) -
                      seed=seed) for seed in seeds for name in TABLE2_ORDER]
     start = time.perf_counter()
     batch = simulate_batch([_scenario(spec) for spec in specs], setup("paper").reference, duration=settings.horizon,
-                           transient=settings.transient, keep_trajectories=False, workers=workers)
+                           # capped at the runs' end, as _metrics caps Table 2's
+                           transient=min(settings.transient, _n_steps(settings.horizon) * PAPER_TS),
+                           keep_trajectories=False, workers=workers)
     elapsed = time.perf_counter() - start
     k = len(TABLE2_ORDER)
     ok = np.array([st == "ok" for st in batch.status])
