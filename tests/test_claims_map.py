@@ -444,6 +444,22 @@ def test_multiple_comparisons_are_counted_and_bonferroni_applied_to_the_p_values
     assert "2 verdicts would change" in cm._multiplicity(cmap)
 
 
+def test_judging_again_at_another_alpha_reuses_the_tests_and_gives_what_judging_afresh_gives(monkeypatch):
+    """judge(known=...) takes the signed-rank tests of an earlier judgement (bonferroni_changes
+    judges every point twice): the verdicts equal a fresh judgement at that alpha, field for
+    field, and no test is computed again (paired_test refused while it runs)."""
+    r = np.arange(7.0)
+    points = [_point(1.0 + r, 2.0 + r, 3.0 + r), _point(1.0 + r, 1.0 + r[::-1], 3.0 + r, e=0.01),
+              _headline_point([0.003, 0.005, 0.0035, 0.0045, 0.002, 0.006])]
+    for d in points:
+        first = cm.judge(d, SMALL)
+        fresh = cm.judge(d, SMALL, alpha=0.05 / 9)
+        with monkeypatch.context() as m:
+            m.setattr(cm, "paired_test", lambda *a, **k: pytest.fail("a test computed again"))
+            again = cm.judge(d, SMALL, alpha=0.05 / 9, known=first)
+        assert again == fresh
+
+
 def test_no_sample_after_the_transient_is_a_clear_error(tmp_path):
     s = cm.MapSettings(duration=0.01, transient=0.005, seeds=2)
     axes = PLANTED_AXES[:1]

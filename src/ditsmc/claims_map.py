@@ -525,7 +525,7 @@ def _diverged_note(d: PointData) -> str:
             + ", ".join(f"{n} {k}" for n, k in bad.items() if k) + "), each counted as worse than any finished run")
 
 
-def _ordering(d: PointData, *, alpha: float) -> dict[str, Verdict]:
+def _ordering(d: PointData, *, alpha: float, known: Mapping[str, Verdict] | None = None) -> dict[str, Verdict]:
     """The four ordering claims over every replica, diverged runs included.
 
     Unlike :func:`ditsmc.seed_stats.paired_claims` (Table 2, which leaves diverged seeds out) a
@@ -533,7 +533,8 @@ def _ordering(d: PointData, *, alpha: float) -> dict[str, Verdict]:
     finished one at the point, so that a pair where only one law diverged is a difference larger
     than any between finished runs, and a pair where both diverged a tie), and a claim that a law
     has the lowest metric cannot hold where that law diverged in any replica ("not established"
-    at best).  The evidence says how many replicas had a diverged run.
+    at best).  The evidence says how many replicas had a diverged run.  ``known``: this point's
+    verdicts at another alpha (:func:`judge`'s), whose tests are taken instead of computed again.
     """
     note = _diverged_note(d)
     out: dict[str, Verdict] = {}
@@ -549,7 +550,7 @@ def _ordering(d: PointData, *, alpha: float) -> dict[str, Verdict]:
             parts = []
             for other in (n for n in TABLE2_ORDER if n != who):
                 lo, hi = (who, other) if role == "best" else (other, who)
-                t = paired_test(vals[lo], vals[hi])
+                t = known[key].tests[other] if known is not None else paired_test(vals[lo], vals[hi])
                 tests[other] = t
                 parts.append(f"{lo} < {hi} in {100 * t.fraction:.0f} % of {t.n} replicas "
                              f"(p = {t.p_less:.2g}; reverse p = {t.p_greater:.2g})")
@@ -567,7 +568,7 @@ def _ordering(d: PointData, *, alpha: float) -> dict[str, Verdict]:
     return {k: out[k] for k in ("mse_aditsmc_best", "iafv_aditsmc_best", "mse_dsmc_worst", "iafv_dsmc_worst")}
 
 
-def _headline(d: PointData, *, det: bool, alpha: float, bound: float) -> Verdict:
+def _headline(d: PointData, *, det: bool, alpha: float, bound: float, known: Verdict | None = None) -> Verdict:
     """The headline, a bound on every run: see :func:`judge`."""
     e = np.max(d.max_abs_error["ADITSMC"], axis=1)
     ok = d.ok["ADITSMC"]
@@ -578,7 +579,7 @@ def _headline(d: PointData, *, det: bool, alpha: float, bound: float) -> Verdict
     if det:
         return Verdict(bool(e[0] <= bound), f"one noise-free run: max |e| = {e[0]:.3g} rad", deterministic=True)
     above = int(np.count_nonzero(e > bound))
-    t = paired_test(e, np.full_like(e, bound))
+    t = known.tests["bound"] if known is not None else paired_test(e, np.full_like(e, bound))
     evidence = (f"max |e| median {np.median(e):.3g} rad, worst {np.max(e):.3g} rad; above {bound:g} in {above} of "
                 f"{R} replicas (median above: p = {t.p_greater:.2g})")
     if above == 0:
@@ -589,7 +590,7 @@ def _headline(d: PointData, *, det: bool, alpha: float, bound: float) -> Verdict
 
 
 def judge(d: PointData, settings: MapSettings, *, alpha: float = ALPHA,
-          bound: float = HEADLINE_BOUND) -> dict[str, Verdict]:
+          bound: float = HEADLINE_BOUND, known: Mapping[str, Verdict] | None = None) -> dict[str, Verdict]:
     """Every claim of :data:`CLAIMS` at one point.
 
     * The ordering claims: :func:`_ordering` (every replica, a diverged run worse than any
@@ -599,13 +600,18 @@ def judge(d: PointData, settings: MapSettings, *, alpha: float = ALPHA,
       replica, or the median of max_j |e_j| - bound over the replicas is significantly above 0
       (one-sample signed-rank, p < ``alpha``); otherwise "mixed (k of R above)": some replicas
       exceed the bound but not a significant majority.  At a noise-free point: the one run.
+
+    ``known``: this point's verdicts judged before (at another ``alpha``, the same ``bound``):
+    their signed-rank tests do not depend on alpha and are reused, not computed again
+    (:func:`bonferroni_changes` judges every point a second time).
     """
     det = d.deterministic
     if det:
         out = {key: _deterministic_ordering(d, key) for key in CLAIMS if key != "headline_paper"}
     else:
-        out = _ordering(d, alpha=alpha)
-    out["headline_paper"] = _headline(d, det=det, alpha=alpha, bound=bound)
+        out = _ordering(d, alpha=alpha, known=known)
+    out["headline_paper"] = _headline(d, det=det, alpha=alpha, bound=bound,
+                                      known=None if known is None else known["headline_paper"])
     return out
 
 
@@ -765,7 +771,7 @@ def bonferroni_changes(cmap: ClaimsMap, *, alpha: float = ALPHA) -> list[tuple[s
     out = []
     for a in cmap.axes:
         for c, d in cmap.points[a.name].items():
-            strict = judge(d, cmap.settings, alpha=alpha / m)
+            strict = judge(d, cmap.settings, alpha=alpha / m, known=cmap.judged[a.name][c])
             for key, v in cmap.judged[a.name][c].items():
                 if strict[key].word != v.word:
                     out.append((a.name, c, key, v.word, strict[key].word))

@@ -9,6 +9,7 @@ that compute a study (:mod:`ditsmc.reproduce`), draw it (:mod:`ditsmc.figures`) 
 from __future__ import annotations
 
 import csv
+import functools
 import io
 import math
 import os
@@ -563,12 +564,15 @@ def _cpu_model() -> str:
     return platform.processor() or platform.machine()
 
 
+@functools.cache
 def git_revision() -> str:
     """The commit this copy of ditsmc came from: ``"git <sha>"``, with ``" with local changes"``
     when tracked files differed from it, or ``"not a git checkout"``.
 
     A built install (``pip install .``) reads it from ``ditsmc/_build_info.py``, written at build
-    time by ``setup.py``; a source checkout (editable install, ``PYTHONPATH``) asks git.
+    time by ``setup.py``; a source checkout (editable install, ``PYTHONPATH``) asks git, once per
+    process: ``ditsmc reproduce`` records it in its report and in each of the claims map's 16
+    stores, and three git commands each time cost 0.3-0.9 s of its wall time.
     """
     try:
         from . import _build_info  # type: ignore[attr-defined]
