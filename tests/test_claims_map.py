@@ -409,6 +409,21 @@ def test_a_map_without_a_zeta_axis_has_a_report_section_and_figures(planted, tmp
     assert "What it takes for ADITSMC" not in text and "#### Axis σ" in text
 
 
+def test_figures_drawn_a_few_at_a_time_are_those_drawn_all_at_once(planted, tmp_path):
+    """``ditsmc reproduce`` draws the map's figures in two processes, a share of the keys each
+    (draw(keys=)): every PNG is byte for byte the one a single draw() of all of them writes, and
+    a key that is not a figure is refused by name."""
+    whole = cm.draw(planted, tmp_path / "whole")
+    parts = {}
+    for i in range(2):
+        parts.update(cm.draw(planted, tmp_path / f"part{i}", keys=cm.FIGURE_KEYS[i::2]))
+    assert list(whole) == list(cm.FIGURE_KEYS) and set(parts) == set(whole)
+    for key, path in whole.items():
+        assert parts[key].read_bytes() == path.read_bytes(), key
+    with pytest.raises(ValueError, match="fig99"):
+        cm.draw(planted, tmp_path, keys=["fig99"])
+
+
 def test_the_settings_sentence_warns_from_the_numbers():
     """Coverage of the 250 s period after the transient: 0.01 s is 0.004 %; 2^-4 = 0.0625 >= 0.05
     cannot be significant, 2^-5 = 0.03125 can; the defaults (100 s = 40 %, 2^-20) do not warn."""
@@ -497,7 +512,7 @@ def test_a_full_disk_while_the_map_runs_is_a_write_failure(tmp_path, monkeypatch
     def full(*args, **kwargs):
         raise OSError(errno.ENOSPC, "No space left on device")
 
-    monkeypatch.setattr(cm, "run_map", full)
+    monkeypatch.setattr(cm, "sweep_steps", lambda *a, **k: [full])  # reproduce sweeps step by step, beside
     out = tmp_path / "paper"
     assert main(["reproduce", "--out", str(out), *SHORT]) == 4
     err = capsys.readouterr().err

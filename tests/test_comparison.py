@@ -3,6 +3,7 @@
 import math
 
 import numpy as np
+import pytest
 
 from ditsmc import comparison as C
 from ditsmc.report import _beyond_section
@@ -39,6 +40,26 @@ def test_report_section_renders_every_table():
     for label in [*C.DESIGNS, *C.PAPER_DESIGNS, "momentum", "eso"]:
         assert label in text, label
     assert np.isfinite([r.iafv for r in b.noisy]).all()
+
+
+def test_a_forked_share_gives_the_comparison_computed_here():
+    """start_beyond(fork=True) computes FORKED_SHARE in a forked process (ditsmc reproduce): every
+    number equals run_beyond's but the timed us/step and the elapsed wall time; the rows keep
+    their order.  (Run where no other thread runs, as can_fork requires.)"""
+    from dataclasses import replace
+
+    from ditsmc._forked import can_fork
+
+    if not can_fork():
+        pytest.skip("no fork here, or another thread runs")
+    here = C.run_beyond(horizon=1.0)
+    with C.start_beyond(horizon=1.0, fork=True) as run:
+        assert run.forked
+        there = run.finish()
+    untimed = lambda rows: [replace(r, us_per_step=0.0) for r in rows]  # noqa: E731
+    assert untimed(there.extended) == untimed(here.extended) and untimed(there.noisy) == untimed(here.noisy)
+    assert there.estimators == here.estimators and (there.duration, there.transient) == (here.duration, here.transient)
+    assert {label for part, label in C.FORKED_SHARE} <= {r.label for r in there.noisy}
 
 
 def test_compare_cli_names_bad_options(capsys):

@@ -63,9 +63,9 @@ from .seed_stats import (
 from .study import HEADLINE_BOUND, TABLE2_ORDER, md_cell
 
 __all__ = [
-    "AXES", "CLAIMS", "GAINS_STORE", "Axis", "ClaimsMap", "Difference", "MapSettings", "PointData", "Verdict",
+    "AXES", "CLAIMS", "FIGURE_KEYS", "GAINS_STORE", "Axis", "ClaimsMap", "Difference", "MapSettings", "PointData", "Verdict",
     "difference", "draw", "experiment_texts", "judge", "load_text", "read_map", "report_section", "run_map",
-    "settings_for", "summary_line", "swept_beside", "verdict_table", "with_claims_map", "write",
+    "settings_for", "sibling", "summary_line", "sweep_steps", "swept_beside", "verdict_table", "with_claims_map", "write",
 ]
 
 #: Period of §4.2's reference, s (omega = 0.008 pi rad/s).
@@ -243,6 +243,27 @@ def load_text(text: str, name: str) -> tuple[Any, Any]:
     return prepare(parse_text(text, name=name, path=Path(name)))
 
 
+def sweep_steps(root: str | Path, settings: MapSettings = MapSettings(), *, axes: Sequence[Axis] = AXES,
+                workers: int | None = None, log: Callable[[str], None] | None = None) -> list[Callable[[], None]]:
+    """:func:`run_map`'s experiments, one callable each, to be called in order (by :func:`run_map`,
+    or submitted one by one to a thread, which ``ditsmc reproduce`` can then stop between two of
+    them).  Each writes ``root/<name>.toml`` and sweeps into the store ``root/<name>/``."""
+    from .experiments import run_sweep
+    from .results import atomic_write
+
+    root = Path(root)
+
+    def step(name: str, text: str) -> None:
+        root.mkdir(parents=True, exist_ok=True)
+        atomic_write(root / f"{name}.toml", lambda fh: fh.write(text), mode="w")
+        exp, builder = load_text(text, f"claims_map/{name}.toml")
+        done = run_sweep(exp, builder, root / name, executor="local", workers=workers)
+        if log is not None:
+            log(f"claims map: {done.line()}")
+
+    return [lambda name=name, text=text: step(name, text) for name, text in experiment_texts(settings, axes).items()]
+
+
 def run_map(root: str | Path, settings: MapSettings = MapSettings(), *, axes: Sequence[Axis] = AXES,
             workers: int | None = None, log: Callable[[str], None] | None = None) -> float:
     """Run every experiment of the map into ``root``: ``root/<name>.toml`` and the store
@@ -253,18 +274,10 @@ def run_map(root: str | Path, settings: MapSettings = MapSettings(), *, axes: Se
     float
         Wall time, s.
     """
-    from .experiments import run_sweep
-    from .results import atomic_write
-
-    root = Path(root)
-    root.mkdir(parents=True, exist_ok=True)
+    Path(root).mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
-    for name, text in experiment_texts(settings, axes).items():
-        atomic_write(root / f"{name}.toml", lambda fh, t=text: fh.write(t), mode="w")
-        exp, builder = load_text(text, f"claims_map/{name}.toml")
-        done = run_sweep(exp, builder, root / name, executor="local", workers=workers)
-        if log is not None:
-            log(f"claims map: {done.line()}")
+    for step in sweep_steps(root, settings, axes=axes, workers=workers, log=log):
+        step()
     return time.perf_counter() - start
 
 
@@ -902,14 +915,24 @@ def _finish(fig: Any) -> None:
 _COLOR = {"holds": "tab:green", "fails": "tab:red", "mixed": "tab:orange", "not established": "0.6"}
 
 
-def draw(cmap: ClaimsMap, directory: str | Path) -> dict[str, Path]:
+#: The keys of :func:`draw`'s figures, in its order.
+FIGURE_KEYS: tuple[str, ...] = (*CLAIMS, "aditsmc_vs_ditsmc")
+
+
+def draw(cmap: ClaimsMap, directory: str | Path, *, keys: Sequence[str] | None = None) -> dict[str, Path]:
     """One figure per claim (and ADITSMC against DITSMC) into ``directory``: key -> path.
 
     Each figure has a panel per axis: the quantity behind the claim (the median ratio of the
     claimed-better to the claimed-worse law per pair, or ADITSMC's max |e| against the bound),
     each point coloured by its verdict.  The sixth panel: the legend of the verdicts, or (ADITSMC
     against DITSMC) the RMS of beta_hat along zeta against DITSMC's fixed beta Ts^2.
+    ``keys``: only these of :data:`FIGURE_KEYS` (each figure is drawn alone, the same whatever
+    else is drawn; ``ditsmc reproduce`` draws them in two processes).
     """
+    unknown = set(keys or ()) - set(FIGURE_KEYS)
+    if unknown:
+        raise ValueError(f"keys must be among {FIGURE_KEYS}, got {sorted(unknown)}")
+    wanted = FIGURE_KEYS if keys is None else tuple(keys)
     import matplotlib
 
     matplotlib.use("Agg")
@@ -920,6 +943,8 @@ def draw(cmap: ClaimsMap, directory: str | Path) -> dict[str, Path]:
     judged = cmap.judged
     out: dict[str, Path] = {}
     for key, paper in CLAIMS.items():
+        if key not in wanted:
+            continue
         fig, axes = _panels(plt, len(cmap.axes))
         for ax, a in zip(axes, cmap.axes):
             xs = list(a.coords)
@@ -964,6 +989,8 @@ def draw(cmap: ClaimsMap, directory: str | Path) -> dict[str, Path]:
         fig.savefig(path, dpi=90)
         plt.close(fig)
         out[key] = path
+    if "aditsmc_vs_ditsmc" not in wanted:
+        return out
     fig, axes = _panels(plt, len(cmap.axes))
     for ax, a in zip(axes, cmap.axes):
         xs = list(a.coords)
@@ -1027,17 +1054,10 @@ def with_claims_map(study: Any, root: str | Path, settings: MapSettings = MapSet
 
 
 @contextmanager
-def swept_beside(study: Any, out: str | Path, *, skip: bool = False,
-                 log: Callable[[str], None] | None = None) -> Iterator[Any]:
-    """``ditsmc reproduce``'s hook: ``study`` with its claims map (:func:`settings_for` the
-    study), swept into a temporary sibling of ``out`` that lives while the block runs (the output
-    is written in it, :func:`write` copies the stores in) and is removed after, also on error or
-    Ctrl-C.  Named like :func:`ditsmc._outdir.staged`'s siblings, so that a sibling left by a
-    killed run is removed by the next run into ``out``.  ``skip``: yield ``study`` unchanged.
-    """
-    if skip:
-        yield study
-        return
+def sibling(out: str | Path) -> Iterator[Path]:
+    """A temporary sibling directory of ``out`` for the map's stores, that lives while the block
+    runs and is removed after, also on error or Ctrl-C.  Named like :func:`ditsmc._outdir.staged`'s
+    siblings, so that a sibling left by a killed run is removed by the next run into ``out``."""
     from . import _outdir
 
     out = Path(out)
@@ -1045,6 +1065,23 @@ def swept_beside(study: Any, out: str | Path, *, skip: bool = False,
     root = Path(tempfile.mkdtemp(dir=out.parent, prefix=f".{out.name}.{os.getpid()}.claims-map.",
                                  suffix=_outdir.PARTIAL_SUFFIX))
     try:
+        yield root
+    finally:
+        shutil.rmtree(root, ignore_errors=True)
+
+
+@contextmanager
+def swept_beside(study: Any, out: str | Path, *, skip: bool = False,
+                 log: Callable[[str], None] | None = None) -> Iterator[Any]:
+    """``study`` with its claims map (:func:`settings_for` the study), swept into a :func:`sibling`
+    of ``out`` that lives while the block runs (the output is written in it, :func:`write` copies
+    the stores in).  ``skip``: yield ``study`` unchanged.  (``ditsmc reproduce`` runs the map's
+    sweeps beside its other work instead: :func:`sweep_steps`, then :func:`read_map`.)
+    """
+    if skip:
+        yield study
+        return
+    with sibling(out) as root:
         settings = settings_for(study.settings)
         if log is not None:
             log(f"claims map: {settings.describe()}")
@@ -1052,16 +1089,15 @@ def swept_beside(study: Any, out: str | Path, *, skip: bool = False,
         if log is not None:
             log(study.claims_map.summary_line())
         yield study
-    finally:
-        shutil.rmtree(root, ignore_errors=True)
 
 
-def write(cmap: ClaimsMap, out: str | Path, figures_dir: str | Path) -> tuple[list[Path], dict[str, Path]]:
+def write(cmap: ClaimsMap, out: str | Path, figures_dir: str | Path | None) -> tuple[list[Path], dict[str, Path]]:
     """Copy the map's experiment files and stores to ``out/claims_map`` and draw its figures
-    into ``figures_dir``; returns (files written, figure key -> path)."""
+    into ``figures_dir`` (None: no figures, drawn elsewhere); returns (files written, figure key
+    -> path)."""
     dest = Path(out) / "claims_map"
     shutil.copytree(cmap.root, dest)
     files = sorted(p for p in dest.rglob("*") if p.is_file())
-    figs = draw(cmap, figures_dir)
+    figs = draw(cmap, figures_dir) if figures_dir is not None else {}
     return files + list(figs.values()), figs
 

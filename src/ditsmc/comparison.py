@@ -47,8 +47,8 @@ from .references import PaperReference
 from .sensors import Sensor
 from .simulation import simulate
 
-__all__ = ["DESIGNS", "EstimatorResponse", "TrackingRow", "estimator_response", "format_estimators",
-           "format_tracking", "noise_sweep", "run", "step_load_recovery", "tracking"]
+__all__ = ["DESIGNS", "Beyond", "BeyondRun", "EstimatorResponse", "FORKED_SHARE", "TrackingRow", "estimator_response", "format_estimators",
+           "format_tracking", "noise_sweep", "run", "run_beyond", "start_beyond", "step_load_recovery", "tracking"]
 
 #: The issue's scenario: 1e-4 rad of angle noise; the estimators at 30 rad/s, the lowest bandwidth at
 #: which the best of them brings a 20 N*m step load back within 0.004 rad in under 1 s (20 rad/s:
@@ -366,21 +366,94 @@ class Beyond:
     elapsed: float
 
 
-def run_beyond(*, horizon: float = BEYOND_DURATION, seed: int = 0) -> Beyond:
-    """The short comparison for the report: runs of ``min(horizon, BEYOND_DURATION)`` s."""
+#: The runs of "Beyond the paper" that :func:`start_beyond` computes in a forked process when asked
+#: to: about half of its CPU time (measured one by one, CPU s at load 3.5: these 3.3 of 6.6; the
+#: paper's laws with the one-step delay estimate, whose timed ``step`` loads the compiled law, stay
+#: in the calling process with the estimator responses).
+FORKED_SHARE: tuple[tuple[str, str], ...] = (
+    ("noisy", "ADITSMC + filtered-tde"), ("noisy", "ADITSMC + momentum"), ("noisy", "ADITSMC + eso"),
+    ("noisy", "DSMC, no estimator, high beta"), ("noisy", "PID + gravity"),
+)
+
+
+def _beyond_tasks(duration: float, transient: float, seed: int) -> dict[Any, Callable[[], Any]]:
+    """Every independent part of the report's comparison: ``("extended", label)`` and ``("noisy",
+    label)`` -> the design's :class:`TrackingRow` (:func:`tracking` of that label alone: each run
+    has its own seed, so the row is the one a :func:`tracking` of every label gives), and
+    ``"estimators"`` -> :func:`estimator_response`.  In the order of the :class:`Beyond`."""
     from .controllers import DITSMC
 
-    start = time.perf_counter()
-    duration = min(horizon, BEYOND_DURATION)
-    transient = min(TRANSIENT, duration / 2)
     paper = {PAPER_DESIGNS[0]: lambda m, bw: DSMC(m), PAPER_DESIGNS[1]: lambda m, bw: DITSMC(m),
              PAPER_DESIGNS[2]: lambda m, bw: ADITSMC(m)}
     baselines = ("DSMC, no estimator, high beta", "computed torque", "PID + gravity")
-    extended = tracking(duration=duration, angle_noise=0.0, seed=seed, transient=transient,
-                        designs={**paper, **{k: DESIGNS[k] for k in baselines}})
-    noisy = tracking(duration=duration, seed=seed, transient=transient)
-    estimators = estimator_response(seed=seed)
-    return Beyond(duration, transient, extended, noisy, estimators, time.perf_counter() - start)
+    extended = {**paper, **{k: DESIGNS[k] for k in baselines}}
+    tasks: dict[Any, Callable[[], Any]] = {}
+    for label in extended:
+        tasks["extended", label] = lambda label=label: tracking(
+            duration=duration, angle_noise=0.0, seed=seed, transient=transient, designs=extended, labels=[label])[0]
+    for label in DESIGNS:
+        tasks["noisy", label] = lambda label=label: tracking(duration=duration, seed=seed, transient=transient,
+                                                             labels=[label])[0]
+    tasks["estimators"] = lambda: estimator_response(seed=seed)
+    return tasks
+
+
+def _run_tasks(tasks: dict[Any, Callable[[], Any]], keys: Sequence[Any]) -> dict[Any, Any]:
+    return {key: tasks[key]() for key in keys}
+
+
+class BeyondRun:
+    """The report's comparison under way (:func:`start_beyond`): :meth:`finish` runs what is left
+    here and returns the :class:`Beyond`; :meth:`close` (``with`` does it) stops a forked share
+    still running."""
+
+    def __init__(self, *, horizon: float, seed: int, fork: bool) -> None:
+        from ._forked import Forked, can_fork
+
+        self._start = time.perf_counter()
+        self.duration = min(horizon, BEYOND_DURATION)
+        self.transient = min(TRANSIENT, self.duration / 2)
+        self._tasks = _beyond_tasks(self.duration, self.transient, seed)
+        self._forked = Forked(_run_tasks, self._tasks, FORKED_SHARE) if fork and can_fork() else None
+
+    @property
+    def forked(self) -> bool:
+        """Whether a share of the runs is computed in a forked process."""
+        return self._forked is not None
+
+    def finish(self) -> Beyond:
+        """Run the parts not forked (all of them without a fork), wait for the forked ones, and
+        return the comparison; its ``elapsed`` is the wall time since :func:`start_beyond`."""
+        forked = FORKED_SHARE if self._forked is not None else ()
+        done = _run_tasks(self._tasks, [k for k in self._tasks if k not in forked])
+        if self._forked is not None:
+            done.update(self._forked.result())
+        rows = lambda part: [done[k] for k in self._tasks if k[0] == part]  # noqa: E731
+        return Beyond(self.duration, self.transient, rows("extended"), rows("noisy"), done["estimators"],
+                      time.perf_counter() - self._start)
+
+    def close(self) -> None:
+        if self._forked is not None:
+            self._forked.close()
+
+    def __enter__(self) -> BeyondRun:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def start_beyond(*, horizon: float = BEYOND_DURATION, seed: int = 0, fork: bool = False) -> BeyondRun:
+    """Start the report's comparison (:func:`run_beyond`); ``fork``: compute :data:`FORKED_SHARE`
+    in a forked process started now (:mod:`ditsmc._forked`; only where :func:`ditsmc._forked.can_fork`,
+    else everything runs in :meth:`BeyondRun.finish`).  The numbers do not depend on it."""
+    return BeyondRun(horizon=horizon, seed=seed, fork=fork)
+
+
+def run_beyond(*, horizon: float = BEYOND_DURATION, seed: int = 0) -> Beyond:
+    """The short comparison for the report: runs of ``min(horizon, BEYOND_DURATION)`` s."""
+    with start_beyond(horizon=horizon, seed=seed) as run:
+        return run.finish()
 
 
 # ---------------------------------------------------------------------- tables and figures

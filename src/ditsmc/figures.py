@@ -425,6 +425,14 @@ def _render_forked(keys: list[str]) -> list[tuple[str, Path]]:
     return _render(_FORKED[0], _FORKED[1], keys)
 
 
+def _call(task: tuple[Callable[..., Any], tuple, dict]) -> Any:
+    """In a drawing process: one task of :meth:`Ahead.draw_more`."""
+    fn, args, kwargs = task
+    if _PARENT is not None and os.getppid() != _PARENT:
+        os._exit(1)  # the parent is gone: draw no more (where prctl is missing)
+    return fn(*args, **kwargs)
+
+
 def _drawing_process(parent: int) -> None:
     """Pool initializer: a drawing process ends with the process that started it.
 
@@ -471,6 +479,7 @@ class Ahead:
     def __init__(self, study: Study, keys: list[str], jobs: int, tmp: Path, pool: Any, pending: Any) -> None:
         self.study, self.keys, self.jobs, self.tmp = study, keys, jobs, tmp
         self._pool, self._pending = pool, pending
+        self._more: list[Any] = []
 
     def matches(self, study: Study) -> bool:
         """Whether ``study``'s figures are these: the same runs and settings, object for object."""
@@ -489,6 +498,33 @@ class Ahead:
             shutil.move(drawn[key], target)
             done[key] = target
         return done
+
+    def draw_more(self, draw: Callable[..., dict[str, Path]], shares: list[tuple[tuple, dict]]) -> Callable[[Path], dict[str, Path]]:
+        """Queue more figures on the drawing processes, after this study's: ``draw(*args,
+        directory=<a fresh directory under the temporary one>, **kwargs)`` for each ``(args,
+        kwargs)`` of ``shares``, returning key -> PNG path.  ``draw`` and the arguments are
+        pickled to the processes (a module-level function; data).  Returns ``collect(out)``,
+        which waits for them, moves the PNGs into ``out`` and returns key -> path there, in the
+        order of ``shares``."""
+        tasks = []
+        for i, (args, kwargs) in enumerate(shares):
+            where = self.tmp / f"more{len(self._more)}-{i}"
+            where.mkdir(parents=True)
+            tasks.append((draw, args, {**kwargs, "directory": where}))
+        pending = self._pool.map_async(_call, tasks)
+        self._more.append(pending)
+
+        def collect(out: Path) -> dict[str, Path]:
+            import shutil
+
+            out.mkdir(parents=True, exist_ok=True)
+            done = {}
+            for part in pending.get():
+                for key, path in part.items():
+                    done[key] = Path(shutil.move(path, out / Path(path).name))
+            return done
+
+        return collect
 
     def close(self) -> None:
         import shutil

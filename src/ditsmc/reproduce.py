@@ -23,6 +23,7 @@ The computation and the file writing are separate:
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
 import os
 import sys
@@ -75,6 +76,7 @@ from .study import (
 
 if TYPE_CHECKING:
     from . import figures
+    from .comparison import BeyondRun
     from .seed_stats import SeedTable
 
 __all__ = [
@@ -494,36 +496,62 @@ def with_beyond(study: Study) -> Study:
     return replace(study, beyond=run_beyond(horizon=study.settings.horizon, seed=study.settings.seed))
 
 
-def _seeds_beside_beyond(study: Study, n_seeds: int, *, beyond: bool, log: Callable[[str], None]) -> Study:
-    """``study`` with Table 2 over ``n_seeds`` seeds (if any) and "Beyond the paper" (if
-    ``beyond``), the two side by side: the seed batch in a thread (the compiled engine releases
-    the GIL) while this thread runs the comparison, which is Python code on one core.  Neither
-    reads what the other computes, and every run has its own seed, so the numbers are those of
-    :func:`with_seeds` then :func:`with_beyond`; only the wall times overlap."""
+class _MapFailed(Exception):
+    """The claims map could not write or read its stores (``ditsmc reproduce``: a write failure)."""
+
+
+def _side_by_side(study: Study, n_seeds: int, *, beyond: BeyondRun | None, map_root: Path | None,
+                  log: Callable[[str], None]) -> Study:
+    """``study`` with Table 2 over ``n_seeds`` seeds (if any), "Beyond the paper" (if ``beyond``,
+    started by :func:`ditsmc.comparison.start_beyond`, maybe with a share in a forked process)
+    and the claims map (swept into ``map_root``, if given), side by side: the seed batch and then
+    the map's sweeps (compiled batches, which release the GIL) in a thread, one after another,
+    while this thread finishes the comparison (Python, one core), then reads the map.  None of
+    them reads what another computes, and every run has its own seed, so the numbers are those of
+    :func:`with_seeds`, :func:`with_beyond` and :func:`ditsmc.claims_map.with_claims_map` one
+    after another; only the wall times overlap.  The map's OSError or ValueError (writing or
+    reading its stores) comes out as :class:`_MapFailed`."""
     from dataclasses import replace
 
-    from .comparison import run_beyond
+    from . import claims_map
 
-    if not n_seeds:
-        if not beyond:
-            return study
-        study = replace(study, beyond=run_beyond(horizon=study.settings.horizon, seed=study.settings.seed))
-        log(f"beyond the paper (estimators and baselines): {study.beyond.elapsed:.1f} s")
-        return study
-    log(f"Table 2 at {n_seeds} seeds: {3 * n_seeds} runs, metrics only")
-    if not beyond:
-        study = with_seeds(study, n_seeds)
-        log(f"Table 2 over {study.seeds.describe()}")
-        return study
-    pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="ditsmc-seeds")
-    try:
-        seeds = pool.submit(run_seeds, study.settings, n_seeds)
-        extra = run_beyond(horizon=study.settings.horizon, seed=study.settings.seed)
-        log(f"beyond the paper (estimators and baselines): {extra.elapsed:.1f} s")
-        study = replace(study, seeds=seeds.result(), beyond=extra)
+    settings = claims_map.settings_for(study.settings) if map_root is not None else None
+    if n_seeds:
+        log(f"Table 2 at {n_seeds} seeds: {3 * n_seeds} runs, metrics only")
+    if settings is not None:
+        log(f"claims map: {settings.describe()}, beside")
+    clock: dict[str, float] = {}
+
+    def timed(step: Callable[[], None], first: bool) -> Callable[[], None]:
+        def run() -> None:
+            if first:
+                clock["start"] = time.perf_counter()
+            step()
+            clock["end"] = time.perf_counter()
+        return run
+
+    steps = [] if settings is None else claims_map.sweep_steps(map_root, settings)
+    pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="ditsmc-beside")
+    try:  # one task at a time in the thread: Ctrl-C waits for the one in flight only
+        seeds = pool.submit(run_seeds, study.settings, n_seeds) if n_seeds else None
+        sweeps = [pool.submit(timed(step, i == 0)) for i, step in enumerate(steps)]
+        if beyond is not None:
+            study = replace(study, beyond=beyond.finish())
+            log(f"beyond the paper (estimators and baselines): {study.beyond.elapsed:.1f} s")
+        if seeds is not None:
+            study = replace(study, seeds=seeds.result())
+            log(f"Table 2 over {study.seeds.describe()}")
+        if settings is not None:
+            try:
+                for f in sweeps:
+                    f.result()
+                cmap = claims_map.read_map(map_root, settings)
+            except (OSError, ValueError) as exc:
+                raise _MapFailed(str(exc)) from exc
+            study = replace(study, claims_map=replace(cmap, elapsed=clock["end"] - clock["start"]))
+            log(study.claims_map.summary_line())
     finally:
         pool.shutdown(wait=True, cancel_futures=True)  # Ctrl-C: the batch in flight ends first
-    log(f"Table 2 over {study.seeds.describe()}")
     return study
 
 
@@ -568,7 +596,8 @@ def write_outputs(
     runs, the complex-reference run and the literal runs, diverged ones partial),
     ``figures/*.png`` (:func:`ditsmc.figures.write_figures`, drawn in ``jobs`` processes) and
     ``report.md``; ``ahead``: figures already being drawn (:func:`ditsmc.figures.draw_ahead`),
-    waited for and moved in instead (the ``figures`` time is then the wait).  They are written into a temporary sibling of ``out_dir`` that then takes its
+    waited for and moved in instead (the ``figures`` time is then the wait), and the claims
+    map's figures drawn there too while the report is rendered here.  They are written into a temporary sibling of ``out_dir`` that then takes its
     place in one step: an existing ``out_dir`` (checked by :func:`check_output_dir`) is replaced
     whole, and an interrupted write leaves it as it was.
 
@@ -615,22 +644,39 @@ def write_outputs(
         if not drawn:
             say(f"drawing {len(figures.FIGURES) if study.literal else len(figures.FIGURES) - 1} figures "
                 f"in {jobs} process{'es' if jobs > 1 else ''}")
+        map_ahead = None
+        if study.claims_map is not None and drawn:  # its figures too, there, while the report is rendered here
+            from .claims_map import FIGURE_KEYS, draw
+
+            map_ahead = ahead.draw_more(draw, [((study.claims_map,), {"keys": FIGURE_KEYS[i::ahead.jobs]})
+                                               for i in range(ahead.jobs)])
         figs = figures.write_figures(study, stage / "figures", jobs=jobs, ahead=ahead)
+        map_figs: dict[str, Path] = {}
         if study.claims_map is not None:  # its stores and experiment files, and a figure per claim
+            from .claims_map import FIGURE_KEYS
             from .claims_map import write as write_map
 
-            map_files, map_figs = write_map(study.claims_map, stage, stage / "figures")
+            map_files, map_figs = write_map(study.claims_map, stage, None if map_ahead else stage / "figures")
             files += [p for p in map_files if p.suffix != ".png"]
+            if map_ahead:  # where they will be
+                map_figs = {k: stage / "figures" / f"claims_map_{k}.png" for k in FIGURE_KEYS}
             figs = {**figs, **{f"claims_map_{k}": p for k, p in map_figs.items()}}
         times["figures"] = time.perf_counter() - t0
         files += list(figs.values())
-        say(f"figures: {len(figs)} PNG " + (f"(drawn ahead), waited {times['figures']:.2f} s" if drawn
-                                           else f"in {times['figures']:.2f} s"))
 
         t0 = time.perf_counter()
         text = report.render(study, {k: p.relative_to(stage) for k, p in figs.items()})
         files.append(atomic_write(stage / "report.md", lambda fh: fh.write(text), mode="w"))
         times["report"] = time.perf_counter() - t0
+        if map_ahead:
+            t0 = time.perf_counter()
+            got = map_ahead(stage / "figures")
+            if got != map_figs:
+                raise RuntimeError(f"the claims map's figures came back as {sorted(got.values())}, "
+                                   f"not {sorted(map_figs.values())}")
+            times["figures"] += time.perf_counter() - t0
+        say(f"figures: {len(figs)} PNG " + (f"(drawn ahead), waited {times['figures']:.2f} s" if drawn
+                                           else f"in {times['figures']:.2f} s"))
         say(f"report: {out / 'report.md'} in {times['report']:.2f} s")
     return {"files": [out / p.relative_to(stage) for p in files],
             "figures": {k: out / p.relative_to(stage) for k, p in figs.items()}, "times": times}
@@ -847,26 +893,44 @@ def run(args: argparse.Namespace) -> int:
         study = simulate_plan(plan, progress=progress)
     log(f"simulations done in {study.elapsed:.1f} s")
     from . import figures
+    from .claims_map import sibling
+    from .comparison import start_beyond
 
-    # The figures show the runs above only: drawn in other processes while the seeds and the
-    # comparison run here (forked now, while no other thread runs).
-    ahead = figures.draw_ahead(study, jobs=args.jobs)
+    # Forked now, while no other thread runs: a share of "Beyond the paper" (Python-engine runs)
+    # in a process of its own, and the figures (they show the runs above only) in others.
+    beyond = (None if getattr(args, "no_beyond", False)
+              else start_beyond(horizon=s.horizon, seed=s.seed, fork=True))
+    ahead = None
     try:
+        if beyond is not None and beyond.forked:
+            log("beyond the paper: a share of its runs in a forked process, beside what follows")
+        ahead = figures.draw_ahead(study, jobs=args.jobs)
         if ahead is not None:
             log(f"drawing {len(ahead.keys)} figures in {ahead.jobs} processes, beside what follows")
-        n_seeds = getattr(args, "seeds", 0)
-        study = _seeds_beside_beyond(study, n_seeds, beyond=not getattr(args, "no_beyond", False), log=log)
-        from .claims_map import swept_beside
+        skip_map = bool(getattr(args, "no_claims_map", False))
 
-        try:  # the claims map writes its stores (beside --out) too: a full disk there is a write failure
-            with swept_beside(study, out, skip=bool(getattr(args, "no_claims_map", False)), log=log) as study:
-                written = write_outputs(study, out, jobs=args.jobs, log=log, ahead=ahead)
-        except (OSError, ValueError) as exc:
+        def write_failed(exc: BaseException) -> int:
             return fail(f"could not write --out {args.out}: {exc}; the previous output, if any, is kept",
                         EXIT_WRITE_FAILED)
+
+        with contextlib.ExitStack() as stack:  # the map's stores beside --out: a full disk there is a write failure
+            try:
+                map_root = None if skip_map else stack.enter_context(sibling(out))
+            except OSError as exc:
+                return write_failed(exc)
+            try:
+                study = _side_by_side(study, getattr(args, "seeds", 0), beyond=beyond, map_root=map_root, log=log)
+            except _MapFailed as exc:
+                return write_failed(exc)
+            try:
+                written = write_outputs(study, out, jobs=args.jobs, log=log, ahead=ahead)
+            except (OSError, ValueError) as exc:
+                return write_failed(exc)
     finally:
         if ahead is not None:
             ahead.close()
+        if beyond is not None:
+            beyond.close()
 
     for r in study.main_runs():
         if not r.ok:
