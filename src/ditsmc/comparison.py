@@ -367,12 +367,13 @@ class Beyond:
 
 
 #: The runs of "Beyond the paper" that :func:`start_beyond` computes in a forked process when asked
-#: to: about half of its CPU time (measured one by one, CPU s at load 3.5: these 3.3 of 6.6; the
+#: to: more than half of its CPU time (measured one by one, CPU s at load 3.5: these 3.7 of 6.6; the
 #: paper's laws with the one-step delay estimate, whose timed ``step`` loads the compiled law, stay
-#: in the calling process with the estimator responses).
+#: in the calling process with the estimator responses, and ``ditsmc reproduce`` does more there
+#: meanwhile: :meth:`BeyondRun.finish`).
 FORKED_SHARE: tuple[tuple[str, str], ...] = (
     ("noisy", "ADITSMC + filtered-tde"), ("noisy", "ADITSMC + momentum"), ("noisy", "ADITSMC + eso"),
-    ("noisy", "DSMC, no estimator, high beta"), ("noisy", "PID + gravity"),
+    ("noisy", "DSMC, no estimator, high beta"), ("noisy", "computed torque"), ("noisy", "PID + gravity"),
 )
 
 
@@ -421,11 +422,14 @@ class BeyondRun:
         """Whether a share of the runs is computed in a forked process."""
         return self._forked is not None
 
-    def finish(self) -> Beyond:
-        """Run the parts not forked (all of them without a fork), wait for the forked ones, and
-        return the comparison; its ``elapsed`` is the wall time since :func:`start_beyond`."""
+    def finish(self, *, meanwhile: Callable[[], object] | None = None) -> Beyond:
+        """Run the parts not forked (all of them without a fork), then ``meanwhile()`` (other work
+        of the caller's, done while the forked share may still run), wait for the forked share,
+        and return the comparison; its ``elapsed`` is the wall time since :func:`start_beyond`."""
         forked = FORKED_SHARE if self._forked is not None else ()
         done = _run_tasks(self._tasks, [k for k in self._tasks if k not in forked])
+        if meanwhile is not None:
+            meanwhile()
         if self._forked is not None:
             done.update(self._forked.result())
         rows = lambda part: [done[k] for k in self._tasks if k[0] == part]  # noqa: E731

@@ -7,6 +7,7 @@ estimate's condition, the printed M11, the size of a switch) -- never typed in.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -122,8 +123,11 @@ def _skew_residual(arm: TwoLinkArm) -> float:
     return float(np.max(np.abs(N + N.T)))
 
 
+@functools.cache
 def formulation_facts() -> Facts:
-    """Compute the :class:`Facts` (cheap: no closed-loop run)."""
+    """Compute the :class:`Facts` (cheap: no closed-loop run; once per process, as they depend on
+    nothing but the paper's arm and gains: ``ditsmc reproduce`` computes them while it waits for
+    its forked runs, :func:`render` then finds them)."""
     arm = TwoLinkArm()
     ts = PAPER_TS
     model = discretize(arm, ts)
@@ -249,9 +253,11 @@ def _startup_text(study: "Study", bound: float) -> str | None:
 CHECK_POINTS = 101  # samples of the reference the report's design checks use (``--n-points``)
 
 
+@functools.cache
 def design_checks(noise: float) -> dict[tuple[str, str], DesignCheck]:
     """:func:`ditsmc.check.check_design` for the three laws in both formulations on §4.2's
-    reference at torque-noise level ``noise`` (N*m), as ``ditsmc check --n-points 101`` runs it."""
+    reference at torque-noise level ``noise`` (N*m), as ``ditsmc check --n-points 101`` runs it
+    (once per process and noise level, like :func:`formulation_facts`)."""
     from .disturbances import Disturbance
 
     dist = Disturbance(torque_noise_std=noise)

@@ -496,6 +496,18 @@ def with_beyond(study: Study) -> Study:
     return replace(study, beyond=run_beyond(horizon=study.settings.horizon, seed=study.settings.seed))
 
 
+def _ahead_of_the_report(settings: Settings) -> None:
+    """What the report computes from the settings alone, computed now (it is cached: the report's
+    design checks and formulation facts) with SciPy's statistics imported (the claims map's and
+    the seed table's tests): work this thread would do at the end, done while it waits."""
+    import scipy.stats  # noqa: F401
+
+    from . import report
+
+    report.formulation_facts()
+    report.design_checks(settings.noise)
+
+
 class _MapFailed(Exception):
     """The claims map could not write or read its stores (``ditsmc reproduce``: a write failure)."""
 
@@ -536,7 +548,7 @@ def _side_by_side(study: Study, n_seeds: int, *, beyond: BeyondRun | None, map_r
         seeds = pool.submit(run_seeds, study.settings, n_seeds) if n_seeds else None
         sweeps = [pool.submit(timed(step, i == 0)) for i, step in enumerate(steps)]
         if beyond is not None:
-            study = replace(study, beyond=beyond.finish())
+            study = replace(study, beyond=beyond.finish(meanwhile=lambda: _ahead_of_the_report(study.settings)))
             log(f"beyond the paper (estimators and baselines): {study.beyond.elapsed:.1f} s")
         if seeds is not None:
             study = replace(study, seeds=seeds.result())
