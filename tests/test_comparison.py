@@ -45,21 +45,31 @@ def test_report_section_renders_every_table():
 def test_a_forked_share_gives_the_comparison_computed_here():
     """start_beyond(fork=True) computes FORKED_SHARE in a forked process (ditsmc reproduce): every
     number equals run_beyond's but the timed us/step and the elapsed wall time; the rows keep
-    their order.  (Run where no other thread runs, as can_fork requires.)"""
-    from dataclasses import replace
+    their order.  Run in a fresh interpreter: the fork needs a process where no other thread runs
+    (earlier tests may leave some here)."""
+    import os
+    import subprocess
+    import sys
 
-    from ditsmc._forked import can_fork
-
-    if not can_fork():
-        pytest.skip("no fork here, or another thread runs")
-    here = C.run_beyond(horizon=1.0)
-    with C.start_beyond(horizon=1.0, fork=True) as run:
-        assert run.forked
-        there = run.finish()
-    untimed = lambda rows: [replace(r, us_per_step=0.0) for r in rows]  # noqa: E731
-    assert untimed(there.extended) == untimed(here.extended) and untimed(there.noisy) == untimed(here.noisy)
-    assert there.estimators == here.estimators and (there.duration, there.transient) == (here.duration, here.transient)
-    assert {label for part, label in C.FORKED_SHARE} <= {r.label for r in there.noisy}
+    if not hasattr(os, "fork"):
+        pytest.skip("no fork on this platform")
+    code = """
+from dataclasses import replace
+from ditsmc import comparison as C
+here = C.run_beyond(horizon=1.0)
+with C.start_beyond(horizon=1.0, fork=True) as run:
+    assert run.forked
+    there = run.finish()
+untimed = lambda rows: [replace(r, us_per_step=0.0) for r in rows]
+assert untimed(there.extended) == untimed(here.extended) and untimed(there.noisy) == untimed(here.noisy)
+assert there.estimators == here.estimators and (there.duration, there.transient) == (here.duration, here.transient)
+assert {label for part, label in C.FORKED_SHARE} <= {r.label for r in there.noisy}
+print("equal")
+"""
+    src = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "src")
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([src, os.environ.get("PYTHONPATH", "")]))
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600, env=env)
+    assert done.returncode == 0 and done.stdout.strip() == "equal", done.stderr
 
 
 def test_compare_cli_names_bad_options(capsys):
