@@ -773,3 +773,36 @@ def test_formulation_facts():
 
 def test_markdown_cells_escape_pipes():
     assert report.md_cell("|qd2| = 3") == "\\|qd2\\| = 3"
+
+
+def _untimed(text: str) -> str:
+    """Output text with its timings masked (wall times, the µs/step column, the stores' start)."""
+    text = re.sub(r'"started": "[^"]*"', '"started": T', text)
+    text = re.sub(r"\d+(\.\d+)? s( of wall time| wall time|;|,|\)| \(|$)", r"T s\2", text, flags=re.M)
+    text = re.sub(r"in \d+(\.\d+)? s", "in T s", text)
+    return "\n".join("|".join([*line.split("|")[:-2], " T ", ""]) if line.startswith("| ") and line.count("|") == 8
+                     else line for line in text.splitlines())
+
+
+def test_the_forked_work_writes_the_output_computed_in_one_process(tmp_path):
+    """``ditsmc reproduce`` in a process of its own forks a share of "Beyond the paper" and draws
+    the claims map's figures in its drawing processes; in this process (where earlier tests leave
+    threads, or with --jobs 1) it computes and draws everything itself.  The two outputs are the
+    same file for file, byte for byte (the PNGs too), but for the timings."""
+    args = ["reproduce", "--horizon", "2", "--seeds", "3", "--noise-levels", ""]
+    done = subprocess.run([sys.executable, "-m", "ditsmc", *args, "--jobs", "2", "--out", str(tmp_path / "forked")],
+                          capture_output=True, text=True, timeout=600,
+                          env=dict(os.environ, PYTHONPATH=f"{Path(ditsmc.__file__).parents[1]}{os.pathsep}"
+                                                          f"{os.environ.get('PYTHONPATH', '')}"))
+    assert done.returncode == 0, done.stderr
+    assert "a share of its runs in a forked process" in done.stderr and "figures in 2 processes" in done.stderr
+    with contextlib.redirect_stdout(io.StringIO()):
+        assert main([*args, "--quiet", "--jobs", "1", "--out", str(tmp_path / "here")]) == 0
+    files = {p.relative_to(tmp_path / "here") for p in (tmp_path / "here").rglob("*") if p.is_file()}
+    assert files == {p.relative_to(tmp_path / "forked") for p in (tmp_path / "forked").rglob("*") if p.is_file()}
+    assert any(f.name.startswith("claims_map_") and f.suffix == ".png" for f in files)
+    for rel in sorted(files):
+        a, b = (tmp_path / "here" / rel).read_bytes(), (tmp_path / "forked" / rel).read_bytes()
+        if a != b:
+            assert rel.suffix in (".md", ".json"), rel
+            assert _untimed(a.decode()) == _untimed(b.decode()), rel
