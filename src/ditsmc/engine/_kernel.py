@@ -5,7 +5,8 @@ layout).  The control phase is the laws' one compiled arithmetic form, which liv
 laws in :mod:`ditsmc.controllers._compiled` (``Controller.step`` runs it too); this module adds
 the plant (eq. 57-60 by RK4), the metrics, the per-step record and the divergence checks.  A
 run that diverges is marked with its step and cause, its state is parked at zero, and the
-other runs go on.
+other runs go on.  ``simulate`` runs one run on :mod:`._single` instead, which does this
+kernel's arithmetic in a scalar loop (the same bits); ``simulate_batch`` runs this one.
 """
 
 from __future__ import annotations
