@@ -509,7 +509,8 @@ def _ahead_of_the_report(settings: Settings) -> None:
 
 
 class _MapFailed(Exception):
-    """The claims map could not write or read its stores (``ditsmc reproduce``: a write failure)."""
+    """The claims map could not write or read its stores, an OSError (``ditsmc reproduce``: a
+    write failure)."""
 
 
 def _side_by_side(study: Study, n_seeds: int, *, beyond: BeyondRun | None, map_root: Path | None,
@@ -521,8 +522,8 @@ def _side_by_side(study: Study, n_seeds: int, *, beyond: BeyondRun | None, map_r
     while this thread finishes the comparison (Python, one core), then reads the map.  None of
     them reads what another computes, and every run has its own seed, so the numbers are those of
     :func:`with_seeds`, :func:`with_beyond` and :func:`ditsmc.claims_map.with_claims_map` one
-    after another; only the wall times overlap.  The map's OSError or ValueError (writing or
-    reading its stores) comes out as :class:`_MapFailed`."""
+    after another; only the wall times overlap.  The map's OSError (writing or reading its
+    stores) comes out as :class:`_MapFailed`."""
     from dataclasses import replace
 
     from . import claims_map
@@ -558,7 +559,7 @@ def _side_by_side(study: Study, n_seeds: int, *, beyond: BeyondRun | None, map_r
                 for f in sweeps:
                     f.result()
                 cmap = claims_map.read_map(map_root, settings)
-            except (OSError, ValueError) as exc:
+            except OSError as exc:  # a ValueError is a bug, not a failed write: it goes on
                 raise _MapFailed(str(exc)) from exc
             study = replace(study, claims_map=replace(cmap, elapsed=clock["end"] - clock["start"]))
             log(study.claims_map.summary_line())
@@ -589,8 +590,8 @@ def check_output_dir(out_dir: str | os.PathLike[str], *, name: str = "out_dir") 
 
     Raises
     ------
-    ValueError
-        Naming ``name`` and what is wrong: empty, an existing file (``/dev/null`` too), under a
+    ditsmc._outdir.OutputDirError
+        A ValueError naming ``name`` and what is wrong: empty, an existing file (``/dev/null`` too), under a
         file, the current directory, a directory holding other files, a parent that cannot be
         written.
     """
@@ -621,8 +622,8 @@ def write_outputs(
 
     Raises
     ------
-    ValueError
-        From :func:`check_output_dir`, before anything is written.
+    ditsmc._outdir.OutputDirError
+        A ValueError from :func:`check_output_dir`, before anything is written.
     OSError
         When writing fails; ``out_dir`` is then as it was.
     """
@@ -925,7 +926,11 @@ def run(args: argparse.Namespace) -> int:
             return fail(f"could not write --out {args.out}: {exc}; the previous output, if any, is kept",
                         EXIT_WRITE_FAILED)
 
-        with contextlib.ExitStack() as stack:  # the map's stores beside --out: a full disk there is a write failure
+        # The claims map writes its stores (beside --out) too: a full disk there is a write failure.
+        # Only the output directory's own refusal (checked again before writing) joins OSError
+        # here: any other ValueError is a bug in what is being computed, not a failed write, and
+        # goes on to cli.main (exit 70); the previous output is kept all the same.
+        with contextlib.ExitStack() as stack:
             try:
                 map_root = None if skip_map else stack.enter_context(sibling(out))
             except OSError as exc:
@@ -936,7 +941,7 @@ def run(args: argparse.Namespace) -> int:
                 return write_failed(exc)
             try:
                 written = write_outputs(study, out, jobs=args.jobs, log=log, ahead=ahead)
-            except (OSError, ValueError) as exc:
+            except (OSError, _outdir.OutputDirError) as exc:
                 return write_failed(exc)
     finally:
         if ahead is not None:

@@ -20,6 +20,7 @@ from typing import Any
 
 import numpy as np
 
+from .._memory import check_memory, format_count
 from ..discretize import discretize
 from ..disturbances import Disturbance
 from ..model import TwoLinkArm
@@ -38,6 +39,13 @@ def _named(section: str, exc: Exception, keys: Any) -> ConfigError:
         if msg.startswith((f"{key} ", f"{key}:", f"{key}=")):
             return ConfigError(f"{section}.{msg}")
     return ConfigError(f"{section}: {msg}")
+
+
+def _not_a_file(path: Path) -> str:
+    """Why ``path``, which a key names as a file, is not one: missing, a directory, or neither."""
+    if path.is_dir():
+        return f"{path} is a directory, not a file"
+    return f"{path} is not a regular file" if path.exists() else f"no such file {path}"
 
 
 # --------------------------------------------------------------------------- arm and plant
@@ -78,7 +86,7 @@ def resolve_arm(section: Mapping[str, Any], base_dir: Path) -> Any:
         raise ConfigError(f"arm.path = {section['path']!r}: arms from files are not available yet in this "
                           f"ditsmc (ditsmc.load_arm); use arm.name = 'paper'")
     if not path.is_file():
-        raise ConfigError(f"arm.path: no such file {path}")
+        raise ConfigError(f"arm.path: {_not_a_file(path)}")
     try:
         return load_arm(path)
     except (ValueError, OSError) as exc:
@@ -98,7 +106,7 @@ def resolve_plant(section: Mapping[str, Any], arm: Any, base_dir: Path) -> Any:
         path = Path(section["path"])
         path = path if path.is_absolute() else base_dir / path
         if not path.is_file():
-            raise ConfigError(f"plant.path: no such file {path}")
+            raise ConfigError(f"plant.path: {_not_a_file(path)}")
         try:
             plant = cls(path, **{k: section[k] for k in ("integrator", "timestep", "use_actuators") if k in section})
         except (ValueError, OSError, TypeError) as exc:
@@ -115,6 +123,9 @@ def resolve_plant(section: Mapping[str, Any], arm: Any, base_dir: Path) -> Any:
     try:
         return base.with_payload(payload, distance=section["payload_distance"])
     except ValueError as exc:
+        if str(exc).startswith(("mass", "distance")):  # with_payload's own names for the two keys
+            raise ConfigError(f"plant.payload = {payload:g} kg, plant.payload_distance = "
+                              f"{section['payload_distance']:g} m: {exc}") from None
         raise _named("plant", exc, ("payload", "payload_distance")) from None
 
 
@@ -271,6 +282,12 @@ class Builder:
 
         ctrl = self._get("controller", f"{j['arm']}|{Ts!r}|{j['controller']}", controller)
         plant = self._get("plant", f"{j['arm']}|{j['plant']}", lambda: resolve_plant(cfg["plant"], arm, base_dir))
+        if hasattr(plant, "substeps"):  # a MujocoPlant: each sample must end on one of its steps
+            try:
+                plant.substeps(Ts)
+            except ValueError as exc:
+                key = "plant.timestep" if "timestep" in cfg["plant"] else "plant.path (its <option timestep>)"
+                raise ConfigError(f"run.Ts = {Ts:g} s and {key}: {exc}") from None
         ref = self._get("reference", f"{j['reference']}|{n}", lambda: self._reference(cfg["reference"], n))
         dist = self._get("disturbance", f"{j['disturbance']}|{n}|{Ts!r}",
                          lambda: self._disturbance(cfg["disturbance"], n, Ts))
@@ -281,6 +298,13 @@ class Builder:
         n_steps = int(round(run["duration"] / Ts))
 
         def sampled() -> bool:
+            # the samples, and the reference's own arrays for them, must fit before anything runs
+            # (1e9 s asked for 745 GiB: a MemoryError, exit 70; 1e300 s NumPy's "Maximum allowed size")
+            try:
+                check_memory((n_steps + 1) * 8 * (1 + 4 * n), f"run.duration = {run['duration']:g} s "
+                             f"({format_count(n_steps)} samples of run.Ts = {Ts:g} s)", "shorten run.duration")
+            except ValueError as exc:
+                raise ConfigError(str(exc)) from None
             try:
                 sample(ref, Ts, n_steps, n_joints=n)
             except ValueError as exc:
@@ -309,7 +333,7 @@ class Builder:
         path = Path(params["path"])
         path = path if path.is_absolute() else self.exp.base_dir / path
         if not path.is_file():
-            raise ConfigError(f"reference.path: no such file {path}")
+            raise ConfigError(f"reference.path: {_not_a_file(path)}")
         ref, digest = read_csv_reference(path, n)
         self.csv_sha256[params["path"]] = digest
         return ref
