@@ -1,0 +1,613 @@
+"""The articulated-body algorithm over W runs at once (structure of arrays, issue 10).
+
+:func:`ditsmc.arms._compiled.aba` evaluates one run's forward dynamics in scalars; a batch of
+1,000 Panda runs then costs what 1,000 single runs cost.  :func:`aba_lanes` evaluates the same
+algorithm (Featherstone 2008, Table 7.1, with the same 3-vector / 3x3 form, armature, damping
+and dry friction) for W runs ("lanes") together: every scalar of the scalar kernel becomes a
+length-W vector, the joint loops and the tree's branches (joint type, principal axis, parent)
+stay outside, and the loop over lanes is innermost, so that LLVM computes four lanes per AVX2
+instruction.  The lanes share the tree's structure (parents, joint types, which revolute joints
+turn about a principal axis); every number of the tree (placements, axes, inertias, armature,
+damping, friction, gravity) is per lane, so runs whose plants differ only in their numbers
+(a payload sweep) share a block.  :func:`structure_key` says which trees can share one.
+
+Why every run goes through this kernel, alone or in a batch: the scalar kernels compile with
+reassociation and contraction (``_compiled._FM``), which lets LLVM order a lane-vectorized
+expression differently from the scalar one, so a run would not give the same bits alone and in a
+batch.  Here a run's lane computes the same operations in the same order whatever the lane and
+the width: each lane loop is one loop body that LLVM widens into a vector body and keeps as the
+scalar remainder (a run alone, W = 1), both from the same optimized scalar code.
+``tests/test_soa.py`` holds every lane of every width equal bit for bit.
+
+sin and cos are fdlibm's kernels (:func:`ditsmc._fastmath.sincos`, below 1 ulp for |q| < 1e5),
+not libm's, because a call to libm stops LLVM from vectorizing the loop.
+
+Layouts (lane last, C-contiguous): tree ``(n + 1, NT, W)`` (:func:`lane_trees`), workspace
+``(n + 1, NKS, W)`` (:func:`lane_workspace`), joint vectors ``(n, W)``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from .._fastmath import sincos
+from ._compiled import (
+    NT,
+    T_ARM,
+    T_AXIS,
+    T_DAMP,
+    T_FRIC,
+    T_H,
+    T_IO,
+    T_MASS,
+    T_P0,
+    T_PARENT,
+    T_PRINC,
+    T_R0,
+    T_TYPE,
+)
+
+__all__ = ["NKS", "aba_lanes", "lane_trees", "lane_workspace", "structure_key"]
+
+_FM = {"contract", "reassoc", "nsz", "arcp"}  # as the scalar kernels; no nnan/ninf
+_J = {"cache": True, "nogil": True, "error_model": "numpy", "fastmath": _FM, "no_cfunc_wrapper": True}
+
+# workspace fields, one (n, W) plane each: rotation to parent (9), origin in parent (3), angular
+# and linear velocity, angular and linear acceleration, bias force pA (moment, force), velocity
+# product c (6), articulated inertia blocks A, B, C (9 each), U (6), D, u
+S_R, S_P = 0, 9
+S_W, S_V, S_DW, S_DV = 12, 15, 18, 21
+S_N, S_F = 24, 27
+S_C = 30
+S_IA, S_IB, S_IC = 36, 45, 54
+S_U, S_D, S_UU = 63, 69, 70
+NKS = 71
+NX = 33  # scratch fields
+LANES = int(__import__("os").environ.get("DITSMC_LANES", "32"))  # the most lanes of a block: the layout's constant stride
+L = LANES
+U = np.uint64  # unsigned indices: numba adds no negative-index wraparound, LLVM sees affine addresses
+
+
+def structure_key(T: np.ndarray) -> tuple:
+    """What lanes of one block must share: per joint (parent, type, principal axis)."""
+    n = T.shape[0] - 1
+    return tuple((int(T[i, T_PARENT]), int(T[i, T_TYPE]), int(T[i, T_PRINC])) for i in range(n))
+
+
+def lane_trees(trees) -> np.ndarray:
+    """Packed trees (each (n + 1, NT), :func:`ditsmc.arms._compiled.pack_tree`) of one structure
+    as one lane table (n + 1, NT, W)."""
+    trees = [np.asarray(t, dtype=float) for t in trees]
+    key = structure_key(trees[0])
+    for j, t in enumerate(trees[1:], 1):
+        if t.shape != trees[0].shape or structure_key(t) != key:
+            raise ValueError(f"trees[{j}] has another structure (parents, joint types, axes) than trees[0]")
+    W = len(trees)
+    if not 1 <= W <= LANES:
+        raise ValueError(f"a lane table holds 1 to LANES = {LANES} trees, got {W}")
+    out = np.zeros(trees[0].shape + (LANES,))
+    out[..., :W] = np.stack(trees, axis=-1)
+    return out.ravel()
+
+
+def lane_scratch() -> np.ndarray:
+    """The scratch rows of :func:`aba_lanes` (what one joint hands to its parent), (NX LANES,)."""
+    return np.zeros(NX * LANES)
+
+
+def lane_workspace(n: int) -> np.ndarray:
+    """A workspace for :func:`aba_lanes`: (n + 1, NKS, LANES) flattened, a row per joint and the base's."""
+    return np.zeros((n + 1) * NKS * LANES)
+
+
+_I = {"inline": "always", "cache": True, "nogil": True, "error_model": "numpy", "fastmath": _FM,
+      "no_cfunc_wrapper": True}
+
+
+@njit(**_J)
+def _kinematics_lanes(T, q, K, W):
+    """K[:, S_R], K[:, S_P] of every lane (as ``_compiled.kinematics``)."""
+    n = T.shape[0] // (NT * L) - 1
+    for i in range(n):
+        princ = T[(i * NT + T_PRINC) * L]
+        ti = U(i * NT * L)
+        ki = U(i * NKS * L)
+        qi = q[i]
+        if princ != 0.0:
+            # about +-e_k: R = R0 Rk(+-q) changes two columns of R0, (ci, cj) after k in cyclic order
+            k = int(abs(princ)) - 1
+            ci = (k + 1) % 3
+            cj = (k + 2) % 3
+            sg = 1.0 if princ > 0.0 else -1.0
+            for l in range(W):
+                s, c = sincos(qi[l])
+                s = sg * s
+                a_i, a_j = T[ti + U((T_R0 + ci) * L) + l], T[ti + U((T_R0 + cj) * L) + l]
+                K[ki + U((S_R + ci) * L) + l] = c * a_i + s * a_j
+                K[ki + U((S_R + cj) * L) + l] = c * a_j - s * a_i
+                K[ki + U((S_R + k) * L) + l] = T[ti + U((T_R0 + k) * L) + l]
+                a_i, a_j = T[ti + U((T_R0 + 3 + ci) * L) + l], T[ti + U((T_R0 + 3 + cj) * L) + l]
+                K[ki + U((S_R + 3 + ci) * L) + l] = c * a_i + s * a_j
+                K[ki + U((S_R + 3 + cj) * L) + l] = c * a_j - s * a_i
+                K[ki + U((S_R + 3 + k) * L) + l] = T[ti + U((T_R0 + 3 + k) * L) + l]
+                a_i, a_j = T[ti + U((T_R0 + 6 + ci) * L) + l], T[ti + U((T_R0 + 6 + cj) * L) + l]
+                K[ki + U((S_R + 6 + ci) * L) + l] = c * a_i + s * a_j
+                K[ki + U((S_R + 6 + cj) * L) + l] = c * a_j - s * a_i
+                K[ki + U((S_R + 6 + k) * L) + l] = T[ti + U((T_R0 + 6 + k) * L) + l]
+                K[ki + U((S_P) * L) + l] = T[ti + U((T_P0) * L) + l]
+                K[ki + U((S_P + 1) * L) + l] = T[ti + U((T_P0 + 1) * L) + l]
+                K[ki + U((S_P + 2) * L) + l] = T[ti + U((T_P0 + 2) * L) + l]
+        elif T[(i * NT + T_TYPE) * L] == 0.0:
+            for l in range(W):
+                # Rodrigues: Rj = c 1 + s [a]x + (1 - c) a a^T; R = R0 Rj
+                ax, ay, az = T[ti + U((T_AXIS) * L) + l], T[ti + U((T_AXIS + 1) * L) + l], T[ti + U((T_AXIS + 2) * L) + l]
+                s, c = sincos(qi[l])
+                t = 1.0 - c
+                j00 = c + t * ax * ax
+                j01 = t * ax * ay - s * az
+                j02 = t * ax * az + s * ay
+                j10 = t * ax * ay + s * az
+                j11 = c + t * ay * ay
+                j12 = t * ay * az - s * ax
+                j20 = t * ax * az - s * ay
+                j21 = t * ay * az + s * ax
+                j22 = c + t * az * az
+                a0, a1, a2 = T[ti + U((T_R0) * L) + l], T[ti + U((T_R0 + 1) * L) + l], T[ti + U((T_R0 + 2) * L) + l]
+                K[ki + U((S_R) * L) + l] = a0 * j00 + a1 * j10 + a2 * j20
+                K[ki + U((S_R + 1) * L) + l] = a0 * j01 + a1 * j11 + a2 * j21
+                K[ki + U((S_R + 2) * L) + l] = a0 * j02 + a1 * j12 + a2 * j22
+                a0, a1, a2 = T[ti + U((T_R0 + 3) * L) + l], T[ti + U((T_R0 + 4) * L) + l], T[ti + U((T_R0 + 5) * L) + l]
+                K[ki + U((S_R + 3) * L) + l] = a0 * j00 + a1 * j10 + a2 * j20
+                K[ki + U((S_R + 4) * L) + l] = a0 * j01 + a1 * j11 + a2 * j21
+                K[ki + U((S_R + 5) * L) + l] = a0 * j02 + a1 * j12 + a2 * j22
+                a0, a1, a2 = T[ti + U((T_R0 + 6) * L) + l], T[ti + U((T_R0 + 7) * L) + l], T[ti + U((T_R0 + 8) * L) + l]
+                K[ki + U((S_R + 6) * L) + l] = a0 * j00 + a1 * j10 + a2 * j20
+                K[ki + U((S_R + 7) * L) + l] = a0 * j01 + a1 * j11 + a2 * j21
+                K[ki + U((S_R + 8) * L) + l] = a0 * j02 + a1 * j12 + a2 * j22
+                K[ki + U((S_P) * L) + l] = T[ti + U((T_P0) * L) + l]
+                K[ki + U((S_P + 1) * L) + l] = T[ti + U((T_P0 + 1) * L) + l]
+                K[ki + U((S_P + 2) * L) + l] = T[ti + U((T_P0 + 2) * L) + l]
+        else:
+            for l in range(W):
+                ax, ay, az = T[ti + U((T_AXIS) * L) + l], T[ti + U((T_AXIS + 1) * L) + l], T[ti + U((T_AXIS + 2) * L) + l]
+                x = qi[l]
+                a0, a1, a2 = T[ti + U((T_R0) * L) + l], T[ti + U((T_R0 + 1) * L) + l], T[ti + U((T_R0 + 2) * L) + l]
+                K[ki + U((S_R) * L) + l], K[ki + U((S_R + 1) * L) + l], K[ki + U((S_R + 2) * L) + l] = a0, a1, a2
+                K[ki + U((S_P) * L) + l] = T[ti + U((T_P0) * L) + l] + (a0 * ax + a1 * ay + a2 * az) * x
+                a0, a1, a2 = T[ti + U((T_R0 + 3) * L) + l], T[ti + U((T_R0 + 4) * L) + l], T[ti + U((T_R0 + 5) * L) + l]
+                K[ki + U((S_R + 3) * L) + l], K[ki + U((S_R + 4) * L) + l], K[ki + U((S_R + 5) * L) + l] = a0, a1, a2
+                K[ki + U((S_P + 1) * L) + l] = T[ti + U((T_P0 + 1) * L) + l] + (a0 * ax + a1 * ay + a2 * az) * x
+                a0, a1, a2 = T[ti + U((T_R0 + 6) * L) + l], T[ti + U((T_R0 + 7) * L) + l], T[ti + U((T_R0 + 8) * L) + l]
+                K[ki + U((S_R + 6) * L) + l], K[ki + U((S_R + 7) * L) + l], K[ki + U((S_R + 8) * L) + l] = a0, a1, a2
+                K[ki + U((S_P + 2) * L) + l] = T[ti + U((T_P0 + 2) * L) + l] + (a0 * ax + a1 * ay + a2 * az) * x
+
+
+@njit(**_J)
+def _pass1(T, qd, K, X, W):
+    """Root to tips: velocities, c, pA = v x* (I v), IA = the body's own inertia.  Row n of K is
+    the base: zero velocity, acceleration -g, and it absorbs what the root joints hand on."""
+    n = T.shape[0] // (NT * L) - 1
+    kb = U(n * NKS * L)
+    tg = U(n * NT * L)
+    for l in range(W):
+        K[kb + U((S_W) * L) + l] = K[kb + U((S_W + 1) * L) + l] = K[kb + U((S_W + 2) * L) + l] = 0.0
+        K[kb + U((S_V) * L) + l] = K[kb + U((S_V + 1) * L) + l] = K[kb + U((S_V + 2) * L) + l] = 0.0
+        K[kb + U((S_DW) * L) + l] = K[kb + U((S_DW + 1) * L) + l] = K[kb + U((S_DW + 2) * L) + l] = 0.0
+        K[kb + U((S_DV) * L) + l], K[kb + U((S_DV + 1) * L) + l], K[kb + U((S_DV + 2) * L) + l] = -T[tg + U((0) * L) + l], -T[tg + U((1) * L) + l], -T[tg + U((2) * L) + l]
+    for i in range(n):
+        par = int(T[(i * NT + T_PARENT) * L])
+        revolute = T[(i * NT + T_TYPE) * L] == 0.0
+        ti = U(i * NT * L)
+        ki = U(i * NKS * L)
+        kp = U((par if par >= 0 else n) * NKS * L)
+        qdi = qd[i]
+        for j in range(6):  # the parent's W and V (see _handoff on why a copy)
+            a = kp + U((S_W + j) * L)
+            b = U(j * L)
+            for l in range(W):
+                X[b + l] = K[a + l]
+        for l in range(W):
+            pw0, pw1, pw2 = X[U(0 * L) + l], X[U(1 * L) + l], X[U(2 * L) + l]
+            pv0, pv1, pv2 = X[U(3 * L) + l], X[U(4 * L) + l], X[U(5 * L) + l]
+            p0, p1, p2 = K[ki + U((S_P) * L) + l], K[ki + U((S_P + 1) * L) + l], K[ki + U((S_P + 2) * L) + l]
+            lv0 = pv0 + (pw1 * p2 - pw2 * p1)
+            lv1 = pv1 + (pw2 * p0 - pw0 * p2)
+            lv2 = pv2 + (pw0 * p1 - pw1 * p0)
+            r00, r01, r02 = K[ki + U((S_R) * L) + l], K[ki + U((S_R + 1) * L) + l], K[ki + U((S_R + 2) * L) + l]
+            r10, r11, r12 = K[ki + U((S_R + 3) * L) + l], K[ki + U((S_R + 4) * L) + l], K[ki + U((S_R + 5) * L) + l]
+            r20, r21, r22 = K[ki + U((S_R + 6) * L) + l], K[ki + U((S_R + 7) * L) + l], K[ki + U((S_R + 8) * L) + l]
+            w0 = r00 * pw0 + r10 * pw1 + r20 * pw2
+            w1 = r01 * pw0 + r11 * pw1 + r21 * pw2
+            w2 = r02 * pw0 + r12 * pw1 + r22 * pw2
+            v0 = r00 * lv0 + r10 * lv1 + r20 * lv2
+            v1 = r01 * lv0 + r11 * lv1 + r21 * lv2
+            v2 = r02 * lv0 + r12 * lv1 + r22 * lv2
+            ax, ay, az = T[ti + U((T_AXIS) * L) + l], T[ti + U((T_AXIS + 1) * L) + l], T[ti + U((T_AXIS + 2) * L) + l]
+            w = qdi[l]
+            sd0, sd1, sd2 = ax * w, ay * w, az * w
+            if revolute:  # S = (a, 0): c = (w x sd, v x sd)
+                w0 += sd0
+                w1 += sd1
+                w2 += sd2
+                K[ki + U((S_C) * L) + l] = w1 * sd2 - w2 * sd1
+                K[ki + U((S_C + 1) * L) + l] = w2 * sd0 - w0 * sd2
+                K[ki + U((S_C + 2) * L) + l] = w0 * sd1 - w1 * sd0
+                K[ki + U((S_C + 3) * L) + l] = v1 * sd2 - v2 * sd1
+                K[ki + U((S_C + 4) * L) + l] = v2 * sd0 - v0 * sd2
+                K[ki + U((S_C + 5) * L) + l] = v0 * sd1 - v1 * sd0
+            else:  # S = (0, a): c = (0, w x sd)
+                v0 += sd0
+                v1 += sd1
+                v2 += sd2
+                K[ki + U((S_C) * L) + l] = 0.0
+                K[ki + U((S_C + 1) * L) + l] = 0.0
+                K[ki + U((S_C + 2) * L) + l] = 0.0
+                K[ki + U((S_C + 3) * L) + l] = w1 * sd2 - w2 * sd1
+                K[ki + U((S_C + 4) * L) + l] = w2 * sd0 - w0 * sd2
+                K[ki + U((S_C + 5) * L) + l] = w0 * sd1 - w1 * sd0
+            K[ki + U((S_W) * L) + l], K[ki + U((S_W + 1) * L) + l], K[ki + U((S_W + 2) * L) + l] = w0, w1, w2
+            K[ki + U((S_V) * L) + l], K[ki + U((S_V + 1) * L) + l], K[ki + U((S_V + 2) * L) + l] = v0, v1, v2
+            m = T[ti + U((T_MASS) * L) + l]
+            h0, h1, h2 = T[ti + U((T_H) * L) + l], T[ti + U((T_H + 1) * L) + l], T[ti + U((T_H + 2) * L) + l]
+            i00, i01, i02 = T[ti + U((T_IO) * L) + l], T[ti + U((T_IO + 1) * L) + l], T[ti + U((T_IO + 2) * L) + l]
+            i10, i11, i12 = T[ti + U((T_IO + 3) * L) + l], T[ti + U((T_IO + 4) * L) + l], T[ti + U((T_IO + 5) * L) + l]
+            i20, i21, i22 = T[ti + U((T_IO + 6) * L) + l], T[ti + U((T_IO + 7) * L) + l], T[ti + U((T_IO + 8) * L) + l]
+            # pA = v x* (I v), I x = (Io w + h x v, m v - h x w)
+            bn0 = i00 * w0 + i01 * w1 + i02 * w2 + (h1 * v2 - h2 * v1)
+            bn1 = i10 * w0 + i11 * w1 + i12 * w2 + (h2 * v0 - h0 * v2)
+            bn2 = i20 * w0 + i21 * w1 + i22 * w2 + (h0 * v1 - h1 * v0)
+            bf0 = m * v0 - (h1 * w2 - h2 * w1)
+            bf1 = m * v1 - (h2 * w0 - h0 * w2)
+            bf2 = m * v2 - (h0 * w1 - h1 * w0)
+            K[ki + U((S_N) * L) + l] = (w1 * bn2 - w2 * bn1) + (v1 * bf2 - v2 * bf1)
+            K[ki + U((S_N + 1) * L) + l] = (w2 * bn0 - w0 * bn2) + (v2 * bf0 - v0 * bf2)
+            K[ki + U((S_N + 2) * L) + l] = (w0 * bn1 - w1 * bn0) + (v0 * bf1 - v1 * bf0)
+            K[ki + U((S_F) * L) + l] = w1 * bf2 - w2 * bf1
+            K[ki + U((S_F + 1) * L) + l] = w2 * bf0 - w0 * bf2
+            K[ki + U((S_F + 2) * L) + l] = w0 * bf1 - w1 * bf0
+            # IA = [[Io, [h]x], [[h]x^T, m 1]]
+            K[ki + U(S_IA * L) + l], K[ki + U((S_IA + 1) * L) + l], K[ki + U((S_IA + 2) * L) + l] = i00, i01, i02
+            K[ki + U((S_IA + 3) * L) + l], K[ki + U((S_IA + 4) * L) + l], K[ki + U((S_IA + 5) * L) + l] = i10, i11, i12
+            K[ki + U((S_IA + 6) * L) + l], K[ki + U((S_IA + 7) * L) + l], K[ki + U((S_IA + 8) * L) + l] = i20, i21, i22
+            K[ki + U((S_IB) * L) + l], K[ki + U((S_IB + 1) * L) + l], K[ki + U((S_IB + 2) * L) + l] = 0.0, -h2, h1
+            K[ki + U((S_IB + 3) * L) + l], K[ki + U((S_IB + 4) * L) + l], K[ki + U((S_IB + 5) * L) + l] = h2, 0.0, -h0
+            K[ki + U((S_IB + 6) * L) + l], K[ki + U((S_IB + 7) * L) + l], K[ki + U((S_IB + 8) * L) + l] = -h1, h0, 0.0
+            K[ki + U((S_IC) * L) + l], K[ki + U((S_IC + 1) * L) + l], K[ki + U((S_IC + 2) * L) + l] = m, 0.0, 0.0
+            K[ki + U((S_IC + 3) * L) + l], K[ki + U((S_IC + 4) * L) + l], K[ki + U((S_IC + 5) * L) + l] = 0.0, m, 0.0
+            K[ki + U((S_IC + 6) * L) + l], K[ki + U((S_IC + 7) * L) + l], K[ki + U((S_IC + 8) * L) + l] = 0.0, 0.0, m
+
+
+@njit(**_I)
+def _handoff(K, X, ki, W):
+    """From U, D, u of joint i (in K), hand its articulated inertia
+    Ia = IA - U U^T / D and bias force pa = pA + Ia c + U u / D to the parent, in the parent's
+    frame: R X R^T, then the origin moved by p (C' = C, B' = B + [p]x C,
+    A' = A - B[p]x - (B[p]x)^T - [p]x C [p]x), f' = R f, n' = R n + p x f'.  What goes to the
+    parent is written to X (A, B, C, n, f: 33 fields) and added to the parent's row by
+    :func:`_pass2` in a loop of its own: a loop that wrote the parent's row (at a run-time
+    distance from joint i's) would need a run-time alias check for every pair of pointers."""
+    for l in range(W):
+        un0, un1, un2 = K[ki + U(S_U * L) + l], K[ki + U((S_U + 1) * L) + l], K[ki + U((S_U + 2) * L) + l]
+        uf0, uf1, uf2 = K[ki + U((S_U + 3) * L) + l], K[ki + U((S_U + 4) * L) + l], K[ki + U((S_U + 5) * L) + l]
+        d = K[ki + U(S_D * L) + l]
+        ui = K[ki + U(S_UU * L) + l]
+        inv = 1.0 / d
+        sn0, sn1, sn2 = un0 * inv, un1 * inv, un2 * inv
+        sf0, sf1, sf2 = uf0 * inv, uf1 * inv, uf2 * inv
+        a0 = K[ki + U(S_IA * L) + l] - sn0 * un0
+        a1 = K[ki + U((S_IA + 1) * L) + l] - sn0 * un1
+        a2 = K[ki + U((S_IA + 2) * L) + l] - sn0 * un2
+        a3 = K[ki + U((S_IA + 3) * L) + l] - sn1 * un0
+        a4 = K[ki + U((S_IA + 4) * L) + l] - sn1 * un1
+        a5 = K[ki + U((S_IA + 5) * L) + l] - sn1 * un2
+        a6 = K[ki + U((S_IA + 6) * L) + l] - sn2 * un0
+        a7 = K[ki + U((S_IA + 7) * L) + l] - sn2 * un1
+        a8 = K[ki + U((S_IA + 8) * L) + l] - sn2 * un2
+        b0 = K[ki + U((S_IB) * L) + l] - sn0 * uf0
+        b1 = K[ki + U((S_IB + 1) * L) + l] - sn0 * uf1
+        b2 = K[ki + U((S_IB + 2) * L) + l] - sn0 * uf2
+        b3 = K[ki + U((S_IB + 3) * L) + l] - sn1 * uf0
+        b4 = K[ki + U((S_IB + 4) * L) + l] - sn1 * uf1
+        b5 = K[ki + U((S_IB + 5) * L) + l] - sn1 * uf2
+        b6 = K[ki + U((S_IB + 6) * L) + l] - sn2 * uf0
+        b7 = K[ki + U((S_IB + 7) * L) + l] - sn2 * uf1
+        b8 = K[ki + U((S_IB + 8) * L) + l] - sn2 * uf2
+        c0 = K[ki + U((S_IC) * L) + l] - sf0 * uf0
+        c1 = K[ki + U((S_IC + 1) * L) + l] - sf0 * uf1
+        c2 = K[ki + U((S_IC + 2) * L) + l] - sf0 * uf2
+        c3 = K[ki + U((S_IC + 3) * L) + l] - sf1 * uf0
+        c4 = K[ki + U((S_IC + 4) * L) + l] - sf1 * uf1
+        c5 = K[ki + U((S_IC + 5) * L) + l] - sf1 * uf2
+        c6 = K[ki + U((S_IC + 6) * L) + l] - sf2 * uf0
+        c7 = K[ki + U((S_IC + 7) * L) + l] - sf2 * uf1
+        c8 = K[ki + U((S_IC + 8) * L) + l] - sf2 * uf2
+        e0, e1, e2 = K[ki + U((S_C) * L) + l], K[ki + U((S_C + 1) * L) + l], K[ki + U((S_C + 2) * L) + l]
+        e3, e4, e5 = K[ki + U((S_C + 3) * L) + l], K[ki + U((S_C + 4) * L) + l], K[ki + U((S_C + 5) * L) + l]
+        pn0 = K[ki + U((S_N) * L) + l] + a0 * e0 + a1 * e1 + a2 * e2 + b0 * e3 + b1 * e4 + b2 * e5 + sn0 * ui
+        pn1 = K[ki + U((S_N + 1) * L) + l] + a3 * e0 + a4 * e1 + a5 * e2 + b3 * e3 + b4 * e4 + b5 * e5 + sn1 * ui
+        pn2 = K[ki + U((S_N + 2) * L) + l] + a6 * e0 + a7 * e1 + a8 * e2 + b6 * e3 + b7 * e4 + b8 * e5 + sn2 * ui
+        pf0 = K[ki + U((S_F) * L) + l] + b0 * e0 + b3 * e1 + b6 * e2 + c0 * e3 + c1 * e4 + c2 * e5 + sf0 * ui
+        pf1 = K[ki + U((S_F + 1) * L) + l] + b1 * e0 + b4 * e1 + b7 * e2 + c3 * e3 + c4 * e4 + c5 * e5 + sf1 * ui
+        pf2 = K[ki + U((S_F + 2) * L) + l] + b2 * e0 + b5 * e1 + b8 * e2 + c6 * e3 + c7 * e4 + c8 * e5 + sf2 * ui
+        R0, R1, R2 = K[ki + U((S_R) * L) + l], K[ki + U((S_R + 1) * L) + l], K[ki + U((S_R + 2) * L) + l]
+        R3, R4, R5 = K[ki + U((S_R + 3) * L) + l], K[ki + U((S_R + 4) * L) + l], K[ki + U((S_R + 5) * L) + l]
+        R6, R7, R8 = K[ki + U((S_R + 6) * L) + l], K[ki + U((S_R + 7) * L) + l], K[ki + U((S_R + 8) * L) + l]
+        p0, p1, p2 = K[ki + U((S_P) * L) + l], K[ki + U((S_P + 1) * L) + l], K[ki + U((S_P + 2) * L) + l]
+        # R A R^T (A symmetric: six entries)
+        t0 = R0 * a0 + R1 * a3 + R2 * a6
+        t1 = R0 * a1 + R1 * a4 + R2 * a7
+        t2 = R0 * a2 + R1 * a5 + R2 * a8
+        t3 = R3 * a0 + R4 * a3 + R5 * a6
+        t4 = R3 * a1 + R4 * a4 + R5 * a7
+        t5 = R3 * a2 + R4 * a5 + R5 * a8
+        t6 = R6 * a0 + R7 * a3 + R8 * a6
+        t7 = R6 * a1 + R7 * a4 + R8 * a7
+        t8 = R6 * a2 + R7 * a5 + R8 * a8
+        A00 = t0 * R0 + t1 * R1 + t2 * R2
+        A01 = t0 * R3 + t1 * R4 + t2 * R5
+        A02 = t0 * R6 + t1 * R7 + t2 * R8
+        A11 = t3 * R3 + t4 * R4 + t5 * R5
+        A12 = t3 * R6 + t4 * R7 + t5 * R8
+        A22 = t6 * R6 + t7 * R7 + t8 * R8
+        # R B R^T
+        t0 = R0 * b0 + R1 * b3 + R2 * b6
+        t1 = R0 * b1 + R1 * b4 + R2 * b7
+        t2 = R0 * b2 + R1 * b5 + R2 * b8
+        t3 = R3 * b0 + R4 * b3 + R5 * b6
+        t4 = R3 * b1 + R4 * b4 + R5 * b7
+        t5 = R3 * b2 + R4 * b5 + R5 * b8
+        t6 = R6 * b0 + R7 * b3 + R8 * b6
+        t7 = R6 * b1 + R7 * b4 + R8 * b7
+        t8 = R6 * b2 + R7 * b5 + R8 * b8
+        B0 = t0 * R0 + t1 * R1 + t2 * R2
+        B1 = t0 * R3 + t1 * R4 + t2 * R5
+        B2 = t0 * R6 + t1 * R7 + t2 * R8
+        B3 = t3 * R0 + t4 * R1 + t5 * R2
+        B4 = t3 * R3 + t4 * R4 + t5 * R5
+        B5 = t3 * R6 + t4 * R7 + t5 * R8
+        B6 = t6 * R0 + t7 * R1 + t8 * R2
+        B7 = t6 * R3 + t7 * R4 + t8 * R5
+        B8 = t6 * R6 + t7 * R7 + t8 * R8
+        # R C R^T (C symmetric)
+        t0 = R0 * c0 + R1 * c3 + R2 * c6
+        t1 = R0 * c1 + R1 * c4 + R2 * c7
+        t2 = R0 * c2 + R1 * c5 + R2 * c8
+        t3 = R3 * c0 + R4 * c3 + R5 * c6
+        t4 = R3 * c1 + R4 * c4 + R5 * c7
+        t5 = R3 * c2 + R4 * c5 + R5 * c8
+        t6 = R6 * c0 + R7 * c3 + R8 * c6
+        t7 = R6 * c1 + R7 * c4 + R8 * c7
+        t8 = R6 * c2 + R7 * c5 + R8 * c8
+        C00 = t0 * R0 + t1 * R1 + t2 * R2
+        C01 = t0 * R3 + t1 * R4 + t2 * R5
+        C02 = t0 * R6 + t1 * R7 + t2 * R8
+        C11 = t3 * R3 + t4 * R4 + t5 * R5
+        C12 = t3 * R6 + t4 * R7 + t5 * R8
+        C22 = t6 * R6 + t7 * R7 + t8 * R8
+        # Y = B [p]x (row r of B, m, becomes m x p)
+        Y0 = B1 * p2 - B2 * p1
+        Y1 = B2 * p0 - B0 * p2
+        Y2 = B0 * p1 - B1 * p0
+        Y3 = B4 * p2 - B5 * p1
+        Y4 = B5 * p0 - B3 * p2
+        Y5 = B3 * p1 - B4 * p0
+        Y6 = B7 * p2 - B8 * p1
+        Y7 = B8 * p0 - B6 * p2
+        Y8 = B6 * p1 - B7 * p0
+        # X = C [p]x, Z = [p]x X (the entries of the symmetric result)
+        X1 = C02 * p0 - C00 * p2
+        X2 = C00 * p1 - C01 * p0
+        X3 = C11 * p2 - C12 * p1
+        X4 = C12 * p0 - C01 * p2
+        X5 = C01 * p1 - C11 * p0
+        X6 = C12 * p2 - C22 * p1
+        X7 = C22 * p0 - C02 * p2
+        X8 = C02 * p1 - C12 * p0
+        Z0 = p1 * X6 - p2 * X3
+        Z1 = p1 * X7 - p2 * X4
+        Z2 = p1 * X8 - p2 * X5
+        Z4 = p2 * X1 - p0 * X7
+        Z5 = p2 * X2 - p0 * X8
+        Z8 = p0 * X5 - p1 * X2
+        a00 = A00 - 2.0 * Y0 - Z0
+        a01 = A01 - Y1 - Y3 - Z1
+        a02 = A02 - Y2 - Y6 - Z2
+        a11 = A11 - 2.0 * Y4 - Z4
+        a12 = A12 - Y5 - Y7 - Z5
+        a22 = A22 - 2.0 * Y8 - Z8
+        X[U(0 * L) + l] = a00
+        X[U(1 * L) + l] = a01
+        X[U(2 * L) + l] = a02
+        X[U(3 * L) + l] = a01
+        X[U(4 * L) + l] = a11
+        X[U(5 * L) + l] = a12
+        X[U(6 * L) + l] = a02
+        X[U(7 * L) + l] = a12
+        X[U(8 * L) + l] = a22
+        # B + [p]x C (column c of C, m, becomes p x m)
+        X[U(9 * L) + l] = B0 + (p1 * C02 - p2 * C01)
+        X[U(10 * L) + l] = B1 + (p1 * C12 - p2 * C11)
+        X[U(11 * L) + l] = B2 + (p1 * C22 - p2 * C12)
+        X[U(12 * L) + l] = B3 + (p2 * C00 - p0 * C02)
+        X[U(13 * L) + l] = B4 + (p2 * C01 - p0 * C12)
+        X[U(14 * L) + l] = B5 + (p2 * C02 - p0 * C22)
+        X[U(15 * L) + l] = B6 + (p0 * C01 - p1 * C00)
+        X[U(16 * L) + l] = B7 + (p0 * C11 - p1 * C01)
+        X[U(17 * L) + l] = B8 + (p0 * C12 - p1 * C02)
+        X[U(18 * L) + l] = C00
+        X[U(19 * L) + l] = C01
+        X[U(20 * L) + l] = C02
+        X[U(21 * L) + l] = C01
+        X[U(22 * L) + l] = C11
+        X[U(23 * L) + l] = C12
+        X[U(24 * L) + l] = C02
+        X[U(25 * L) + l] = C12
+        X[U(26 * L) + l] = C22
+        g0 = R0 * pf0 + R1 * pf1 + R2 * pf2
+        g1 = R3 * pf0 + R4 * pf1 + R5 * pf2
+        g2 = R6 * pf0 + R7 * pf1 + R8 * pf2
+        X[U(30 * L) + l] = g0
+        X[U(31 * L) + l] = g1
+        X[U(32 * L) + l] = g2
+        X[U(27 * L) + l] = R0 * pn0 + R1 * pn1 + R2 * pn2 + (p1 * g2 - p2 * g1)
+        X[U(28 * L) + l] = R3 * pn0 + R4 * pn1 + R5 * pn2 + (p2 * g0 - p0 * g2)
+        X[U(29 * L) + l] = R6 * pn0 + R7 * pn1 + R8 * pn2 + (p0 * g1 - p1 * g0)
+
+
+@njit(**_J)
+def _pass2(T, qd, tau, K, X, ok, W):
+    """Tips to root: U, D, u of each joint, its articulated inertia and bias force handed to the
+    parent (:func:`_handoff`).  ``ok[l]`` becomes 0 where a pivot D is not positive."""
+    n = T.shape[0] // (NT * L) - 1
+    for i in range(n - 1, -1, -1):
+        par = int(T[(i * NT + T_PARENT) * L])
+        princ = T[(i * NT + T_PRINC) * L]
+        ti = U(i * NT * L)
+        ki = U(i * NKS * L)
+        kp = U((par if par >= 0 else n) * NKS * L)
+        qdi = qd[i]
+        ti_ = tau[i]
+        if princ != 0.0:  # revolute about +-e_k: U = +-(column k of A, row k of B)
+            k = int(abs(princ)) - 1
+            sg = 1.0 if princ > 0.0 else -1.0
+            # column k of A, row k of B, D and n_k first copied to fixed fields (S_U.., S_D,
+            # S_UU, overwritten below): the lane loop then reads constant offsets only, which
+            # LLVM can vectorize without run-time alias checks
+            src = (S_IA + k, S_IA + 3 + k, S_IA + 6 + k, S_IB + 3 * k, S_IB + 3 * k + 1, S_IB + 3 * k + 2,
+                   S_IA + 4 * k, S_N + k)
+            for j in range(8):
+                a = ki + U(src[j] * L)
+                b = ki + U((S_U + j) * L)
+                for l in range(W):
+                    K[b + l] = K[a + l]
+            for l in range(W):
+                w = qdi[l]
+                sgn = (w > 0.0) - (w < 0.0)
+                d = K[ki + U(S_D * L) + l] + T[ti + U((T_ARM) * L) + l]
+                ui = ti_[l] - sg * K[ki + U(S_UU * L) + l]
+                ui -= T[ti + U((T_DAMP) * L) + l] * w + T[ti + U((T_FRIC) * L) + l] * sgn
+                ok[l] = ok[l] if d > 0.0 else 0.0
+                K[ki + U(S_U * L) + l], K[ki + U((S_U + 1) * L) + l], K[ki + U((S_U + 2) * L) + l] = sg * K[ki + U(S_U * L) + l], sg * K[ki + U((S_U + 1) * L) + l], sg * K[ki + U((S_U + 2) * L) + l]
+                K[ki + U((S_U + 3) * L) + l], K[ki + U((S_U + 4) * L) + l], K[ki + U((S_U + 5) * L) + l] = sg * K[ki + U((S_U + 3) * L) + l], sg * K[ki + U((S_U + 4) * L) + l], sg * K[ki + U((S_U + 5) * L) + l]
+                K[ki + U(S_D * L) + l] = d
+                K[ki + U(S_UU * L) + l] = ui
+        elif T[(i * NT + T_TYPE) * L] == 0.0:  # U = (A a, B^T a)
+            for l in range(W):
+                ax, ay, az = T[ti + U((T_AXIS) * L) + l], T[ti + U((T_AXIS + 1) * L) + l], T[ti + U((T_AXIS + 2) * L) + l]
+                w = qdi[l]
+                sgn = (w > 0.0) - (w < 0.0)
+                un0 = K[ki + U(S_IA * L) + l] * ax + K[ki + U((S_IA + 1) * L) + l] * ay + K[ki + U((S_IA + 2) * L) + l] * az
+                un1 = K[ki + U((S_IA + 3) * L) + l] * ax + K[ki + U((S_IA + 4) * L) + l] * ay + K[ki + U((S_IA + 5) * L) + l] * az
+                un2 = K[ki + U((S_IA + 6) * L) + l] * ax + K[ki + U((S_IA + 7) * L) + l] * ay + K[ki + U((S_IA + 8) * L) + l] * az
+                uf0 = K[ki + U((S_IB) * L) + l] * ax + K[ki + U((S_IB + 3) * L) + l] * ay + K[ki + U((S_IB + 6) * L) + l] * az
+                uf1 = K[ki + U((S_IB + 1) * L) + l] * ax + K[ki + U((S_IB + 4) * L) + l] * ay + K[ki + U((S_IB + 7) * L) + l] * az
+                uf2 = K[ki + U((S_IB + 2) * L) + l] * ax + K[ki + U((S_IB + 5) * L) + l] * ay + K[ki + U((S_IB + 8) * L) + l] * az
+                d = ax * un0 + ay * un1 + az * un2 + T[ti + U((T_ARM) * L) + l]
+                ui = ti_[l] - (ax * K[ki + U((S_N) * L) + l] + ay * K[ki + U((S_N + 1) * L) + l] + az * K[ki + U((S_N + 2) * L) + l])
+                ui -= T[ti + U((T_DAMP) * L) + l] * w + T[ti + U((T_FRIC) * L) + l] * sgn
+                ok[l] = ok[l] if d > 0.0 else 0.0
+                K[ki + U(S_U * L) + l], K[ki + U((S_U + 1) * L) + l], K[ki + U((S_U + 2) * L) + l] = un0, un1, un2
+                K[ki + U((S_U + 3) * L) + l], K[ki + U((S_U + 4) * L) + l], K[ki + U((S_U + 5) * L) + l] = uf0, uf1, uf2
+                K[ki + U(S_D * L) + l] = d
+                K[ki + U(S_UU * L) + l] = ui
+        else:  # U = (B a, C a)
+            for l in range(W):
+                ax, ay, az = T[ti + U((T_AXIS) * L) + l], T[ti + U((T_AXIS + 1) * L) + l], T[ti + U((T_AXIS + 2) * L) + l]
+                w = qdi[l]
+                sgn = (w > 0.0) - (w < 0.0)
+                un0 = K[ki + U((S_IB) * L) + l] * ax + K[ki + U((S_IB + 1) * L) + l] * ay + K[ki + U((S_IB + 2) * L) + l] * az
+                un1 = K[ki + U((S_IB + 3) * L) + l] * ax + K[ki + U((S_IB + 4) * L) + l] * ay + K[ki + U((S_IB + 5) * L) + l] * az
+                un2 = K[ki + U((S_IB + 6) * L) + l] * ax + K[ki + U((S_IB + 7) * L) + l] * ay + K[ki + U((S_IB + 8) * L) + l] * az
+                uf0 = K[ki + U((S_IC) * L) + l] * ax + K[ki + U((S_IC + 1) * L) + l] * ay + K[ki + U((S_IC + 2) * L) + l] * az
+                uf1 = K[ki + U((S_IC + 3) * L) + l] * ax + K[ki + U((S_IC + 4) * L) + l] * ay + K[ki + U((S_IC + 5) * L) + l] * az
+                uf2 = K[ki + U((S_IC + 6) * L) + l] * ax + K[ki + U((S_IC + 7) * L) + l] * ay + K[ki + U((S_IC + 8) * L) + l] * az
+                d = ax * uf0 + ay * uf1 + az * uf2 + T[ti + U((T_ARM) * L) + l]
+                ui = ti_[l] - (ax * K[ki + U((S_F) * L) + l] + ay * K[ki + U((S_F + 1) * L) + l] + az * K[ki + U((S_F + 2) * L) + l])
+                ui -= T[ti + U((T_DAMP) * L) + l] * w + T[ti + U((T_FRIC) * L) + l] * sgn
+                ok[l] = ok[l] if d > 0.0 else 0.0
+                K[ki + U(S_U * L) + l], K[ki + U((S_U + 1) * L) + l], K[ki + U((S_U + 2) * L) + l] = un0, un1, un2
+                K[ki + U((S_U + 3) * L) + l], K[ki + U((S_U + 4) * L) + l], K[ki + U((S_U + 5) * L) + l] = uf0, uf1, uf2
+                K[ki + U(S_D * L) + l] = d
+                K[ki + U(S_UU * L) + l] = ui
+        _handoff(K, X, ki, W)
+        for j in range(27):  # A, B, C
+            a = kp + U((S_IA + j) * L)
+            b = U(j * L)
+            for l in range(W):
+                K[a + l] += X[b + l]
+        for j in range(6):  # n, f
+            a = kp + U((S_N + j) * L)
+            b = U((27 + j) * L)
+            for l in range(W):
+                K[a + l] += X[b + l]
+
+
+@njit(**_J)
+def _pass3(T, K, X, qdd, W):
+    """Root to tips: accelerations (the base row n holds -g)."""
+    n = T.shape[0] // (NT * L) - 1
+    for i in range(n):
+        par = int(T[(i * NT + T_PARENT) * L])
+        revolute = T[(i * NT + T_TYPE) * L] == 0.0
+        ti = U(i * NT * L)
+        ki = U(i * NKS * L)
+        kp = U((par if par >= 0 else n) * NKS * L)
+        qddi = qdd[i]
+        for j in range(6):  # the parent's DW and DV (see _handoff on why a copy)
+            a = kp + U((S_DW + j) * L)
+            b = U(j * L)
+            for l in range(W):
+                X[b + l] = K[a + l]
+        for l in range(W):
+            pdw0, pdw1, pdw2 = X[U(0 * L) + l], X[U(1 * L) + l], X[U(2 * L) + l]
+            pdv0, pdv1, pdv2 = X[U(3 * L) + l], X[U(4 * L) + l], X[U(5 * L) + l]
+            p0, p1, p2 = K[ki + U((S_P) * L) + l], K[ki + U((S_P + 1) * L) + l], K[ki + U((S_P + 2) * L) + l]
+            la0 = pdv0 + (pdw1 * p2 - pdw2 * p1)
+            la1 = pdv1 + (pdw2 * p0 - pdw0 * p2)
+            la2 = pdv2 + (pdw0 * p1 - pdw1 * p0)
+            r00, r01, r02 = K[ki + U((S_R) * L) + l], K[ki + U((S_R + 1) * L) + l], K[ki + U((S_R + 2) * L) + l]
+            r10, r11, r12 = K[ki + U((S_R + 3) * L) + l], K[ki + U((S_R + 4) * L) + l], K[ki + U((S_R + 5) * L) + l]
+            r20, r21, r22 = K[ki + U((S_R + 6) * L) + l], K[ki + U((S_R + 7) * L) + l], K[ki + U((S_R + 8) * L) + l]
+            dw0 = r00 * pdw0 + r10 * pdw1 + r20 * pdw2 + K[ki + U((S_C) * L) + l]
+            dw1 = r01 * pdw0 + r11 * pdw1 + r21 * pdw2 + K[ki + U((S_C + 1) * L) + l]
+            dw2 = r02 * pdw0 + r12 * pdw1 + r22 * pdw2 + K[ki + U((S_C + 2) * L) + l]
+            dv0 = r00 * la0 + r10 * la1 + r20 * la2 + K[ki + U((S_C + 3) * L) + l]
+            dv1 = r01 * la0 + r11 * la1 + r21 * la2 + K[ki + U((S_C + 4) * L) + l]
+            dv2 = r02 * la0 + r12 * la1 + r22 * la2 + K[ki + U((S_C + 5) * L) + l]
+            acc = (K[ki + U((S_UU) * L) + l] - (K[ki + U((S_U) * L) + l] * dw0 + K[ki + U((S_U + 1) * L) + l] * dw1 + K[ki + U((S_U + 2) * L) + l] * dw2
+                                  + K[ki + U((S_U + 3) * L) + l] * dv0 + K[ki + U((S_U + 4) * L) + l] * dv1 + K[ki + U((S_U + 5) * L) + l] * dv2)) / K[ki + U((S_D) * L) + l]
+            qddi[l] = acc
+            ax, ay, az = T[ti + U((T_AXIS) * L) + l], T[ti + U((T_AXIS + 1) * L) + l], T[ti + U((T_AXIS + 2) * L) + l]
+            if revolute:
+                dw0 += ax * acc
+                dw1 += ay * acc
+                dw2 += az * acc
+            else:
+                dv0 += ax * acc
+                dv1 += ay * acc
+                dv2 += az * acc
+            K[ki + U((S_DW) * L) + l], K[ki + U((S_DW + 1) * L) + l], K[ki + U((S_DW + 2) * L) + l] = dw0, dw1, dw2
+            K[ki + U((S_DV) * L) + l], K[ki + U((S_DV + 1) * L) + l], K[ki + U((S_DV + 2) * L) + l] = dv0, dv1, dv2
+
+
+@njit(**_J)
+def aba_lanes(T, q, qd, tau, K, X, qdd, ok):
+    """qdd of eq. 1 for W runs, (M + diag a) qdd = tau - C qd - G - b qd - f sign(qd), by the
+    articulated-body algorithm (as :func:`ditsmc.arms._compiled.aba`, one run per lane).
+
+    Parameters
+    ----------
+    T : ((n + 1) NT LANES,) -- lane table of packed trees of one structure (:func:`lane_trees`)
+    q, qd, tau : (n, LANES) -- rad (m), rad/s (m/s), N*m (N)
+    K : ((n + 1) NKS LANES,) -- workspace (:func:`lane_workspace`; row n is the base)
+    X : (NX LANES,) -- scratch (:func:`lane_scratch`)
+    qdd : (n, LANES) -- out
+    ok : (LANES,) -- set to 0.0 in the lanes where a pivot D is not positive (M + diag a is not
+        positive definite there; that lane's qdd is meaningless); other lanes left as they were
+    """
+    W = U(q.shape[1])
+    _kinematics_lanes(T, q, K, W)
+    _pass1(T, qd, K, X, W)
+    _pass2(T, qd, tau, K, X, ok, W)
+    _pass3(T, K, X, qdd, W)

@@ -1,0 +1,141 @@
+"""The articulated-body algorithm over lanes (ditsmc.arms._compiled_soa) against pinocchio, and
+every lane of every width bit for bit equal to the same run alone (W = 1).
+
+Oracle: pinocchio's ``aba`` (the passive torque -b qd - f sign(qd) taken off tau first, as
+RigidBodyArm.forward_dynamics does), 1e-10 relative as in test_rigid_body.py (exact recursive
+algorithms in double precision differ by ~1e-15; a wrong axis, offset or inertia shows at 1e-3).
+The lane kernel uses fdlibm's sin/cos (below 1 ulp), so it is held to the scalar kernel to the
+same 1e-10, not bit for bit; bit for bit is what it promises between lanes and widths.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from test_rigid_body import ARMS, random_arm, shipped
+
+from ditsmc.arms import _compiled as rb
+from ditsmc.arms import _compiled_soa as soa
+
+TOL = 1e-10
+N_STATES = 200  # per arm, in blocks of LANES
+
+
+@pytest.fixture(scope="module", params=ARMS, ids=[f"{k}-{v}" for k, v in ARMS])
+def arm(request, tmp_path_factory):
+    kind, arg = request.param
+    if kind == "shipped":
+        return shipped(arg)
+    return random_arm(tmp_path_factory, arg, principal=kind == "principal")
+
+
+def lanes(T, q, qd, tau):
+    """aba_lanes on the columns of q, qd, tau (n, W): (qdd (n, W), ok (W,))."""
+    n, W = q.shape
+    TL = soa.lane_trees([T] * W)
+    qdd, ok = np.zeros((n, W)), np.ones(W)
+    soa.aba_lanes(TL, np.ascontiguousarray(q), np.ascontiguousarray(qd), np.ascontiguousarray(tau),
+                  soa.lane_workspace(n), soa.lane_scratch(), qdd, ok)
+    return qdd, ok
+
+
+def states(rng, n, W):
+    return rng.uniform(-3, 3, (n, W)), rng.uniform(-3, 3, (n, W)), rng.uniform(-30, 30, (n, W))
+
+
+def close(a, b):
+    return np.max(np.abs(a - b) / np.maximum(1.0, np.abs(b)))
+
+
+def test_lanes_match_pinocchio_and_the_scalar_aba(arm):
+    n = arm.n_joints
+    T = rb.pack_tree(arm.tree())
+    model = arm.pinocchio_model
+    data = model.createData()
+    rng = np.random.default_rng(2000 + n)
+    K, out = rb.workspace(n), np.zeros(n)
+    worst_pin = worst_scalar = 0.0
+    for _ in range(N_STATES // soa.LANES + 1):
+        q, qd, tau = states(rng, n, soa.LANES)
+        qdd, ok = lanes(T, q, qd, tau)
+        assert ok.all()
+        for l in range(soa.LANES):
+            ref = pin.aba(model, data, q[:, l], qd[:, l],
+                          tau[:, l] - arm.damping * qd[:, l] - arm.friction * np.sign(qd[:, l]))
+            worst_pin = max(worst_pin, close(qdd[:, l], ref))
+            rb.aba(T, q[:, l].copy(), qd[:, l].copy(), tau[:, l].copy(), K, out)
+            worst_scalar = max(worst_scalar, close(qdd[:, l], out))
+    assert worst_pin <= TOL and worst_scalar <= TOL, (worst_pin, worst_scalar)
+
+
+@pytest.mark.parametrize("name", ["panda", "chain-7", "chain-3", "principal-6"])
+def test_every_lane_of_every_width_equals_the_run_alone(name, tmp_path_factory):
+    """A state's qdd is the same bits at any lane of any width 1..LANES (the vector body and the
+    scalar remainder of each lane loop compute the same operations), whatever the other lanes hold:
+    random states, a diverged lane (inf, NaN, 1e300) and repeated states beside it."""
+    kind, _, arg = name.partition("-")
+    arm = shipped(name) if kind == "panda" else random_arm(tmp_path_factory, int(arg), principal=kind == "principal")
+    n = arm.n_joints
+    T = rb.pack_tree(arm.tree())
+    rng = np.random.default_rng(7)
+    q, qd, tau = states(rng, n, soa.LANES)
+    alone = np.column_stack([lanes(T, q[:, l:l + 1], qd[:, l:l + 1], tau[:, l:l + 1])[0][:, 0]
+                             for l in range(soa.LANES)])
+    for W in sorted({1, 2, 3, 4, 5, 7, 8, 9, 15, 16, 17, soa.LANES - 1, soa.LANES}):
+        for start in sorted({0, 1, soa.LANES - W}):
+            if start + W > soa.LANES:
+                continue
+            sl = slice(start, start + W)
+            qdd, _ = lanes(T, q[:, sl], qd[:, sl], tau[:, sl])
+            np.testing.assert_array_equal(qdd, alone[:, sl], err_msg=f"W={W}, lanes {start}..{start + W - 1}")
+    # the run of interest (column 0) at every lane, the others diverged or garbage
+    bad_q = np.full((n, soa.LANES), np.nan)
+    bad_q[:, ::3] = np.inf
+    bad_q[:, 1::3] = 1e300
+    for l in range(soa.LANES):
+        qq, qqd, tt = bad_q.copy(), bad_q.copy(), bad_q.copy()
+        qq[:, l], qqd[:, l], tt[:, l] = q[:, 0], qd[:, 0], tau[:, 0]
+        with np.errstate(all="raise"):  # compiled code raises no floating-point warnings
+            qdd, ok = lanes(T, qq, qqd, tt)
+        np.testing.assert_array_equal(qdd[:, l], alone[:, 0], err_msg=f"lane {l}")
+        assert ok[l] == 1.0
+
+
+def test_lane_trees_with_other_numbers_and_a_bad_pivot():
+    """Lanes share the structure, not the numbers: a heavier payload in one lane gives that lane
+    the payload's dynamics (against the scalar kernel on the same tree) and leaves the others' bits;
+    a zero pivot in one lane clears that lane's ok only."""
+    arm = shipped("planar3")
+    T = rb.pack_tree(arm.tree())
+    heavy = T.copy()
+    heavy[2, rb.T_MASS] *= 3.0
+    heavy[2, rb.T_H:rb.T_H + 3] *= 3.0
+    heavy[2, rb.T_IO:rb.T_IO + 9] *= 3.0
+    zero = T.copy()
+    zero[2, rb.T_MASS] = 0.0
+    zero[2, rb.T_H:rb.T_H + 3] = 0.0
+    zero[2, rb.T_IO:rb.T_IO + 9] = 0.0
+    zero[2, rb.T_ARM] = 0.0
+    rng = np.random.default_rng(3)
+    q, qd, tau = states(rng, 3, 3)
+    qdd, ok = np.zeros((3, 3)), np.ones(3)
+    soa.aba_lanes(soa.lane_trees([T, heavy, zero]), q, qd, tau, soa.lane_workspace(3), soa.lane_scratch(), qdd, ok)
+    assert list(ok) == [1.0, 1.0, 0.0]
+    np.testing.assert_array_equal(qdd[:, 0], lanes(T, q[:, :1], qd[:, :1], tau[:, :1])[0][:, 0])
+    out = np.zeros(3)
+    rb.aba(heavy, q[:, 1].copy(), qd[:, 1].copy(), tau[:, 1].copy(), rb.workspace(3), out)
+    assert close(qdd[:, 1], out) <= TOL
+    rb.aba(T, q[:, 1].copy(), qd[:, 1].copy(), tau[:, 1].copy(), rb.workspace(3), out)
+    assert close(qdd[:, 1], out) > 1e-3  # the payload shows
+
+
+def test_lane_trees_refuses_another_structure_and_too_many_lanes():
+    T = rb.pack_tree(shipped("planar3").tree())
+    other = T.copy()
+    other[1, rb.T_TYPE] = 1.0
+    with pytest.raises(ValueError, match=r"trees\[1\] has another structure"):
+        soa.lane_trees([T, other])
+    with pytest.raises(ValueError, match="1 to LANES"):
+        soa.lane_trees([T] * (soa.LANES + 1))
+    assert soa.structure_key(T) != soa.structure_key(other)
