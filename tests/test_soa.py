@@ -1,11 +1,12 @@
-"""The articulated-body algorithm over lanes (ditsmc.arms._compiled_soa) against pinocchio, and
-every lane of every width bit for bit equal to the same run alone (W = 1).
+"""The articulated-body algorithm over lanes (ditsmc.arms._compiled_soa) against pinocchio, bit
+for bit against the scalar kernel, every lane of every width equal to the same run alone; and the
+engine's lane kernel (engine._arm_kernel.advance_lanes) giving a run the bits of simulate().
 
 Oracle: pinocchio's ``aba`` (the passive torque -b qd - f sign(qd) taken off tau first, as
 RigidBodyArm.forward_dynamics does), 1e-10 relative as in test_rigid_body.py (exact recursive
 algorithms in double precision differ by ~1e-15; a wrong axis, offset or inertia shows at 1e-3).
-The lane kernel uses fdlibm's sin/cos (below 1 ulp), so it is held to the scalar kernel to the
-same 1e-10, not bit for bit; bit for bit is what it promises between lanes and widths.
+Bit for bit against ``_compiled.aba`` is the lane kernel's promise (the same expressions, IEEE
+arithmetic without fast-math on both sides): a one-term slip in either shows.
 """
 
 from __future__ import annotations
@@ -48,14 +49,14 @@ def close(a, b):
     return np.max(np.abs(a - b) / np.maximum(1.0, np.abs(b)))
 
 
-def test_lanes_match_pinocchio_and_the_scalar_aba(arm):
+def test_lanes_match_pinocchio_and_equal_the_scalar_aba(arm):
     n = arm.n_joints
     T = rb.pack_tree(arm.tree())
     model = arm.pinocchio_model
     data = model.createData()
     rng = np.random.default_rng(2000 + n)
     K, out = rb.workspace(n), np.zeros(n)
-    worst_pin = worst_scalar = 0.0
+    worst_pin = 0.0
     for _ in range(N_STATES // soa.LANES + 1):
         q, qd, tau = states(rng, n, soa.LANES)
         qdd, ok = lanes(T, q, qd, tau)
@@ -64,9 +65,9 @@ def test_lanes_match_pinocchio_and_the_scalar_aba(arm):
             ref = pin.aba(model, data, q[:, l], qd[:, l],
                           tau[:, l] - arm.damping * qd[:, l] - arm.friction * np.sign(qd[:, l]))
             worst_pin = max(worst_pin, close(qdd[:, l], ref))
-            rb.aba(T, q[:, l].copy(), qd[:, l].copy(), tau[:, l].copy(), K, out)
-            worst_scalar = max(worst_scalar, close(qdd[:, l], out))
-    assert worst_pin <= TOL and worst_scalar <= TOL, (worst_pin, worst_scalar)
+            assert rb.aba(T, q[:, l].copy(), qd[:, l].copy(), tau[:, l].copy(), K, out)
+            np.testing.assert_array_equal(qdd[:, l], out)  # the scalar kernel's bits
+    assert worst_pin <= TOL, worst_pin
 
 
 @pytest.mark.parametrize("name", ["panda", "chain-7", "chain-3", "principal-6"])
@@ -125,7 +126,7 @@ def test_lane_trees_with_other_numbers_and_a_bad_pivot():
     np.testing.assert_array_equal(qdd[:, 0], lanes(T, q[:, :1], qd[:, :1], tau[:, :1])[0][:, 0])
     out = np.zeros(3)
     rb.aba(heavy, q[:, 1].copy(), qd[:, 1].copy(), tau[:, 1].copy(), rb.workspace(3), out)
-    assert close(qdd[:, 1], out) <= TOL
+    np.testing.assert_array_equal(qdd[:, 1], out)
     rb.aba(T, q[:, 1].copy(), qd[:, 1].copy(), tau[:, 1].copy(), rb.workspace(3), out)
     assert close(qdd[:, 1], out) > 1e-3  # the payload shows
 
@@ -139,3 +140,69 @@ def test_lane_trees_refuses_another_structure_and_too_many_lanes():
     with pytest.raises(ValueError, match="1 to LANES"):
         soa.lane_trees([T] * (soa.LANES + 1))
     assert soa.structure_key(T) != soa.structure_key(other)
+
+
+# ---------------------------------------------------------------- the closed loop on lanes
+def _same_run(kept, alone):
+    assert kept.status == alone.status and kept.diverged_at == alone.diverged_at
+    for key in ("x", "u", "d"):
+        np.testing.assert_array_equal(getattr(kept, key), getattr(alone, key))
+    for key in alone.internals:
+        np.testing.assert_array_equal(kept.internals[key], alone.internals[key])
+    np.testing.assert_array_equal(kept.saturation, alone.saturation)
+
+
+@pytest.mark.parametrize("name, R", [("planar3", 6), ("panda", 9)])
+def test_closed_loop_run_at_every_lane_equals_the_run_alone(name, R, monkeypatch):
+    """The run of interest (per-joint gains, torque limits, noise on torque, position and velocity,
+    every step recorded) at each lane of one lane block (R runs), beside runs that diverge at
+    different steps and runs of other gains: its record equals ``simulate``'s, bit for bit (the
+    run alone goes through the scalar kernel)."""
+    from test_arm_engine import PANDA_HOME, PLANAR3_HOME, sines_about
+
+    import ditsmc
+    from ditsmc import ADITSMC, Disturbance, Scenario, simulate, simulate_batch
+
+    arm = shipped(name)
+    n = arm.n_joints
+    home = PANDA_HOME if name == "panda" else PLANAR3_HOME
+    model = ditsmc.discretize(arm, 0.01)
+    ref = sines_about(home)
+    noise = Disturbance(torque_noise_std=0.02, position_noise_std=1e-5, velocity_noise_std=1e-4)
+    # from rest at q = 0 with the fade off: the torque limits clip, the anti-windup runs
+    ours = Scenario(ADITSMC(model, zeta=np.linspace(0.03, 0.2, n), startup_time=0.0), disturbance=noise, seed=5,
+                    x0=tuple(np.zeros(2 * n)))
+    alone = simulate(ours.controller, ref, duration=1.0, disturbance=noise, seed=5, x0=ours.x0)
+    assert alone.status == "ok" and alone.saturation.max() > 0
+    others = []
+    for j in range(R - 1):
+        if j % 2 == 0:  # diverges: torque noise far past the limits, at a step that depends on the seed
+            others.append(Scenario(ADITSMC(model), disturbance=Disturbance(torque_noise_std=3e3 * (1 + j)), seed=j))
+        else:
+            others.append(Scenario(ADITSMC(model, zeta=0.05 * j), disturbance=noise, seed=100 + j))
+    from ditsmc.engine import arm as EA
+
+    def scalar_kernel(*args):
+        raise AssertionError("the batch ran on the scalar kernel, not on lanes")
+
+    monkeypatch.setattr(EA.AK, "advance", scalar_kernel)  # the run alone has run already
+    for lane in range(R):
+        batch = simulate_batch(others[:lane] + [ours] + others[lane:], ref, duration=1.0, transient=0.0,
+                               keep_trajectories=True, workers=1, state_bound=50.0)
+        assert sum(s != "ok" for s in batch.status) >= (R - 1) // 2  # the diverging neighbours did
+        _same_run(batch.results[lane], alone)
+
+
+def test_lane_groups():
+    from ditsmc.engine.arm import MIN_LANES, lane_groups
+
+    T = rb.pack_tree(shipped("planar3").tree())
+    TP = np.repeat(T[None], 70, axis=0)
+    assert lane_groups(TP[:MIN_LANES - 1]) is None
+    assert lane_groups(TP[:MIN_LANES]) == [(0, MIN_LANES)]
+    groups = lane_groups(TP)
+    assert groups[0][0] == 0 and groups[-1][1] == 70 and all(b - a <= soa.LANES for a, b in groups)
+    assert max(b - a for a, b in groups) - min(b - a for a, b in groups) <= 1  # even
+    mixed = TP.copy()
+    mixed[5, 1, rb.T_TYPE] = 1.0
+    assert lane_groups(mixed) is None

@@ -27,10 +27,16 @@ are (angular, linear) at the frame origin in frame coordinates; gravity enters a
 acceleration -g (Featherstone §5.3).  Each joint's axis is a unit vector in its own frame.
 
 All kernels take a workspace (:func:`workspace`) so that a closed loop allocates nothing per
-evaluation.  They compile with LLVM's fused multiply-add and reassociation (``_FM``; about 10 %
-faster here) but not with the no-NaN/no-inf assumptions, so a NaN or inf still propagates to
-the engine's divergence checks; the same compiled code runs a scenario alone and in a batch, so
-the bits still agree between the two.
+evaluation.  RNEA, CRBA and the Cholesky solve compile with LLVM's fused multiply-add and
+reassociation (``_FM``; about 10 % faster here) but not with the no-NaN/no-inf assumptions, so a
+NaN or inf still propagates to the engine's divergence checks.  :func:`kinematics` and
+:func:`aba` (the engine's plant) compile without fast-math and take sin and cos from fdlibm's
+kernels (:func:`ditsmc._fastmath.sincos`), because a batch integrates the plant by
+:func:`ditsmc.arms._compiled_soa.aba_lanes`, many runs per vector instruction, and a run must
+give the same bits alone (here) and in a batch (there): with IEEE arithmetic in the written
+order on both sides they do (``tests/test_soa.py``); reassociation would let LLVM order the
+scalar and the vector code differently.  The cost: about 10 % per ABA call
+(``benchmarks/RESULTS.md``).
 """
 
 from __future__ import annotations
@@ -40,6 +46,7 @@ import math
 import numpy as np
 from numba import njit
 
+from .._fastmath import sincos
 from .rigid_body import RigidBodyArm
 
 _FM = {"contract", "reassoc", "nsz", "arcp"}  # no nnan/ninf: NaN and inf must still propagate
@@ -142,7 +149,7 @@ def workspace(n: int) -> np.ndarray:
     return np.zeros((n, NK))
 
 
-@njit(cache=True, nogil=True, error_model="numpy", fastmath=_FM, no_cfunc_wrapper=True)
+@njit(cache=True, nogil=True, error_model="numpy", no_cfunc_wrapper=True)
 def kinematics(T, q, K):
     """Fill K[:, K_R] and K[:, K_P]: each joint frame's rotation to and origin in its parent."""
     n = T.shape[0] - 1
@@ -157,8 +164,8 @@ def kinematics(T, q, K):
             k = int(abs(princ)) - 1
             ci = (k + 1) % 3
             cj = (k + 2) % 3
-            s = math.sin(q[i]) if princ > 0.0 else -math.sin(q[i])
-            c = math.cos(q[i])
+            s, c = sincos(q[i])
+            s = s if princ > 0.0 else -s
             for r in range(3):
                 a_i = T[i, T_R0 + 3 * r + ci]
                 a_j = T[i, T_R0 + 3 * r + cj]
@@ -168,8 +175,7 @@ def kinematics(T, q, K):
                 K[i, K_P + r] = T[i, T_P0 + r]
         elif T[i, T_TYPE] == 0.0:
             # Rodrigues: Rj = c 1 + s [a]x + (1 - c) a a^T; R = R0 Rj
-            s = math.sin(q[i])
-            c = math.cos(q[i])
+            s, c = sincos(q[i])
             t = 1.0 - c
             j00 = c + t * ax * ax
             j01 = t * ax * ay - s * az
@@ -487,7 +493,7 @@ def forward_dynamics(T, q, qd, tau, K, M, zero, qdd):
 
 # ---- articulated-body algorithm: 3x3 blocks as row-major 9-tuples (small functions LLVM inlines,
 # so the blocks stay in registers instead of round-tripping through the workspace)
-_J = {"cache": True, "nogil": True, "error_model": "numpy", "fastmath": _FM, "no_cfunc_wrapper": True}
+_J = {"cache": True, "nogil": True, "error_model": "numpy", "no_cfunc_wrapper": True}  # no fast-math: see aba
 
 
 @njit(**_J)

@@ -1,4 +1,4 @@
-"""The articulated-body algorithm over W runs at once (structure of arrays, issue 10).
+"""The articulated-body algorithm over W <= 32 runs at once (structure of arrays, issue 10).
 
 :func:`ditsmc.arms._compiled.aba` evaluates one run's forward dynamics in scalars; a batch of
 1,000 Panda runs then costs what 1,000 single runs cost.  :func:`aba_lanes` evaluates the same
@@ -11,19 +11,29 @@ turn about a principal axis); every number of the tree (placements, axes, inerti
 damping, friction, gravity) is per lane, so runs whose plants differ only in their numbers
 (a payload sweep) share a block.  :func:`structure_key` says which trees can share one.
 
-Why every run goes through this kernel, alone or in a batch: the scalar kernels compile with
-reassociation and contraction (``_compiled._FM``), which lets LLVM order a lane-vectorized
-expression differently from the scalar one, so a run would not give the same bits alone and in a
-batch.  Here a run's lane computes the same operations in the same order whatever the lane and
-the width: each lane loop is one loop body that LLVM widens into a vector body and keeps as the
-scalar remainder (a run alone, W = 1), both from the same optimized scalar code.
-``tests/test_soa.py`` holds every lane of every width equal bit for bit.
+The same bits as the scalar kernel: both compile without fast-math flags (IEEE arithmetic in
+the order written: a vector instruction rounds each lane as the scalar one rounds it), the
+expressions here are the scalar kernel's, term for term, and both take sin and cos from
+:func:`ditsmc._fastmath.sincos`.  So a run's qdd is the same bits in any lane of any width as
+from :func:`ditsmc.arms._compiled.aba` alone (``tests/test_soa.py``: every shipped arm, random
+chains, every lane and width); the engine runs single runs on the scalar kernel, batches on this.
 
-sin and cos are fdlibm's kernels (:func:`ditsmc._fastmath.sincos`, below 1 ulp for |q| < 1e5),
-not libm's, because a call to libm stops LLVM from vectorizing the loop.
+Why the layout is what it is: each lane block is a fixed ``LANES`` (32) wide, fields
+``LANES`` apart, and indices unsigned.  numba passes arrays to LLVM without ``noalias``, so a
+loop that writes some fields and reads others vectorizes only where LLVM can prove (or check
+at run time) that they do not overlap: with a constant stride the fields of one joint are at
+constant distances (proved), and with unsigned indices numba emits no negative-index
+wraparound (which LLVM cannot analyse).  What one joint reads from or hands to its parent (a row
+at a run-time distance) goes through the scratch rows ``X`` in loops of their own, so that no
+big loop needs a run-time check per pair of pointers.  The number of lanes used, W <= LANES, is
+a run-time loop bound.
 
-Layouts (lane last, C-contiguous): tree ``(n + 1, NT, W)`` (:func:`lane_trees`), workspace
-``(n + 1, NKS, W)`` (:func:`lane_workspace`), joint vectors ``(n, W)``.
+sin and cos are fdlibm's kernels (below 1 ulp for |q| < 1e5), not libm's: a call to libm stops
+LLVM from vectorizing the loop.
+
+Layouts (lane last, flattened): tree ``(n + 1, NT, LANES)`` (:func:`lane_trees`), workspace
+``(n + 1, NKS, LANES)`` (:func:`lane_workspace`), scratch ``(NX, LANES)`` (:func:`lane_scratch`);
+joint vectors ``(n, W)``.
 """
 
 from __future__ import annotations
@@ -50,8 +60,9 @@ from ._compiled import (
 
 __all__ = ["NKS", "aba_lanes", "lane_trees", "lane_workspace", "structure_key"]
 
-_FM = {"contract", "reassoc", "nsz", "arcp"}  # as the scalar kernels; no nnan/ninf
-_J = {"cache": True, "nogil": True, "error_model": "numpy", "fastmath": _FM, "no_cfunc_wrapper": True}
+# no fast-math flags, as the scalar aba: plain IEEE arithmetic in the order written, so that a
+# lane computes what the scalar kernel computes, bit for bit (see the module docstring)
+_J = {"cache": True, "nogil": True, "error_model": "numpy", "no_cfunc_wrapper": True}
 
 # workspace fields, one (n, W) plane each: rotation to parent (9), origin in parent (3), angular
 # and linear velocity, angular and linear acceleration, bias force pA (moment, force), velocity
@@ -64,7 +75,7 @@ S_IA, S_IB, S_IC = 36, 45, 54
 S_U, S_D, S_UU = 63, 69, 70
 NKS = 71
 NX = 33  # scratch fields
-LANES = int(__import__("os").environ.get("DITSMC_LANES", "32"))  # the most lanes of a block: the layout's constant stride
+LANES = 32  # the most lanes of a block, the layout's constant stride (W = 32 measured best, RESULTS.md)
 L = LANES
 U = np.uint64  # unsigned indices: numba adds no negative-index wraparound, LLVM sees affine addresses
 
@@ -101,8 +112,7 @@ def lane_workspace(n: int) -> np.ndarray:
     return np.zeros((n + 1) * NKS * LANES)
 
 
-_I = {"inline": "always", "cache": True, "nogil": True, "error_model": "numpy", "fastmath": _FM,
-      "no_cfunc_wrapper": True}
+_I = _J
 
 
 @njit(**_J)
@@ -456,9 +466,88 @@ def _handoff(K, X, ki, W):
 
 
 @njit(**_J)
+def _pivot_principal(T, qdi, ti_, K, ok, ti, ki, k, sg, W):
+    """U, D, u of a revolute joint about +-e_k: U = +-(column k of A, row k of B)."""
+    # column k of A, row k of B, D and n_k first copied to fixed fields (S_U.., S_D, S_UU,
+    # overwritten below): the lane loop then reads constant offsets only
+    src = (S_IA + k, S_IA + 3 + k, S_IA + 6 + k, S_IB + 3 * k, S_IB + 3 * k + 1, S_IB + 3 * k + 2,
+           S_IA + 4 * k, S_N + k)
+    for j in range(8):
+        a = ki + U(src[j] * L)
+        b = ki + U((S_U + j) * L)
+        for l in range(W):
+            K[b + l] = K[a + l]
+    for l in range(W):
+        w = qdi[l]
+        sgn = 1.0 if w > 0.0 else (-1.0 if w < 0.0 else 0.0)
+        d = K[ki + U(S_D * L) + l] + T[ti + U(T_ARM * L) + l]
+        ui = ti_[l] - sg * K[ki + U(S_UU * L) + l]
+        ui -= T[ti + U(T_DAMP * L) + l] * w + T[ti + U(T_FRIC * L) + l] * sgn
+        ok[l] = ok[l] if d > 0.0 else 0.0
+        K[ki + U(S_U * L) + l] = sg * K[ki + U(S_U * L) + l]
+        K[ki + U((S_U + 1) * L) + l] = sg * K[ki + U((S_U + 1) * L) + l]
+        K[ki + U((S_U + 2) * L) + l] = sg * K[ki + U((S_U + 2) * L) + l]
+        K[ki + U((S_U + 3) * L) + l] = sg * K[ki + U((S_U + 3) * L) + l]
+        K[ki + U((S_U + 4) * L) + l] = sg * K[ki + U((S_U + 4) * L) + l]
+        K[ki + U((S_U + 5) * L) + l] = sg * K[ki + U((S_U + 5) * L) + l]
+        K[ki + U(S_D * L) + l] = d
+        K[ki + U(S_UU * L) + l] = ui
+
+
+@njit(**_J)
+def _pivot_general(T, qdi, ti_, K, ok, ti, ki, revolute, W):
+    """U, D, u of a revolute joint about any axis a, U = (A a, B^T a), or a prismatic one,
+    U = (B a, C a)."""
+    for l in range(W):
+        ax, ay, az = T[ti + U(T_AXIS * L) + l], T[ti + U((T_AXIS + 1) * L) + l], T[ti + U((T_AXIS + 2) * L) + l]
+        w = qdi[l]
+        sgn = 1.0 if w > 0.0 else (-1.0 if w < 0.0 else 0.0)
+        if revolute:
+            un0 = K[ki + U(S_IA * L) + l] * ax + K[ki + U((S_IA + 1) * L) + l] * ay + K[ki + U((S_IA + 2) * L) + l] * az
+            un1 = K[ki + U((S_IA + 3) * L) + l] * ax + K[ki + U((S_IA + 4) * L) + l] * ay + K[ki + U((S_IA + 5) * L) + l] * az
+            un2 = K[ki + U((S_IA + 6) * L) + l] * ax + K[ki + U((S_IA + 7) * L) + l] * ay + K[ki + U((S_IA + 8) * L) + l] * az
+            uf0 = K[ki + U(S_IB * L) + l] * ax + K[ki + U((S_IB + 3) * L) + l] * ay + K[ki + U((S_IB + 6) * L) + l] * az
+            uf1 = K[ki + U((S_IB + 1) * L) + l] * ax + K[ki + U((S_IB + 4) * L) + l] * ay + K[ki + U((S_IB + 7) * L) + l] * az
+            uf2 = K[ki + U((S_IB + 2) * L) + l] * ax + K[ki + U((S_IB + 5) * L) + l] * ay + K[ki + U((S_IB + 8) * L) + l] * az
+            d = ax * un0 + ay * un1 + az * un2 + T[ti + U(T_ARM * L) + l]
+            ui = ti_[l] - (ax * K[ki + U(S_N * L) + l] + ay * K[ki + U((S_N + 1) * L) + l] + az * K[ki + U((S_N + 2) * L) + l])
+        else:
+            un0 = K[ki + U(S_IB * L) + l] * ax + K[ki + U((S_IB + 1) * L) + l] * ay + K[ki + U((S_IB + 2) * L) + l] * az
+            un1 = K[ki + U((S_IB + 3) * L) + l] * ax + K[ki + U((S_IB + 4) * L) + l] * ay + K[ki + U((S_IB + 5) * L) + l] * az
+            un2 = K[ki + U((S_IB + 6) * L) + l] * ax + K[ki + U((S_IB + 7) * L) + l] * ay + K[ki + U((S_IB + 8) * L) + l] * az
+            uf0 = K[ki + U(S_IC * L) + l] * ax + K[ki + U((S_IC + 1) * L) + l] * ay + K[ki + U((S_IC + 2) * L) + l] * az
+            uf1 = K[ki + U((S_IC + 3) * L) + l] * ax + K[ki + U((S_IC + 4) * L) + l] * ay + K[ki + U((S_IC + 5) * L) + l] * az
+            uf2 = K[ki + U((S_IC + 6) * L) + l] * ax + K[ki + U((S_IC + 7) * L) + l] * ay + K[ki + U((S_IC + 8) * L) + l] * az
+            d = ax * uf0 + ay * uf1 + az * uf2 + T[ti + U(T_ARM * L) + l]
+            ui = ti_[l] - (ax * K[ki + U(S_F * L) + l] + ay * K[ki + U((S_F + 1) * L) + l] + az * K[ki + U((S_F + 2) * L) + l])
+        ui -= T[ti + U(T_DAMP * L) + l] * w + T[ti + U(T_FRIC * L) + l] * sgn
+        ok[l] = ok[l] if d > 0.0 else 0.0
+        K[ki + U(S_U * L) + l], K[ki + U((S_U + 1) * L) + l], K[ki + U((S_U + 2) * L) + l] = un0, un1, un2
+        K[ki + U((S_U + 3) * L) + l], K[ki + U((S_U + 4) * L) + l], K[ki + U((S_U + 5) * L) + l] = uf0, uf1, uf2
+        K[ki + U(S_D * L) + l] = d
+        K[ki + U(S_UU * L) + l] = ui
+
+
+@njit(**_J)
+def _accumulate(K, X, kp, W):
+    """The parent's row += what joint i hands it (X: A, B, C, then n, f)."""
+    for j in range(27):
+        a = kp + U((S_IA + j) * L)
+        b = U(j * L)
+        for l in range(W):
+            K[a + l] += X[b + l]
+    for j in range(6):
+        a = kp + U((S_N + j) * L)
+        b = U((27 + j) * L)
+        for l in range(W):
+            K[a + l] += X[b + l]
+
+
+@njit(**_J)
 def _pass2(T, qd, tau, K, X, ok, W):
     """Tips to root: U, D, u of each joint, its articulated inertia and bias force handed to the
-    parent (:func:`_handoff`).  ``ok[l]`` becomes 0 where a pivot D is not positive."""
+    parent (:func:`_handoff`, :func:`_accumulate`).  ``ok[l]`` becomes 0 where a pivot D is not
+    positive."""
     n = T.shape[0] // (NT * L) - 1
     for i in range(n - 1, -1, -1):
         par = int(T[(i * NT + T_PARENT) * L])
@@ -466,81 +555,12 @@ def _pass2(T, qd, tau, K, X, ok, W):
         ti = U(i * NT * L)
         ki = U(i * NKS * L)
         kp = U((par if par >= 0 else n) * NKS * L)
-        qdi = qd[i]
-        ti_ = tau[i]
-        if princ != 0.0:  # revolute about +-e_k: U = +-(column k of A, row k of B)
-            k = int(abs(princ)) - 1
-            sg = 1.0 if princ > 0.0 else -1.0
-            # column k of A, row k of B, D and n_k first copied to fixed fields (S_U.., S_D,
-            # S_UU, overwritten below): the lane loop then reads constant offsets only, which
-            # LLVM can vectorize without run-time alias checks
-            src = (S_IA + k, S_IA + 3 + k, S_IA + 6 + k, S_IB + 3 * k, S_IB + 3 * k + 1, S_IB + 3 * k + 2,
-                   S_IA + 4 * k, S_N + k)
-            for j in range(8):
-                a = ki + U(src[j] * L)
-                b = ki + U((S_U + j) * L)
-                for l in range(W):
-                    K[b + l] = K[a + l]
-            for l in range(W):
-                w = qdi[l]
-                sgn = (w > 0.0) - (w < 0.0)
-                d = K[ki + U(S_D * L) + l] + T[ti + U((T_ARM) * L) + l]
-                ui = ti_[l] - sg * K[ki + U(S_UU * L) + l]
-                ui -= T[ti + U((T_DAMP) * L) + l] * w + T[ti + U((T_FRIC) * L) + l] * sgn
-                ok[l] = ok[l] if d > 0.0 else 0.0
-                K[ki + U(S_U * L) + l], K[ki + U((S_U + 1) * L) + l], K[ki + U((S_U + 2) * L) + l] = sg * K[ki + U(S_U * L) + l], sg * K[ki + U((S_U + 1) * L) + l], sg * K[ki + U((S_U + 2) * L) + l]
-                K[ki + U((S_U + 3) * L) + l], K[ki + U((S_U + 4) * L) + l], K[ki + U((S_U + 5) * L) + l] = sg * K[ki + U((S_U + 3) * L) + l], sg * K[ki + U((S_U + 4) * L) + l], sg * K[ki + U((S_U + 5) * L) + l]
-                K[ki + U(S_D * L) + l] = d
-                K[ki + U(S_UU * L) + l] = ui
-        elif T[(i * NT + T_TYPE) * L] == 0.0:  # U = (A a, B^T a)
-            for l in range(W):
-                ax, ay, az = T[ti + U((T_AXIS) * L) + l], T[ti + U((T_AXIS + 1) * L) + l], T[ti + U((T_AXIS + 2) * L) + l]
-                w = qdi[l]
-                sgn = (w > 0.0) - (w < 0.0)
-                un0 = K[ki + U(S_IA * L) + l] * ax + K[ki + U((S_IA + 1) * L) + l] * ay + K[ki + U((S_IA + 2) * L) + l] * az
-                un1 = K[ki + U((S_IA + 3) * L) + l] * ax + K[ki + U((S_IA + 4) * L) + l] * ay + K[ki + U((S_IA + 5) * L) + l] * az
-                un2 = K[ki + U((S_IA + 6) * L) + l] * ax + K[ki + U((S_IA + 7) * L) + l] * ay + K[ki + U((S_IA + 8) * L) + l] * az
-                uf0 = K[ki + U((S_IB) * L) + l] * ax + K[ki + U((S_IB + 3) * L) + l] * ay + K[ki + U((S_IB + 6) * L) + l] * az
-                uf1 = K[ki + U((S_IB + 1) * L) + l] * ax + K[ki + U((S_IB + 4) * L) + l] * ay + K[ki + U((S_IB + 7) * L) + l] * az
-                uf2 = K[ki + U((S_IB + 2) * L) + l] * ax + K[ki + U((S_IB + 5) * L) + l] * ay + K[ki + U((S_IB + 8) * L) + l] * az
-                d = ax * un0 + ay * un1 + az * un2 + T[ti + U((T_ARM) * L) + l]
-                ui = ti_[l] - (ax * K[ki + U((S_N) * L) + l] + ay * K[ki + U((S_N + 1) * L) + l] + az * K[ki + U((S_N + 2) * L) + l])
-                ui -= T[ti + U((T_DAMP) * L) + l] * w + T[ti + U((T_FRIC) * L) + l] * sgn
-                ok[l] = ok[l] if d > 0.0 else 0.0
-                K[ki + U(S_U * L) + l], K[ki + U((S_U + 1) * L) + l], K[ki + U((S_U + 2) * L) + l] = un0, un1, un2
-                K[ki + U((S_U + 3) * L) + l], K[ki + U((S_U + 4) * L) + l], K[ki + U((S_U + 5) * L) + l] = uf0, uf1, uf2
-                K[ki + U(S_D * L) + l] = d
-                K[ki + U(S_UU * L) + l] = ui
-        else:  # U = (B a, C a)
-            for l in range(W):
-                ax, ay, az = T[ti + U((T_AXIS) * L) + l], T[ti + U((T_AXIS + 1) * L) + l], T[ti + U((T_AXIS + 2) * L) + l]
-                w = qdi[l]
-                sgn = (w > 0.0) - (w < 0.0)
-                un0 = K[ki + U((S_IB) * L) + l] * ax + K[ki + U((S_IB + 1) * L) + l] * ay + K[ki + U((S_IB + 2) * L) + l] * az
-                un1 = K[ki + U((S_IB + 3) * L) + l] * ax + K[ki + U((S_IB + 4) * L) + l] * ay + K[ki + U((S_IB + 5) * L) + l] * az
-                un2 = K[ki + U((S_IB + 6) * L) + l] * ax + K[ki + U((S_IB + 7) * L) + l] * ay + K[ki + U((S_IB + 8) * L) + l] * az
-                uf0 = K[ki + U((S_IC) * L) + l] * ax + K[ki + U((S_IC + 1) * L) + l] * ay + K[ki + U((S_IC + 2) * L) + l] * az
-                uf1 = K[ki + U((S_IC + 3) * L) + l] * ax + K[ki + U((S_IC + 4) * L) + l] * ay + K[ki + U((S_IC + 5) * L) + l] * az
-                uf2 = K[ki + U((S_IC + 6) * L) + l] * ax + K[ki + U((S_IC + 7) * L) + l] * ay + K[ki + U((S_IC + 8) * L) + l] * az
-                d = ax * uf0 + ay * uf1 + az * uf2 + T[ti + U((T_ARM) * L) + l]
-                ui = ti_[l] - (ax * K[ki + U((S_F) * L) + l] + ay * K[ki + U((S_F + 1) * L) + l] + az * K[ki + U((S_F + 2) * L) + l])
-                ui -= T[ti + U((T_DAMP) * L) + l] * w + T[ti + U((T_FRIC) * L) + l] * sgn
-                ok[l] = ok[l] if d > 0.0 else 0.0
-                K[ki + U(S_U * L) + l], K[ki + U((S_U + 1) * L) + l], K[ki + U((S_U + 2) * L) + l] = un0, un1, un2
-                K[ki + U((S_U + 3) * L) + l], K[ki + U((S_U + 4) * L) + l], K[ki + U((S_U + 5) * L) + l] = uf0, uf1, uf2
-                K[ki + U(S_D * L) + l] = d
-                K[ki + U(S_UU * L) + l] = ui
+        if princ != 0.0:
+            _pivot_principal(T, qd[i], tau[i], K, ok, ti, ki, int(abs(princ)) - 1, 1.0 if princ > 0.0 else -1.0, W)
+        else:
+            _pivot_general(T, qd[i], tau[i], K, ok, ti, ki, T[(i * NT + T_TYPE) * L] == 0.0, W)
         _handoff(K, X, ki, W)
-        for j in range(27):  # A, B, C
-            a = kp + U((S_IA + j) * L)
-            b = U(j * L)
-            for l in range(W):
-                K[a + l] += X[b + l]
-        for j in range(6):  # n, f
-            a = kp + U((S_N + j) * L)
-            b = U((27 + j) * L)
-            for l in range(W):
-                K[a + l] += X[b + l]
+        _accumulate(K, X, kp, W)
 
 
 @njit(**_J)

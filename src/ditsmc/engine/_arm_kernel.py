@@ -25,6 +25,7 @@ import numpy as np
 from numba import njit
 
 from ..arms import _compiled as rb
+from ..arms import _compiled_soa as soa
 from ..controllers._compiled_arm import (  # noqa: F401 -- the parameter row's layout, re-exported
     H_ALPHA,
     H_BOUND,
@@ -200,3 +201,158 @@ def advance(k0, k1, P, TM, TP, S, status, stop, aux, acc, XR, D, NZ, Ts, substep
                 aux[r, 0] = big
                 aux[r, 1] = val
                 break
+
+
+@njit(cache=True, nogil=True, error_model="numpy", no_cfunc_wrapper=True)
+def advance_lanes(k0, k1, P, TM, TL, S, status, stop, aux, acc, XR, D, NZ, Ts, substeps, rec):
+    """:func:`advance` for W <= ``soa.LANES`` runs whose plants share one tree structure, the
+    plant integrated for all W at once (:func:`ditsmc.arms._compiled_soa.aba_lanes`).
+
+    The same arithmetic as :func:`advance`, run by run: the law (:func:`control`), the record and
+    the metrics are the same code per run; the RK4 stages are the same expressions with the run
+    as the innermost index, and the lanes' ABA computes what the scalar ABA computes, bit for
+    bit (no fast-math in either).  So a run gives the same bits here as alone.  A stopped run's
+    lane integrates a zero state (its own state is kept as it stopped), so it costs a lane but
+    touches neither its results nor the other lanes.
+
+    Parameters as :func:`advance`, except ``TL`` -- the plants' lane table
+    (:func:`ditsmc.arms._compiled_soa.lane_trees`, W columns) in place of ``TP``.
+    """
+    W = S.shape[0]
+    n = TM.shape[1] - 1
+    m = 2 * n
+    h = Ts / substeps
+    has_noise = NZ.shape[0] > 0
+    record = rec.shape[0] > 0
+    K = np.zeros((n, rb.NK))
+    Mm = np.zeros((n, n))
+    Mw = np.zeros((n, n))
+    zero = np.zeros(n)
+    u = np.zeros(n)
+    xm = np.zeros(m)
+    ax = np.zeros(m)
+    bu = np.zeros(n)
+    y = np.zeros(n)
+    tmp = np.zeros(2 * m)
+    inner = np.zeros(8 * n)
+    KL = np.zeros((n + 1) * soa.NKS * soa.LANES)  # soa.lane_workspace(n)
+    XL = np.zeros(soa.NX * soa.LANES)  # soa.lane_scratch()
+    x = np.zeros((m, W))  # the lanes' state, live runs' copied from S each sample
+    xs = np.zeros((m, W))
+    ks = np.zeros((4, m, W))
+    tau = np.zeros((n, W))
+    ok = np.ones(W)
+    S_UP, S_HASPREV = 5 * n, 8 * n
+    a_max, a_lse, a_clip = A_END, A_END + n, A_END + 2 * n
+    for k in range(k0, k1):
+        j = k - k0
+        live = 0
+        for r in range(W):
+            if status[r] != OK:
+                for i in range(m):
+                    x[i, r] = 0.0
+                for i in range(n):
+                    tau[i, r] = 0.0
+                continue
+            Pr = P[r]
+            Sr = S[r]
+            xr_ = Sr[:m]
+            late = Pr[H_LATE]
+            for i in range(m):
+                xm[i] = xr_[i] + NZ[r, j, i] if has_noise else xr_[i]
+            control(k, Pr, TM[r], Sr, xm, XR[k], XR[k + 1], Ts, K, Mm, Mw, zero, u, inner, ax, bu, y, tmp)
+            finite = True
+            for i in range(n):
+                if not math.isfinite(u[i]):
+                    finite = False
+            if not finite:
+                status[r] = TORQUE_NONFINITE
+                stop[r] = k
+                for i in range(m):
+                    x[i, r] = 0.0
+                for i in range(n):
+                    tau[i, r] = 0.0
+                continue
+            live += 1
+            if record:
+                o = rec[r, j]
+                for i in range(m):
+                    o[i] = xr_[i]
+                for i in range(n):
+                    o[m + i] = u[i]
+                for i in range(8 * n):
+                    o[m + n + i] = inner[i]
+            se = 0.0
+            for i in range(n):
+                e = xr_[i] - XR[k, i]
+                se += e * e
+                if k >= late:
+                    acc[r, a_max + i] = max(acc[r, a_max + i], abs(e))
+                    acc[r, a_lse + i] += e * e
+                acc[r, a_clip + i] += inner[7 * n + i]
+            acc[r, A_SE2] += se
+            acc[r, A_N] += 1.0
+            if k >= late:
+                acc[r, A_NLATE] += 1.0
+            if Sr[S_HASPREV] != 0.0:
+                dv = 0.0
+                for i in range(n):
+                    dv += abs(u[i] - Sr[S_UP + i])
+                acc[r, A_IAFV] += dv
+            Sr[S_HASPREV] = 1.0
+            for i in range(n):
+                Sr[S_UP + i] = u[i]
+                tau[i, r] = u[i] + D[r, j, i]
+            for i in range(m):
+                x[i, r] = xr_[i]
+        if live == 0:
+            break
+        # RK4 x substeps over the lanes: advance's expressions, the run innermost
+        for _ in range(substeps):
+            for r in range(W):
+                ok[r] = 1.0
+            for i in range(m):
+                for r in range(W):
+                    xs[i, r] = x[i, r]
+            for st in range(4):
+                ksi = ks[st]
+                for i in range(n):
+                    for r in range(W):
+                        ksi[i, r] = xs[n + i, r]
+                soa.aba_lanes(TL, xs[:n], xs[n:], tau, KL, XL, ksi[n:], ok)
+                if st < 3:
+                    c = h if st == 2 else 0.5 * h
+                    for i in range(m):
+                        for r in range(W):
+                            xs[i, r] = x[i, r] + c * ksi[i, r]
+            for i in range(m):
+                for r in range(W):
+                    x[i, r] = x[i, r] + h / 6.0 * (ks[0, i, r] + 2.0 * ks[1, i, r] + 2.0 * ks[2, i, r] + ks[3, i, r])
+            for r in range(W):
+                if ok[r] == 0.0:
+                    for i in range(m):
+                        x[i, r] = np.nan
+        for r in range(W):
+            if status[r] != OK:
+                continue
+            Sr = S[r]
+            bound = P[r, H_BOUND]
+            big = 0
+            val = 0.0
+            nonfinite = False
+            for i in range(m):
+                v = x[i, r]
+                Sr[i] = v
+                if not math.isfinite(v):
+                    nonfinite = True
+                elif abs(v) > val:
+                    big = i
+                    val = abs(v)
+            if nonfinite:
+                status[r] = STATE_NONFINITE
+                stop[r] = k + 1
+            elif val > bound:
+                status[r] = STATE_BOUND
+                stop[r] = k + 1
+                aux[r, 0] = big
+                aux[r, 1] = val

@@ -14,12 +14,14 @@ import numpy as np
 
 from .._compile_notice import announce_compile
 from ..arms import _compiled as rb
+from ..arms import _compiled_soa as soa
 from ..arms._compiled import is_stock_rigid_body
 from ..controllers import _compiled_arm as law
 from ..controllers._compiled import kernel_array
 from ..disturbances import DisturbanceStream
 from . import _arm_kernel as AK
 from . import drive_chunks
+from .pack import MAX_STATE_BOUND
 
 __all__ = ["ArmBlockOutput", "arm_unsupported_reason", "is_stock_rigid_body", "pack_arm", "run_arm_block"]
 
@@ -27,14 +29,17 @@ __all__ = ["ArmBlockOutput", "arm_unsupported_reason", "is_stock_rigid_body", "p
 def arm_unsupported_reason(controller: object, plant: object, *, state_bound: float = 0.0) -> str | None:
     """Why the compiled arm engine cannot run this pair (``None`` if it can): the law's reasons
     (:func:`ditsmc.controllers._compiled_arm.unsupported_reason`), then the plant's.
-    ``state_bound`` sets no limit here (the arm engine uses libm's sin and cos, accurate at any
-    angle); it is accepted for symmetry with the two-link engine's check."""
+    ``state_bound`` above ``MAX_STATE_BOUND`` (1e5 rad) is refused as by the two-link engine: the
+    kinematics use fdlibm's sin and cos (:func:`ditsmc._fastmath.sincos`, the lane kernel's and
+    the scalar kernel's, so that both give the same bits), accurate below 1 ulp up to there."""
     reason = law.unsupported_reason(controller)
     if reason:
         return reason
     if not is_stock_rigid_body(plant):
         return (f"the compiled arm engine integrates a RigidBodyArm plant (ditsmc.load_arm) with its "
                 f"own dynamics, not {type(plant).__name__}")
+    if state_bound > MAX_STATE_BOUND:
+        return f"state_bound above {MAX_STATE_BOUND:g}: the engine's sin/cos lose accuracy out there"
     if plant.n_joints != controller.model.arm.n_joints:
         return f"the plant has {plant.n_joints} joints, the controller's model {controller.model.arm.n_joints}"
     return None
@@ -112,15 +117,46 @@ def run_arm_block(P: np.ndarray, TM: np.ndarray, TP: np.ndarray, x0: np.ndarray,
     aux = np.zeros((R, 2))
     acc = np.zeros((R, AK.n_acc(n)))
     P, TM, TP, xr = (kernel_array(a) for a in (P, TM, TP, xr))
-    announce_compile(AK.advance, "the arm engine", "about 10 s")
+    groups = lane_groups(TP)
+    if groups is None:
+        announce_compile(AK.advance, "the arm engine", "about 10 s")
 
-    def advance(k0: int, k1: int, D: np.ndarray, NZ: np.ndarray, rec: np.ndarray) -> None:
-        AK.advance(k0, k1, P, TM, TP, S, status, stop, aux, acc, xr, D, NZ, Ts, substeps, rec)
+        def advance(k0: int, k1: int, D: np.ndarray, NZ: np.ndarray, rec: np.ndarray) -> None:
+            AK.advance(k0, k1, P, TM, TP, S, status, stop, aux, acc, xr, D, NZ, Ts, substeps, rec)
+    else:
+        announce_compile(AK.advance_lanes, "the arm engine's batch kernel", "about 30 s")
+        tables = [soa.lane_trees(TP[a:b]) for a, b in groups]
+
+        def advance(k0: int, k1: int, D: np.ndarray, NZ: np.ndarray, rec: np.ndarray) -> None:
+            for (a, b), TL in zip(groups, tables):
+                if not (status[a:b] == AK.OK).any():
+                    continue
+                AK.advance_lanes(k0, k1, P[a:b], TM[a:b], TL, S[a:b], status[a:b], stop[a:b], aux[a:b],
+                                 acc[a:b], xr, D[a:b], NZ[a:b], Ts, substeps, rec[a:b])
 
     rec_all, d_all, last_d = drive_chunks(streams, advance, status, stop, n_steps=n_steps, chunk=chunk,
                                           n_torque=n, width=11 * n, record=record)
     return ArmBlockOutput(status=status, stop=stop, aux=aux, acc=acc, last_u=S[:, 5 * n:6 * n].copy(),
                           rec=rec_all, d=d_all, last_d=last_d)
+
+
+MIN_LANES = 4  # below, the lanes' loop overheads cost more than the scalar kernel (RESULTS.md)
+
+
+def lane_groups(TP: np.ndarray) -> list[tuple[int, int]] | None:
+    """How :func:`run_arm_block` splits R runs into lane blocks of the batch kernel
+    (:func:`._arm_kernel.advance_lanes`): runs ``a:b`` per block, at most ``soa.LANES``, sizes as
+    even as possible; ``None`` for the scalar kernel (fewer than MIN_LANES runs, or plants of
+    different tree structures).  Either kernel gives a run the same bits."""
+    R = TP.shape[0]
+    if R < MIN_LANES:
+        return None
+    key = soa.structure_key(TP[0])
+    if any(soa.structure_key(TP[r]) != key for r in range(1, R)):
+        return None
+    count = -(-R // soa.LANES)
+    edges = [round(g * R / count) for g in range(count + 1)]
+    return [(edges[g], edges[g + 1]) for g in range(count)]
 
 
 def split_arm_record(rec: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray, dict[str, np.ndarray]]:
