@@ -196,6 +196,7 @@ def aba_vs_cholesky_us(evals: int, repeats: int) -> dict[str, tuple[float, float
     from numba import njit
 
     from ditsmc.arms import _compiled as rb
+    from ditsmc.arms import _compiled_soa as soa
 
     @njit(cache=False)
     def fd_loop(T, q, qd, tau, K, M, z, qdd, n):
@@ -209,6 +210,13 @@ def aba_vs_cholesky_us(evals: int, repeats: int) -> dict[str, tuple[float, float
             q[0] += 1e-12
             rb.aba(T, q, qd, tau, K, qdd)
 
+    @njit(cache=False)
+    def lanes_loop(T, q, qd, tau, K, X, qdd, ok, n):
+        for _ in range(n):
+            q[0, 0] += 1e-12
+            soa.aba_lanes(T, q, qd, tau, K, X, qdd, ok)
+
+    W = soa.LANES
     out = {}
     for name, arm in (("panda", robots.load("panda")), ("planar3", robots.load("planar3")),
                       ("paper", robots.load("paper")), ("chain8", random_chain(8))):
@@ -224,15 +232,24 @@ def aba_vs_cholesky_us(evals: int, repeats: int) -> dict[str, tuple[float, float
         def ab(T=T, q=q, qd=qd, tau=tau, K=K, qdd=qdd):
             aba_loop(T, q, qd, tau, K, qdd, evals)
 
+        TL = soa.lane_trees([T] * W)
+        qL, qdL, tauL = (np.ascontiguousarray(np.repeat(v[:, None], W, axis=1)) for v in (q, qd, tau))
+        KL, XL, qddL, okL = soa.lane_workspace(n), soa.lane_scratch(), np.zeros((n, W)), np.ones(W)
+
+        def lanes(TL=TL, qL=qL, qdL=qdL, tauL=tauL, KL=KL, XL=XL, qddL=qddL, okL=okL):
+            lanes_loop(TL, qL, qdL, tauL, KL, XL, qddL, okL, evals // W)  # evals run-calls
+
         fd_loop(T, q, qd, tau, K, M, z, qdd, 10)
         aba_loop(T, q, qd, tau, K, qdd, 10)
-        times = {"chol": [], "aba": []}
+        lanes_loop(TL, qL, qdL, tauL, KL, XL, qddL, okL, 2)
+        times = {"chol": [], "aba": [], "lanes": []}
+        order = (("chol", chol), ("aba", ab), ("lanes", lanes))
         for r in range(repeats):
-            for key, fn in ((("chol", chol), ("aba", ab)) if r % 2 == 0 else (("aba", ab), ("chol", chol))):
+            for key, fn in (order if r % 2 == 0 else order[::-1]):
                 c0 = time.process_time()
                 fn()
-                times[key].append((time.process_time() - c0) / evals * 1e6)
-        out[name] = (statistics.median(times["chol"]), statistics.median(times["aba"]))
+                times[key].append((time.process_time() - c0) / (evals // W * W if key == "lanes" else evals) * 1e6)
+        out[name] = tuple(statistics.median(times[key]) for key in ("chol", "aba", "lanes"))
     return out
 
 
@@ -243,11 +260,14 @@ def aba_table(per_call: dict[str, tuple[float, float]], repeats: int) -> list[st
     out = [("Plant forward dynamics per call, compiled, CPU µs (median of "
             f"{repeats} interleaved pairs of 200,000 calls in a compiled loop at load "
             f"{os.getloadavg()[0]:.1f}); the engine integrates the plant with the ABA:"), "",
-           "| arm | RNEA + CRBA + Cholesky | ABA | ABA / Cholesky path |", "|---|---:|---:|---:|"]
-    for key, (chol, ab) in per_call.items():
-        out.append(f"| {names[key]} | {chol:.3f} | {ab:.3f} | {ab / chol:.2f} |")
-        print(f"per call {key:8s} cholesky {chol:.3f} us  aba {ab:.3f} us  ratio {ab / chol:.3f}", flush=True)
-    return out + [""]
+           "| arm | RNEA + CRBA + Cholesky | ABA | ABA / Cholesky path | lane ABA, per run (32 runs per call) | lane / ABA |",
+           "|---|---:|---:|---:|---:|---:|"]
+    for key, (chol, ab, lanes) in per_call.items():
+        out.append(f"| {names[key]} | {chol:.3f} | {ab:.3f} | {ab / chol:.2f} | {lanes:.3f} | {lanes / ab:.2f} |")
+        print(f"per call {key:8s} cholesky {chol:.3f} us  aba {ab:.3f} us  ratio {ab / chol:.3f}  "
+              f"lanes {lanes:.3f} us per run  ratio {lanes / ab:.3f}", flush=True)
+    return out + ["", "The lane ABA (`arms/_compiled_soa.py`) integrates the plant of a batch block (4 or more "
+                  "runs of one tree structure); it gives the scalar ABA's bits, lane by lane.", ""]
 
 
 # ---------------------------------------------------------------- batches
@@ -402,6 +422,7 @@ def main() -> None:
 
     panda_compiled(10)
     panda_batch(2, 10)
+    panda_batch(8, 10)  # 4 or more runs: the lane kernel (engine._arm_kernel.advance_lanes)
     paper_batch(2, 10)
     paper_single("paper_urdf", 10)
     paper_single("two_link", 10)
@@ -431,6 +452,7 @@ def main() -> None:
     floor = dynamics_floor_us(20_000 if quick else 200_000)
     per_call = aba_vs_cholesky_us(20_000 if quick else 200_000, max(reps, 5))
     fd_aba = per_call["panda"][1]
+    lane_aba = per_call["panda"][2]
     lines += ["", f"Floor of the compiled single run: one forward-dynamics evaluation of the plant (the "
               f"articulated-body algorithm over the exported tree) costs **{fd_aba:.2f} µs** CPU, the "
               f"controller's CRBA {floor['crba']:.2f} µs; RK4 x2 needs 8 evaluations and the law one CRBA "
@@ -462,6 +484,10 @@ def main() -> None:
     seed_numpy, seed_ours = statistics.median(s[0] for s in seeds), statistics.median(s[1] for s in seeds)
     prof = [paper_kernel_profile() for _ in range(reps)]
     kern = {k: statistics.median(p[k] for p in prof) for k in prof[0]}
+    lines += ["", (f"Floor of a Panda batch run-step: the plant's 8 evaluations by the lane ABA, "
+                   f"{8 * lane_aba:.1f} µs CPU ({lane_aba:.2f} µs per run per call), plus the law, which runs "
+                   f"per run with its CRBA ({floor['crba']:.2f} µs): {8 * lane_aba + floor['crba']:.1f} µs; "
+                   f"1 M run-steps/s on 2 cores needs 2 µs.")]
     lines += ["", (f"Where a run-step of the paper's arm batch goes (CPU, one block of 256 runs on one thread): "
               f"the kernel (control law, metrics, RK4 x2, checks) **{kern['kernel']:.0f} ns**; the torque noise "
               f"(2 draws) {kern['draws_compiled']:.0f} ns drawn compiled (the engine's way), "
