@@ -30,13 +30,14 @@ All kernels take a workspace (:func:`workspace`) so that a closed loop allocates
 evaluation.  RNEA, CRBA and the Cholesky solve compile with LLVM's fused multiply-add and
 reassociation (``_FM``; about 10 % faster here) but not with the no-NaN/no-inf assumptions, so a
 NaN or inf still propagates to the engine's divergence checks.  :func:`kinematics` and
-:func:`aba` (the engine's plant) compile without fast-math and take sin and cos from fdlibm's
-kernels (:func:`ditsmc._fastmath.sincos`), because a batch integrates the plant by
-:func:`ditsmc.arms._compiled_soa.aba_lanes`, many runs per vector instruction, and a run must
-give the same bits alone (here) and in a batch (there): with IEEE arithmetic in the written
-order on both sides they do (``tests/test_soa.py``); reassociation would let LLVM order the
-scalar and the vector code differently.  The cost: about 10 % per ABA call
-(``benchmarks/RESULTS.md``).
+:func:`aba` (the engine's plant) compile with contraction only (``_FMC``: fused multiply-add,
+no reassociation) and take sin and cos from fdlibm's kernels (:func:`ditsmc._fastmath.sincos`),
+because a batch integrates the plant by :func:`ditsmc.arms._compiled_soa.aba_lanes`, many runs
+per vector instruction, and a run must give the same bits alone (here) and in a batch (there):
+with the same expressions in the written order on both sides they do (``tests/test_soa.py``,
+bit for bit on every shipped arm and random chains); reassociation would let LLVM order the
+scalar and the vector code differently.  The cost against ``_FM`` and libm: 2-5 % of a Panda
+single run (without contraction too: 13-15 %; ``benchmarks/RESULTS.md``).
 """
 
 from __future__ import annotations
@@ -50,6 +51,7 @@ from .._fastmath import sincos
 from .rigid_body import RigidBodyArm
 
 _FM = {"contract", "reassoc", "nsz", "arcp"}  # no nnan/ninf: NaN and inf must still propagate
+_FMC = {"contract"}  # kinematics and aba: fused multiply-add only, as the lane kernel (module docstring)
 
 __all__ = [
     "NT",
@@ -149,7 +151,7 @@ def workspace(n: int) -> np.ndarray:
     return np.zeros((n, NK))
 
 
-@njit(cache=True, nogil=True, error_model="numpy", no_cfunc_wrapper=True)
+@njit(cache=True, nogil=True, error_model="numpy", fastmath=_FMC, no_cfunc_wrapper=True)
 def kinematics(T, q, K):
     """Fill K[:, K_R] and K[:, K_P]: each joint frame's rotation to and origin in its parent."""
     n = T.shape[0] - 1
@@ -493,7 +495,7 @@ def forward_dynamics(T, q, qd, tau, K, M, zero, qdd):
 
 # ---- articulated-body algorithm: 3x3 blocks as row-major 9-tuples (small functions LLVM inlines,
 # so the blocks stay in registers instead of round-tripping through the workspace)
-_J = {"cache": True, "nogil": True, "error_model": "numpy", "no_cfunc_wrapper": True}  # no fast-math: see aba
+_J = {"cache": True, "nogil": True, "error_model": "numpy", "fastmath": _FMC, "no_cfunc_wrapper": True}
 
 
 @njit(**_J)

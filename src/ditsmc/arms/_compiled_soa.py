@@ -11,9 +11,9 @@ turn about a principal axis); every number of the tree (placements, axes, inerti
 damping, friction, gravity) is per lane, so runs whose plants differ only in their numbers
 (a payload sweep) share a block.  :func:`structure_key` says which trees can share one.
 
-The same bits as the scalar kernel: both compile without fast-math flags (IEEE arithmetic in
-the order written: a vector instruction rounds each lane as the scalar one rounds it), the
-expressions here are the scalar kernel's, term for term, and both take sin and cos from
+The same bits as the scalar kernel: both compile with contraction only (fused multiply-add; no
+reassociation, so LLVM keeps the order written, and a vector instruction rounds each lane as the
+scalar one rounds it), the expressions here are the scalar kernel's, term for term, and both take sin and cos from
 :func:`ditsmc._fastmath.sincos`.  So a run's qdd is the same bits in any lane of any width as
 from :func:`ditsmc.arms._compiled.aba` alone (``tests/test_soa.py``: every shipped arm, random
 chains, every lane and width); the engine runs single runs on the scalar kernel, batches on this.
@@ -60,9 +60,9 @@ from ._compiled import (
 
 __all__ = ["NKS", "aba_lanes", "lane_trees", "lane_workspace", "structure_key"]
 
-# no fast-math flags, as the scalar aba: plain IEEE arithmetic in the order written, so that a
-# lane computes what the scalar kernel computes, bit for bit (see the module docstring)
-_J = {"cache": True, "nogil": True, "error_model": "numpy", "no_cfunc_wrapper": True}
+# contraction only, as the scalar aba (_compiled._FMC): the order written, so that a lane
+# computes what the scalar kernel computes, bit for bit (see the module docstring)
+_J = {"cache": True, "nogil": True, "error_model": "numpy", "fastmath": {"contract"}, "no_cfunc_wrapper": True}
 
 # workspace fields, one (n, W) plane each: rotation to parent (9), origin in parent (3), angular
 # and linear velocity, angular and linear acceleration, bias force pA (moment, force), velocity

@@ -211,7 +211,7 @@ def advance_lanes(k0, k1, P, TM, TL, S, status, stop, aux, acc, XR, D, NZ, Ts, s
     The same arithmetic as :func:`advance`, run by run: the law (:func:`control`), the record and
     the metrics are the same code per run; the RK4 stages are the same expressions with the run
     as the innermost index, and the lanes' ABA computes what the scalar ABA computes, bit for
-    bit (no fast-math in either).  So a run gives the same bits here as alone.  A stopped run's
+    bit (the same expressions, contraction only, in both).  So a run gives the same bits here as alone.  A stopped run's
     lane integrates a zero state (its own state is kept as it stopped), so it costs a lane but
     touches neither its results nor the other lanes.
 
