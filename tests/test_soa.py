@@ -5,7 +5,7 @@ engine's lane kernel (engine._arm_kernel.advance_lanes) giving a run the bits of
 Oracle: pinocchio's ``aba`` (the passive torque -b qd - f sign(qd) taken off tau first, as
 RigidBodyArm.forward_dynamics does), 1e-10 relative as in test_rigid_body.py (exact recursive
 algorithms in double precision differ by ~1e-15; a wrong axis, offset or inertia shows at 1e-3).
-Bit for bit against ``_compiled.aba`` is the lane kernel's promise (the same expressions, IEEE
+Bit for bit against ``_compiled.aba`` is the lane kernel's promise (the same expressions in the
 order written, contraction only, on both sides): a one-term slip in either shows.
 """
 
