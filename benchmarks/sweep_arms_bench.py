@@ -33,9 +33,11 @@ from ditsmc.experiments import Store, load, run_sweep
 
 HERE = Path(__file__).resolve().parent
 START, END = "<!-- sweep-arms-bench:start -->", "<!-- sweep-arms-bench:end -->"
-NOTE = ("Both ways run the same compiled n-joint kernel, one run after another, so the CPU per run barely "
-        "changes; what blocks add is the second core (simulate_batch's threads), which shows in wall time only as "
-        "far as other jobs leave it free (load average above; not measured on an idle machine).")
+NOTE = ("One by one, every run is a single run on the scalar n-joint kernel; in blocks, 4 or more runs of one "
+        "arm run on the lane kernel (engine._arm_kernel.advance_lanes: the plant of up to 32 runs per vectorized "
+        "call, the same bits), so blocks save CPU per run besides adding the second core (simulate_batch's "
+        "threads), which shows in wall time only as far as other jobs leave it free (load average above; not "
+        "measured on an idle machine).")
 CASES = {  # arm: (amplitude per joint, rad)
     "planar3": "[0.3, 0.2, 0.1]",
     "panda": "[0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2]",

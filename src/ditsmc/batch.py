@@ -338,8 +338,9 @@ def _batch_two_link(scenarios, *, reference, duration, transient, substeps, stat
 
 def _batch_arm(scenarios, n, *, reference, duration, transient, substeps, state_bound, keep_trajectories,
                workers, block_size, t_all, xr_all, late_step, n_steps, Ts, x0, streams):
-    """Any loaded arm on the n-joint kernel (:mod:`ditsmc.engine.arm`): one run after another
-    within a block, the blocks on the threads."""
+    """Any loaded arm on the n-joint kernels (:mod:`ditsmc.engine.arm`): within a block, the plant of
+    up to 32 runs at once (the lane kernel, for 4 or more runs of one tree structure) or one run after
+    another; the blocks on the threads.  A run's bits do not depend on which."""
     from .engine import _arm_kernel as AK
     from .engine import arm as EA
 

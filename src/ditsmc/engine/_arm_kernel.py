@@ -14,7 +14,11 @@ into itself: after editing either, clear the ``__pycache__`` directories or ``ad
 the old code.
 
 Runs are independent: the loop is over runs, then samples, and each run reads only its own
-row of every array, so a run's bits do not depend on the batch it is in.
+row of every array, so a run's bits do not depend on the batch it is in.  :func:`advance_lanes`
+is the same loop for a block of up to 32 runs whose plants share a tree structure, samples
+outermost and the plant's RK4 stages over all the block's runs at once
+(:func:`ditsmc.arms._compiled_soa.aba_lanes`, which gives the scalar ABA's bits run by run); it
+compiles ``arms/_compiled_soa.py`` into itself too (clear the caches after editing it).
 """
 
 from __future__ import annotations
