@@ -206,3 +206,38 @@ def test_lane_groups():
     mixed = TP.copy()
     mixed[5, 1, rb.T_TYPE] = 1.0
     assert lane_groups(mixed) is None
+
+
+def test_a_payload_sweep_shares_a_lane_block(tmp_path, monkeypatch):
+    """Plants that differ in their numbers only (the last link 1.0-1.6 times as heavy) run in one
+    lane block, each lane on its own plant: every run equals its run alone (simulate(plant=))."""
+    from test_arm_engine import PLANAR3_HOME, sines_about
+
+    import ditsmc
+    from ditsmc import ADITSMC, Disturbance, Scenario, simulate, simulate_batch
+    from ditsmc.arms import load_arm
+    from ditsmc.engine import arm as EA
+
+    text = ditsmc.robots.path("planar3", "urdf").read_text()
+    arm = shipped("planar3")
+    m_last = float(arm.tree().masses[-1])
+    head, found, tail = text.rpartition(f'<mass value="{m_last!r}"/>')
+    assert found
+    plants = []
+    for j, f in enumerate((1.0, 1.2, 1.4, 1.6, 1.1)):
+        path = tmp_path / f"heavy{j}.urdf"
+        path.write_text(head + f'<mass value="{f * m_last!r}"/>' + tail)
+        plants.append(load_arm(path))
+    ctrl = ADITSMC(ditsmc.discretize(arm, 0.01))
+    ref, noise = sines_about(PLANAR3_HOME), Disturbance(torque_noise_std=0.02)
+    alone = [simulate(ctrl, ref, duration=1.0, disturbance=noise, seed=j, plant=p) for j, p in enumerate(plants)]
+
+    def scalar_kernel(*args):
+        raise AssertionError("the batch ran on the scalar kernel, not on lanes")
+
+    monkeypatch.setattr(EA.AK, "advance", scalar_kernel)
+    batch = simulate_batch([Scenario(ctrl, plant=p, disturbance=noise, seed=j) for j, p in enumerate(plants)], ref,
+                           duration=1.0, transient=0.0, keep_trajectories=True, workers=1)
+    for kept, one in zip(batch.results, alone):
+        _same_run(kept, one)
+    assert np.abs(alone[0].x - alone[3].x).max() > 1e-6  # the payload mattered
