@@ -124,7 +124,7 @@ def run_arm_block(P: np.ndarray, TM: np.ndarray, TP: np.ndarray, x0: np.ndarray,
         def advance(k0: int, k1: int, D: np.ndarray, NZ: np.ndarray, rec: np.ndarray) -> None:
             AK.advance(k0, k1, P, TM, TP, S, status, stop, aux, acc, xr, D, NZ, Ts, substeps, rec)
     else:
-        announce_compile(AK.advance_lanes, "the arm engine's batch kernel", "about 30 s")
+        announce_compile(AK.advance_lanes, "the arm engine's batch kernel", "about 20 s")
         tables = [soa.lane_trees(TP[a:b]) for a, b in groups]
 
         def advance(k0: int, k1: int, D: np.ndarray, NZ: np.ndarray, rec: np.ndarray) -> None:
