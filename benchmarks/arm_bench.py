@@ -206,9 +206,10 @@ def aba_vs_cholesky_us(evals: int, repeats: int) -> dict[str, tuple[float, float
 
     @njit(cache=False)
     def aba_loop(T, q, qd, tau, K, qdd, n):
+        x = np.concatenate((q, qd))
         for _ in range(n):
-            q[0] += 1e-12
-            rb.aba(T, q, qd, tau, K, qdd)
+            x[0] += 1e-12
+            rb.aba_x(T, x, tau, K, qdd, 0)  # the engine's call (aba() allocates the state vector)
 
     @njit(cache=False)
     def lanes_loop(T, q, qd, tau, K, X, qdd, ok, n):
