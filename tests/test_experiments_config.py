@@ -83,10 +83,17 @@ MALFORMED = [
     (GOOD + "seed = 1.5\n", "run.seed must be an integer, got 1.5"),
     (GOOD + "keep_trajectories = 'yes'\n", "run.keep_trajectories must be true or false, got a string 'yes'"),
     (GOOD + "x0 = [0.0, 1.0, 0.0]\n", "run.x0 has 3 values; the arm has 2 joints, so give 2 x 2 = 4"),
+    # samples that cannot fit: NumPy's "Maximum allowed size exceeded" (1e300 s), a MemoryError (1e9 s, exit 70)
+    (GOOD.replace("duration = 2.0", "duration = 1e300"),
+     "run.duration = 1e+300 s (1e+302 samples of run.Ts = 0.01 s) needs about 7.2e+303 B of memory"),
     (GOOD + "substeps = 0\n", "run.substeps must be an integer >= 1, got 0"),
     (GOOD + "Ts = 0.001\nduration = 0.0005\n", "exp.toml:"),
     # the plant
     (GOOD + "[plant]\npayload = -1.0\n", "plant.payload must be >= 0, got -1.0"),
+    (GOOD + "[plant]\npayload = 1e308\n",  # v q01 - q02^2 overflowed: an internal error (exit 70)
+     "plant.payload = 1e+308 kg, plant.payload_distance = 0.875 m: mass=1e+308 kg at distance=0.875 m overflows"),
+    (GOOD.replace('name = "paper"', 'path = "folder.urdf"'), "folder.urdf is a directory, not a file"),  # not "no such file"
+    (GOOD + '[reference]\nkind = "csv"\npath = "folder.urdf"\n', "folder.urdf is a directory, not a file"),
     (GOOD + '[plant]\nkind = "mujoco"\n', 'plant.path is required with plant.kind = "mujoco"'),
     (GOOD + '[plant]\nkind = "mujoco"\npath = "missing.xml"\n', "plant"),
     (GOOD + '[plant]\npath = "arm.xml"\n', 'plant.path applies only to plant.kind = "mujoco"'),
@@ -99,6 +106,8 @@ MALFORMED = [
     (GOOD + '[sweep]\ngrid = { "controller.lambda1" = 0.9 }\n', "sweep.grid.controller.lambda1 must be a non-empty array of values, got 0.9"),
     (GOOD + '[sweep]\ngrid = { "controller.lambda1" = [] }\n', "sweep.grid.controller.lambda1 must be a non-empty array"),
     (GOOD + '[sweep]\ngrid = { "controller.lambda1" = [0.9, 0.9] }\n', "sweep.grid.controller.lambda1[1] repeats 0.9"),
+    (GOOD + '[sweep]\ngrid = { "controller.lambda1" = [1, 1.0] }\n', "sweep.grid.controller.lambda1[1] repeats 1.0"),
+    (GOOD + '[sweep]\ngrid = { "controller.c" = [[20, 5], [20.0, 5.0]] }\n', "sweep.grid.controller.c[1] repeats [20.0, 5.0]"),
     (GOOD + '[sweep]\ngrid = { "controller.lambda1" = [0.9, -1.0] }\n', "sweep point controller.lambda1 = -1.0: controller.lambda1 must be > 0, got -1.0"),
     (GOOD + '[sweep]\ngrid = { "run.seed" = [1, 2] }\n', "sweep.grid.run.seed: run.seed cannot be swept"),
     (GOOD + '[sweep]\ngrid = { "controller.alpha" = ["17/19", "1/2"] }\n', "sweep point controller.alpha = '1/2': controller.alpha must be a ratio of odd integers"),
@@ -153,6 +162,7 @@ def folder(tmp_path: Path) -> Path:
     (tmp_path / "three.csv").write_text("t,q1,q2,q3\n0,0,0,0\n100,1,1,1\n")  # 3 joints for a 2-joint arm
     (tmp_path / "short.csv").write_text("0,0,1\n1,0.1,1\n")
     (tmp_path / "text.csv").write_text("t,q1,q2\n0,0,1\n1,zero,1\n")
+    (tmp_path / "folder.urdf").mkdir()
     return tmp_path
 
 
@@ -182,6 +192,20 @@ def test_not_utf8_and_missing_file(tmp_path: Path, capsys) -> None:
     assert "not UTF-8 text (byte 14)" in capsys.readouterr().err
     assert main(["run", str(tmp_path / "none.toml")]) == 2
     assert capsys.readouterr().err == f"ditsmc run: {tmp_path / 'none.toml'}: no such file\n"
+
+
+def test_a_mujoco_timestep_that_does_not_divide_ts_is_refused_before_the_runs(tmp_path: Path, capsys) -> None:
+    """It was found only when the first run started (exit 1, "finished runs are kept")."""
+    pytest.importorskip("mujoco")
+    from ditsmc import robots
+
+    exp = tmp_path / "exp.toml"
+    exp.write_text(GOOD + f'[plant]\nkind = "mujoco"\npath = "{robots.path("paper", "mjcf")}"\ntimestep = 0.003\n')
+    assert main(["sweep", str(exp), "--out", str(tmp_path / "s"), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"ditsmc sweep: {exp}: run.Ts = 0.01 s and plant.timestep: the sampling period Ts = 0.01 s "
+                          "is not an integer multiple of MuJoCo's timestep 0.003 s") and err.count("\n") == 1, err
+    assert not (tmp_path / "s").exists()
 
 
 def test_run_refuses_a_sweep_file(tmp_path: Path, capsys) -> None:

@@ -78,6 +78,20 @@ def reference_store(tmp_path_factory) -> tuple[Path, Path]:
 
 
 # --------------------------------------------------------------------------- runs and seeds
+def test_a_run_that_diverged_before_the_transient_says_so_not_nan(tmp_path: Path, capsys) -> None:
+    """The literal formulation diverges within a few samples (diverged_at is ditsmc.simulate's):
+    the line gives the step and cause, and for the after-transient metrics that the run never
+    reached "no sample", where it printed "max|e1| nan rad"."""
+    import re
+
+    text = SWEEP.split("[sweep]")[0].replace('law = "ADITSMC"', 'law = "ADITSMC"\nformulation = "literal"')
+    assert main(["run", str(write(tmp_path, text))]) == 0
+    out = capsys.readouterr().out
+    step = int(re.search(r"diverged at step (\d+): ", out).group(1))
+    assert 1 <= step < 100 and "nan" not in out, out
+    assert f"no sample (the run stopped at t = {step * 0.01:g} s)" in out, out
+
+
 def test_one_run_equals_the_library(tmp_path: Path, capsys) -> None:
     """`ditsmc run --out` keeps the run ditsmc.simulate gives with the same seed, bit for bit;
     its metrics agree with ditsmc.evaluate (another summation order) to 1e-13 relative."""
@@ -297,6 +311,29 @@ def test_a_directory_that_is_not_a_store_is_refused(tmp_path: Path, reference_st
         Store.read(tmp_path / "d")
 
 
+def test_an_output_path_that_cannot_be_a_store_is_refused_by_name(tmp_path: Path, reference_store, capsys) -> None:
+    """A store under a file (NotADirectoryError: exit 1 from run, 70 from summarize, plot --out
+    onto a file FileExistsError: 70) and an empty --out (run: not saved; sweep: the current
+    directory): exit 2, one line, nothing written."""
+    path, ref = reference_store
+    single = write(tmp_path, SWEEP.split("[sweep]")[0], "single.toml")
+    afile = tmp_path / "afile"
+    afile.write_text("mine")
+    cases = [(["sweep", str(path), "--out", str(afile / "s")], f"{afile / 's'}: is under {afile}, which is not a directory"),
+             (["run", str(single), "--out", str(afile / "s")], f"{afile / 's'}: is under {afile}, which is not a directory"),
+             (["sweep", str(path), "--out", ""], "--out must name a store directory, got ''"),
+             (["run", str(single), "--out", " "], "--out must name a store directory, got ' '"),
+             (["summarize", str(afile)], f"{afile}: not a ditsmc store (a file, not a directory)"),
+             (["plot", str(ref), "--out", str(afile)], f"--out {afile}: exists and is not a directory"),
+             (["plot", str(ref), "--out", str(afile / "p")], f"--out {afile / 'p'}: is under {afile}, which is not a directory")]
+    for argv, message in cases:
+        assert main(argv) == 2, argv
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and message in err, (argv, err)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["afile", "single.toml"]  # nothing written
+    assert afile.read_text() == "mine"
+
+
 def test_manifest_and_csv_columns(reference_store) -> None:
     path, ref = reference_store
     man = json.loads((ref / "manifest.json").read_text())
@@ -355,6 +392,19 @@ def test_sinusoid_and_csv_references(tmp_path: Path) -> None:
 
 
 # --------------------------------------------------------------------------- summary and plots
+def test_a_point_whose_runs_all_diverged_is_said_so_in_the_table(tmp_path: Path, capsys) -> None:
+    """Every run of the literal formulation diverges: the table says "no ok run" per metric where
+    it printed "nan" (the JSON keeps null, with ok = 0 beside it)."""
+    text = SWEEP.replace('law = "ADITSMC"', 'law = "ADITSMC"\nformulation = "literal"').replace(
+        'grid = { "controller.lambda1" = [0.95, 0.975], "disturbance.torque_noise_std" = [0.02, 0.05] }\n', "")
+    text = text.replace("seeds = 3", "seeds = 2")
+    assert main(["sweep", str(write(tmp_path, text)), "--out", str(tmp_path / "s"), "--quiet"]) == 0
+    capsys.readouterr()
+    assert main(["summarize", str(tmp_path / "s")]) == 0
+    row = capsys.readouterr().out.splitlines()[-1].split()
+    assert row[:2] == ["2", "2"] and "nan" not in row and " ".join(row[2:]) == " ".join(["no ok run"] * 6), row
+
+
 def test_summary_against_scipy(reference_store, capsys) -> None:
     from scipy import stats
 
