@@ -409,6 +409,21 @@ def test_a_map_without_a_zeta_axis_has_a_report_section_and_figures(planted, tmp
     assert "What it takes for ADITSMC" not in text and "#### Axis σ" in text
 
 
+def test_figures_drawn_a_few_at_a_time_are_those_drawn_all_at_once(planted, tmp_path):
+    """``ditsmc reproduce`` draws the map's figures in two processes, a share of the keys each
+    (draw(keys=)): every PNG is byte for byte the one a single draw() of all of them writes, and
+    a key that is not a figure is refused by name."""
+    whole = cm.draw(planted, tmp_path / "whole")
+    parts = {}
+    for i in range(2):
+        parts.update(cm.draw(planted, tmp_path / f"part{i}", keys=cm.FIGURE_KEYS[i::2]))
+    assert list(whole) == list(cm.FIGURE_KEYS) and set(parts) == set(whole)
+    for key, path in whole.items():
+        assert parts[key].read_bytes() == path.read_bytes(), key
+    with pytest.raises(ValueError, match="fig99"):
+        cm.draw(planted, tmp_path, keys=["fig99"])
+
+
 def test_the_settings_sentence_warns_from_the_numbers():
     """Coverage of the 250 s period after the transient: 0.01 s is 0.004 %; 2^-4 = 0.0625 >= 0.05
     cannot be significant, 2^-5 = 0.03125 can; the defaults (100 s = 40 %, 2^-20) do not warn."""
@@ -442,6 +457,22 @@ def test_multiple_comparisons_are_counted_and_bonferroni_applied_to_the_p_values
     assert cm.bonferroni_changes(cmap) == [("h", 1.0, "mse_aditsmc_best", "holds", "not established"),
                                            ("h", 1.0, "mse_dsmc_worst", "holds", "not established")]
     assert "2 verdicts would change" in cm._multiplicity(cmap)
+
+
+def test_judging_again_at_another_alpha_reuses_the_tests_and_gives_what_judging_afresh_gives(monkeypatch):
+    """judge(known=...) takes the signed-rank tests of an earlier judgement (bonferroni_changes
+    judges every point twice): the verdicts equal a fresh judgement at that alpha, field for
+    field, and no test is computed again (paired_test refused while it runs)."""
+    r = np.arange(7.0)
+    points = [_point(1.0 + r, 2.0 + r, 3.0 + r), _point(1.0 + r, 1.0 + r[::-1], 3.0 + r, e=0.01),
+              _headline_point([0.003, 0.005, 0.0035, 0.0045, 0.002, 0.006])]
+    for d in points:
+        first = cm.judge(d, SMALL)
+        fresh = cm.judge(d, SMALL, alpha=0.05 / 9)
+        with monkeypatch.context() as m:
+            m.setattr(cm, "paired_test", lambda *a, **k: pytest.fail("a test computed again"))
+            again = cm.judge(d, SMALL, alpha=0.05 / 9, known=first)
+        assert again == fresh
 
 
 def test_no_sample_after_the_transient_is_a_clear_error(tmp_path):
@@ -481,7 +512,7 @@ def test_a_full_disk_while_the_map_runs_is_a_write_failure(tmp_path, monkeypatch
     def full(*args, **kwargs):
         raise OSError(errno.ENOSPC, "No space left on device")
 
-    monkeypatch.setattr(cm, "run_map", full)
+    monkeypatch.setattr(cm, "sweep_steps", lambda *a, **k: [full])  # reproduce sweeps step by step, beside
     out = tmp_path / "paper"
     assert main(["reproduce", "--out", str(out), *SHORT]) == 4
     err = capsys.readouterr().err
