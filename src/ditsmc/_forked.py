@@ -20,7 +20,7 @@ import traceback
 from collections.abc import Callable
 from typing import Any
 
-__all__ = ["Forked", "can_fork"]
+__all__ = ["Forked", "can_fork", "compile_beside"]
 
 
 def can_fork() -> bool:
@@ -28,6 +28,35 @@ def can_fork() -> bool:
     running in this process (a lock held by another thread at the fork would stay held in the
     child forever)."""
     return hasattr(os, "fork") and threading.active_count() == 1
+
+
+def compile_beside(child: Callable[[], object], parent: Callable[[], object]) -> bool:
+    """Run ``child()`` in a forked child process while this process runs ``parent()``; for
+    compiling two halves of an engine into numba's on-disk cache on two cores (the two halves
+    must go to different cache files, so that no file has two writers).
+
+    The child ignores Ctrl-C (the parent's to handle) and leaves by ``os._exit`` (no atexit
+    handlers, no buffers flushed twice); if ``parent()`` raises or is interrupted, the child is
+    killed and waited for, and the exception goes on.  Use only where :func:`can_fork` is true.
+    Returns whether ``child()`` returned without an exception.
+    """
+    pid = os.fork()
+    if pid == 0:
+        code = 1
+        try:
+            signal.signal(signal.SIGINT, signal.SIG_IGN)
+            child()
+            code = 0
+        finally:
+            os._exit(code)
+    try:
+        parent()
+        _, status = os.waitpid(pid, 0)
+    except BaseException:
+        os.kill(pid, signal.SIGKILL)
+        os.waitpid(pid, 0)
+        raise
+    return os.WIFEXITED(status) and os.WEXITSTATUS(status) == 0
 
 
 class Forked:
@@ -83,7 +112,7 @@ class Forked:
         self._pid = None
         if not data:
             raise RuntimeError(f"the forked process ended without a result (wait status {status})")
-        ok, value = pickle.loads(data)  # noqa: S301 - written by the child this process forked
+        ok, value = pickle.loads(data)
         if not ok:
             raise RuntimeError(f"the forked process failed:\n{value}")
         return value

@@ -24,7 +24,6 @@ compiles ``arms/_compiled_soa.py`` into itself too (clear the caches after editi
 from __future__ import annotations
 
 import math
-import os
 
 import numpy as np
 from numba import njit
@@ -49,7 +48,7 @@ from ..controllers._compiled_arm import (  # noqa: F401 -- the parameter row's l
 )
 
 # status codes: the two-link kernel's, so that one chunk loop (engine.drive_chunks) reads both
-from ._kernel import OK, STATE_BOUND, STATE_NONFINITE, TORQUE_NONFINITE  # noqa: F401
+from ._kernel import OK, STATE_BOUND, STATE_NONFINITE, TORQUE_NONFINITE
 
 # accumulators: squared error, IAFV, samples, late samples; then per joint max |e|, late e^2, clips
 A_SE2, A_IAFV, A_N, A_NLATE, A_END = 0, 1, 2, 3, 4
@@ -388,15 +387,12 @@ def compile_in_two_processes(n: int) -> bool:
     fails, the first run compiles the ABA itself, as without this call.  Returns whether the
     child compiled the ABA.
     """
-    import multiprocessing
-    import signal
-    import threading
-
     from numba import typeof
 
     from .._compile_notice import will_compile
+    from .._forked import can_fork, compile_beside
 
-    if "fork" not in multiprocessing.get_all_start_methods() or threading.active_count() != 1:
+    if not can_fork():
         return False
     if not (will_compile(rb.aba_x) and will_compile(control)):
         return False
@@ -408,21 +404,7 @@ def compile_in_two_processes(n: int) -> bool:
         return tuple(typeof(a) for a in args)
 
     rb.kinematics.compile(sig(T, vm, K))
-    pid = os.fork()
-    if pid == 0:  # the child: the ABA, then out (no atexit handlers, no buffers flushed twice)
-        code = 1
-        try:
-            signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle
-            rb.aba_x.compile(sig(T, vm, vn, K, np.zeros(4 * m), n))
-            code = 0
-        finally:
-            os._exit(code)
-    try:
-        control.compile(sig(0, np.zeros(n_params(n)), T, np.zeros(n_state(n)), vm, vm, vm, 0.01, K, M, M,
-                            vn, vn, np.zeros(8 * n), vm, vn, vn, np.zeros(2 * m)))
-        _, status = os.waitpid(pid, 0)
-    except BaseException:
-        os.kill(pid, signal.SIGKILL)
-        os.waitpid(pid, 0)
-        raise
-    return os.WIFEXITED(status) and os.WEXITSTATUS(status) == 0
+    return compile_beside(
+        lambda: rb.aba_x.compile(sig(T, vm, vn, K, np.zeros(4 * m), n)),
+        lambda: control.compile(sig(0, np.zeros(n_params(n)), T, np.zeros(n_state(n)), vm, vm, vm, 0.01, K, M,
+                                    M, vn, vn, np.zeros(8 * n), vm, vn, vn, np.zeros(2 * m))))

@@ -12,7 +12,6 @@ kernel's arithmetic in a scalar loop (the same bits); ``simulate_batch`` runs th
 from __future__ import annotations
 
 import math
-import os
 
 import numpy as np
 from numba import njit
@@ -278,31 +277,14 @@ def compile_in_two_processes() -> bool:
     the child fails, the first run compiles the plant itself, as without this call.  Returns
     whether the child compiled the plant.
     """
-    import multiprocessing
-    import signal
-    import threading
-
+    from .._forked import can_fork, compile_beside
     from ..controllers._compiled import contract_step
 
-    if "fork" not in multiprocessing.get_all_start_methods() or threading.active_count() != 1:
+    if not can_fork():
         return False
     S, TQ, P = np.zeros((N_STATE, 1)), np.zeros((2, 1)), np.zeros((N_PARAMS, 1))
-    pid = os.fork()
-    if pid == 0:  # the child: the plant, then out (no atexit handlers, no buffers flushed twice)
-        code = 1
-        try:
-            signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle
-            _plant_substep(S, TQ, P, 0.005)
-            code = 0
-        finally:
-            os._exit(code)
-    try:
-        # the types advance and Controller.step pass (float64 C arrays, one column)
-        contract_step(np.zeros(4), np.zeros(4), np.zeros(4), P[:N_LAW_PARAMS].copy(), S.copy(),
-                      np.zeros((N_WORK, 1)), np.zeros((N_OUT, 1)), np.zeros(1), 0.01)
-        _, status = os.waitpid(pid, 0)
-    except BaseException:
-        os.kill(pid, signal.SIGKILL)
-        os.waitpid(pid, 0)
-        raise
-    return os.WIFEXITED(status) and os.WEXITSTATUS(status) == 0
+    # the types advance and Controller.step pass (float64 C arrays, one column)
+    return compile_beside(
+        lambda: _plant_substep(S, TQ, P, 0.005),
+        lambda: contract_step(np.zeros(4), np.zeros(4), np.zeros(4), P[:N_LAW_PARAMS].copy(), S.copy(),
+                              np.zeros((N_WORK, 1)), np.zeros((N_OUT, 1)), np.zeros(1), 0.01))
