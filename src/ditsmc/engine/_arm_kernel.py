@@ -71,6 +71,35 @@ def n_acc(n: int) -> int:
     return A_END + 3 * n
 
 
+@njit(inline="always", cache=True, nogil=True, error_model="numpy", no_cfunc_wrapper=True)
+def _score(k, r, n, x, u, inner, XR, late, acc, Sr):
+    """Run r's metrics of sample k into ``acc[r]`` (squared error, late max |e| and e^2, clips,
+    IAFV from the previous torque), then u(k) kept as that previous torque in ``Sr``: the one
+    copy for :func:`advance` and :func:`advance_lanes` (arrays passed whole, no row views)."""
+    S_UP, S_HASPREV = 5 * n, 8 * n
+    a_max, a_lse, a_clip = A_END, A_END + n, A_END + 2 * n
+    se = 0.0
+    for i in range(n):
+        e = x[i] - XR[k, i]
+        se += e * e
+        if k >= late:
+            acc[r, a_max + i] = max(acc[r, a_max + i], abs(e))
+            acc[r, a_lse + i] += e * e
+        acc[r, a_clip + i] += inner[7 * n + i]
+    acc[r, A_SE2] += se
+    acc[r, A_N] += 1.0
+    if k >= late:
+        acc[r, A_NLATE] += 1.0
+    if Sr[S_HASPREV] != 0.0:
+        dv = 0.0
+        for i in range(n):
+            dv += abs(u[i] - Sr[S_UP + i])
+        acc[r, A_IAFV] += dv
+    Sr[S_HASPREV] = 1.0
+    for i in range(n):
+        Sr[S_UP + i] = u[i]
+
+
 @njit(cache=True, nogil=True, error_model="numpy", no_cfunc_wrapper=True)
 def advance(k0, k1, P, TM, TP, S, status, stop, aux, acc, XR, D, NZ, Ts, substeps, rec):
     """Advance every live run from sample k0 to k1 (the chunk's arrays hold samples k0..k1-1).
@@ -109,8 +138,6 @@ def advance(k0, k1, P, TM, TP, S, status, stop, aux, acc, XR, D, NZ, Ts, substep
     inner = np.zeros(8 * n)
     xr0 = np.zeros(m)  # x_r(k), x_r(k+1): copies, not views of XR (a view costs a reference count)
     xr1 = np.zeros(m)
-    S_UP, S_HASPREV = 5 * n, 8 * n
-    a_max, a_lse, a_clip = A_END, A_END + n, A_END + 2 * n
     for r in range(R):
         if status[r] != OK:
             continue
@@ -143,27 +170,8 @@ def advance(k0, k1, P, TM, TP, S, status, stop, aux, acc, XR, D, NZ, Ts, substep
                     rec[r, j, m + i] = u[i]
                 for i in range(8 * n):
                     rec[r, j, m + n + i] = inner[i]
-            # metrics of sample k
-            se = 0.0
+            _score(k, r, n, x, u, inner, XR, late, acc, Sr)
             for i in range(n):
-                e = x[i] - XR[k, i]
-                se += e * e
-                if k >= late:
-                    acc[r, a_max + i] = max(acc[r, a_max + i], abs(e))
-                    acc[r, a_lse + i] += e * e
-                acc[r, a_clip + i] += inner[7 * n + i]
-            acc[r, A_SE2] += se
-            acc[r, A_N] += 1.0
-            if k >= late:
-                acc[r, A_NLATE] += 1.0
-            if Sr[S_HASPREV] != 0.0:
-                dv = 0.0
-                for i in range(n):
-                    dv += abs(u[i] - Sr[S_UP + i])
-                acc[r, A_IAFV] += dv
-            Sr[S_HASPREV] = 1.0
-            for i in range(n):
-                Sr[S_UP + i] = u[i]
                 tau[i] = u[i] + D[r, j, i]
             # RK4 x substeps of the plant's eq. 1, the torque held; NaN state where M + diag a is
             # not positive definite.  The plant's qdd by the articulated-body algorithm, for every
@@ -251,8 +259,6 @@ def advance_lanes(k0, k1, P, TM, TL, S, status, stop, aux, acc, XR, D, NZ, Ts, s
     ks = np.zeros((4, m, W))
     tau = np.zeros((n, W))
     ok = np.ones(W)
-    S_UP, S_HASPREV = 5 * n, 8 * n
-    a_max, a_lse, a_clip = A_END, A_END + n, A_END + 2 * n
     for k in range(k0, k1):
         j = k - k0
         live = 0
@@ -291,26 +297,8 @@ def advance_lanes(k0, k1, P, TM, TL, S, status, stop, aux, acc, XR, D, NZ, Ts, s
                     o[m + i] = u[i]
                 for i in range(8 * n):
                     o[m + n + i] = inner[i]
-            se = 0.0
+            _score(k, r, n, xr_, u, inner, XR, late, acc, Sr)
             for i in range(n):
-                e = xr_[i] - XR[k, i]
-                se += e * e
-                if k >= late:
-                    acc[r, a_max + i] = max(acc[r, a_max + i], abs(e))
-                    acc[r, a_lse + i] += e * e
-                acc[r, a_clip + i] += inner[7 * n + i]
-            acc[r, A_SE2] += se
-            acc[r, A_N] += 1.0
-            if k >= late:
-                acc[r, A_NLATE] += 1.0
-            if Sr[S_HASPREV] != 0.0:
-                dv = 0.0
-                for i in range(n):
-                    dv += abs(u[i] - Sr[S_UP + i])
-                acc[r, A_IAFV] += dv
-            Sr[S_HASPREV] = 1.0
-            for i in range(n):
-                Sr[S_UP + i] = u[i]
                 tau[i, r] = u[i] + D[r, j, i]
             for i in range(m):
                 x[i, r] = xr_[i]
