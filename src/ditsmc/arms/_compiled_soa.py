@@ -73,10 +73,13 @@ S_N, S_F = 24, 27
 S_C = 30
 S_IA, S_IB, S_IC = 36, 45, 54
 S_U, S_D, S_UU = 63, 69, 70
-NKS = 71
-NX = 33  # scratch fields
+S_Q, S_QD, S_TAU, S_QDD = 71, 72, 73, 74  # the lanes' q, qd, tau, qdd (padded, see aba_lanes)
+NKS = 75
+X_OK = 33  # scratch row: 0.0 where a pivot D is not positive
+NX = 34  # scratch fields
 LANES = 32  # the most lanes of a block, the layout's constant stride (W = 32 measured best, RESULTS.md)
 L = LANES
+V = 8  # the lane loops run over W rounded up to a multiple of V (no scalar remainder; see aba_lanes)
 U = np.uint64  # unsigned indices: numba adds no negative-index wraparound, LLVM sees affine addresses
 
 
@@ -97,7 +100,7 @@ def lane_trees(trees) -> np.ndarray:
     W = len(trees)
     if not 1 <= W <= LANES:
         raise ValueError(f"a lane table holds 1 to LANES = {LANES} trees, got {W}")
-    out = np.zeros(trees[0].shape + (LANES,))
+    out = np.repeat(trees[0][..., None], LANES, axis=-1)  # unused lanes: tree 0 (finite arithmetic)
     out[..., :W] = np.stack(trees, axis=-1)
     return out.ravel()
 
@@ -115,44 +118,55 @@ def lane_workspace(n: int) -> np.ndarray:
 _I = _J
 
 
+@njit(inline="always", **_J)
+def _rotate_principal(T, K, ti, ki, k, ci, cj, sg, W):
+    """K[i, S_R], K[i, S_P] of a revolute joint about +-e_k, (ci, cj) the columns after k in cyclic
+    order.  Called with literal k, ci, cj (:func:`_kinematics_lanes`): field offsets that LLVM sees as
+    constants, so that the lane loop vectorizes without run-time alias checks per field (with k a
+    run-time value it needed 48 lanes before its vector path ran, so it never did)."""
+    for l in range(W):
+        s, c = sincos(K[ki + U(S_Q * L) + l])
+        s = sg * s
+        a_i, a_j = T[ti + U((T_R0 + ci) * L) + l], T[ti + U((T_R0 + cj) * L) + l]
+        K[ki + U((S_R + ci) * L) + l] = c * a_i + s * a_j
+        K[ki + U((S_R + cj) * L) + l] = c * a_j - s * a_i
+        K[ki + U((S_R + k) * L) + l] = T[ti + U((T_R0 + k) * L) + l]
+        a_i, a_j = T[ti + U((T_R0 + 3 + ci) * L) + l], T[ti + U((T_R0 + 3 + cj) * L) + l]
+        K[ki + U((S_R + 3 + ci) * L) + l] = c * a_i + s * a_j
+        K[ki + U((S_R + 3 + cj) * L) + l] = c * a_j - s * a_i
+        K[ki + U((S_R + 3 + k) * L) + l] = T[ti + U((T_R0 + 3 + k) * L) + l]
+        a_i, a_j = T[ti + U((T_R0 + 6 + ci) * L) + l], T[ti + U((T_R0 + 6 + cj) * L) + l]
+        K[ki + U((S_R + 6 + ci) * L) + l] = c * a_i + s * a_j
+        K[ki + U((S_R + 6 + cj) * L) + l] = c * a_j - s * a_i
+        K[ki + U((S_R + 6 + k) * L) + l] = T[ti + U((T_R0 + 6 + k) * L) + l]
+        K[ki + U((S_P) * L) + l] = T[ti + U((T_P0) * L) + l]
+        K[ki + U((S_P + 1) * L) + l] = T[ti + U((T_P0 + 1) * L) + l]
+        K[ki + U((S_P + 2) * L) + l] = T[ti + U((T_P0 + 2) * L) + l]
+
+
 @njit(**_J)
-def _kinematics_lanes(T, q, K, W):
+def _kinematics_lanes(T, K, W):
     """K[:, S_R], K[:, S_P] of every lane (as ``_compiled.kinematics``)."""
     n = T.shape[0] // (NT * L) - 1
     for i in range(n):
         princ = T[(i * NT + T_PRINC) * L]
         ti = U(i * NT * L)
         ki = U(i * NKS * L)
-        qi = q[i]
         if princ != 0.0:
             # about +-e_k: R = R0 Rk(+-q) changes two columns of R0, (ci, cj) after k in cyclic order
             k = int(abs(princ)) - 1
-            ci = (k + 1) % 3
-            cj = (k + 2) % 3
             sg = 1.0 if princ > 0.0 else -1.0
-            for l in range(W):
-                s, c = sincos(qi[l])
-                s = sg * s
-                a_i, a_j = T[ti + U((T_R0 + ci) * L) + l], T[ti + U((T_R0 + cj) * L) + l]
-                K[ki + U((S_R + ci) * L) + l] = c * a_i + s * a_j
-                K[ki + U((S_R + cj) * L) + l] = c * a_j - s * a_i
-                K[ki + U((S_R + k) * L) + l] = T[ti + U((T_R0 + k) * L) + l]
-                a_i, a_j = T[ti + U((T_R0 + 3 + ci) * L) + l], T[ti + U((T_R0 + 3 + cj) * L) + l]
-                K[ki + U((S_R + 3 + ci) * L) + l] = c * a_i + s * a_j
-                K[ki + U((S_R + 3 + cj) * L) + l] = c * a_j - s * a_i
-                K[ki + U((S_R + 3 + k) * L) + l] = T[ti + U((T_R0 + 3 + k) * L) + l]
-                a_i, a_j = T[ti + U((T_R0 + 6 + ci) * L) + l], T[ti + U((T_R0 + 6 + cj) * L) + l]
-                K[ki + U((S_R + 6 + ci) * L) + l] = c * a_i + s * a_j
-                K[ki + U((S_R + 6 + cj) * L) + l] = c * a_j - s * a_i
-                K[ki + U((S_R + 6 + k) * L) + l] = T[ti + U((T_R0 + 6 + k) * L) + l]
-                K[ki + U((S_P) * L) + l] = T[ti + U((T_P0) * L) + l]
-                K[ki + U((S_P + 1) * L) + l] = T[ti + U((T_P0 + 1) * L) + l]
-                K[ki + U((S_P + 2) * L) + l] = T[ti + U((T_P0 + 2) * L) + l]
+            if k == 0:
+                _rotate_principal(T, K, ti, ki, 0, 1, 2, sg, W)
+            elif k == 1:
+                _rotate_principal(T, K, ti, ki, 1, 2, 0, sg, W)
+            else:
+                _rotate_principal(T, K, ti, ki, 2, 0, 1, sg, W)
         elif T[(i * NT + T_TYPE) * L] == 0.0:
             for l in range(W):
                 # Rodrigues: Rj = c 1 + s [a]x + (1 - c) a a^T; R = R0 Rj
                 ax, ay, az = T[ti + U((T_AXIS) * L) + l], T[ti + U((T_AXIS + 1) * L) + l], T[ti + U((T_AXIS + 2) * L) + l]
-                s, c = sincos(qi[l])
+                s, c = sincos(K[ki + U(S_Q * L) + l])
                 t = 1.0 - c
                 j00 = c + t * ax * ax
                 j01 = t * ax * ay - s * az
@@ -181,7 +195,7 @@ def _kinematics_lanes(T, q, K, W):
         else:
             for l in range(W):
                 ax, ay, az = T[ti + U((T_AXIS) * L) + l], T[ti + U((T_AXIS + 1) * L) + l], T[ti + U((T_AXIS + 2) * L) + l]
-                x = qi[l]
+                x = K[ki + U(S_Q * L) + l]
                 a0, a1, a2 = T[ti + U((T_R0) * L) + l], T[ti + U((T_R0 + 1) * L) + l], T[ti + U((T_R0 + 2) * L) + l]
                 K[ki + U((S_R) * L) + l], K[ki + U((S_R + 1) * L) + l], K[ki + U((S_R + 2) * L) + l] = a0, a1, a2
                 K[ki + U((S_P) * L) + l] = T[ti + U((T_P0) * L) + l] + (a0 * ax + a1 * ay + a2 * az) * x
@@ -194,7 +208,7 @@ def _kinematics_lanes(T, q, K, W):
 
 
 @njit(**_J)
-def _pass1(T, qd, K, X, W):
+def _pass1(T, K, X, W):
     """Root to tips: velocities, c, pA = v x* (I v), IA = the body's own inertia.  Row n of K is
     the base: zero velocity, acceleration -g, and it absorbs what the root joints hand on."""
     n = T.shape[0] // (NT * L) - 1
@@ -211,7 +225,6 @@ def _pass1(T, qd, K, X, W):
         ti = U(i * NT * L)
         ki = U(i * NKS * L)
         kp = U((par if par >= 0 else n) * NKS * L)
-        qdi = qd[i]
         for j in range(6):  # the parent's W and V (see _handoff on why a copy)
             a = kp + U((S_W + j) * L)
             b = U(j * L)
@@ -234,7 +247,7 @@ def _pass1(T, qd, K, X, W):
             v1 = r01 * lv0 + r11 * lv1 + r21 * lv2
             v2 = r02 * lv0 + r12 * lv1 + r22 * lv2
             ax, ay, az = T[ti + U((T_AXIS) * L) + l], T[ti + U((T_AXIS + 1) * L) + l], T[ti + U((T_AXIS + 2) * L) + l]
-            w = qdi[l]
+            w = K[ki + U(S_QD * L) + l]
             sd0, sd1, sd2 = ax * w, ay * w, az * w
             if revolute:  # S = (a, 0): c = (w x sd, v x sd)
                 w0 += sd0
@@ -466,7 +479,7 @@ def _handoff(K, X, ki, W):
 
 
 @njit(**_J)
-def _pivot_principal(T, qdi, ti_, K, ok, ti, ki, k, sg, W):
+def _pivot_principal(T, K, X, ti, ki, k, sg, W):
     """U, D, u of a revolute joint about +-e_k: U = +-(column k of A, row k of B)."""
     # column k of A, row k of B, D and n_k first copied to fixed fields (S_U.., S_D, S_UU,
     # overwritten below): the lane loop then reads constant offsets only
@@ -478,12 +491,12 @@ def _pivot_principal(T, qdi, ti_, K, ok, ti, ki, k, sg, W):
         for l in range(W):
             K[b + l] = K[a + l]
     for l in range(W):
-        w = qdi[l]
+        w = K[ki + U(S_QD * L) + l]
         sgn = 1.0 if w > 0.0 else (-1.0 if w < 0.0 else 0.0)
         d = K[ki + U(S_D * L) + l] + T[ti + U(T_ARM * L) + l]
-        ui = ti_[l] - sg * K[ki + U(S_UU * L) + l]
+        ui = K[ki + U(S_TAU * L) + l] - sg * K[ki + U(S_UU * L) + l]
         ui -= T[ti + U(T_DAMP * L) + l] * w + T[ti + U(T_FRIC * L) + l] * sgn
-        ok[l] = ok[l] if d > 0.0 else 0.0
+        X[U(X_OK * L) + l] = X[U(X_OK * L) + l] if d > 0.0 else 0.0
         K[ki + U(S_U * L) + l] = sg * K[ki + U(S_U * L) + l]
         K[ki + U((S_U + 1) * L) + l] = sg * K[ki + U((S_U + 1) * L) + l]
         K[ki + U((S_U + 2) * L) + l] = sg * K[ki + U((S_U + 2) * L) + l]
@@ -495,12 +508,12 @@ def _pivot_principal(T, qdi, ti_, K, ok, ti, ki, k, sg, W):
 
 
 @njit(**_J)
-def _pivot_general(T, qdi, ti_, K, ok, ti, ki, revolute, W):
+def _pivot_general(T, K, X, ti, ki, revolute, W):
     """U, D, u of a revolute joint about any axis a, U = (A a, B^T a), or a prismatic one,
     U = (B a, C a)."""
     for l in range(W):
         ax, ay, az = T[ti + U(T_AXIS * L) + l], T[ti + U((T_AXIS + 1) * L) + l], T[ti + U((T_AXIS + 2) * L) + l]
-        w = qdi[l]
+        w = K[ki + U(S_QD * L) + l]
         sgn = 1.0 if w > 0.0 else (-1.0 if w < 0.0 else 0.0)
         if revolute:
             un0 = K[ki + U(S_IA * L) + l] * ax + K[ki + U((S_IA + 1) * L) + l] * ay + K[ki + U((S_IA + 2) * L) + l] * az
@@ -510,7 +523,7 @@ def _pivot_general(T, qdi, ti_, K, ok, ti, ki, revolute, W):
             uf1 = K[ki + U((S_IB + 1) * L) + l] * ax + K[ki + U((S_IB + 4) * L) + l] * ay + K[ki + U((S_IB + 7) * L) + l] * az
             uf2 = K[ki + U((S_IB + 2) * L) + l] * ax + K[ki + U((S_IB + 5) * L) + l] * ay + K[ki + U((S_IB + 8) * L) + l] * az
             d = ax * un0 + ay * un1 + az * un2 + T[ti + U(T_ARM * L) + l]
-            ui = ti_[l] - (ax * K[ki + U(S_N * L) + l] + ay * K[ki + U((S_N + 1) * L) + l] + az * K[ki + U((S_N + 2) * L) + l])
+            ui = K[ki + U(S_TAU * L) + l] - (ax * K[ki + U(S_N * L) + l] + ay * K[ki + U((S_N + 1) * L) + l] + az * K[ki + U((S_N + 2) * L) + l])
         else:
             un0 = K[ki + U(S_IB * L) + l] * ax + K[ki + U((S_IB + 1) * L) + l] * ay + K[ki + U((S_IB + 2) * L) + l] * az
             un1 = K[ki + U((S_IB + 3) * L) + l] * ax + K[ki + U((S_IB + 4) * L) + l] * ay + K[ki + U((S_IB + 5) * L) + l] * az
@@ -519,9 +532,9 @@ def _pivot_general(T, qdi, ti_, K, ok, ti, ki, revolute, W):
             uf1 = K[ki + U((S_IC + 3) * L) + l] * ax + K[ki + U((S_IC + 4) * L) + l] * ay + K[ki + U((S_IC + 5) * L) + l] * az
             uf2 = K[ki + U((S_IC + 6) * L) + l] * ax + K[ki + U((S_IC + 7) * L) + l] * ay + K[ki + U((S_IC + 8) * L) + l] * az
             d = ax * uf0 + ay * uf1 + az * uf2 + T[ti + U(T_ARM * L) + l]
-            ui = ti_[l] - (ax * K[ki + U(S_F * L) + l] + ay * K[ki + U((S_F + 1) * L) + l] + az * K[ki + U((S_F + 2) * L) + l])
+            ui = K[ki + U(S_TAU * L) + l] - (ax * K[ki + U(S_F * L) + l] + ay * K[ki + U((S_F + 1) * L) + l] + az * K[ki + U((S_F + 2) * L) + l])
         ui -= T[ti + U(T_DAMP * L) + l] * w + T[ti + U(T_FRIC * L) + l] * sgn
-        ok[l] = ok[l] if d > 0.0 else 0.0
+        X[U(X_OK * L) + l] = X[U(X_OK * L) + l] if d > 0.0 else 0.0
         K[ki + U(S_U * L) + l], K[ki + U((S_U + 1) * L) + l], K[ki + U((S_U + 2) * L) + l] = un0, un1, un2
         K[ki + U((S_U + 3) * L) + l], K[ki + U((S_U + 4) * L) + l], K[ki + U((S_U + 5) * L) + l] = uf0, uf1, uf2
         K[ki + U(S_D * L) + l] = d
@@ -544,10 +557,10 @@ def _accumulate(K, X, kp, W):
 
 
 @njit(**_J)
-def _pass2(T, qd, tau, K, X, ok, W):
+def _pass2(T, K, X, W):
     """Tips to root: U, D, u of each joint, its articulated inertia and bias force handed to the
-    parent (:func:`_handoff`, :func:`_accumulate`).  ``ok[l]`` becomes 0 where a pivot D is not
-    positive."""
+    parent (:func:`_handoff`, :func:`_accumulate`).  Scratch row ``X_OK`` becomes 0 where a pivot D is
+    not positive."""
     n = T.shape[0] // (NT * L) - 1
     for i in range(n - 1, -1, -1):
         par = int(T[(i * NT + T_PARENT) * L])
@@ -556,15 +569,15 @@ def _pass2(T, qd, tau, K, X, ok, W):
         ki = U(i * NKS * L)
         kp = U((par if par >= 0 else n) * NKS * L)
         if princ != 0.0:
-            _pivot_principal(T, qd[i], tau[i], K, ok, ti, ki, int(abs(princ)) - 1, 1.0 if princ > 0.0 else -1.0, W)
+            _pivot_principal(T, K, X, ti, ki, int(abs(princ)) - 1, 1.0 if princ > 0.0 else -1.0, W)
         else:
-            _pivot_general(T, qd[i], tau[i], K, ok, ti, ki, T[(i * NT + T_TYPE) * L] == 0.0, W)
+            _pivot_general(T, K, X, ti, ki, T[(i * NT + T_TYPE) * L] == 0.0, W)
         _handoff(K, X, ki, W)
         _accumulate(K, X, kp, W)
 
 
 @njit(**_J)
-def _pass3(T, K, X, qdd, W):
+def _pass3(T, K, X, W):
     """Root to tips: accelerations (the base row n holds -g)."""
     n = T.shape[0] // (NT * L) - 1
     for i in range(n):
@@ -573,7 +586,6 @@ def _pass3(T, K, X, qdd, W):
         ti = U(i * NT * L)
         ki = U(i * NKS * L)
         kp = U((par if par >= 0 else n) * NKS * L)
-        qddi = qdd[i]
         for j in range(6):  # the parent's DW and DV (see _handoff on why a copy)
             a = kp + U((S_DW + j) * L)
             b = U(j * L)
@@ -597,7 +609,7 @@ def _pass3(T, K, X, qdd, W):
             dv2 = r02 * la0 + r12 * la1 + r22 * la2 + K[ki + U((S_C + 5) * L) + l]
             acc = (K[ki + U((S_UU) * L) + l] - (K[ki + U((S_U) * L) + l] * dw0 + K[ki + U((S_U + 1) * L) + l] * dw1 + K[ki + U((S_U + 2) * L) + l] * dw2
                                   + K[ki + U((S_U + 3) * L) + l] * dv0 + K[ki + U((S_U + 4) * L) + l] * dv1 + K[ki + U((S_U + 5) * L) + l] * dv2)) / K[ki + U((S_D) * L) + l]
-            qddi[l] = acc
+            K[ki + U(S_QDD * L) + l] = acc
             ax, ay, az = T[ti + U((T_AXIS) * L) + l], T[ti + U((T_AXIS + 1) * L) + l], T[ti + U((T_AXIS + 2) * L) + l]
             if revolute:
                 dw0 += ax * acc
@@ -609,6 +621,39 @@ def _pass3(T, K, X, qdd, W):
                 dv2 += az * acc
             K[ki + U((S_DW) * L) + l], K[ki + U((S_DW + 1) * L) + l], K[ki + U((S_DW + 2) * L) + l] = dw0, dw1, dw2
             K[ki + U((S_DV) * L) + l], K[ki + U((S_DV + 1) * L) + l], K[ki + U((S_DV + 2) * L) + l] = dv0, dv1, dv2
+
+
+@njit(**_J)
+def _lanes_in(q, qd, tau, K, X, W, Wp):
+    """q, qd, tau of the W lanes into the workspace, lanes W..Wp zero (a valid state of the padding
+    lanes' trees, see :func:`lane_trees`), and the scratch row X_OK to 1."""
+    n = q.shape[0]
+    for i in range(n):
+        ki = U(i * NKS * L)
+        qi, qdi, ti = q[i], qd[i], tau[i]
+        for l in range(W):
+            K[ki + U(S_Q * L) + l] = qi[l]
+            K[ki + U(S_QD * L) + l] = qdi[l]
+            K[ki + U(S_TAU * L) + l] = ti[l]
+        for l in range(W, Wp):
+            K[ki + U(S_Q * L) + l] = 0.0
+            K[ki + U(S_QD * L) + l] = 0.0
+            K[ki + U(S_TAU * L) + l] = 0.0
+    for l in range(Wp):
+        X[U(X_OK * L) + l] = 1.0
+
+
+@njit(**_J)
+def _lanes_out(K, X, qdd, ok, W):
+    """qdd and ok of the W lanes from the workspace."""
+    n = qdd.shape[0]
+    for i in range(n):
+        ki = U(i * NKS * L)
+        qddi = qdd[i]
+        for l in range(W):
+            qddi[l] = K[ki + U(S_QDD * L) + l]
+    for l in range(W):
+        ok[l] = ok[l] if X[U(X_OK * L) + l] != 0.0 else 0.0
 
 
 @njit(**_J)
@@ -627,7 +672,10 @@ def aba_lanes(T, q, qd, tau, K, X, qdd, ok):
         positive definite there; that lane's qdd is meaningless); other lanes left as they were
     """
     W = U(q.shape[1])
-    _kinematics_lanes(T, q, K, W)
-    _pass1(T, qd, K, X, W)
-    _pass2(T, qd, tau, K, X, ok, W)
-    _pass3(T, K, X, qdd, W)
+    Wp = (W + U(V - 1)) // U(V) * U(V)
+    _lanes_in(q, qd, tau, K, X, W, Wp)
+    _kinematics_lanes(T, K, Wp)
+    _pass1(T, K, X, Wp)
+    _pass2(T, K, X, Wp)
+    _pass3(T, K, X, Wp)
+    _lanes_out(K, X, qdd, ok, W)
