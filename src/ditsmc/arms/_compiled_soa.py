@@ -74,9 +74,10 @@ S_C = 30
 S_IA, S_IB, S_IC = 36, 45, 54
 S_U, S_D, S_UU = 63, 69, 70
 S_Q, S_QD, S_TAU, S_QDD = 71, 72, 73, 74  # the lanes' q, qd, tau, qdd (padded, see aba_lanes)
-NKS = 75
+S_INIT = 75  # lane 0 only: 1.0 once the row's IA holds the body's inertia (pass 2)
+NKS = 77  # field 76 unused: room to start the rows on a 64-byte boundary (see aba_lanes)
 X_OK = 33  # scratch row: 0.0 where a pivot D is not positive
-NX = 34  # scratch fields
+NX = 35  # scratch fields (the last unused: room for the 64-byte boundary)
 LANES = 32  # the most lanes of a block, the layout's constant stride (W = 32 measured best, RESULTS.md)
 L = LANES
 V = 8  # the lane loops run over W rounded up to a multiple of V (no scalar remainder; see aba_lanes)
@@ -100,9 +101,13 @@ def lane_trees(trees) -> np.ndarray:
     W = len(trees)
     if not 1 <= W <= LANES:
         raise ValueError(f"a lane table holds 1 to LANES = {LANES} trees, got {W}")
-    out = np.repeat(trees[0][..., None], LANES, axis=-1)  # unused lanes: tree 0 (finite arithmetic)
+    size = trees[0].size * LANES
+    buf = np.empty(size + 8)
+    start = (-buf.ctypes.data % 64) // 8
+    out = buf[start:start + size].reshape(trees[0].shape + (LANES,))  # on a 64-byte boundary, as K in aba_lanes
+    out[...] = trees[0][..., None]  # unused lanes: tree 0 (finite arithmetic)
     out[..., :W] = np.stack(trees, axis=-1)
-    return out.ravel()
+    return out.reshape(-1)
 
 
 def lane_scratch() -> np.ndarray:
@@ -209,8 +214,8 @@ def _kinematics_lanes(T, K, W):
 
 @njit(**_J)
 def _pass1(T, K, X, W):
-    """Root to tips: velocities, c, pA = v x* (I v), IA = the body's own inertia.  Row n of K is
-    the base: zero velocity, acceleration -g, and it absorbs what the root joints hand on."""
+    """Root to tips: velocities, c, pA = v x* (I v).  Row n of K is the base: zero velocity,
+    acceleration -g.  (IA starts as the body's own inertia in :func:`_pass2`.)"""
     n = T.shape[0] // (NT * L) - 1
     kb = U(n * NKS * L)
     tg = U(n * NT * L)
@@ -289,16 +294,6 @@ def _pass1(T, K, X, W):
             K[ki + U((S_F) * L) + l] = w1 * bf2 - w2 * bf1
             K[ki + U((S_F + 1) * L) + l] = w2 * bf0 - w0 * bf2
             K[ki + U((S_F + 2) * L) + l] = w0 * bf1 - w1 * bf0
-            # IA = [[Io, [h]x], [[h]x^T, m 1]]
-            K[ki + U(S_IA * L) + l], K[ki + U((S_IA + 1) * L) + l], K[ki + U((S_IA + 2) * L) + l] = i00, i01, i02
-            K[ki + U((S_IA + 3) * L) + l], K[ki + U((S_IA + 4) * L) + l], K[ki + U((S_IA + 5) * L) + l] = i10, i11, i12
-            K[ki + U((S_IA + 6) * L) + l], K[ki + U((S_IA + 7) * L) + l], K[ki + U((S_IA + 8) * L) + l] = i20, i21, i22
-            K[ki + U((S_IB) * L) + l], K[ki + U((S_IB + 1) * L) + l], K[ki + U((S_IB + 2) * L) + l] = 0.0, -h2, h1
-            K[ki + U((S_IB + 3) * L) + l], K[ki + U((S_IB + 4) * L) + l], K[ki + U((S_IB + 5) * L) + l] = h2, 0.0, -h0
-            K[ki + U((S_IB + 6) * L) + l], K[ki + U((S_IB + 7) * L) + l], K[ki + U((S_IB + 8) * L) + l] = -h1, h0, 0.0
-            K[ki + U((S_IC) * L) + l], K[ki + U((S_IC + 1) * L) + l], K[ki + U((S_IC + 2) * L) + l] = m, 0.0, 0.0
-            K[ki + U((S_IC + 3) * L) + l], K[ki + U((S_IC + 4) * L) + l], K[ki + U((S_IC + 5) * L) + l] = 0.0, m, 0.0
-            K[ki + U((S_IC + 6) * L) + l], K[ki + U((S_IC + 7) * L) + l], K[ki + U((S_IC + 8) * L) + l] = 0.0, 0.0, m
 
 
 @njit(**_I)
@@ -542,6 +537,72 @@ def _pivot_general(T, K, X, ti, ki, revolute, W):
 
 
 @njit(**_J)
+def _body_inertia(T, K, ti, ki, W):
+    """IA = [[Io, [h]x], [[h]x^T, m 1]], the body's own spatial inertia (a joint without children)."""
+    for l in range(W):
+        m = T[ti + U(T_MASS * L) + l]
+        h0, h1, h2 = T[ti + U(T_H * L) + l], T[ti + U((T_H + 1) * L) + l], T[ti + U((T_H + 2) * L) + l]
+        K[ki + U((S_IA + 0) * L) + l] = T[ti + U((T_IO + 0) * L) + l]
+        K[ki + U((S_IA + 1) * L) + l] = T[ti + U((T_IO + 1) * L) + l]
+        K[ki + U((S_IA + 2) * L) + l] = T[ti + U((T_IO + 2) * L) + l]
+        K[ki + U((S_IA + 3) * L) + l] = T[ti + U((T_IO + 3) * L) + l]
+        K[ki + U((S_IA + 4) * L) + l] = T[ti + U((T_IO + 4) * L) + l]
+        K[ki + U((S_IA + 5) * L) + l] = T[ti + U((T_IO + 5) * L) + l]
+        K[ki + U((S_IA + 6) * L) + l] = T[ti + U((T_IO + 6) * L) + l]
+        K[ki + U((S_IA + 7) * L) + l] = T[ti + U((T_IO + 7) * L) + l]
+        K[ki + U((S_IA + 8) * L) + l] = T[ti + U((T_IO + 8) * L) + l]
+        K[ki + U((S_IB) * L) + l], K[ki + U((S_IB + 1) * L) + l], K[ki + U((S_IB + 2) * L) + l] = 0.0, -h2, h1
+        K[ki + U((S_IB + 3) * L) + l], K[ki + U((S_IB + 4) * L) + l], K[ki + U((S_IB + 5) * L) + l] = h2, 0.0, -h0
+        K[ki + U((S_IB + 6) * L) + l], K[ki + U((S_IB + 7) * L) + l], K[ki + U((S_IB + 8) * L) + l] = -h1, h0, 0.0
+        K[ki + U((S_IC) * L) + l], K[ki + U((S_IC + 1) * L) + l], K[ki + U((S_IC + 2) * L) + l] = m, 0.0, 0.0
+        K[ki + U((S_IC + 3) * L) + l], K[ki + U((S_IC + 4) * L) + l], K[ki + U((S_IC + 5) * L) + l] = 0.0, m, 0.0
+        K[ki + U((S_IC + 6) * L) + l], K[ki + U((S_IC + 7) * L) + l], K[ki + U((S_IC + 8) * L) + l] = 0.0, 0.0, m
+
+
+@njit(**_J)
+def _accumulate_first(T, K, X, tp, kp, W):
+    """The parent's IA = its body's inertia (as :func:`_body_inertia`) + what its first child hands
+    it (X), written in one go; n, f += X.  The sums the scalar kernel forms (the body's inertia
+    stored, then the child's added: x + 0.0 is not folded without fast-math), without storing the
+    body's inertia in pass 1 first (27 stores per joint and lane, a third of pass 1's time)."""
+    for l in range(W):
+        m = T[tp + U(T_MASS * L) + l]
+        h0, h1, h2 = T[tp + U(T_H * L) + l], T[tp + U((T_H + 1) * L) + l], T[tp + U((T_H + 2) * L) + l]
+        K[kp + U((S_IA + 0) * L) + l] = T[tp + U((T_IO + 0) * L) + l] + X[U(0 * L) + l]
+        K[kp + U((S_IA + 1) * L) + l] = T[tp + U((T_IO + 1) * L) + l] + X[U(1 * L) + l]
+        K[kp + U((S_IA + 2) * L) + l] = T[tp + U((T_IO + 2) * L) + l] + X[U(2 * L) + l]
+        K[kp + U((S_IA + 3) * L) + l] = T[tp + U((T_IO + 3) * L) + l] + X[U(3 * L) + l]
+        K[kp + U((S_IA + 4) * L) + l] = T[tp + U((T_IO + 4) * L) + l] + X[U(4 * L) + l]
+        K[kp + U((S_IA + 5) * L) + l] = T[tp + U((T_IO + 5) * L) + l] + X[U(5 * L) + l]
+        K[kp + U((S_IA + 6) * L) + l] = T[tp + U((T_IO + 6) * L) + l] + X[U(6 * L) + l]
+        K[kp + U((S_IA + 7) * L) + l] = T[tp + U((T_IO + 7) * L) + l] + X[U(7 * L) + l]
+        K[kp + U((S_IA + 8) * L) + l] = T[tp + U((T_IO + 8) * L) + l] + X[U(8 * L) + l]
+        K[kp + U((S_IB) * L) + l] = 0.0 + X[U(9 * L) + l]
+        K[kp + U((S_IB + 1) * L) + l] = -h2 + X[U(10 * L) + l]
+        K[kp + U((S_IB + 2) * L) + l] = h1 + X[U(11 * L) + l]
+        K[kp + U((S_IB + 3) * L) + l] = h2 + X[U(12 * L) + l]
+        K[kp + U((S_IB + 4) * L) + l] = 0.0 + X[U(13 * L) + l]
+        K[kp + U((S_IB + 5) * L) + l] = -h0 + X[U(14 * L) + l]
+        K[kp + U((S_IB + 6) * L) + l] = -h1 + X[U(15 * L) + l]
+        K[kp + U((S_IB + 7) * L) + l] = h0 + X[U(16 * L) + l]
+        K[kp + U((S_IB + 8) * L) + l] = 0.0 + X[U(17 * L) + l]
+        K[kp + U((S_IC) * L) + l] = m + X[U(18 * L) + l]
+        K[kp + U((S_IC + 1) * L) + l] = 0.0 + X[U(19 * L) + l]
+        K[kp + U((S_IC + 2) * L) + l] = 0.0 + X[U(20 * L) + l]
+        K[kp + U((S_IC + 3) * L) + l] = 0.0 + X[U(21 * L) + l]
+        K[kp + U((S_IC + 4) * L) + l] = m + X[U(22 * L) + l]
+        K[kp + U((S_IC + 5) * L) + l] = 0.0 + X[U(23 * L) + l]
+        K[kp + U((S_IC + 6) * L) + l] = 0.0 + X[U(24 * L) + l]
+        K[kp + U((S_IC + 7) * L) + l] = 0.0 + X[U(25 * L) + l]
+        K[kp + U((S_IC + 8) * L) + l] = m + X[U(26 * L) + l]
+    for j in range(6):
+        a = kp + U((S_N + j) * L)
+        b = U((27 + j) * L)
+        for l in range(W):
+            K[a + l] += X[b + l]
+
+
+@njit(**_J)
 def _accumulate(K, X, kp, W):
     """The parent's row += what joint i hands it (X: A, B, C, then n, f)."""
     for j in range(27):
@@ -562,18 +623,28 @@ def _pass2(T, K, X, W):
     parent (:func:`_handoff`, :func:`_accumulate`).  Scratch row ``X_OK`` becomes 0 where a pivot D is
     not positive."""
     n = T.shape[0] // (NT * L) - 1
+    for i in range(n):
+        K[U((i * NKS + S_INIT) * L)] = 0.0
     for i in range(n - 1, -1, -1):
         par = int(T[(i * NT + T_PARENT) * L])
         princ = T[(i * NT + T_PRINC) * L]
         ti = U(i * NT * L)
         ki = U(i * NKS * L)
         kp = U((par if par >= 0 else n) * NKS * L)
+        if K[ki + U(S_INIT * L)] == 0.0:  # no child has handed it anything
+            _body_inertia(T, K, ti, ki, W)
         if princ != 0.0:
             _pivot_principal(T, K, X, ti, ki, int(abs(princ)) - 1, 1.0 if princ > 0.0 else -1.0, W)
         else:
             _pivot_general(T, K, X, ti, ki, T[(i * NT + T_TYPE) * L] == 0.0, W)
         _handoff(K, X, ki, W)
-        _accumulate(K, X, kp, W)
+        if par < 0:
+            continue  # the base's articulated inertia is not needed
+        if K[kp + U(S_INIT * L)] == 0.0:
+            _accumulate_first(T, K, X, U(par * NT * L), kp, W)
+            K[kp + U(S_INIT * L)] = 1.0
+        else:
+            _accumulate(K, X, kp, W)
 
 
 @njit(**_J)
@@ -673,6 +744,10 @@ def aba_lanes(T, q, qd, tau, K, X, qdd, ok):
     """
     W = U(q.shape[1])
     Wp = (W + U(V - 1)) // U(V) * U(V)
+    # every field of K and X starts on a 64-byte boundary (a cache line; a 512-bit load or store
+    # of lanes 8j..8j+7 then touches one line, not two); the arrays have a field to spare
+    K = K[U((64 - K.ctypes.data % 64) % 64 // 8):]
+    X = X[U((64 - X.ctypes.data % 64) % 64 // 8):]
     _lanes_in(q, qd, tau, K, X, W, Wp)
     _kinematics_lanes(T, K, Wp)
     _pass1(T, K, X, Wp)
