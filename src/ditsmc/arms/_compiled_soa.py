@@ -473,31 +473,23 @@ def _handoff(K, X, ki, W):
         X[U(29 * L) + l] = R6 * pn0 + R7 * pn1 + R8 * pn2 + (p0 * g1 - p1 * g0)
 
 
-@njit(**_J)
+@njit(inline="always", **_J)
 def _pivot_principal(T, K, X, ti, ki, k, sg, W):
-    """U, D, u of a revolute joint about +-e_k: U = +-(column k of A, row k of B)."""
-    # column k of A, row k of B, D and n_k first copied to fixed fields (S_U.., S_D, S_UU,
-    # overwritten below): the lane loop then reads constant offsets only
-    src = (S_IA + k, S_IA + 3 + k, S_IA + 6 + k, S_IB + 3 * k, S_IB + 3 * k + 1, S_IB + 3 * k + 2,
-           S_IA + 4 * k, S_N + k)
-    for j in range(8):
-        a = ki + U(src[j] * L)
-        b = ki + U((S_U + j) * L)
-        for l in range(W):
-            K[b + l] = K[a + l]
+    """U, D, u of a revolute joint about +-e_k: U = +-(column k of A, row k of B).  Called with a
+    literal k (:func:`_pass2`), so that every field offset is a constant to LLVM."""
     for l in range(W):
         w = K[ki + U(S_QD * L) + l]
         sgn = 1.0 if w > 0.0 else (-1.0 if w < 0.0 else 0.0)
-        d = K[ki + U(S_D * L) + l] + T[ti + U(T_ARM * L) + l]
-        ui = K[ki + U(S_TAU * L) + l] - sg * K[ki + U(S_UU * L) + l]
+        d = K[ki + U((S_IA + 4 * k) * L) + l] + T[ti + U(T_ARM * L) + l]
+        ui = K[ki + U(S_TAU * L) + l] - sg * K[ki + U((S_N + k) * L) + l]
         ui -= T[ti + U(T_DAMP * L) + l] * w + T[ti + U(T_FRIC * L) + l] * sgn
         X[U(X_OK * L) + l] = X[U(X_OK * L) + l] if d > 0.0 else 0.0
-        K[ki + U(S_U * L) + l] = sg * K[ki + U(S_U * L) + l]
-        K[ki + U((S_U + 1) * L) + l] = sg * K[ki + U((S_U + 1) * L) + l]
-        K[ki + U((S_U + 2) * L) + l] = sg * K[ki + U((S_U + 2) * L) + l]
-        K[ki + U((S_U + 3) * L) + l] = sg * K[ki + U((S_U + 3) * L) + l]
-        K[ki + U((S_U + 4) * L) + l] = sg * K[ki + U((S_U + 4) * L) + l]
-        K[ki + U((S_U + 5) * L) + l] = sg * K[ki + U((S_U + 5) * L) + l]
+        K[ki + U(S_U * L) + l] = sg * K[ki + U((S_IA + k) * L) + l]
+        K[ki + U((S_U + 1) * L) + l] = sg * K[ki + U((S_IA + 3 + k) * L) + l]
+        K[ki + U((S_U + 2) * L) + l] = sg * K[ki + U((S_IA + 6 + k) * L) + l]
+        K[ki + U((S_U + 3) * L) + l] = sg * K[ki + U((S_IB + 3 * k) * L) + l]
+        K[ki + U((S_U + 4) * L) + l] = sg * K[ki + U((S_IB + 3 * k + 1) * L) + l]
+        K[ki + U((S_U + 5) * L) + l] = sg * K[ki + U((S_IB + 3 * k + 2) * L) + l]
         K[ki + U(S_D * L) + l] = d
         K[ki + U(S_UU * L) + l] = ui
 
@@ -634,7 +626,14 @@ def _pass2(T, K, X, W):
         if K[ki + U(S_INIT * L)] == 0.0:  # no child has handed it anything
             _body_inertia(T, K, ti, ki, W)
         if princ != 0.0:
-            _pivot_principal(T, K, X, ti, ki, int(abs(princ)) - 1, 1.0 if princ > 0.0 else -1.0, W)
+            k = int(abs(princ)) - 1
+            sg = 1.0 if princ > 0.0 else -1.0
+            if k == 0:  # literal k: constant field offsets (see _rotate_principal)
+                _pivot_principal(T, K, X, ti, ki, 0, sg, W)
+            elif k == 1:
+                _pivot_principal(T, K, X, ti, ki, 1, sg, W)
+            else:
+                _pivot_principal(T, K, X, ti, ki, 2, sg, W)
         else:
             _pivot_general(T, K, X, ti, ki, T[(i * NT + T_TYPE) * L] == 0.0, W)
         _handoff(K, X, ki, W)
