@@ -11,11 +11,14 @@ order written, contraction only, on both sides): a one-term slip in either shows
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pinocchio as pin
 import pytest
-from test_rigid_body import ARMS, random_arm, shipped
+from test_rigid_body import ARMS, random_arm, random_spec, shipped
 
+from ditsmc.arms import ChainSpec, load_arm, write_mjcf
 from ditsmc.arms import _compiled as rb
 from ditsmc.arms import _compiled_soa as soa
 
@@ -68,6 +71,61 @@ def test_lanes_match_pinocchio_and_equal_the_scalar_aba(arm):
             assert rb.aba(T, q[:, l].copy(), qd[:, l].copy(), tau[:, l].copy(), K, out)
             np.testing.assert_array_equal(qdd[:, l], out)  # the scalar kernel's bits
     assert worst_pin <= TOL, worst_pin
+
+
+@pytest.mark.parametrize("principal", [False, True])
+def test_a_branching_tree_matches_pinocchio_and_the_scalar_aba(principal, tmp_path):
+    """A tree, not a chain (the shipped arms and random chains give every joint one child at most):
+    bodies 1 and 2 on body 0, 3 and 5 on body 1, body 4 a second root (pinocchio numbers the joints
+    depth first: parents -1, 0, 1, 1, 0, -1).  The lane ABA
+    starts a joint's articulated inertia where its first child hands it on and adds the others'
+    (pass 2), and hands nothing to the base: against pinocchio (1e-10) and the scalar kernel's bits."""
+    spec = random_spec(77, 6, principal_axes=principal)
+    parents = [None, "b0", "b0", "b1", None, "b1"]
+    bodies = [dataclasses.replace(b, parent=p) for b, p in zip(spec.bodies, parents)]
+    path = tmp_path / "tree.xml"
+    path.write_text(write_mjcf(ChainSpec(spec.name, tuple(bodies), gravity=spec.gravity)))
+    arm = load_arm(path)
+    n = arm.n_joints
+    T = rb.pack_tree(arm.tree())
+    parent = list(T[:n, rb.T_PARENT].astype(int))
+    assert parent.count(-1) == 2 and parent.count(0) == 2 and parent.count(1) == 2, parent
+    model, data = arm.pinocchio_model, arm.pinocchio_model.createData()
+    rng = np.random.default_rng(11)
+    K, out = rb.workspace(n), np.zeros(n)
+    for W in (soa.LANES, 13):
+        q, qd, tau = states(rng, n, W)
+        qdd, ok = lanes(T, q, qd, tau)
+        assert ok.all()
+        for l in range(W):
+            ref = pin.aba(model, data, q[:, l], qd[:, l],
+                          tau[:, l] - arm.damping * qd[:, l] - arm.friction * np.sign(qd[:, l]))
+            assert close(qdd[:, l], ref) <= TOL
+            assert rb.aba(T, q[:, l].copy(), qd[:, l].copy(), tau[:, l].copy(), K, out)
+            np.testing.assert_array_equal(qdd[:, l], out)
+
+
+def test_lane_tables_and_workspaces_are_used_on_64_byte_boundaries():
+    """Unaligned workspaces (as numba or numpy may allocate them) give the same bits as aligned
+    ones: aba_lanes starts K and X on a cache line itself; lane_trees allocates on one, and fills
+    the unused lanes with tree 0."""
+    arm = shipped("panda")
+    n = arm.n_joints
+    T = rb.pack_tree(arm.tree())
+    TL = soa.lane_trees([T] * 5)
+    assert TL.ctypes.data % 64 == 0
+    np.testing.assert_array_equal(TL.reshape(n + 1, rb.NT, soa.LANES)[..., 5:], np.repeat(T[..., None], soa.LANES - 5, -1))
+    q, qd, tau = states(np.random.default_rng(5), n, 5)
+    results = []
+    for shift in range(8):
+        K = np.zeros(soa.lane_workspace(n).size + 8)[shift:shift + soa.lane_workspace(n).size]
+        X = np.zeros(soa.lane_scratch().size + 8)[shift:shift + soa.lane_scratch().size]
+        qdd, ok = np.zeros((n, 5)), np.ones(5)
+        soa.aba_lanes(TL, q, qd, tau, K, X, qdd, ok)
+        results.append(qdd)
+    for r in results[1:]:
+        np.testing.assert_array_equal(r, results[0])
+    np.testing.assert_array_equal(results[0], lanes(T, q, qd, tau)[0])
 
 
 @pytest.mark.parametrize("name", ["panda", "chain-7", "chain-3", "principal-6"])
