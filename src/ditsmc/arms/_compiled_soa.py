@@ -25,8 +25,17 @@ at run time) that they do not overlap: with a constant stride the fields of one 
 constant distances (proved), and with unsigned indices numba emits no negative-index
 wraparound (which LLVM cannot analyse).  What one joint reads from or hands to its parent (a row
 at a run-time distance) goes through the scratch rows ``X`` in loops of their own, so that no
-big loop needs a run-time check per pair of pointers.  The number of lanes used, W <= LANES, is
-a run-time loop bound.
+big loop needs a run-time check per pair of pointers; field offsets that depend on a run-time
+joint property (the principal axis k) are made literal by one inline copy of the loop per k, for
+the same reason (with k at run time the kinematics loop needed 48 lanes before its vector path
+ran).  The lane loops run over W rounded up to a multiple of V = 8, so that no lane takes a scalar
+remainder loop (a block of 31 runs cost a third more per run than one of 32): q, qd, tau come in
+and qdd goes out through workspace fields, and the unused lanes compute tree 0 at rest
+(:func:`lane_trees` fills them so).  K and X are used from a 64-byte boundary (the arrays have a
+field to spare), and lane tables are allocated on one, so that a 512-bit access of lanes 8j..8j+7
+touches one cache line.  A joint's articulated inertia starts as its body's inertia where its
+first child hands it on (or, for a joint without children, just before its pivot), not stored in
+pass 1 and read back.
 
 sin and cos are fdlibm's kernels (below 1 ulp for |q| < 1e5), not libm's: a call to libm stops
 LLVM from vectorizing the loop.
