@@ -175,21 +175,27 @@ def test_simulate_equals_simulate_batch_bit_for_bit(name):
 
 def test_simulate_runs_the_single_kernel_and_simulate_batch_the_batch_kernel(monkeypatch):
     kernels = []
-    real = engine._run_two_link
 
-    def spy(kernel, *args, **kwargs):
-        kernels.append(kernel)
-        return real(kernel, *args, **kwargs)
+    def spy(kernel):
+        def call(*args):
+            kernels.append(kernel)
+            return kernel(*args)
+        return call
 
     model = ditsmc.discretize(ditsmc.TwoLinkArm(), 0.01)
     p, x0, stream, xr = _column(CASES["ADITSMC"], 0)
     run_single(p, x0, stream, xr, n_steps=N, Ts=0.01, substeps=2, record=False)  # loaded (or compiled) here
     assert engine.single_kernel_pays()
-    monkeypatch.setattr(engine, "_run_two_link", spy)
+    from ditsmc import _compile_notice
+
+    monkeypatch.setattr(_compile_notice, "will_compile", lambda kernel: False)  # it would not: asserted above
+    single, batch = _single.advance, K.advance
+    monkeypatch.setattr(_single, "advance", spy(single))
     simulate(ADITSMC(model), ditsmc.PaperReference(), duration=0.5)
-    assert kernels == [_single.advance]
+    assert kernels == [single]  # one call: the whole run
+    monkeypatch.setattr(K, "advance", spy(batch))
     simulate_batch([Scenario(ADITSMC(model))], ditsmc.PaperReference(), duration=0.5, transient=0.0)
-    assert kernels == [_single.advance, K.advance]
+    assert kernels == [single, batch]
 
 
 def test_a_process_with_the_batch_kernel_does_not_compile_the_single_one(monkeypatch):

@@ -236,6 +236,18 @@ class DisturbanceStream:
         elif noise is not None:
             noise[:] = 0.0
 
+    def hand_over(self, k0: int, count: int) -> tuple[np.random.Generator | None, np.random.Generator | None]:
+        """The torque and the measurement noise generators (None: that noise is off), for a
+        compiled loop that draws samples k0 .. k0 + count - 1 itself, as :meth:`draw_into`
+        would: per sample, the torque noise ``standard_normal() * torque_sd[j]`` joint after
+        joint plus ``load`` from sample ``load_start`` on (if any), and the measurement noise
+        ``standard_normal() * meas_sd[i]`` component after component (the numbers
+        ``_fill_scaled_normals`` gives in any chunks).  Those samples count as drawn."""
+        if k0 != self._next:
+            raise ValueError(f"chunks must be drawn in order: expected k0={self._next}, got {k0}")
+        self._next = k0 + positive_int("count", count, allow_zero=True)
+        return self._torque, self._meas
+
     def siblings(self, seeds: Sequence[int]) -> list[DisturbanceStream]:
         """Streams with this one's (validated) settings, one per seed, each drawing exactly what
         ``DisturbanceStream(dist, n_joints=n, Ts=Ts, seed=seed)`` draws: its generators are

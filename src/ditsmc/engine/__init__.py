@@ -17,6 +17,7 @@ from typing import Sequence
 
 import numpy as np
 
+from .._validation import positive_int
 from ..disturbances import Disturbance, DisturbanceStream
 from . import _kernel as K
 from . import _single
@@ -108,11 +109,14 @@ def run_single(
     Ts: float,
     substeps: int,
     record: bool,
-    chunk: int = CHUNK,
+    chunk: int | None = None,
 ) -> BlockOutput:
     """One packed scenario on the single-run kernel (:mod:`._single`): what :func:`run_block`
     returns for it as a block of one (or as any column of any block), bit for bit; that block of one
-    costs 1.6-1.7x as much per step (``benchmarks/hand_loop.py``).
+    costs 1.6-1.7x as much per step (``benchmarks/hand_loop.py``).  The kernel draws the
+    disturbance itself, sample by sample, on the stream's generators
+    (:meth:`~ditsmc.disturbances.DisturbanceStream.hand_over`), and writes the record in place:
+    one call for the whole run (each call with its arrays costs numba tens of microseconds).
 
     Parameters
     ----------
@@ -120,13 +124,45 @@ def run_single(
         A column from :func:`pack_params`.
     x0 : ndarray (4,)
     stream : DisturbanceStream
-    xr, n_steps, Ts, substeps, record, chunk
+    xr, n_steps, Ts, substeps, record
         As for :func:`run_block`.
+    chunk : int, optional
+        Samples per kernel call; default the whole run.
     """
     if params.shape != (K.N_PARAMS,) or np.shape(x0) != (4,):
         raise ValueError(f"params must have shape ({K.N_PARAMS},) and x0 (4,), got {params.shape} and {np.shape(x0)}")
-    return _run_two_link(_single.advance, params[:, None], np.asarray(x0)[None, :], [stream], xr, n_steps=n_steps,
-                         Ts=Ts, substeps=substeps, record=record, chunk=chunk)
+    if xr.shape != (n_steps + 1, 4):
+        raise ValueError(f"xr must have shape ({n_steps + 1}, 4), got {xr.shape}")
+    chunk = max(n_steps, 1) if chunk is None else positive_int("chunk", chunk)
+    P = np.ascontiguousarray(params[:, None], dtype=float)
+    S = np.zeros((K.N_STATE, 1))
+    S[K.S_X:K.S_X + 4, 0] = x0
+    status = np.zeros(1, dtype=np.int64)
+    stop = np.full(1, n_steps, dtype=np.int64)
+    aux = np.zeros((2, 1))
+    acc = np.zeros((K.N_ACC, 1))
+    cqr = np.cos(xr[:, 1])
+    # every kept row is written; d past a stop stays 0, as drive_chunks leaves it
+    rec = np.empty((n_steps if record else 0, K.REC_WIDTH))
+    d = np.zeros((n_steps if record else 0, 2))
+    last_d = np.zeros(2)
+    sd_d = stream.torque_sd if stream.torque_sd.any() else _NONE
+    sd_nz = stream.meas_sd if stream.has_measurement_noise else _NONE
+    load = stream.load if stream.load.any() else _NONE
+    for k0 in range(0, n_steps, chunk):
+        count = min(chunk, n_steps - k0)
+        gen_d, gen_nz = stream.hand_over(k0, count)
+        _single.advance(k0, k0 + count, P, S, status, stop, aux, acc, xr, cqr,
+                        _UNUSED_GEN if gen_d is None else gen_d, sd_d, load, stream.load_start,
+                        _UNUSED_GEN if gen_nz is None else gen_nz, sd_nz, Ts, substeps, rec, d, last_d)
+        if status[0] != K.OK:
+            break
+    return BlockOutput(status=status, stop=stop, aux=aux, acc=acc, last_u=S[K.S_UP:K.S_UP + 2].T.copy(),
+                       rec=rec[None] if record else None, d=d[None] if record else None, last_d=last_d[None])
+
+
+_NONE = np.zeros(0)  # an empty parameter array: that part of the disturbance is off
+_UNUSED_GEN = np.random.default_rng(0)  # stands for a generator that is off (never drawn from)
 
 
 def single_kernel_pays() -> bool:

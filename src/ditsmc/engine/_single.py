@@ -64,21 +64,47 @@ from ._kernel import (
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def advance(k0, k1, P, S, status, stop, aux, M, XR, CQR, D, NZ, Ts, substeps, rec):
-    """Advance the one run (column 0 of the arrays) from sample k0 to k1, or until it stops.
+def advance(k0, k1, P, S, status, stop, aux, M, XR, CQR, gen_d, sd_d, load, load_start, gen_nz, sd_nz,
+            Ts, substeps, rec, DR, last_d):
+    """Advance the one run (column 0 of the arrays) from sample k0 to k1, or until it stops,
+    drawing its disturbance sample by sample as it goes.
 
-    The arguments are :func:`ditsmc.engine._kernel.advance`'s with R = 1, and so are the
-    updates of what a run reports: ``status``, ``stop``, ``aux``, ``M``, ``rec`` and the last
-    torque ``S[S_UP:S_UP + 2]``, bit for bit.  Where the run stops, this kernel stops (state
-    parked at zero); the batch kernel goes on computing a stopped run and ignores it, so the
-    rest of ``S`` differs after a stop, and nothing reads it.
+    ``P``, ``S``, ``status``, ``stop``, ``aux``, ``M``, ``XR``, ``CQR``, ``Ts`` and ``substeps``
+    are :func:`ditsmc.engine._kernel.advance`'s with R = 1, and so are the updates of what a run
+    reports: ``status``, ``stop``, ``aux``, ``M``, the record and the last torque
+    ``S[S_UP:S_UP + 2]``, bit for bit.  Where the run stops, this kernel stops (state parked at
+    zero); the batch kernel goes on computing a stopped run and ignores it, so the rest of ``S``
+    differs after a stop, and nothing reads it.
+
+    The disturbance is drawn here, in the shadow of the closed loop's serial arithmetic (RK4's
+    chain of eq. 57-60 leaves most of the core idle), as
+    :meth:`ditsmc.disturbances.DisturbanceStream.draw_into` draws it: torque noise
+    ``gen_d.standard_normal() * sd_d[j]`` for joint j of sample k (0.0 where ``sd_d`` is empty,
+    no torque noise), plus ``load`` from sample ``load_start`` on (``load`` empty: none); the
+    measurement noise of the four state components from ``gen_nz`` times ``sd_nz`` (empty: none).
+    Those are the numbers ``_fill_scaled_normals`` draws chunk by chunk on the same generators
+    (one draw after another: chunking does not change them), so the bits are the batch kernel's.
+
+    ``rec`` (n, REC_WIDTH) and ``DR`` (n, 2) take sample k's record and disturbance at row k
+    (both empty (0, ...): no record); ``last_d`` (2,) takes the disturbance of the sample after
+    which the state stopped the run.
     """
     if status[0] != OK:
         return
     h = Ts / substeps
     half_ts2 = 0.5 * Ts * Ts
-    has_noise = NZ.shape[0] > 0
+    torque_noise = sd_d.shape[0] > 0
+    has_load = load.shape[0] > 0
+    has_noise = sd_nz.shape[0] > 0
     record = rec.shape[0] > 0
+    sdd0 = sd_d[0] if torque_noise else 0.0
+    sdd1 = sd_d[1] if torque_noise else 0.0
+    ld0 = load[0] if has_load else 0.0
+    ld1 = load[1] if has_load else 0.0
+    sdn0 = sd_nz[0] if has_noise else 0.0
+    sdn1 = sd_nz[1] if has_noise else 0.0
+    sdn2 = sd_nz[2] if has_noise else 0.0
+    sdn3 = sd_nz[3] if has_noise else 0.0
     # the plant's and the run's parameters, read once
     pv = P[P_PV, 0]
     pq01 = P[P_PQ01, 0]
@@ -117,42 +143,50 @@ def advance(k0, k1, P, S, status, stop, aux, M, XR, CQR, D, NZ, Ts, substeps, re
     big = 0
     val = 0.0
     for k in range(k0, k1):
-        j = k - k0
+        # this sample's disturbance (DisturbanceStream.draw_into's arithmetic)
+        da = 0.0
+        db = 0.0
+        if torque_noise:
+            da = gen_d.standard_normal() * sdd0
+            db = gen_d.standard_normal() * sdd1
+        if has_load and k >= load_start:
+            da += ld0
+            db += ld1
         # measured state and sigma (the batch's _sliding_error)
         m0 = q1
         m1 = q2
         m2 = w1
         m3 = w2
         if has_noise:
-            m0 += NZ[0, j, 0]
-            m1 += NZ[0, j, 1]
-            m2 += NZ[0, j, 2]
-            m3 += NZ[0, j, 3]
+            m0 += gen_nz.standard_normal() * sdn0
+            m1 += gen_nz.standard_normal() * sdn1
+            m2 += gen_nz.standard_normal() * sdn2
+            m3 += gen_nz.standard_normal() * sdn3
         sg0, sg1 = _sigma(P, 0, m0, m1, m2, m3, XR[k, 0], XR[k, 1], XR[k, 2], XR[k, 3])
         (u0, u1, s0, s1, E0, E1, bh0, bh1, J0, J1, d0, d1, d2, d3, xp0, xp1, xp2, xp3) = _law(
             P, 0, m0, m1, m2, m3, sg0, sg1, abs_pow1(sg0, alpha), abs_pow1(sg1, alpha), E0p, E1p, prev, p0, p1, p2, p3,
             XR[k + 1, 0], XR[k + 1, 1], XR[k + 1, 2], XR[k + 1, 3], CQR[k], Ts, half_ts2)
         if record:  # element by element: a row view would cost a reference count per step
-            rec[0, j, 0] = q1
-            rec[0, j, 1] = q2
-            rec[0, j, 2] = w1
-            rec[0, j, 3] = w2
-            rec[0, j, 4] = u0
-            rec[0, j, 5] = u1
-            rec[0, j, 6] = sg0
-            rec[0, j, 7] = sg1
-            rec[0, j, 8] = s0
-            rec[0, j, 9] = s1
-            rec[0, j, 10] = E0
-            rec[0, j, 11] = E1
-            rec[0, j, 12] = bh0
-            rec[0, j, 13] = bh1
-            rec[0, j, 14] = J0
-            rec[0, j, 15] = J1
-            rec[0, j, 16] = d0
-            rec[0, j, 17] = d1
-            rec[0, j, 18] = d2
-            rec[0, j, 19] = d3
+            rec[k, 0] = q1
+            rec[k, 1] = q2
+            rec[k, 2] = w1
+            rec[k, 3] = w2
+            rec[k, 4] = u0
+            rec[k, 5] = u1
+            rec[k, 6] = sg0
+            rec[k, 7] = sg1
+            rec[k, 8] = s0
+            rec[k, 9] = s1
+            rec[k, 10] = E0
+            rec[k, 11] = E1
+            rec[k, 12] = bh0
+            rec[k, 13] = bh1
+            rec[k, 14] = J0
+            rec[k, 15] = J1
+            rec[k, 16] = d0
+            rec[k, 17] = d1
+            rec[k, 18] = d2
+            rec[k, 19] = d3
         # the memory (the batch's _remember)
         E0p = E0
         E1p = E1
@@ -180,8 +214,11 @@ def advance(k0, k1, P, S, status, stop, aux, M, XR, CQR, D, NZ, Ts, substeps, re
         prev = True
         up0 = u0
         up1 = u1
-        ta = u0 + D[0, j, 0]
-        tb = u1 + D[0, j, 1]
+        if record:
+            DR[k, 0] = da
+            DR[k, 1] = db
+        ta = u0 + da
+        tb = u1 + db
         for _ in range(substeps):  # RK4, the arithmetic of the batch's _plant_substep, stages 2-4 as a loop
             ka, kb, kc, kd = _rhs(q1, q2, w1, w2, ta, tb, pv, pq01, pq02, pg, pg1, pg2, pk11)
             sa = ka
@@ -227,6 +264,9 @@ def advance(k0, k1, P, S, status, stop, aux, M, XR, CQR, D, NZ, Ts, substeps, re
         if code == STATE_BOUND:
             aux[0, 0] = big
             aux[1, 0] = val
+        if code != TORQUE_NONFINITE:  # the state stopped it after sample k_stop - 1's torque
+            last_d[0] = da
+            last_d[1] = db
         q1 = q2 = w1 = w2 = 0.0
     S[S_X, 0] = q1
     S[S_X + 1, 0] = q2
