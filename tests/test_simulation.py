@@ -402,7 +402,7 @@ def test_the_memory_estimate_of_simulate_holds_to_a_measurement(model, engine, N
 def test_a_run_too_long_for_the_machine_is_refused_before_it_runs(model, monkeypatch):
     from ditsmc import _memory
 
-    for duration, steps, need in ((1e9, "100,000,000,000", "24 TB"), (1e300, "1e+302", "2.4e+304 B")):
+    for duration, steps, need in ((1e9, "100,000,000,000", "23.5 TB"), (1e300, "1e+302", "2.35e+304 B")):
         with pytest.raises(ValueError, match=re.escape(f"duration={duration:g} s ({steps} steps of Ts=0.01 s, "
                                                        f"compiled engine) needs about {need} of memory, and ")):
             simulate(ADITSMC(model), ditsmc.PaperReference(), duration=duration)

@@ -173,6 +173,28 @@ def test_simulate_equals_simulate_batch_bit_for_bit(name):
         assert np.array_equal(a.internals[key], b.internals[key]), key
 
 
+@pytest.mark.parametrize("omega, Ts, n", [(0.008 * np.pi, 0.01, 50_000), (1.7, 0.003, 20_000), (-0.3, 0.02, 5_000)])
+def test_the_kernel_samples_the_paper_reference_as_sample_does(omega, Ts, n):
+    """The single-run kernel samples PaperReference itself (libm's sin and cos in its loop):
+    every row of a 500 s run and of two other frequencies and periods, bit for bit against
+    ``references.sample`` (NumPy's sin and cos), and the run's outputs against the same run
+    given sample()'s rows (which also checks cos q_r2, taken in the kernel)."""
+    ctrl = ADITSMC(ditsmc.discretize(ditsmc.TwoLinkArm(), Ts))
+    ref = ditsmc.PaperReference(omega=omega)
+    p = pack_params(ctrl, ctrl.model.arm, state_bound=1e3, late_step=n // 2)
+    _, xr = sample(ref, Ts, n, n_joints=2)
+    x0 = np.array([xr[0, 0], xr[0, 1], 0.0, 0.0])
+    given = run_single(p, x0, TORQUE.stream(n_joints=2, Ts=Ts, seed=3), xr, n_steps=n, Ts=Ts, substeps=2,
+                       record=True)
+    mine = np.full_like(xr, np.nan)
+    mine[0] = xr[0]
+    sampled = run_single(p, x0, TORQUE.stream(n_joints=2, Ts=Ts, seed=3), mine, n_steps=n, Ts=Ts, substeps=2,
+                         record=True, paper_omega=omega)
+    assert sampled.status[0] == K.OK
+    assert np.array_equal(mine.view(np.int64), xr.view(np.int64))  # every bit, signed zeros too
+    _assert_same(_fields(sampled, 0), _fields(given, 0))
+
+
 def test_simulate_runs_the_single_kernel_and_simulate_batch_the_batch_kernel(monkeypatch):
     kernels = []
 

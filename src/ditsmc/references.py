@@ -240,7 +240,7 @@ def sample(
     n_steps = positive_int("n_steps", n_steps, allow_zero=True)
     if n_joints is not None:
         n_joints = positive_int("n_joints", n_joints)
-    t = np.arange(n_steps + 1, dtype=np.float64) * Ts  # the integers exactly, as float64 (faster than int64)
+    t = sample_times(Ts, n_steps)
     out = reference(t)
     if not isinstance(out, (tuple, list)) or len(out) != 2:
         raise ValueError(f"reference must return (q_r, qd_r), got {type(out).__name__}")
@@ -265,6 +265,11 @@ def sample(
         k = int(np.argmax(~np.all(np.isfinite(xr), axis=1)))
         raise ValueError(f"reference is not finite at t = {t[k]} s (sample {k})")
     return t, xr
+
+
+def sample_times(Ts: float, n_steps: int) -> np.ndarray:
+    """The times :func:`sample` samples at, k Ts for k = 0..n_steps (s): ``float(k) * Ts``."""
+    return np.arange(n_steps + 1, dtype=np.float64) * Ts  # the integers exactly, as float64 (faster than int64)
 
 
 def _real_array(name: str, value: object) -> np.ndarray:

@@ -18,7 +18,7 @@ from .disturbances import Disturbance
 from .model import Arm
 from .mujoco_plant import MujocoPlant
 from .plant import DEFAULT_SUBSTEPS, make_sample_map
-from .references import Reference, sample
+from .references import PaperReference, Reference, sample, sample_times
 from .sensors import Sensor
 from .results import SimulationDiverged, SimulationResult, run_config
 
@@ -27,11 +27,13 @@ __all__ = ["simulate", "DEFAULT_STATE_BOUND"]
 DEFAULT_STATE_BOUND = 1e3  # rad and rad/s: far past anything an arm tracks, short of overflow
 INTERNAL_KEYS = ("sigma", "s", "E", "beta_hat", "switching", "D_hat")
 # Peak bytes per sample of a two-joint run, measured with tracemalloc (ADITSMC, PaperReference,
-# torque noise): compiled 225-232 over 10,000 and 100,000 steps (the 20-float record, d, t and
-# x_r are kept: 2.16 MB per 10,000 steps); Python 1126 over 2,000 steps, 1163 over 300 (each
-# step's internals as small arrays before they are stacked).  Rounded up; tests/test_simulation.py
-# holds them to a measurement.
-BYTES_PER_STEP = {"compiled": 240, "python": 1200}
+# torque noise): compiled 216-218 over 10,000 and 100,000 steps on the single-run kernel, with
+# the paper's or the complex reference (the 20-float record, d, t and x_r are kept: 2.16 MB per
+# 10,000 steps), 225-232 on the batch kernel's block of one (its chunk buffers; what simulate
+# runs where the single-run kernel is not compiled); Python 1126 over 2,000 steps, 1163 over 300
+# (each step's internals as small arrays before they are stacked).  Rounded up;
+# tests/test_simulation.py holds them to a measurement.
+BYTES_PER_STEP = {"compiled": 235, "python": 1200}
 
 
 def simulate(
@@ -176,7 +178,18 @@ def simulate(
                  f"duration={duration:g} s ({format_count(n_steps)} steps of Ts={Ts:g} s, {engine_used} engine)",
                  "shorten duration (simulate keeps every sample; for metrics alone over a long "
                  "horizon, simulate_batch keeps none)")
-    t_all, xr_all = sample(reference, Ts, n_steps, n_joints=n)
+    from .engine import single_kernel_pays
+
+    paper_omega = None
+    if engine_used == "compiled" and route == "two_link" and type(reference) is PaperReference and single_kernel_pays():
+        # the single-run kernel samples the paper's reference itself, as sample() does (the same
+        # bits), in the shadow of its arithmetic: here only x_r(0), for x0
+        paper_omega = reference.omega
+        t_all = sample_times(Ts, n_steps)
+        xr_all = np.empty((n_steps + 1, 2 * n))
+        xr_all[0] = sample(reference, Ts, 0, n_joints=n)[1][0]
+    else:
+        t_all, xr_all = sample(reference, Ts, n_steps, n_joints=n)
     x = np.concatenate([xr_all[0, :n], np.zeros(n)]) if x0 is None else vector("x0", x0, 2 * n)
     x_init = x.copy()
     stream = disturbance.stream(n_joints=n, Ts=Ts, seed=seed)
@@ -191,7 +204,7 @@ def simulate(
             controller, plant, x, xr_all, stream, n_steps, substeps, state_bound)
     else:
         keep, X, U, D, internals, stop = _run_compiled(
-            controller, plant, x, xr_all, stream, n_steps, substeps, state_bound)
+            controller, plant, x, xr_all, stream, n_steps, substeps, state_bound, paper_omega)
 
     config = run_config(
         controller=controller, plant=plant.describe() if mujoco_plant else plant, reference=reference, disturbance=disturbance,
@@ -295,15 +308,19 @@ def _run_python(controller, advance, x, xr_all, stream, n_steps, state_bound, se
     return keep, X[:keep], U[:keep], dist.d[:keep], internals, stop, saturation
 
 
-def _run_compiled(controller, plant, x, xr_all, stream, n_steps, substeps, state_bound):
+def _run_compiled(controller, plant, x, xr_all, stream, n_steps, substeps, state_bound, paper_omega=None):
     """The compiled engine's single-run kernel, every step recorded; or the batch kernel with a
-    block of one where that one is loaded and the single-run kernel would compile (the same bits)."""
+    block of one where that one is loaded and the single-run kernel would compile (the same bits).
+    With ``paper_omega`` (the single-run kernel only), ``xr_all`` holds x_r(0) and the kernel
+    samples the paper's reference into it."""
     from .engine import _kernel as K
     from .engine import cause_text, pack_params, run_block, run_single, single_kernel_pays, split_record
 
     params = pack_params(controller, plant, state_bound=state_bound, late_step=n_steps)
     kw = {"n_steps": n_steps, "Ts": controller.Ts, "substeps": substeps, "record": True}
-    if single_kernel_pays():
+    if paper_omega is not None:
+        out = run_single(params, x, stream, xr_all, paper_omega=paper_omega, **kw)
+    elif single_kernel_pays():
         out = run_single(params, x, stream, xr_all, **kw)
     else:
         out = run_block(params[:, None], x[None, :], [stream], xr_all, **kw)

@@ -110,6 +110,7 @@ def run_single(
     substeps: int,
     record: bool,
     chunk: int | None = None,
+    paper_omega: float | None = None,
 ) -> BlockOutput:
     """One packed scenario on the single-run kernel (:mod:`._single`): what :func:`run_block`
     returns for it as a block of one (or as any column of any block), bit for bit; that block of one
@@ -128,6 +129,10 @@ def run_single(
         As for :func:`run_block`.
     chunk : int, optional
         Samples per kernel call; default the whole run.
+    paper_omega : float, optional
+        The reference is ``PaperReference(omega=paper_omega)``: ``xr`` holds x_r(0) in row 0, and
+        the kernel writes rows 1 .. n_steps as it goes, with :func:`ditsmc.references.sample`'s
+        arithmetic (the same bits), as far as the run gets.
     """
     if params.shape != (K.N_PARAMS,) or np.shape(x0) != (4,):
         raise ValueError(f"params must have shape ({K.N_PARAMS},) and x0 (4,), got {params.shape} and {np.shape(x0)}")
@@ -141,7 +146,6 @@ def run_single(
     stop = np.full(1, n_steps, dtype=np.int64)
     aux = np.zeros((2, 1))
     acc = np.zeros((K.N_ACC, 1))
-    cqr = np.cos(xr[:, 1])
     # every kept row is written; d past a stop stays 0, as drive_chunks leaves it
     rec = np.empty((n_steps if record else 0, K.REC_WIDTH))
     d = np.zeros((n_steps if record else 0, 2))
@@ -152,7 +156,8 @@ def run_single(
     for k0 in range(0, n_steps, chunk):
         count = min(chunk, n_steps - k0)
         gen_d, gen_nz = stream.hand_over(k0, count)
-        _single.advance(k0, k0 + count, P, S, status, stop, aux, acc, xr, cqr,
+        _single.advance(k0, k0 + count, P, S, status, stop, aux, acc, xr, paper_omega is not None,
+                        0.0 if paper_omega is None else float(paper_omega),
                         _UNUSED_GEN if gen_d is None else gen_d, sd_d, load, stream.load_start,
                         _UNUSED_GEN if gen_nz is None else gen_nz, sd_nz, Ts, substeps, rec, d, last_d)
         if status[0] != K.OK:

@@ -64,13 +64,13 @@ from ._kernel import (
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def advance(k0, k1, P, S, status, stop, aux, M, XR, CQR, gen_d, sd_d, load, load_start, gen_nz, sd_nz,
+def advance(k0, k1, P, S, status, stop, aux, M, XR, paper, omega, gen_d, sd_d, load, load_start, gen_nz, sd_nz,
             Ts, substeps, rec, DR, last_d):
     """Advance the one run (column 0 of the arrays) from sample k0 to k1, or until it stops,
     drawing its disturbance sample by sample as it goes.
 
-    ``P``, ``S``, ``status``, ``stop``, ``aux``, ``M``, ``XR``, ``CQR``, ``Ts`` and ``substeps``
-    are :func:`ditsmc.engine._kernel.advance`'s with R = 1, and so are the updates of what a run
+    ``P``, ``S``, ``status``, ``stop``, ``aux``, ``M``, ``XR``, ``Ts`` and ``substeps`` are
+    :func:`ditsmc.engine._kernel.advance`'s with R = 1, and so are the updates of what a run
     reports: ``status``, ``stop``, ``aux``, ``M``, the record and the last torque
     ``S[S_UP:S_UP + 2]``, bit for bit.  Where the run stops, this kernel stops (state parked at
     zero); the batch kernel goes on computing a stopped run and ignores it, so the rest of ``S``
@@ -84,6 +84,16 @@ def advance(k0, k1, P, S, status, stop, aux, M, XR, CQR, gen_d, sd_d, load, load
     measurement noise of the four state components from ``gen_nz`` times ``sd_nz`` (empty: none).
     Those are the numbers ``_fill_scaled_normals`` draws chunk by chunk on the same generators
     (one draw after another: chunking does not change them), so the bits are the batch kernel's.
+
+    The reference: with ``paper`` true it is the paper's (:class:`ditsmc.PaperReference`), and
+    this kernel samples it as :func:`ditsmc.references.sample` does, writing row k + 1 of ``XR``
+    at sample k (row k0 must hold x_r(k0)): t = float(k + 1) * Ts, q_r = (sin(omega t),
+    cos(omega t)), qd_r = (omega cos, -omega sin); otherwise ``XR`` holds every row.
+    cos q_r2(k), which the batch kernel reads from ``np.cos(XR[:, 1])``, is taken here
+    (``math.cos``).  Both are libm's sin and cos, which NumPy calls for float64 (measured on
+    this machine: 0 of 3.3e7 samples differ; ``tests/test_single_kernel.py`` holds a 500 s
+    run's rows to ``sample``'s and the whole run to the batch kernel's): computed here, they
+    run in the shadow of RK4's chain instead of in two passes before it.
 
     ``rec`` (n, REC_WIDTH) and ``DR`` (n, 2) take sample k's record and disturbance at row k
     (both empty (0, ...): no record); ``last_d`` (2,) takes the disturbance of the sample after
@@ -162,10 +172,27 @@ def advance(k0, k1, P, S, status, stop, aux, M, XR, CQR, gen_d, sd_d, load, load
             m1 += gen_nz.standard_normal() * sdn1
             m2 += gen_nz.standard_normal() * sdn2
             m3 += gen_nz.standard_normal() * sdn3
+        if paper:  # x_r(k + 1): sample()'s arithmetic for PaperReference
+            wt = omega * (float(k + 1) * Ts)
+            sn = math.sin(wt)
+            cn = math.cos(wt)
+            xn0 = sn
+            xn1 = cn
+            xn2 = omega * cn
+            xn3 = -omega * sn
+            XR[k + 1, 0] = xn0
+            XR[k + 1, 1] = xn1
+            XR[k + 1, 2] = xn2
+            XR[k + 1, 3] = xn3
+        else:
+            xn0 = XR[k + 1, 0]
+            xn1 = XR[k + 1, 1]
+            xn2 = XR[k + 1, 2]
+            xn3 = XR[k + 1, 3]
         sg0, sg1 = _sigma(P, 0, m0, m1, m2, m3, XR[k, 0], XR[k, 1], XR[k, 2], XR[k, 3])
         (u0, u1, s0, s1, E0, E1, bh0, bh1, J0, J1, d0, d1, d2, d3, xp0, xp1, xp2, xp3) = _law(
             P, 0, m0, m1, m2, m3, sg0, sg1, abs_pow1(sg0, alpha), abs_pow1(sg1, alpha), E0p, E1p, prev, p0, p1, p2, p3,
-            XR[k + 1, 0], XR[k + 1, 1], XR[k + 1, 2], XR[k + 1, 3], CQR[k], Ts, half_ts2)
+            xn0, xn1, xn2, xn3, math.cos(XR[k, 1]), Ts, half_ts2)
         if record:  # element by element: a row view would cost a reference count per step
             rec[k, 0] = q1
             rec[k, 1] = q2
