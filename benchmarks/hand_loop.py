@@ -309,10 +309,11 @@ def compare(n_steps: int = 50_000, repeats: int = 5) -> dict[str, object]:
 
     Returns per-step wall and CPU seconds for ``simulate``, the hand run (noise drawn, record
     allocated, loop), the hand loop alone, and ``simulate``'s engine alone
-    (``ditsmc.engine.run_single`` on packed parameters: chunked noise draws, the record of 20
-    floats per step, metrics, divergence checks; the same without the record; and the batch
-    kernel with a block of one, ``run_block``, as ``simulate`` ran before), with the load
-    average before and after.
+    (``ditsmc.engine.run_single`` on packed parameters, as ``simulate`` calls it: the reference
+    sampled and the noise drawn inside the kernel, the record of 20 floats per step, metrics,
+    divergence checks; the same without the record; and the batch kernel with a block of one,
+    ``run_block``, with the reference sampled and the noise drawn by NumPy-side passes and
+    chunk by chunk, as ``simulate`` ran before), with the load average before and after.
     """
     import ditsmc
     from ditsmc.engine import pack_params, run_block, run_single
@@ -329,14 +330,18 @@ def compare(n_steps: int = 50_000, repeats: int = 5) -> dict[str, object]:
     acc = np.zeros(8)
 
     def kernel_only(record: bool, batch: bool = False):
-        _, xr = sample(ref, TS, n_steps, n_joints=2)
         params = pack_params(ctrl, ctrl.model.arm, state_bound=1e3, late_step=n_steps)
-        x0 = np.array([xr[0, 0], xr[0, 1], 0.0, 0.0])
         stream = dist.stream(n_joints=2, Ts=TS, seed=0)
-        if batch:
+        if batch:  # the reference sampled by NumPy first, as simulate_batch does
+            _, xr = sample(ref, TS, n_steps, n_joints=2)
+            x0 = np.array([xr[0, 0], xr[0, 1], 0.0, 0.0])
             run_block(params[:, None], x0[None], [stream], xr, n_steps=n_steps, Ts=TS, substeps=SUBSTEPS, record=record)
-        else:
-            run_single(params, x0, stream, xr, n_steps=n_steps, Ts=TS, substeps=SUBSTEPS, record=record)
+        else:  # as simulate: x_r(0) here, the kernel samples the rest
+            xr = np.empty((n_steps + 1, 4))
+            xr[0] = sample(ref, TS, 0, n_joints=2)[1][0]
+            x0 = np.array([xr[0, 0], xr[0, 1], 0.0, 0.0])
+            run_single(params, x0, stream, xr, n_steps=n_steps, Ts=TS, substeps=SUBSTEPS, record=record,
+                       paper_omega=ref.omega)
 
     ways = {
         "simulate": lambda: run_package(n_steps),
@@ -383,7 +388,7 @@ def summary(res: dict[str, object]) -> list[str]:
         "| way | µs per step (wall) | µs per step (CPU) | `simulate` CPU over this |",
         "|---|---:|---:|---:|",
         row("`ditsmc.simulate` (compiled, every step recorded)", "simulate"),
-        row("its engine alone (`run_single`: noise by chunk, 20-float record, metrics, checks)", "engine"),
+        row("its engine alone (`run_single`: reference and noise drawn in the kernel, 20-float record, metrics, checks)", "engine"),
         row("its engine without the record (metrics and checks only)", "engine_norec"),
         row("the batch kernel with a block of one (`run_block`, what `simulate` ran before `run_single`)", "batch_engine"),
         row("hand-written `@njit` loop, with its noise drawn and x, u allocated", "hand"),
@@ -395,11 +400,11 @@ def summary(res: dict[str, object]) -> list[str]:
         "",
         (f"Where the difference goes: the package's features (fdlibm sin/cos, internals recorded, metrics, checks) "
          f"written into the scalar loop cost {res['hand_as_engine'][1] / res['hand_loop'][1]:.2f}x the loop alone; "
-         f"the engine without its record (`run_single` with the reference sampled, the scenario packed, the noise "
-         f"drawn: the hand run's noise and allocation cost {(res['hand'][1] - res['hand_loop'][1]) * 1e9:.0f} ns "
-         f"per step) costs {res['engine_norec'][1] / res['hand_as_engine'][1]:.2f}x that loop, its record "
+         f"the engine without its record (`run_single` with the scenario packed, the reference sampled and the "
+         f"noise drawn in the kernel: the hand run's noise and allocation cost "
+         f"{(res['hand'][1] - res['hand_loop'][1]) * 1e9:.0f} ns per step) costs {res['engine_norec'][1] / res['hand_as_engine'][1]:.2f}x that loop, its record "
          f"{(res['engine'][1] - res['engine_norec'][1]) * 1e9:.0f} ns per step more, `simulate` around it "
-         f"(validation, the reference sampled, the result) {(res['simulate'][1] - res['engine'][1]) * 1e9:.0f} ns. "
+         f"(validation, the controller built, the result) {(res['simulate'][1] - res['engine'][1]) * 1e9:.0f} ns. "
          f"The batch kernel with a block of one (the state, work and outputs in (rows x runs) arrays written and "
          f"reread phase by phase) costs {res['batch_engine'][1] / res['engine'][1]:.2f}x the single-run kernel."),
     ]
