@@ -193,6 +193,13 @@ def test_the_kernel_samples_the_paper_reference_as_sample_does(omega, Ts, n):
     assert sampled.status[0] == K.OK
     assert np.array_equal(mine.view(np.int64), xr.view(np.int64))  # every bit, signed zeros too
     _assert_same(_fields(sampled, 0), _fields(given, 0))
+    # in chunks: each call samples on from the row the last one wrote
+    again = np.full_like(xr, np.nan)
+    again[0] = xr[0]
+    chunked = run_single(p, x0, TORQUE.stream(n_joints=2, Ts=Ts, seed=3), again, n_steps=n, Ts=Ts, substeps=2,
+                         record=True, paper_omega=omega, chunk=777)
+    assert np.array_equal(again.view(np.int64), xr.view(np.int64))
+    _assert_same(_fields(chunked, 0), _fields(given, 0))
 
 
 def test_simulate_runs_the_single_kernel_and_simulate_batch_the_batch_kernel(monkeypatch):

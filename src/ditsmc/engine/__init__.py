@@ -114,7 +114,7 @@ def run_single(
 ) -> BlockOutput:
     """One packed scenario on the single-run kernel (:mod:`._single`): what :func:`run_block`
     returns for it as a block of one (or as any column of any block), bit for bit; that block of one
-    costs 1.6-1.7x as much per step (``benchmarks/hand_loop.py``).  The kernel draws the
+    costs about 1.6-1.9x as much per step (``benchmarks/hand_loop.py``).  The kernel draws the
     disturbance itself, sample by sample, on the stream's generators
     (:meth:`~ditsmc.disturbances.DisturbanceStream.hand_over`), and writes the record in place:
     one call for the whole run (each call with its arrays costs numba tens of microseconds).

@@ -4,8 +4,7 @@
 :func:`ditsmc.engine._kernel.advance`.  With one run, the batch layout costs about as much as
 the arithmetic (RESULTS.md): the state, the law's work and outputs kept in (rows x runs) arrays
 written and reread phase by phase, the law and the RK4 substep called over those arrays.  This
-kernel keeps the run's state, memory and metric accumulators in local variables for a whole
-chunk.  It calls the batch kernel's inline pieces -- the law
+kernel keeps the run's state, memory and metric accumulators in local variables.  It calls the batch kernel's inline pieces -- the law
 (:func:`ditsmc.controllers._compiled._law` and ``_sigma``; |sigma|^alpha by ``abs_pow1``, the
 batch's ``abs_pow`` for one number) and eq. 57-60 (``_rhs``) -- and writes out the rest as the
 batch kernel's phases do (RK4 as ``_plant_substep``, the scores of ``_metrics_phase``, the
@@ -17,10 +16,15 @@ numba took 3-4 s longer to compile the batch kernel (nested inlining: the plant 
 here (one inlined copy of eq. 57-60 for them, not three: a third less to compile; LLVM unrolls
 it), which the batch kernel cannot afford (its loop over runs would vectorize less well).
 
-It takes the batch kernel's arrays with R = 1, so the chunk loop
-(:func:`ditsmc.engine.drive_chunks`) and the outputs are the same.  Numba's cache keys a
-function on its own file only: after editing ``_kernel.py``, ``controllers/_compiled.py`` or
-``_fastmath.py``, clear the ``__pycache__`` directories.
+It takes the batch kernel's state, parameter and output arrays with R = 1, so the outputs are
+the same; unlike the batch kernel it runs a whole run in one call (:func:`ditsmc.engine.run_single`)
+and does inside its loop what the batch path does in passes before it: the disturbance is drawn
+sample by sample on the run's own generators, the paper's reference sampled, cos q_r2 taken.
+The loop's time is the latency of one serial chain (the law's |sigma|^alpha, then RK4's eight
+evaluations of eq. 57-60, each waiting on the last), which leaves most of the core idle: work
+that does not wait on the chain runs in its shadow.  Numba's cache keys a function on its own
+file only: after editing ``_kernel.py``, ``controllers/_compiled.py`` or ``_fastmath.py``,
+clear the ``__pycache__`` directories.
 """
 
 from __future__ import annotations
