@@ -173,23 +173,58 @@ def test_simulate_equals_simulate_batch_bit_for_bit(name):
         assert np.array_equal(a.internals[key], b.internals[key]), key
 
 
+@pytest.mark.parametrize("omega, Ts, n", [(0.008 * np.pi, 0.01, 50_000), (1.7, 0.003, 20_000), (-0.3, 0.02, 5_000)])
+def test_the_kernel_samples_the_paper_reference_as_sample_does(omega, Ts, n):
+    """The single-run kernel samples PaperReference itself (libm's sin and cos in its loop):
+    every row of a 500 s run and of two other frequencies and periods, bit for bit against
+    ``references.sample`` (NumPy's sin and cos), and the run's outputs against the same run
+    given sample()'s rows (which also checks cos q_r2, taken in the kernel)."""
+    ctrl = ADITSMC(ditsmc.discretize(ditsmc.TwoLinkArm(), Ts))
+    ref = ditsmc.PaperReference(omega=omega)
+    p = pack_params(ctrl, ctrl.model.arm, state_bound=1e3, late_step=n // 2)
+    _, xr = sample(ref, Ts, n, n_joints=2)
+    x0 = np.array([xr[0, 0], xr[0, 1], 0.0, 0.0])
+    given = run_single(p, x0, TORQUE.stream(n_joints=2, Ts=Ts, seed=3), xr, n_steps=n, Ts=Ts, substeps=2,
+                       record=True)
+    mine = np.full_like(xr, np.nan)
+    mine[0] = xr[0]
+    sampled = run_single(p, x0, TORQUE.stream(n_joints=2, Ts=Ts, seed=3), mine, n_steps=n, Ts=Ts, substeps=2,
+                         record=True, paper_omega=omega)
+    assert sampled.status[0] == K.OK
+    assert np.array_equal(mine.view(np.int64), xr.view(np.int64))  # every bit, signed zeros too
+    _assert_same(_fields(sampled, 0), _fields(given, 0))
+    # in chunks: each call samples on from the row the last one wrote
+    again = np.full_like(xr, np.nan)
+    again[0] = xr[0]
+    chunked = run_single(p, x0, TORQUE.stream(n_joints=2, Ts=Ts, seed=3), again, n_steps=n, Ts=Ts, substeps=2,
+                         record=True, paper_omega=omega, chunk=777)
+    assert np.array_equal(again.view(np.int64), xr.view(np.int64))
+    _assert_same(_fields(chunked, 0), _fields(given, 0))
+
+
 def test_simulate_runs_the_single_kernel_and_simulate_batch_the_batch_kernel(monkeypatch):
     kernels = []
-    real = engine._run_two_link
 
-    def spy(kernel, *args, **kwargs):
-        kernels.append(kernel)
-        return real(kernel, *args, **kwargs)
+    def spy(kernel):
+        def call(*args):
+            kernels.append(kernel)
+            return kernel(*args)
+        return call
 
     model = ditsmc.discretize(ditsmc.TwoLinkArm(), 0.01)
     p, x0, stream, xr = _column(CASES["ADITSMC"], 0)
     run_single(p, x0, stream, xr, n_steps=N, Ts=0.01, substeps=2, record=False)  # loaded (or compiled) here
     assert engine.single_kernel_pays()
-    monkeypatch.setattr(engine, "_run_two_link", spy)
+    from ditsmc import _compile_notice
+
+    monkeypatch.setattr(_compile_notice, "will_compile", lambda kernel: False)  # it would not: asserted above
+    single, batch = _single.advance, K.advance
+    monkeypatch.setattr(_single, "advance", spy(single))
     simulate(ADITSMC(model), ditsmc.PaperReference(), duration=0.5)
-    assert kernels == [_single.advance]
+    assert kernels == [single]  # one call: the whole run
+    monkeypatch.setattr(K, "advance", spy(batch))
     simulate_batch([Scenario(ADITSMC(model))], ditsmc.PaperReference(), duration=0.5, transient=0.0)
-    assert kernels == [_single.advance, K.advance]
+    assert kernels == [single, batch]
 
 
 def test_a_process_with_the_batch_kernel_does_not_compile_the_single_one(monkeypatch):
