@@ -16,7 +16,9 @@ _announced: set[int] = set()
 
 def will_compile(kernel: object) -> bool:
     """Whether calling ``kernel`` (a numba dispatcher) compiles it: nothing is loaded in this
-    process and numba's on-disk cache holds nothing for its current source.
+    process and numba's on-disk cache holds nothing for its current source and this process's
+    CPU target (an entry's key holds numba's ``magic_tuple``: triple, CPU name and features, so
+    a kernel cached with the other vector width of :mod:`ditsmc._wide` does not count).
 
     Reads numba's cache index through numba internals (``Dispatcher._cache``); where they cannot
     be read, True: better to announce a compilation that does not come than to stay silent.
@@ -24,7 +26,8 @@ def will_compile(kernel: object) -> bool:
     if getattr(kernel, "signatures", None):
         return False
     try:
-        return not kernel._cache._cache_file._load_index()
+        target = kernel.targetctx.codegen().magic_tuple()
+        return not any(key[1] == target for key in kernel._cache._cache_file._load_index())
     except Exception:  # noqa: BLE001 -- any change in numba's internals
         return True
 

@@ -17,7 +17,8 @@ from llvmlite import ir
 from numba import njit, types
 from numba.extending import intrinsic
 
-from . import _vectorize  # noqa: F401  (LLVM's alias-check limit, before anything compiles)
+# (importing _vectorize also sets LLVM's alias-check limit, before anything compiles)
+from ._vectorize import prefer_512_bit_vectors
 
 # fdlibm (k_sin.c, k_cos.c, e_rem_pio2.c)
 _INV_PIO2 = 6.36619772367581382433e-01
@@ -149,6 +150,7 @@ def abs_pow(x, alpha, out, work_f, work_i):
     work_f : ndarray (R,) float64, scratch
     work_i : ndarray (R,) int64, scratch -- ``work_f.view(np.int64)``
     """
+    prefer_512_bit_vectors()
     R = x.shape[0]
     # 1. |x| = m 2^e with m in [1, 2): exponent and mantissa from the bits
     for i in range(R):

@@ -1,4 +1,5 @@
-"""One LLVM setting for the compiled kernels: allow the runtime alias checks their loops need.
+"""Two LLVM settings for the compiled kernels: the runtime alias checks their loops need, and
+512-bit vectors where the CPU has AVX-512 (:func:`prefer_512_bit_vectors`).
 
 numba passes arrays to LLVM without ``noalias``, so a loop over runs that writes some rows and
 reads others vectorizes only behind runtime checks that the rows do not overlap.  The law's
@@ -19,7 +20,54 @@ scalar code until their source files change or the cache is cleared.
 from __future__ import annotations
 
 import llvmlite.binding as _llvm
+from numba import types
+from numba.extending import intrinsic
 
 MEMORY_CHECK_THRESHOLD = 2048
 
 _llvm.set_option("ditsmc", f"-vectorize-memory-check-threshold={MEMORY_CHECK_THRESHOLD}")
+
+
+# ---------------------------------------------------------------- 512-bit vectors
+# LLVM's tuning for Intel cores with AVX-512 (Skylake-X onwards) prefers 256-bit vectors
+# ("prefer-256-bit"), so a loop over runs does 4 doubles per instruction where 8 fit.  numba builds
+# one target machine per process (NUMBA_CPU_FEATURES could say "-prefer-256-bit", but for every
+# numba function in the process, the user's own included, and it moves the bits of the n-joint
+# law, whose reductions are compiled with reassociation: tests/test_wide_vectors.py).  LLVM also
+# reads the width from a function attribute, "prefer-vector-width" (what clang's
+# -mprefer-vector-width sets); the kernels below ask for 512 bits with it, one function at a time.
+
+PREFER_512 = '"prefer-vector-width"="512"'
+"""The LLVM function attribute :func:`prefer_512_bit_vectors` puts on its caller."""
+
+
+def wants_512_bit(features: str) -> bool:
+    """Whether a kernel compiled for a target with these LLVM features (numba's feature string,
+    ``"+avx2,+avx512f,..."``) gets 512-bit vectors: the CPU has AVX-512F with 512-bit registers,
+    and the user has not asked for 256 bits (``+prefer-256-bit`` in ``NUMBA_CPU_FEATURES``)."""
+    f = features.split(",")
+    return "+avx512f" in f and "-evex512" not in f and "+prefer-256-bit" not in f
+
+
+@intrinsic
+def prefer_512_bit_vectors(typingctx):
+    """Compile the calling function's loops with 512-bit vectors where the CPU has AVX-512F
+    (:func:`wants_512_bit` of numba's feature string); elsewhere nothing.  Call it first in the
+    body of a compiled function whose loops run element-wise over runs (no fast-math
+    reductions: an IEEE operation rounds each lane of an 8-wide vector as of a 4-wide one, so
+    no result bit moves).  A function inlined into a caller takes the caller's width.
+
+    The decision is made at compile time from the features numba's cache keys its entries on,
+    so a cached kernel is never reused on a target that would decide otherwise.  llvmlite's
+    ``FunctionAttributes`` accepts only LLVM's keyword attributes; a string attribute goes in
+    through the set it is (llvmlite writes each member into the ``define`` line as it is);
+    ``tests/test_wide_vectors.py`` checks that the attribute reaches LLVM and zmm registers
+    come out.
+    """
+
+    def codegen(context, builder, signature, args):
+        if wants_512_bit(context.codegen().magic_tuple()[2]):
+            set.add(builder.function.attributes, PREFER_512)
+        return context.get_dummy_value()
+
+    return types.none(), codegen

@@ -35,6 +35,7 @@ import numpy as np
 from numba import njit
 
 from .._fastmath import abs_pow
+from .._vectorize import prefer_512_bit_vectors
 from ..model import is_stock_two_link
 
 __all__ = ["MEASUREMENT_LIMIT", "contract_step", "kernel_array", "law_params", "refused_measurement", "unsupported_reason"]
@@ -230,6 +231,7 @@ def _control_phase(k, P, S, W, O, XR, cq, Ts):
     check many arrays for overlap), so the loop vectorizes across runs; stopped runs are
     computed too and ignored.  ``W`` holds the measured state, sigma and |sigma|^alpha.
     """
+    prefer_512_bit_vectors()
     R = S.shape[1]
     half_ts2 = 0.5 * Ts * Ts
     xn0 = XR[k + 1, 0]

@@ -17,6 +17,7 @@ import numpy as np
 from numba import njit
 
 from .._fastmath import abs_pow, sincos
+from .._vectorize import prefer_512_bit_vectors
 from ..controllers._compiled import (  # noqa: F401  (the law's layout, re-exported)
     N_LAW_PARAMS,
     N_OUT,
@@ -150,6 +151,7 @@ def _plant_substep(S, TQ, P, h):
     """One RK4 step of eq. 57-60 for every run, torque held.  Branch-free, so LLVM vectorizes
     it across runs; a stopped run is restarted from x = 0 with zero torque each step (it swings
     under gravity, finite and ignored)."""
+    prefer_512_bit_vectors()
     R = S.shape[1]
     for r in range(R):
         q1 = S[S_X, r]
@@ -235,6 +237,7 @@ def advance(k0, k1, P, S, status, stop, aux, M, XR, CQR, D, NZ, Ts, substeps, re
     substeps : int
     rec : (R, K, REC_WIDTH) float64 or (0, 0, 0) -- per-step record when non-empty
     """
+    prefer_512_bit_vectors()
     R = S.shape[1]
     h = Ts / substeps
     has_noise = NZ.shape[0] > 0
