@@ -71,3 +71,18 @@ def prefer_512_bit_vectors(typingctx):
         return context.get_dummy_value()
 
     return types.none(), codegen
+
+
+def describe_width() -> str:
+    """The vector width of the paper's batch kernels in this process, in words (the benchmarks
+    write it beside their numbers)."""
+    from numba.core.registry import cpu_target
+
+    features = cpu_target.target_context.codegen().magic_tuple()[2]
+    if "-prefer-256-bit" in features.split(","):
+        return "512-bit vectors in every kernel (-prefer-256-bit in NUMBA_CPU_FEATURES)"
+    if wants_512_bit(features):
+        return "512-bit vectors in the paper's batch kernels (AVX-512; prefer-vector-width=512)"
+    if "+avx512f" in features.split(","):
+        return "256-bit vectors (+prefer-256-bit in NUMBA_CPU_FEATURES)"
+    return "LLVM's default vector width (no AVX-512)"
