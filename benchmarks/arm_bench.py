@@ -29,6 +29,7 @@ from _results import write_section  # this folder: run as a script
 
 import ditsmc
 from ditsmc import ADITSMC, Disturbance, FunctionReference, robots
+from ditsmc._vectorize import describe_width
 
 HERE = Path(__file__).resolve().parent
 TS = 0.01
@@ -519,7 +520,8 @@ def main() -> None:
             (f"Produced by `python benchmarks/arm_bench.py` on {time.strftime('%Y-%m-%d %H:%M')} UTC; "
             f"load average (1, 5, 15 min) {load0[0]:.1f}, {load0[1]:.1f}, {load0[2]:.1f} at the start, "
             f"{load1[0]:.1f}, {load1[1]:.1f}, {load1[2]:.1f} at the end (2 cores, shared with other work: "
-            f"wall times are pessimistic, CPU times closer to an idle machine's). Median of {reps}."), ""]
+            f"wall times are pessimistic, CPU times closer to an idle machine's). Median of {reps}. "
+            f"Vector width: {describe_width()}."), ""]
     text = "\n".join(head + lines) + "\n"
     print("\n" + text)
     if not quick:

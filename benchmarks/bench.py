@@ -211,8 +211,11 @@ def machine() -> str:
     import numba
     import scipy
 
+    from ditsmc._vectorize import describe_width
+
     return (f"{platform.system()} {platform.machine()}, {cpu}, {os.cpu_count()} cores; Python "
-            f"{platform.python_version()}, NumPy {np.__version__}, SciPy {scipy.__version__}, numba {numba.__version__}")
+            f"{platform.python_version()}, NumPy {np.__version__}, SciPy {scipy.__version__}, numba {numba.__version__}; "
+            f"{describe_width()}")
 
 
 def main() -> None:

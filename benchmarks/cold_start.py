@@ -30,6 +30,7 @@ from pathlib import Path
 from _results import write_section  # this folder: run as a script
 
 import ditsmc
+from ditsmc._vectorize import describe_width
 
 PACKAGE = Path(ditsmc.__file__).resolve().parent
 RESULTS = Path(__file__).resolve().parent / "RESULTS.md"
@@ -131,7 +132,8 @@ def main() -> None:
              (f"Produced by `python benchmarks/cold_start.py` on {stamp}; {platform.machine()}, "
               f"{os.cpu_count()} CPUs, Python {platform.python_version()}. Each case {opts.repeats} times "
               "(median, and range); CPU = the process and its figure-drawing children, user + system. "
-              "The 2 cores are shared with other work: the load average (1 min) is given beside each case."), "",
+              "The 2 cores are shared with other work: the load average (1 min) is given beside each case. "
+              f"Vector width: {describe_width()}."), "",
              "| command | cold wall (s) | cold CPU (s) | load | warm wall (s) | warm CPU (s) | load |",
              "|---|---:|---:|---|---:|---:|---|"]
     for label, (cw, cc, cl), (ww, wc, wl), _ in rows:

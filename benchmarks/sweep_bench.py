@@ -110,10 +110,12 @@ def main(argv: list[str] | None = None) -> int:
     import numba
     import scipy
 
+    from ditsmc._vectorize import describe_width
     from ditsmc.study import _cpu_count, _cpu_model
 
     machine = (f"{platform.system()} {platform.machine()}, {_cpu_model()}, {_cpu_count()} cores; Python "
-               f"{platform.python_version()}, NumPy {np.__version__}, SciPy {scipy.__version__}, numba {numba.__version__}")
+               f"{platform.python_version()}, NumPy {np.__version__}, SciPy {scipy.__version__}, numba {numba.__version__}; "
+               f"{describe_width()}")
     lines = [
         START,
         "## Sweeps: overhead per run and 10,000 runs against one batch (issue 11 §8)",

@@ -33,7 +33,8 @@ _llvm.set_option("ditsmc", f"-vectorize-memory-check-threshold={MEMORY_CHECK_THR
 # ("prefer-256-bit"), so a loop over runs does 4 doubles per instruction where 8 fit.  numba builds
 # one target machine per process (NUMBA_CPU_FEATURES could say "-prefer-256-bit", but for every
 # numba function in the process, the user's own included, and it moves the bits of the n-joint
-# law, whose reductions are compiled with reassociation: tests/test_wide_vectors.py).  LLVM also
+# law, whose reductions are compiled with reassociation: 45 of the 257 arrays of
+# benchmarks/arm_bits.py, all on the Panda).  LLVM also
 # reads the width from a function attribute, "prefer-vector-width" (what clang's
 # -mprefer-vector-width sets); the kernels below ask for 512 bits with it, one function at a time.
 
