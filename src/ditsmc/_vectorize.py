@@ -30,13 +30,14 @@ _llvm.set_option("ditsmc", f"-vectorize-memory-check-threshold={MEMORY_CHECK_THR
 
 # ---------------------------------------------------------------- 512-bit vectors
 # LLVM's tuning for Intel cores with AVX-512 (Skylake-X onwards) prefers 256-bit vectors
-# ("prefer-256-bit"), so a loop over runs does 4 doubles per instruction where 8 fit.  numba builds
-# one target machine per process (NUMBA_CPU_FEATURES could say "-prefer-256-bit", but for every
-# numba function in the process, the user's own included, and it moves the bits of the n-joint
-# law, whose reductions are compiled with reassociation: 45 of the 257 arrays of
-# benchmarks/arm_bits.py, all on the Panda).  LLVM also
-# reads the width from a function attribute, "prefer-vector-width" (what clang's
-# -mprefer-vector-width sets); the kernels below ask for 512 bits with it, one function at a time.
+# ("prefer-256-bit"), so a loop over runs does 4 doubles per instruction where 8 fit.  numba
+# builds one target machine per process: NUMBA_CPU_FEATURES="<host's>,-prefer-256-bit" would
+# widen every numba function in the process, the user's own included, and it moves bits of the
+# n-joint law, whose sums are compiled with reassociation (45 of the 257 arrays of
+# benchmarks/arm_bits.py differ, all on the Panda).  LLVM also reads the width from a function
+# attribute, "prefer-vector-width" (what clang's -mprefer-vector-width sets): the paper's batch
+# kernels ask for 512 bits with it, one function at a time (engine._kernel.advance and
+# _plant_substep, controllers._compiled._control_phase, _fastmath.abs_pow: no fast-math in any).
 
 PREFER_512 = '"prefer-vector-width"="512"'
 """The LLVM function attribute :func:`prefer_512_bit_vectors` puts on its caller."""
