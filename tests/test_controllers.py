@@ -454,9 +454,10 @@ def test_controllers_do_not_import_the_stages_above_them():
     import ast
     import pathlib
 
-    # ditsmc.arms._compiled: the model stage's compiled rigid-body algorithms (the n-joint law's M(q_r))
+    # ditsmc.arms._compiled: the model stage's compiled rigid-body algorithms (the n-joint law's M(q_r));
+    # ditsmc._vectorize: LLVM settings for compiled code (imports nothing of ditsmc)
     allowed = {"ditsmc._validation", "ditsmc._fastmath", "ditsmc.model", "ditsmc.discretize", "ditsmc.arms._compiled",
-               "ditsmc._compile_notice", "ditsmc._interrupt"}
+               "ditsmc._compile_notice", "ditsmc._interrupt", "ditsmc._vectorize"}
     root = pathlib.Path(ditsmc.__file__).parent / "controllers"
     for path in root.glob("*.py"):
         for node in ast.walk(ast.parse(path.read_text())):
