@@ -4,12 +4,13 @@ stderr naming the file, the dotted key and what was expected, no traceback, noth
 from __future__ import annotations
 
 import math
+import re
 from pathlib import Path
 
 import pytest
 
 from ditsmc.cli import main
-from ditsmc.experiments import ConfigError, load, parse_text
+from ditsmc.experiments import ConfigError, load, parse_text, run_sweep
 from ditsmc.experiments.config import law_keys, laws
 
 GOOD = """\
@@ -321,3 +322,43 @@ def test_the_readme_experiment_file_is_valid() -> None:
     assert exp.base["controller"]["estimator"] == "tde" and exp.base["sensor"]["angle_noise_std"] == 0.0
     assert exp.grid == {"controller.lambda1": [0.95, 0.975], "disturbance.torque_noise_std": [0.02, 0.05]}
     assert exp.seeds == 20
+
+
+@pytest.mark.parametrize("address, why", [
+    ("notaurl", "is not a scheduler address SCHEME://HOST:PORT"),
+    ("tcp://host", "is not a scheduler address SCHEME://HOST:PORT"),
+    ("tcp://h:0", "with a port 1-65535"),
+    ("tcp://h:65536", "with a port 1-65535"),
+    ("http://h:8786", "unknown scheme 'http', expected one of tcp, tls, ws, wss"),
+    ("tcp://:8786", "has no usable host before :8786"),
+    ("tcp://::1:8786", "has no usable host before :8786"),
+    ("tcp://a b:8786", "has no usable host before :8786"),
+])
+def test_a_scheduler_that_is_not_an_address_is_refused_before_the_store(tmp_path: Path, capsys, address, why) -> None:
+    """It was refused by dask's Client once the sweep had made its store ("finished runs are kept")."""
+    exp = tmp_path / "exp.toml"
+    exp.write_text(GOOD)
+    out = tmp_path / "s"
+    assert main(["sweep", str(exp), "--out", str(out), "--executor", "dask", "--scheduler", address]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"ditsmc sweep: --scheduler {address!r}") and why in err and err.count("\n") == 1, err
+    exp_, builder = load(exp)
+    with pytest.raises(ValueError, match=f"^scheduler {re.escape(repr(address))}"):
+        run_sweep(exp_, builder, out, executor="dask", scheduler=address)
+    with pytest.raises(ValueError, match="^scheduler applies only to executor='dask'"):
+        run_sweep(exp_, builder, out, scheduler="tcp://127.0.0.1:8786")
+    with pytest.raises(ValueError, match="^executor must be 'local' or 'dask', got 'threads'"):
+        run_sweep(exp_, builder, out, executor="threads")
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("address", ["tcp://127.0.0.1:8786", "127.0.0.1:8786", "tls://sched.example.org:8786",
+                                     "ws://[::1]:1", "wss://h-1.b:65535"])
+def test_scheduler_addresses_dask_reads_are_accepted(address) -> None:
+    from distributed.comm import parse_address, parse_host_port
+
+    from ditsmc.experiments.sweep import scheduler_address
+
+    assert scheduler_address("scheduler", address) == address
+    host, port = parse_host_port(parse_address(address)[1])  # dask's own reading: the oracle
+    assert 1 <= port <= 65535 and host

@@ -24,7 +24,7 @@ from .execute import Block, BlockDone, run_local
 from .plan import RunSpec, make_plan
 from .store import Store
 
-__all__ = ["SweepSummary", "block_specs", "build_block", "make_blocks", "run_sweep"]
+__all__ = ["SweepSummary", "block_specs", "build_block", "make_blocks", "run_sweep", "scheduler_address"]
 
 #: Run-steps per local block (about 1.5 s of the compiled batch on two cores): large enough to
 #: keep both cores busy, small enough that an interruption loses little and progress moves.
@@ -64,6 +64,39 @@ class SweepSummary:
         dup = f", {self.duplicates} duplicate results dropped" if self.duplicates else ""
         return (f"{self.store}: {self.total} runs -- {self.ran} ran now, {self.already} already stored{dup}; "
                 f"{self.total - self.diverged} ok, {self.diverged} diverged; {self.seconds:.1f} s")
+
+
+#: The address schemes a Dask client connects to from a plain address (``inproc`` is in-process
+#: only, ``ucx`` needs an extra package).
+SCHEDULER_SCHEMES = ("tcp", "tls", "ws", "wss")
+
+
+def scheduler_address(name: str, value: object) -> str:
+    """``value`` if it is a Dask scheduler address ``[SCHEME://]HOST:PORT`` (SCHEME one of
+    :data:`SCHEDULER_SCHEMES`, ``tcp`` if left out; HOST a name, an IPv4 address or a bracketed
+    IPv6 one; PORT 1-65535), else a ValueError naming ``name``.
+
+    Only the form is checked, before a store is made or a run starts; whether a scheduler
+    listens there is found when the sweep connects to it (30 s at most).
+    """
+    if not isinstance(value, str):
+        raise ValueError(f"{name} must be a scheduler address SCHEME://HOST:PORT, got {value!r}")
+    example = "e.g. tcp://127.0.0.1:8786"
+    scheme, sep, rest = value.partition("://")
+    if not sep:
+        scheme, rest = "tcp", value
+    if scheme not in SCHEDULER_SCHEMES:
+        raise ValueError(f"{name} {value!r}: unknown scheme {scheme!r}, expected one of "
+                         f"{', '.join(SCHEDULER_SCHEMES)} ({example})")
+    host, colon, port = rest.rpartition(":")
+    if not colon or not port.isdigit() or not 1 <= int(port) <= 65535:
+        raise ValueError(f"{name} {value!r} is not a scheduler address SCHEME://HOST:PORT with a port "
+                         f"1-65535 ({example})")
+    bracketed = host.startswith("[") and host.endswith("]") and len(host) > 2
+    if not host or any(c.isspace() or c in "/?#@" for c in host) or (":" in host and not bracketed):
+        raise ValueError(f"{name} {value!r} has no usable host before :{port} (a name, an IPv4 address "
+                         f"or a bracketed IPv6 one; {example})")
+    return value
 
 
 def default_block_size(n_steps: int, n_runs: int, *, executor: str, workers: int) -> int:
@@ -145,8 +178,17 @@ def run_sweep(
     ------
     StoreError
         The store was made from another experiment, or is not a store.
+    ValueError
+        An unknown ``executor``, or a ``scheduler`` that is not an address (or is given without
+        ``executor="dask"``), before the store is opened.
     """
     t0 = time.perf_counter()
+    if executor not in ("local", "dask"):
+        raise ValueError(f"executor must be 'local' or 'dask', got {executor!r}")
+    if scheduler is not None:
+        if executor != "dask":
+            raise ValueError(f"scheduler applies only to executor='dask', got executor={executor!r}")
+        scheduler_address("scheduler", scheduler)
     plan = make_plan(exp)
     first = builder.point(plan[0].point)
     store = Store.open(store_dir, exp, n_runs=len(plan), swept=list(exp.grid), n_joints=first.n_joints)
@@ -192,7 +234,7 @@ def run_sweep(
         elif executor == "local":
             blocks = make_blocks(builder, todo, block_size=block_size, executor=executor, workers=n_workers)
             run_local(blocks, workers=n_workers, on_done=record)
-        elif executor == "dask":
+        else:  # "dask", checked above
             from .dask_executor import Task, run_dask
 
             # a task is the experiment (plain data) and its runs: workers build arms, MuJoCo models
@@ -200,8 +242,6 @@ def run_sweep(
             tasks = (Task(key=key, exp=exp, specs=chunk) for key, chunk in
                      block_specs(builder, todo, block_size=block_size, executor=executor, workers=n_workers))
             run_dask(tasks, scheduler=scheduler, workers=workers, on_done=record, builder=builder)
-        else:
-            raise ValueError(f"executor must be 'local' or 'dask', got {executor!r}")
     finally:
         if bar is not None:
             bar.close()
