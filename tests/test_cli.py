@@ -394,3 +394,38 @@ def test_the_engine_compiles_only_without_a_cache(tmp_path):
     assert cold.stdout.strip() == "True", cold.stderr
     warm = subprocess.run(probe, capture_output=True, text=True, env=_env(), timeout=120)
     assert warm.stdout.strip() == "False", warm.stderr
+
+
+# ---------------------------------------------------------------------- values that start with a minus sign
+@pytest.mark.parametrize("argv, option, says", [
+    (["check", "--alpha", "-17/19"], "--alpha", "alpha must lie in (0, 1), got -17/19"),
+    (["check", "--lambda1", "-0.5,0.3"], "--lambda1", "lambda1 must be finite and > 0 on every joint"),
+    (["check", "--beta", "-1e-3"], "--beta", "beta must be > 0, got -0.001"),
+    (["check", "--linearization", "fixed", "--q-op", "-1e-3", "-inf"], "--q-op", "q_op must be finite"),
+    (["check", "--payload", "-2e0"], "--payload", ""),
+    (["reproduce", "--noise-levels", "-0.1,0.2"], "--noise-levels", "must be >= 0, got -0.1"),
+    (["reproduce", "--noise", "-1e-3"], "--noise", ""),
+    (["compare", "--sweep", "-1e-4,0"], "--sweep", ""),
+    (["compare", "--angle-noise", "-.5"], "--angle-noise", ""),
+])
+def test_a_negative_value_is_read_as_a_value_and_refused_by_its_own_check(argv, option, says, capsys, tmp_path,
+                                                                          no_simulation):
+    """Python 3.11's argparse reads only -12 and -1.5 as values: "--alpha -17/19", "-1e-3" and
+    "-0.5,0.3" were options, and the error was "argument --alpha: expected one argument"."""
+    try:
+        rc = main([*argv, *(["--out", str(tmp_path / "x")] if argv[0] != "check" else [])])
+    except SystemExit as exc:
+        rc = exc.code
+    err = capsys.readouterr().err
+    assert rc == 2 and "expected" not in err and "Traceback" not in err, err
+    last = err.strip().splitlines()[-1]
+    assert last.startswith(f"ditsmc {argv[0]}: error: ") and option in last and says in last, last
+    assert not (tmp_path / "x").exists()
+
+
+def test_a_negative_angle_in_scientific_notation_is_a_linearization_point(capsys):
+    """-1e-3 is an angle, not an option: the check runs at q_op = (-0.001, 0.2)."""
+    rc = main(["check", "--controller", "DSMC", "--duration", "1", "--n-points", "3", "--linearization", "fixed",
+               "--q-op", "-1e-3", "0.2", "--json"])
+    out = json.loads(capsys.readouterr().out)
+    assert rc == out["exit_status"] and len(out["checks"]) == 1

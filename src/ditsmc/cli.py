@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import os
+import re
 import sys
 
 from threadpoolctl import threadpool_limits
@@ -38,6 +39,19 @@ _DESCRIPTION = ("Discrete-time sliding-mode trajectory control of robot arms (DS
                 "and sweeps.")
 _EPILOG = "Run 'ditsmc COMMAND --help' for the options and exit status of a command."
 
+#: What argparse reads as a value, not an option, after an option that takes one: a word
+#: starting with a minus sign and a digit or a point (``-17/19``, ``-1e-3``, ``-0.5,0.3``),
+#: ``-inf`` or ``-nan``.  Python 3.11's own rule accepts only ``-12`` and ``-1.5``, so that
+#: ``--alpha -17/19`` failed with "expected one argument"; no option of ditsmc starts so.
+_NEGATIVE_VALUE = re.compile(r"-\.?\d|-(inf|nan)", re.IGNORECASE)
+
+
+def _values_may_be_negative(parser: argparse.ArgumentParser) -> None:
+    """Let ``parser`` read :data:`_NEGATIVE_VALUE` words as values (argparse keeps its rule in
+    ``_negative_number_matcher``, an instance attribute in 3.11 and a class one from 3.13; the
+    tests check that the override works on the Python that runs them)."""
+    parser._negative_number_matcher = _NEGATIVE_VALUE  # type: ignore[attr-defined]
+
 
 def main(argv: list[str] | None = None) -> int:
     """Run the command line; return its exit status."""
@@ -45,12 +59,14 @@ def main(argv: list[str] | None = None) -> int:
 
     parser = argparse.ArgumentParser(prog="ditsmc", description=_DESCRIPTION, epilog=_EPILOG)
     parser.add_argument("--version", action="version", version=f"ditsmc {__version__}")
+    _values_may_be_negative(parser)
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     argv = sys.argv[1:] if argv is None else list(argv)
     chosen = next((a for a in argv if not a.startswith("-")), None)
     chosen_parser: argparse.ArgumentParser | None = None
     for name, (module, help_text) in SUBCOMMANDS.items():
         p = sub.add_parser(name, help=help_text, description=help_text)
+        _values_may_be_negative(p)
         if name == chosen:
             mod = importlib.import_module(module)
             mod.add_arguments(p)
