@@ -626,6 +626,8 @@ def test_cli_bad_input_names_the_argument(capsys, argv, option):
         (["--duration", "1e17"], "--duration"),  # OverflowError: int too large for C long
         (["--lambda2", "1e300"], "--lambda2"),  # the 2-cycle amplitude overflowed
         (["--lambda1", "1e-300"], "--lambda1"),
+        (["--linearization", "fixed", "--q-op", "1e300", "0"], "--q-op"),  # accepted: cos(1e300) of a meaningless angle
+        (["--linearization", "fixed", "--q-op", "0", "-2e5"], "--q-op"),
     ],
 )
 def test_cli_huge_values_give_one_line(capsys, argv, option):

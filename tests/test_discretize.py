@@ -131,10 +131,28 @@ def test_zoh_refuses_input_whose_exponential_overflows(A_l, B_l, Ts, name):
     np.testing.assert_allclose(B, [[np.expm1(700.0) / 700.0]], rtol=1e-12)
 
 
-@pytest.mark.parametrize("kw, name", [({"qd_op": [1e200, 0.0]}, "qd_op"), ({"q_op": [0.0, 1.0], "u_op": [0.0, 1e308], "include_gravity": True}, "u_op")])
+@pytest.mark.parametrize("kw, name", [({"q_op": [0.0, 1.0], "u_op": [0.0, 1e308], "include_gravity": True}, "u_op")])
 def test_discretize_names_the_operating_point_that_overflows(arm, kw, name):
     with pytest.raises(ValueError, match=rf"^{name} = .* makes the linearization overflow"):
         ditsmc.discretize(arm, 0.01, **kw)
+
+
+@pytest.mark.parametrize("kw, says", [
+    ({"q_op": [1e300, 0.0]}, r"q_op\[0\] = 1e\+300 rad is beyond \+-100000 rad"),
+    ({"q_op": [0.0, -100000.5]}, r"q_op\[1\] = -100000 rad is beyond \+-100000 rad"),  # printed by %g
+    ({"qd_op": [1e200, 0.0]}, r"qd_op\[0\] = 1e\+200 rad/s is beyond \+-100000 rad/s"),  # overflowed the Jacobian
+])
+def test_an_operating_point_beyond_the_angle_bound_is_refused_by_name(arm, kw, says):
+    """1e300 rad was accepted (cos(1e300) of an angle whose ulp is 1e284 rad); the bound is the
+    compiled engines' largest state bound, 1e5, and the edge itself is accepted."""
+    from ditsmc._validation import MAX_ANGLE
+    from ditsmc.engine.pack import MAX_STATE_BOUND
+
+    assert MAX_ANGLE == MAX_STATE_BOUND == 1e5
+    with pytest.raises(ValueError, match="^" + says + ", where sin and cos of the angles lose accuracy"):
+        ditsmc.discretize(arm, 0.01, **kw)
+    edge = ditsmc.discretize(arm, 0.01, q_op=[1e5, -1e5], qd_op=[0.0, -1e5])
+    assert np.all(np.isfinite(edge.A)) and np.all(np.isfinite(edge.B))
 
 
 def test_discretize_refuses_a_period_whose_hold_overflows(arm):

@@ -159,6 +159,27 @@ MALFORMED = [
     (GOOD.replace('"ADITSMC"', '"Computed"'), "got 'Computed' (did you mean 'ComputedTorque'?)"),
     (GOOD.replace('"ADITSMC"', '"PID"\nbandwidth = 10.0') + '[sweep]\ngrid = { "controller.law" = ["PID", "ComputedTorque"] }\n',
      "sweep.grid.controller.law[1]: unknown key controller.bandwidth"),
+    # angles beyond +-1e5 rad (accepted before: sin of an angle whose ulp is ~1e284 rad), and an
+    # initial state outside the state bound (it ran and stopped at its first step)
+    (GOOD + '[reference]\nkind = "sinusoid"\namplitude = 0.5\nomega = 0.3\noffset = [0.1, 1e300]\n',
+     "reference.offset[1] = 1e+300 rad is beyond +-100000 rad, where sin and cos of the angles lose accuracy"),
+    (GOOD + '[reference]\nkind = "sinusoid"\namplitude = 0.5\nomega = 0.3\nphase = -1e6\n',
+     "reference.phase = -1e+06 rad is beyond +-100000 rad"),
+    (GOOD + '[reference]\nkind = "complex"\na = 2e5\n', "reference.a = 200000 rad is beyond +-100000 rad"),
+    (GOOD + '[reference]\nkind = "sinusoid"\namplitude = 0.5\nomega = 1e6\n',
+     "reference: reference qd1 = 500000 rad/s at t = 0 s (sample 0) is beyond +-100000 rad/s"),
+    (GOOD.replace("transient = 0.5", "transient = 0.5\nx0 = [0, 0, 0, 1e300]"),
+     "run.x0 has qd2 = 1e+300 rad/s, outside run.state_bound 1000 (the run would stop as diverged at its first step)"),
+    (GOOD.replace("transient = 0.5", "transient = 0.5\nx0 = [0, 0, 0, " + "9" * 400 + "]"),
+     "run.x0[3] must be finite, got an integer of 400 digits"),
+    # a duration that is not a whole number of samples (it was rounded without a word)
+    (GOOD.replace("duration = 2.0", "duration = 2.005"),
+     "run.duration = 2.005 s is 200.5 samples of run.Ts = 0.01 s, not a whole number; give 2 s (200 samples) or 2.01 s (201 samples)"),
+    (GOOD.replace("duration = 2.0", "duration = 2.0\nTs = 0.003"), "run.duration = 2 s is 666.666666667 samples of run.Ts = 0.003 s"),
+    (GOOD + '[sweep]\ngrid = { "run.duration" = [2.0, 2.015] }\n', "run.duration = 2.015 s is 201.5 samples"),
+    (GOOD + '[sweep]\ngrid = { "run.Ts" = [0.01, 0.03] }\n', "run.duration = 2 s is 66.6666666667 samples of run.Ts = 0.03 s"),
+    (GOOD.replace("duration = 2.0", "duration = 0.004").replace("transient = 0.5", "transient = 0.0"),
+     "run.duration=0.004 s is shorter than one sample (run.Ts=0.01 s)"),
 ]
 
 

@@ -202,11 +202,12 @@ def test_a_controller_must_return_n_torques():
 
 
 def test_a_run_that_stops_at_step_0_is_kept_and_named(model, tmp_path):
-    """x0 near the float limit: the first torque is not finite; nothing to score, but saving works."""
+    """A switching gain near the float limit (as printed, not in units of Ts^2): the first torque
+    is not finite; nothing to score, but saving works.  (This used x0 = 1e308, now refused.)"""
     for engine in ("compiled", "python"):
         with np.errstate(all="ignore"):
-            res = simulate(ADITSMC(model), ditsmc.PaperReference(), duration=1.0, x0=[1e308, 0, 0, 0],
-                           on_divergence="return", engine=engine, state_bound=1e5)
+            res = simulate(ditsmc.DSMC(model, beta=1e308, beta_scaling="none"), ditsmc.PaperReference(),
+                           duration=1.0, on_divergence="return", engine=engine, state_bound=1e5)
         assert res.status == "diverged" and res.diverged_at in (0, 1) and len(res.t) == res.diverged_at
         assert all(v.shape[0] == len(res.t) and v.ndim == 2 for v in res.internals.values()), engine
     assert res.diverged_at == 0 and res.cause == "torque u(k) is not finite"
@@ -216,6 +217,35 @@ def test_a_run_that_stops_at_step_0_is_kept_and_named(model, tmp_path):
     res.save(tmp_path / "empty.csv")
     with pytest.raises(ValueError, match="^x0 must be finite"):
         simulate(ADITSMC(model), ditsmc.PaperReference(), duration=1.0, x0=[np.nan, 0, 0, 0])
+
+
+@pytest.mark.parametrize("x0, says", [
+    ([1e308, 0, 0, 0], "x0 has q1 = 1e+308 rad, outside state_bound 1000"),
+    ([0, 0, 0, -1000.5], "x0 has qd2 = -1000.5 rad/s, outside state_bound 1000"),
+])
+def test_an_initial_state_outside_the_state_bound_is_refused(model, x0, says):
+    """It ran and stopped at its first step ("torque u(k) is not finite" for 1e308); simulate and
+    simulate_batch now refuse it by name, before anything runs; the bound itself is accepted."""
+    ctrl = ADITSMC(model)
+    with pytest.raises(ValueError, match="^" + re.escape(says) + r" \(the run would stop as diverged"):
+        simulate(ctrl, ditsmc.PaperReference(), duration=0.05, x0=x0)
+    with pytest.raises(ValueError, match="^scenarios\\[0\\]." + re.escape(says)):
+        ditsmc.simulate_batch([ditsmc.Scenario(ctrl, x0=tuple(x0))], ditsmc.PaperReference(), duration=0.05,
+                              transient=0.0)
+    res = simulate(ctrl, ditsmc.PaperReference(), duration=0.05, x0=[0, 0, 0, 1000.0], on_divergence="return")
+    assert len(res.t) >= 1
+
+
+def test_a_reference_beyond_the_angle_bound_is_refused(model):
+    """A reference of 1e300 rad was sampled and tracked (sin of an angle whose ulp is 1e284 rad)."""
+    ref = ditsmc.FunctionReference(lambda t: (np.column_stack([1e300 + 0 * t, 0 * t]), np.zeros((t.size, 2))),
+                                   n_joints=2)
+    with pytest.raises(ValueError, match=r"^reference q1 = 1e\+300 rad at t = 0 s \(sample 0\) is beyond \+-100000 rad"):
+        simulate(ADITSMC(model), ref, duration=0.05)
+    fast = ditsmc.FunctionReference(lambda t: (np.zeros((t.size, 2)), np.column_stack([0 * t, 3e5 * (t > 0.02)])),
+                                    n_joints=2)
+    with pytest.raises(ValueError, match=r"^reference qd2 = 300000 rad/s at t = 0.03 s \(sample 3\) is beyond"):
+        ditsmc.references.sample(fast, 0.01, 5, n_joints=2)
 
 
 def test_config_summarises_without_copying(model):

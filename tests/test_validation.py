@@ -502,3 +502,66 @@ def test_run_arguments_refuse_strings_parameters_read_them():
         with pytest.raises(ValueError, match=f"^{name} must be a real number, not a string"):
             call()
     assert ditsmc.TwoLinkArm(q01="9.5").q01 == 9.5
+
+
+# ---------------------------------------------------------------------- durations and Ts
+@pytest.mark.parametrize("duration, Ts, n", [
+    (1.0, 0.01, 100), (0.3, 0.1, 3), (0.1 * 3, 0.1, 3), (12.34, 0.01, 1234), (0.01, 0.01, 1),
+    (1.0 + 5e-11, 0.01, 100),  # 5e-9 samples from 100: within the 1e-9 relative tolerance
+    (500.0, 0.01, 50_000), (1e300, 0.01, round(1e302)),
+])
+def test_a_whole_number_of_samples_is_accepted(duration, Ts, n):
+    """0.3 / 0.1 is 2.9999999999999996 in floats: a multiple, to rounding."""
+    from ditsmc._validation import sample_count
+
+    assert sample_count("duration", duration, Ts) == n
+
+
+@pytest.mark.parametrize("duration, Ts, says", [
+    (1.005, 0.01, "duration = 1.005 s is 100.5 samples of Ts = 0.01 s, not a whole number; give 1 s "
+                  "(100 samples) or 1.01 s (101 samples)"),
+    (1.0 + 2e-9, 0.01, "give 1 s (100 samples) or 1.01 s (101 samples)"),  # 2e-7 samples off: past the tolerance
+    (12.345, 0.01, "give 12.34 s (1,234 samples) or 12.35 s (1,235 samples)"),
+    (0.25, 0.1, "duration = 0.25 s is 2.5 samples of Ts = 0.1 s, not a whole number; give 0.2 s (2 samples) or 0.3 s"),
+    (0.004, 0.01, "duration=0.004 s is shorter than one sample (Ts=0.01 s); the shortest run is 0.01 s"),
+    (0.006, 0.01, "duration=0.006 s is shorter than one sample"),  # it ran one sample of 0.01 s
+    (1e10, 1e-300, "duration = 1e+10 s is more samples of Ts = 1e-300 s than a float holds"),
+])
+def test_another_duration_is_refused_naming_ts_and_the_two_nearest(duration, Ts, says):
+    """It was rounded to the nearest sample without a word (1.005 s ran 100 or 101 samples)."""
+    from ditsmc._validation import sample_count
+
+    with pytest.raises(ValueError, match=re.escape(says)) as exc:
+        sample_count("duration", duration, Ts)
+    assert str(exc.value).startswith("duration")
+
+
+def test_simulate_and_simulate_batch_refuse_a_duration_off_the_samples():
+    ctrl = ditsmc.ADITSMC(ditsmc.discretize(ditsmc.TwoLinkArm(), 0.01))
+    says = re.escape("duration = 0.055 s is 5.5 samples of Ts = 0.01 s, not a whole number; give 0.05 s (5 samples) "
+                     "or 0.06 s (6 samples)")
+    with pytest.raises(ValueError, match="^" + says):
+        ditsmc.simulate(ctrl, ditsmc.PaperReference(), duration=0.055)
+    with pytest.raises(ValueError, match="^" + says):
+        ditsmc.simulate_batch([ditsmc.Scenario(ctrl)], ditsmc.PaperReference(), duration=0.055, transient=0.0)
+    with pytest.raises(ValueError, match="^" + says):
+        ditsmc.check.check_design(ctrl, ditsmc.PaperReference(), duration=0.055)
+    assert len(ditsmc.simulate(ctrl, ditsmc.PaperReference(), duration=0.1 * 3 / 10).t) == 3  # 0.030000000000000002 s
+
+
+@pytest.mark.parametrize("argv, says", [
+    (["reproduce", "--horizon", "100.005"], "--horizon = 100.005 s is 10000.5 samples of Ts = 0.01 s, not a whole number; "
+                                            "give 100 s (10,000 samples) or 100.01 s (10,001 samples)"),
+    (["check", "--duration", "1.234"], "argument --duration: duration = 1.234 s is 123.4 samples"),
+    (["compare", "--duration", "30.001"], "--duration = 30.001 s is 3000.1 samples"),
+])
+def test_the_cli_refuses_a_duration_off_the_samples(argv, says, capsys, tmp_path):
+    from ditsmc.cli import main
+
+    try:
+        rc = main([*argv, *(["--out", str(tmp_path / "x")] if argv[0] != "check" else [])])
+    except SystemExit as exc:
+        rc = exc.code
+    err = capsys.readouterr().err
+    assert rc == 2 and says in err.strip().splitlines()[-1] and "Traceback" not in err, err
+    assert not (tmp_path / "x").exists()

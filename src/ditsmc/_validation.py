@@ -96,6 +96,34 @@ def positive_int(name: str, value: Any, *, allow_zero: bool = False) -> int:
     return int(value)
 
 
+SAMPLE_TOLERANCE = 1e-9
+"""How far (relative) a duration may be from a whole number of sampling periods and still count
+as that number: the rounding of a decimal duration and Ts (``0.3 / 0.1`` is 2.9999999999999996)
+is ~1e-16; a duration typed 1e-9 away from a multiple is a multiple meant.  MuJoCo's timestep
+is held to Ts with the same tolerance (:meth:`ditsmc.MujocoPlant.substeps`)."""
+
+
+def sample_count(name: str, duration: float, Ts: float, *, ts_name: str = "Ts") -> int:
+    """The number of samples N of a run of ``duration`` s at ``Ts`` s: ``duration / Ts`` when it
+    is a whole number N >= 1 to :data:`SAMPLE_TOLERANCE` (relative), else a ValueError naming
+    ``name``, Ts and the two nearest durations that are (a run samples at k Ts, k = 0..N, and
+    rounding another duration silently ran a different length).  ``duration`` and ``Ts`` are
+    finite floats > 0, checked before."""
+    steps = duration / Ts
+    if not math.isfinite(steps):
+        raise ValueError(f"{name} = {duration:g} s is more samples of {ts_name} = {Ts:g} s than a float holds")
+    k = round(steps)
+    if k >= 1 and abs(steps - k) <= SAMPLE_TOLERANCE * k:
+        return int(k)
+    if steps < 1:
+        raise ValueError(f"{name}={duration:g} s is shorter than one sample ({ts_name}={Ts:g} s); the shortest "
+                         f"run is {Ts:g} s")
+    lo = math.floor(steps)
+    raise ValueError(f"{name} = {duration:.12g} s is {steps:.12g} samples of {ts_name} = {Ts:g} s, not a whole "
+                     f"number; give {lo * Ts:.12g} s ({lo:,} samples) or {(lo + 1) * Ts:.12g} s "
+                     f"({lo + 1:,} samples)")
+
+
 MAX_SUBSTEPS = 10_000
 """The most RK4 steps per sample accepted.  RK4's truncation error falls as h**4, so at the
 paper's Ts = 0.01 s it is below double rounding near 100 steps per sample; past ~10,000 more
@@ -169,6 +197,36 @@ def vector(name: str, value: Any, size: int) -> np.ndarray:
     # a short vector is checked faster as Python floats than by np.isfinite (step() runs this)
     if not (all(map(math.isfinite, arr.tolist())) if size <= 16 else np.isfinite(arr).all()):
         raise ValueError(f"{name} must be finite, got {arr}")
+    return arr
+
+
+MAX_ANGLE = 1e5
+"""The largest |angle| (rad) and |angular velocity| (rad/s) an operating point or a reference
+may hold, and the largest ``state_bound`` the compiled engines take: their sin/cos keep 1 ulp
+below it (:mod:`ditsmc._fastmath`), and an angle of 1e5 rad is still known to 1.5e-11 rad (its
+ulp); at 1e16 rad the ulp is 2 rad and the angle says nothing about where the joint is."""
+
+
+def angle_vector(name: str, value: Any, size: int, *, unit: str = "rad") -> np.ndarray:
+    """:func:`vector`, each entry also within +-:data:`MAX_ANGLE` (else a ValueError naming ``name``)."""
+    arr = vector(name, value, size)
+    if size and np.max(np.abs(arr)) > MAX_ANGLE:
+        j = int(np.argmax(np.abs(arr)))
+        raise ValueError(f"{name}[{j}] = {arr[j]:g} {unit} is beyond +-{MAX_ANGLE:g} {unit}, where sin and cos "
+                         f"of the angles lose accuracy (ditsmc holds angles and angular velocities to that bound)")
+    return arr
+
+
+def initial_state(name: str, value: Any, n: int, state_bound: float) -> np.ndarray:
+    """An initial state ``[q, qd]`` of shape ``(2n,)``, finite and within ``state_bound`` (a run
+    started outside it would stop at its first step, or overflow), else a ValueError naming
+    ``name``."""
+    arr = vector(name, value, 2 * n)
+    j = int(np.argmax(np.abs(arr)))
+    if abs(arr[j]) > state_bound:
+        what = f"q{j + 1} = {arr[j]:g} rad" if j < n else f"qd{j - n + 1} = {arr[j]:g} rad/s"
+        raise ValueError(f"{name} has {what}, outside state_bound {state_bound:g} (the run would stop as "
+                         "diverged at its first step)")
     return arr
 
 

@@ -13,7 +13,7 @@ from typing import Sequence
 import numpy as np
 
 from ._memory import check_memory, format_count
-from ._validation import flag, positive_float, positive_int, seed_value, substeps_count, vector
+from ._validation import flag, initial_state, positive_float, positive_int, sample_count, seed_value, substeps_count
 from .controllers.base import SlidingModeController
 from .disturbances import Disturbance, DisturbanceStream
 from .engine import (
@@ -52,7 +52,7 @@ class Scenario:
     disturbance : Disturbance, optional
     seed : int
     x0 : tuple of 2n floats, optional
-        Default ``[q_r(0), 0]``.
+        ``[q, qd]``, rad and rad/s, within the batch's ``state_bound``.  Default ``[q_r(0), 0]``.
     label : str
         Free text carried into the results.
     """
@@ -143,7 +143,7 @@ def simulate_batch(
     reference : Reference
         Shared by every run.
     duration : float
-        s.
+        s, a whole number of sampling periods (to 1e-9 relative; see :func:`ditsmc.simulate`).
     transient : float
         s excluded from max |e| and RMS (eq. 65-66 use the whole run); must leave a sample, as
         for :func:`~ditsmc.metrics.evaluate` (the default 20 s is refused for a shorter run
@@ -225,9 +225,7 @@ def simulate_batch(
     ref_n = getattr(reference, "n_joints", n)
     if ref_n != n:
         raise ValueError(f"reference has {ref_n} joints; the scenarios' arms have {n}")
-    n_steps = int(round(duration / Ts))
-    if n_steps < 1:
-        raise ValueError(f"duration={duration} s is shorter than one sample (Ts={Ts} s)")
+    n_steps = sample_count("duration", duration, Ts)
     R = len(scenarios)
     need = batch_memory(R, n_steps, keep_trajectories=bool(keep_trajectories), workers=workers,
                         block_size=block_size, n_joints=n)
@@ -243,7 +241,7 @@ def simulate_batch(
     x0[:] = np.r_[xr_all[0, :n], np.zeros(n)]  # the default [q_r(0), 0]
     for i, sc in enumerate(scenarios):
         if sc.x0 is not None:
-            x0[i] = vector(f"scenarios[{i}].x0", sc.x0, 2 * n)
+            x0[i] = initial_state(f"scenarios[{i}].x0", sc.x0, n, state_bound)
     streams = _streams(scenarios, seeds, n, Ts)
     late = np.flatnonzero(t_all >= transient - 1e-9)  # the samples evaluate() counts as late
     if not late.size:

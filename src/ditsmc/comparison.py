@@ -524,7 +524,7 @@ def plot_noise_sweep(sweep: dict[float, list[TrackingRow]], path: Path) -> Path:
 # ---------------------------------------------------------------------- command line
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--duration", type=float, default=100.0, metavar="SECONDS",
-                        help="length of each closed-loop run (default 100)")
+                        help="length of each closed-loop run, a multiple of Ts = 0.01 s (default 100)")
     parser.add_argument("--angle-noise", type=float, default=ANGLE_NOISE, metavar="RAD",
                         help=f"angle-noise std of the shared sensor (default {ANGLE_NOISE:g})")
     parser.add_argument("--velocity", choices=("measured", "difference"), default="measured",
@@ -553,7 +553,7 @@ def _plant(mujoco: bool) -> Any:
 def run(args: argparse.Namespace) -> int:
     """Run ``ditsmc compare``; 0 when done, 2 for bad options (named, no traceback)."""
     from ._memory import check_memory, format_count
-    from ._validation import positive_float
+    from ._validation import positive_float, sample_count
     from .simulation import BYTES_PER_STEP
 
     try:
@@ -580,7 +580,7 @@ def run(args: argparse.Namespace) -> int:
         if args.duration <= TRANSIENT:
             raise ValueError(f"--duration must exceed the {TRANSIENT:g} s transient, got {args.duration:g}")
         # each run keeps its samples (Python engine): refused here, not as simulate's error mid-way
-        n_steps = int(round(args.duration / PAPER_TS))
+        n_steps = sample_count("--duration", args.duration, PAPER_TS)
         check_memory(n_steps * BYTES_PER_STEP["python"], f"--duration {args.duration:g} s "
                      f"({format_count(n_steps)} steps of Ts = {PAPER_TS:g} s per run)", "shorten --duration")
         plant = _plant(args.mujoco)

@@ -16,6 +16,7 @@ import numpy as np
 
 from ._validation import (
     NonFiniteResult,
+    angle_vector,
     flag,
     overflow,
     positive_float,
@@ -198,8 +199,9 @@ def discretize(
     ------
     ValueError
         Naming the argument: ``arm`` is not an :class:`~ditsmc.model.Arm`, ``Ts`` is not a
-        finite number > 0, an operating point has the wrong shape or is not finite, or
-        ``include_gravity`` is not a bool.
+        finite number > 0, an operating point has the wrong shape or is not finite (or an
+        angle or velocity of it is beyond +-1e5 rad, rad/s: :data:`ditsmc._validation.MAX_ANGLE`),
+        or ``include_gravity`` is not a bool.
     """
     if not isinstance(arm, Arm):
         raise ValueError(
@@ -212,8 +214,8 @@ def discretize(
     n = int(n)
     Ts = positive_float("Ts", Ts)
     include_gravity = flag("include_gravity", include_gravity)
-    q = np.zeros(n) if q_op is None else vector("q_op", q_op, n)
-    qd = np.zeros(n) if qd_op is None else vector("qd_op", qd_op, n)
+    q = np.zeros(n) if q_op is None else angle_vector("q_op", q_op, n)
+    qd = np.zeros(n) if qd_op is None else angle_vector("qd_op", qd_op, n, unit="rad/s")
     u = np.zeros(n) if u_op is None else vector("u_op", u_op, n)
     x = np.concatenate([q, qd])
     try:

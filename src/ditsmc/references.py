@@ -12,7 +12,13 @@ from typing import Callable, Protocol, runtime_checkable
 
 import numpy as np
 
-from ._validation import finite_float, positive_float, positive_int, real_array
+from ._validation import (
+    MAX_ANGLE,
+    finite_float,
+    positive_float,
+    positive_int,
+    real_array,
+)
 
 __all__ = [
     "ComplexReference",
@@ -226,7 +232,8 @@ def sample(
     ------
     ValueError
         If ``reference`` is not callable, does not return a pair of real arrays of shape
-        (n_steps + 1, n) -- with n = ``n_joints`` when given -- or is not finite; or if
+        (n_steps + 1, n) -- with n = ``n_joints`` when given -- or is not finite, or passes
+        +-1e5 rad or rad/s (:data:`ditsmc._validation.MAX_ANGLE`); or if
         ``Ts``, ``n_steps`` or ``n_joints`` is invalid (each named).
     """
     if not callable(reference):
@@ -264,6 +271,14 @@ def sample(
     if not np.all(np.isfinite(xr)):
         k = int(np.argmax(~np.all(np.isfinite(xr), axis=1)))
         raise ValueError(f"reference is not finite at t = {t[k]} s (sample {k})")
+    big = np.abs(xr) > MAX_ANGLE
+    if big.any():
+        k, col = divmod(int(np.argmax(big)), xr.shape[1])
+        n = xr.shape[1] // 2
+        what, unit = ("q", "rad") if col < n else ("qd", "rad/s")
+        raise ValueError(f"reference {what}{col % n + 1} = {xr[k, col]:g} {unit} at t = {t[k]:g} s (sample {k}) is "
+                         f"beyond +-{MAX_ANGLE:g} {unit}, where sin and cos of the angles lose accuracy "
+                         "(ditsmc holds angles and angular velocities to that bound)")
     return t, xr
 
 

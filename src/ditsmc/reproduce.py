@@ -38,7 +38,7 @@ import numpy as np
 
 from . import _outdir
 from ._memory import available_bytes, check_memory, format_bytes, format_count
-from ._validation import flag, one_of, positive_float, positive_int, seed_value
+from ._validation import flag, one_of, positive_float, positive_int, sample_count, seed_value
 from .batch import _RESULT_STEP, Scenario, batch_memory, simulate_batch
 from .metrics import Metrics, evaluate
 from .paper import (
@@ -304,6 +304,7 @@ def plan_study(
     horizon = positive_float("horizon", horizon)
     if horizon < 2 * PAPER_TS:
         raise ValueError(f"horizon must be at least two samples ({2 * PAPER_TS} s), got {horizon}")
+    sample_count("horizon", horizon, PAPER_TS)  # a whole number of samples, else the two nearest
     seed = seed_value("seed", seed)
     compare_beta = flag("compare_beta", compare_beta)
     compare_formulations = flag("compare_formulations", compare_formulations)
@@ -746,7 +747,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="formulation of Table 2's runs (default: corrected; literal diverges "
                              "and exits 1)")
     parser.add_argument("--horizon", type=float, default=PAPER_DURATION, metavar="SECONDS",
-                        help=f"length of every run in s (default: {PAPER_DURATION:g})")
+                        help=f"length of every run in s, a multiple of Ts = {PAPER_TS:g} s "
+                             f"(default: {PAPER_DURATION:g})")
     parser.add_argument("--seed", type=int, default=0, help="noise seed (default: 0)")
     parser.add_argument("--noise", type=float, default=PAPER_TORQUE_NOISE_STD, metavar="STD",
                         help=f"torque-noise standard deviation in N*m (default: {PAPER_TORQUE_NOISE_STD:g}, "
@@ -792,6 +794,7 @@ def _checked(args: argparse.Namespace) -> tuple[StudyPlan, Path]:
     horizon = positive_float("--horizon", args.horizon)
     if horizon < 2 * PAPER_TS:
         raise ValueError(f"--horizon must be at least two samples ({2 * PAPER_TS:g} s), got {horizon:g}")
+    sample_count("--horizon", horizon, PAPER_TS)
     positive_float("--noise", args.noise, allow_zero=True)
     for level in args.noise_levels:
         positive_float("--noise-levels", level, allow_zero=True)

@@ -11,7 +11,7 @@ from typing import Literal
 import numpy as np
 
 from ._memory import check_memory, format_count
-from ._validation import NonFiniteResult, one_of, positive_float, seed_value, vector
+from ._validation import NonFiniteResult, initial_state, one_of, positive_float, sample_count, seed_value
 from .controllers.base import Controller, SlidingModeController
 from .discretize import DiscreteModel
 from .disturbances import Disturbance
@@ -59,16 +59,18 @@ def simulate(
     reference : Reference
         E.g. :class:`~ditsmc.references.PaperReference`.
     duration : float
-        Run length in s; the run has N = round(duration / Ts) samples.  Default 500 s (two
-        periods of the paper's reference; the paper does not state its length).
+        Run length in s, a whole number N of sampling periods (to 1e-9 relative: another
+        duration is refused, naming the two nearest); the run has N samples after x0.  Default
+        500 s (two periods of the paper's reference; the paper does not state its length).
     plant : Arm or MujocoPlant, optional
         The simulated arm.  Default: the controller's own model arm (no mismatch).  A
         :class:`~ditsmc.mujoco_plant.MujocoPlant` integrates with MuJoCo at its own timestep
         (Ts must be a multiple of it) in the Python engine; ``substeps`` and ``integrator``
         do not apply to it and are refused with it.
     x0 : array_like, shape (2n,), optional
-        Initial state.  Default ``[q_r(0), 0]``: at the reference's start, at rest (§4.2:
-        "initial positions set at 0 and 1").
+        Initial state ``[q, qd]``, rad and rad/s, each entry within ``state_bound`` (a state
+        outside it would stop the run at its first step).  Default ``[q_r(0), 0]``: at the
+        reference's start, at rest (§4.2: "initial positions set at 0 and 1").
     disturbance : Disturbance, optional
         Default: none.
     seed : int
@@ -116,9 +118,7 @@ def simulate(
         raise ValueError(f"controller must be a ditsmc Controller, got {type(controller).__name__}")
     Ts = controller.Ts
     duration = positive_float("duration", duration, strings=False)
-    n_steps = int(round(duration / Ts))
-    if n_steps < 1:
-        raise ValueError(f"duration={duration} s is shorter than one sample (Ts={Ts} s)")
+    n_steps = sample_count("duration", duration, Ts)
     seed = seed_value("seed", seed)
     state_bound = positive_float("state_bound", state_bound, strings=False)
     one_of("on_divergence", on_divergence, ("raise", "return"))
@@ -177,7 +177,7 @@ def simulate(
                  "shorten duration (simulate keeps every sample; for metrics alone over a long "
                  "horizon, simulate_batch keeps none)")
     t_all, xr_all = sample(reference, Ts, n_steps, n_joints=n)
-    x = np.concatenate([xr_all[0, :n], np.zeros(n)]) if x0 is None else vector("x0", x0, 2 * n)
+    x = np.concatenate([xr_all[0, :n], np.zeros(n)]) if x0 is None else initial_state("x0", x0, n, state_bound)
     x_init = x.copy()
     stream = disturbance.stream(n_joints=n, Ts=Ts, seed=seed)
     sensor_stream = None if sensor is None else sensor.stream(n_joints=n, Ts=Ts, seed=seed)

@@ -78,12 +78,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "(default: reference for corrected, fixed for literal)")
     parser.add_argument("--q-op", dest="q_op", nargs="+", type=float, metavar="Q",
                         help="linearization point in rad for --linearization fixed, one angle per "
-                             "joint (default all 0)")
+                             "joint, each within +-1e5 rad (default all 0)")
     parser.add_argument("--payload", type=float, default=None, metavar="KG",
                         help="point mass on link 2 of the paper's arm, plant only (model mismatch), kg (default 0)")
     parser.add_argument("--noise", type=float, default=PAPER_TORQUE_NOISE_STD, metavar="NM",
                         help=f"white torque-noise std, N*m, for kappa (default {PAPER_TORQUE_NOISE_STD}, the calibrated level)")
-    parser.add_argument("--duration", type=float, default=500.0, metavar="S", help="horizon, s (default 500)")
+    parser.add_argument("--duration", type=float, default=500.0, metavar="S", help="horizon, s, a multiple of Ts = 0.01 s (default 500)")
     parser.add_argument("--n-points", dest="n_points", type=int, default=501, metavar="N",
                         help="reference points checked (default 501)")
     parser.add_argument("--tol", type=float, default=1e-3, help="unit-circle tolerance (default 1e-3)")

@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-from .._validation import positive_float, vector
+from .._validation import positive_float, sample_count, vector
 from ..controllers.base import SlidingModeController
 from ..disturbances import Disturbance
 from ..model import Arm
@@ -143,7 +143,7 @@ def check_design(
         (``LoopReport.joint_worst``), and the reasons name it.  A per-joint gain with one value
         on every joint reports as the scalar design.
     reference : Reference
-        Sampled at k Ts like :func:`ditsmc.simulate` does, k = 0..round(duration/Ts).
+        Sampled at k Ts like :func:`ditsmc.simulate` does, k = 0..duration/Ts (a whole number).
     plant : Arm, optional
         The arm being controlled (default: the controller's model arm, no mismatch).  Its ZOH
         model at x_r(k), with gravity, Coriolis terms and the feed-forward torque, is the plant
@@ -192,9 +192,7 @@ def check_design(
     if not isinstance(disturbance, Disturbance):
         raise ValueError(f"disturbance must be a Disturbance, got {type(disturbance).__name__}")
     duration = positive_float("duration", duration)
-    N = int(round(duration / Ts))
-    if N < 1:
-        raise ValueError(f"duration={duration} s is shorter than one sample (Ts={Ts} s)")
+    N = sample_count("duration", duration, Ts)
     if N > _MAX_SAMPLES:
         raise ValueError(
             f"duration={duration:g} s is {N:.3g} samples of Ts={Ts} s, more than 2**53: the sample "

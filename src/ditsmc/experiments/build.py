@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 
 from .._memory import check_memory, format_count
+from .._validation import initial_state
 from ..discretize import discretize
 from ..disturbances import Disturbance
 from ..model import TwoLinkArm
@@ -295,6 +296,11 @@ class Builder:
         if "x0" in run and len(run["x0"]) != 2 * n:
             raise ConfigError(f"run.x0 has {len(run['x0'])} values; the arm has {n} joints, so give 2 x {n} = "
                               f"{2 * n} ([q, qd] in rad and rad/s)")
+        if "x0" in run:
+            try:
+                initial_state("run.x0", run["x0"], n, run["state_bound"])
+            except ValueError as exc:
+                raise ConfigError(str(exc).replace("outside state_bound", "outside run.state_bound")) from None
         n_steps = int(round(run["duration"] / Ts))
 
         def sampled() -> bool:

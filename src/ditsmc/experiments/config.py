@@ -28,7 +28,7 @@ from pathlib import Path
 from typing import Any
 
 from .._memory import available_bytes, format_bytes, format_count
-from .._validation import MAX_SUBSTEPS
+from .._validation import MAX_ANGLE, MAX_SUBSTEPS, sample_count
 
 __all__ = [
     "SECTIONS",
@@ -65,14 +65,20 @@ def _is_number(v: Any) -> bool:
     return isinstance(v, (int, float)) and not isinstance(v, bool)
 
 
-def _number(path: str, v: Any, *, lo: float | None = None, lo_open: bool = False) -> float:
+def _number(path: str, v: Any, *, lo: float | None = None, lo_open: bool = False, angle: str = "") -> float:
     if not _is_number(v):
         raise ConfigError(f"{path} must be a number, got {_show(v)}")
-    v = float(v)
+    try:
+        v = float(v)
+    except OverflowError:  # an integer beyond the largest double
+        raise ConfigError(f"{path} must be finite, got an integer of {len(str(abs(v)))} digits") from None
     if not math.isfinite(v):
         raise ConfigError(f"{path} must be finite, got {v!r}")
     if lo is not None and (v < lo or (lo_open and v == lo)):
         raise ConfigError(f"{path} must be {'>' if lo_open else '>='} {lo:g}, got {v!r}")
+    if angle and abs(v) > MAX_ANGLE:
+        raise ConfigError(f"{path} = {v:g} {angle} is beyond +-{MAX_ANGLE:g} {angle}, where sin and cos of the "
+                          "angles lose accuracy (ditsmc holds angles and angular velocities to that bound)")
     return v
 
 
@@ -90,8 +96,9 @@ class Kind:
     required: bool = False
 
 
-def number(*, lo: float | None = None, lo_open: bool = False, default: Any = None, required: bool = False) -> Kind:
-    return Kind(lambda p, v: _number(p, v, lo=lo, lo_open=lo_open), default, required)
+def number(*, lo: float | None = None, lo_open: bool = False, default: Any = None, required: bool = False,
+           angle: str = "") -> Kind:
+    return Kind(lambda p, v: _number(p, v, lo=lo, lo_open=lo_open, angle=angle), default, required)
 
 
 def integer(*, lo: int = 0, hi: int | None = None, why: str = "", default: Any = None) -> Kind:
@@ -126,16 +133,17 @@ def string(*, choices: tuple[str, ...] | None = None, default: Any = None, requi
     return Kind(check, default, required)
 
 
-def per_joint(*, lo: float | None = None, default: Any = None, required: bool = False) -> Kind:
-    """A number for every joint, or an array with one number per joint."""
+def per_joint(*, lo: float | None = None, default: Any = None, required: bool = False, angle: str = "") -> Kind:
+    """A number for every joint, or an array with one number per joint; ``angle`` (its unit)
+    holds each to +-MAX_ANGLE."""
     def check(p: str, v: Any) -> Any:
         if isinstance(v, list):
             if not v:
                 raise ConfigError(f"{p} must be a number or a non-empty array of numbers, got []")
-            return [_number(f"{p}[{i}]", x, lo=lo) for i, x in enumerate(v)]
+            return [_number(f"{p}[{i}]", x, lo=lo, angle=angle) for i, x in enumerate(v)]
         if not _is_number(v):
             raise ConfigError(f"{p} must be a number or an array of numbers (one per joint), got {_show(v)}")
-        return _number(p, v, lo=lo)
+        return _number(p, v, lo=lo, angle=angle)
     return Kind(check, default, required)
 
 
@@ -171,10 +179,10 @@ PLANT_KEYS = {
 MUJOCO_ONLY = ("path", "integrator", "timestep", "use_actuators")
 REFERENCE_KEYS: dict[str, dict[str, Kind]] = {
     "paper": {"omega": number(lo=0.0, lo_open=True, default=0.008 * math.pi)},
-    "complex": {"a": number(default=3.0), "w1": number(default=0.035), "b": number(default=2.0),
+    "complex": {"a": number(default=3.0, angle="rad"), "w1": number(default=0.035), "b": number(default=2.0, angle="rad"),
                 "w2": number(default=0.087)},
-    "sinusoid": {"amplitude": per_joint(required=True), "omega": per_joint(lo=0.0, required=True),
-                 "offset": per_joint(default=0.0), "phase": per_joint(default=0.0)},
+    "sinusoid": {"amplitude": per_joint(required=True, angle="rad"), "omega": per_joint(lo=0.0, required=True),
+                 "offset": per_joint(default=0.0, angle="rad"), "phase": per_joint(default=0.0, angle="rad")},
     "csv": {"path": string(required=True)},
 }
 DISTURBANCE_KEYS = {
@@ -466,8 +474,10 @@ def validate_sections(cfg: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
     if run["transient"] >= run["duration"]:
         raise ConfigError(f"run.transient ({run['transient']:g} s) must be shorter than run.duration "
                           f"({run['duration']:g} s): no sample would be scored after it")
-    if run["duration"] < run["Ts"]:
-        raise ConfigError(f"run.duration ({run['duration']:g} s) is shorter than one sample (run.Ts = {run['Ts']:g} s)")
+    try:
+        sample_count("run.duration", run["duration"], run["Ts"], ts_name="run.Ts")
+    except ValueError as exc:
+        raise ConfigError(str(exc)) from None
     out["run"] = run
     return out
 
