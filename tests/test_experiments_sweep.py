@@ -85,11 +85,33 @@ def test_a_run_that_diverged_before_the_transient_says_so_not_nan(tmp_path: Path
     import re
 
     text = SWEEP.split("[sweep]")[0].replace('law = "ADITSMC"', 'law = "ADITSMC"\nformulation = "literal"')
-    assert main(["run", str(write(tmp_path, text))]) == 0
+    assert main(["run", str(write(tmp_path, text))]) == 1  # a diverged run: exit 1, as reproduce
     out = capsys.readouterr().out
     step = int(re.search(r"diverged at step (\d+): ", out).group(1))
     assert 1 <= step < 100 and "nan" not in out, out
     assert f"no sample (the run stopped at t = {step * 0.01:g} s)" in out, out
+
+
+def test_run_exits_1_for_a_diverged_run_and_saves_it_up_to_the_step(tmp_path: Path, capsys) -> None:
+    """It exited 0 while reproduce exits 1 for a diverged run.  The store keeps the run: its
+    record (status, step, cause) and its trajectory up to the step, equal to ditsmc.simulate's
+    partial result bit for bit; stderr says the step, the cause and the exit code."""
+    text = SWEEP.split("[sweep]")[0].replace('law = "ADITSMC"', 'law = "ADITSMC"\nformulation = "literal"')
+    out = tmp_path / "one"
+    assert main(["run", str(write(tmp_path, text)), "--out", str(out)]) == 1
+    captured = capsys.readouterr()
+    rec = next(iter(Store.read(out).records().values()))
+    assert rec["status"] == "diverged" and rec["diverged_at"] >= 1
+    assert captured.err == (f"ditsmc run: the run diverged at step {rec['diverged_at']} ({rec['cause']}); the run up "
+                            f"to it is saved in {out}; exit code 1\n")
+    assert f"diverged at step {rec['diverged_at']}: {rec['cause']}" in captured.out
+    kept = ditsmc.SimulationResult.load(out / rec["trajectory"])
+    ctrl = ditsmc.ADITSMC(ditsmc.discretize(ditsmc.TwoLinkArm(), 0.01), formulation="literal")
+    res = ditsmc.simulate(ctrl, ditsmc.PaperReference(), duration=3.0, seed=rec["seed"], on_divergence="return",
+                          disturbance=ditsmc.Disturbance(torque_noise_std=0.039))
+    assert kept.status == res.status == "diverged" and kept.diverged_at == res.diverged_at == rec["diverged_at"]
+    for name in ("x", "u", "d"):
+        assert np.array_equal(getattr(kept, name), getattr(res, name)), name
 
 
 def test_one_run_equals_the_library(tmp_path: Path, capsys) -> None:

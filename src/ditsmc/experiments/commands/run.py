@@ -1,14 +1,30 @@
 """``ditsmc run EXP.toml [--out DIR]``: one run of an experiment file (no ``[sweep]``); prints
-its metrics, and with ``--out`` saves it as a store of one run, trajectory included."""
+its metrics, and with ``--out`` saves it as a store of one run, trajectory included.  Exits 1
+when the run diverged (as ``ditsmc reproduce`` does), after printing and saving what it computed."""
 
 from __future__ import annotations
 
 import argparse
+import sys
 
 from . import fail
 
+EXIT_OK, EXIT_DIVERGED, EXIT_USAGE = 0, 1, 2
+
+_EPILOG = """\
+exit status:
+  0    the run finished
+  1    the run diverged: its line gives the step and the cause, and with --out the store holds
+       the run up to that step (metrics and trajectory); or the run failed (one line says why)
+  2    a bad file or option (nothing written)
+  70   an internal error (a bug), printed as one line (DITSMC_TRACEBACK=1 shows where)
+  130  interrupted (Ctrl-C)
+"""
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.formatter_class = argparse.RawDescriptionHelpFormatter
+    parser.epilog = _EPILOG
     parser.add_argument("experiment", metavar="EXP.toml", help="the experiment file (without [sweep])")
     parser.add_argument("--out", metavar="DIR", help="save the run (manifest, metrics, trajectory) as a store here")
 
@@ -53,5 +69,10 @@ def run(args: argparse.Namespace) -> int:
         late = f"no sample (the run stopped at t = {rec['diverged_at'] * Ts:g} s)"
     status = rec["status"] if rec["status"] == "ok" else f"{rec['status']} at step {rec['diverged_at']}: {rec['cause']}"
     print(f"{exp.name}: {status}; MSE {g(m['mse'])} rad², IAFV {g(m['iafv'])} N·m; after "
-          f"{exp.base['run']['transient']:g} s: {late}" + (f"; saved in {args.out}" if args.out else ""))
-    return 0
+          f"{exp.base['run']['transient']:g} s: {late}" + (f"; saved in {args.out}" if args.out else ""), flush=True)
+    if rec["status"] != "ok":
+        kept = f"; the run up to it is saved in {args.out}" if args.out else ""
+        print(f"ditsmc run: the run diverged at step {rec['diverged_at']} ({rec['cause']}){kept}; exit code 1",
+              file=sys.stderr)
+        return EXIT_DIVERGED
+    return EXIT_OK

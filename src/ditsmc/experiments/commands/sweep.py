@@ -8,8 +8,24 @@ import argparse
 from ..._interrupt import is_interrupt
 from . import fail
 
+_EPILOG = """\
+exit status:
+  0    every planned run is in the store; runs that diverged are results of the sweep, recorded
+       with their step and cause and counted in the summary line ("N ok, M diverged")
+  1    a run or the cluster failed (not a divergence: an error, a full disk); the finished runs
+       are kept, and rerunning the same command resumes
+  2    a bad file, option or store (nothing written)
+  70   an internal error (a bug), printed as one line (DITSMC_TRACEBACK=1 shows where)
+  130  interrupted (Ctrl-C); the finished runs are kept, rerun the same command to resume
+
+ditsmc run, whose output is one run, exits 1 when that run diverged, as ditsmc reproduce does
+when a run of Table 2 does.
+"""
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.formatter_class = argparse.RawDescriptionHelpFormatter
+    parser.epilog = _EPILOG
     parser.add_argument("experiment", metavar="EXP.toml", help="the experiment file")
     parser.add_argument("--out", required=True, metavar="STORE", help="the store directory (created or resumed)")
     parser.add_argument("--executor", choices=("local", "dask"), default="local",
