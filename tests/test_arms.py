@@ -9,8 +9,12 @@ closed-form eq. 57-60, skew-symmetry of dM/dt - 2C, and hand-computed one-joint 
 from __future__ import annotations
 
 import copy
+import os
 import pickle
 import re
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -468,3 +472,47 @@ def test_a_directory_or_device_is_not_called_missing(tmp_path):
         load_arm(folder)
     with pytest.raises(ValueError, match="^" + re.escape("/dev/null: is not a regular file")):
         load_arm("/dev/null")
+
+
+_URDF_WITHOUT_PARENT = """<robot name="r">
+  <link name="base"/>
+  <link name="l1"><inertial><mass value="1"/><inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/></inertial></link>
+  <joint name="j1" type="revolute"><parent link="nolink"/><child link="l1"/><axis xyz="0 0 1"/>
+    <limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
+</robot>
+"""
+
+
+def test_urdfdoms_reason_is_in_the_error_and_stderr_is_restored(tmp_path, capfd):
+    """urdfdom prints why it refuses a file on fd 2 from C++, and pinocchio's exception says only
+    that the file "does not contain a valid URDF model": the reason went to the terminal, not
+    into the error.  It is captured now, and fd 2 works as before afterwards."""
+    path = tmp_path / "orphan.urdf"
+    path.write_text(_URDF_WITHOUT_PARENT)
+    with pytest.raises(ValueError) as exc:
+        load_arm(path)
+    msg = str(exc.value)
+    assert msg.startswith(f"{path}: pinocchio cannot read this URDF: ") and "\n" not in msg, msg
+    assert "(urdfdom: Error: Failed to build tree: parent link [nolink] of joint [j1] not found." in msg, msg
+    assert capfd.readouterr().err == ""  # captured into the message, not printed
+    os.write(2, b"fd 2 still goes to stderr\n")
+    assert capfd.readouterr().err == "fd 2 still goes to stderr\n"
+    assert load_arm(ditsmc.robots.path("planar3", "urdf")).n_joints == 3  # a good file after a bad one
+
+
+@pytest.mark.parametrize("stderr", ["closed", "devnull"])
+def test_the_urdf_error_without_a_usable_stderr(tmp_path, stderr):
+    """With fd 2 closed nothing is captured and the error still comes (no crash); with stderr on
+    /dev/null the reason is still in the message."""
+    path = tmp_path / "orphan.urdf"
+    path.write_text(_URDF_WITHOUT_PARENT)
+    code = ("import os, sys\n"
+            + ("os.close(2)\n" if stderr == "closed" else "")
+            + "from ditsmc.arms import load_arm\n"
+            f"try:\n    load_arm({str(path)!r})\nexcept ValueError as exc:\n    print(exc)\n")
+    proc = subprocess.run([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True, timeout=120,
+                          stderr=subprocess.DEVNULL if stderr == "devnull" else subprocess.PIPE,
+                          env={**os.environ, "PYTHONPATH": str(Path(ditsmc.__file__).resolve().parents[1])})
+    assert proc.returncode == 0 and "pinocchio cannot read this URDF" in proc.stdout, (proc.stdout, proc.stderr)
+    if stderr == "devnull":
+        assert "parent link [nolink] of joint [j1] not found" in proc.stdout

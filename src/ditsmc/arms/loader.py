@@ -10,8 +10,12 @@ Every problem is a ValueError that starts with the file's path and names the ele
 
 from __future__ import annotations
 
+import contextlib
 import os
+import sys
+import tempfile
 import xml.etree.ElementTree as ET
+from collections.abc import Iterator
 from dataclasses import replace
 from pathlib import Path
 
@@ -88,6 +92,45 @@ def load_arm(path: str | os.PathLike, *, gravity=None) -> RigidBodyArm:
     return arm
 
 
+class _Said:
+    text = ""
+
+
+@contextlib.contextmanager
+def _stderr_of_c() -> Iterator[_Said]:
+    """Capture what C/C++ code writes to file descriptor 2 inside the block (``said.text``).
+
+    fd 2 is pointed at a temporary file with ``os.dup2`` and restored in ``finally``.  If the
+    block succeeds, what was captured is written back to stderr (a warning is not lost); if fd 2
+    is not open, nothing is captured.  Python's own ``sys.stderr`` is left alone (under pytest's
+    capsys it is not fd 2 at all).
+    """
+    said = _Said()
+    try:
+        saved = os.dup(2)
+    except OSError:  # no fd 2 (a daemon with its descriptors closed): capture nothing
+        yield said
+        return
+    ok = False
+    with tempfile.TemporaryFile() as tmp:
+        try:
+            with contextlib.suppress(Exception):
+                sys.stderr.flush()  # what Python had buffered goes out before the switch
+            os.dup2(tmp.fileno(), 2)
+            try:
+                yield said
+                ok = True
+            finally:
+                os.dup2(saved, 2)
+                os.close(saved)
+                tmp.seek(0)
+                said.text = tmp.read(1 << 16).decode("utf-8", "replace")
+        finally:
+            if ok and said.text:
+                with contextlib.suppress(OSError):
+                    os.write(2, said.text.encode("utf-8", "replace"))
+
+
 def _is_numeric(value) -> bool:
     try:
         np.asarray(value, dtype=float)
@@ -147,9 +190,14 @@ def _urdf_joints(p: Path, root: ET.Element) -> tuple[list[JointData], np.ndarray
     if movable == 0:
         raise ValueError(f"{p}: no movable joint (type revolute, continuous or prismatic)")
     try:
-        model = pin.buildModelFromUrdf(str(p))
+        with _stderr_of_c() as said:
+            model = pin.buildModelFromUrdf(str(p))
     except Exception as exc:  # noqa: BLE001 -- pinocchio raises ValueError/RuntimeError with urdfdom's text
-        raise ValueError(f"{p}: pinocchio cannot read this URDF: {exc}") from None
+        # urdfdom prints its reason ("parent link [x] of joint [j] not found") on stderr from
+        # C++ and pinocchio's exception only says the file is not valid: the message has both
+        why = " ".join(said.text.split())
+        raise ValueError(f"{p}: pinocchio cannot read this URDF: {' '.join(str(exc).split())}"
+                         + (f" (urdfdom: {why})" if why else "")) from None
     if model.njoints - 1 != movable:
         raise ValueError(f"{p}: pinocchio found {model.njoints - 1} movable joints where the file "
                          f"has {movable}; only {_SUPPORTED} are loaded")
