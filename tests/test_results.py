@@ -35,8 +35,8 @@ def runs(model):
     python = simulate(DITSMC(model, formulation="literal"), ditsmc.PaperReference(), duration=5.0,
                       on_divergence="return", engine="python")
     with np.errstate(all="ignore"):
-        empty = simulate(ADITSMC(model), ditsmc.PaperReference(), duration=1.0, x0=[1e308, 0, 0, 0],
-                         on_divergence="return", state_bound=1e5)
+        empty = simulate(ditsmc.DSMC(model, beta=1e308, beta_scaling="none"), ditsmc.PaperReference(),
+                         duration=1.0, on_divergence="return", state_bound=1e5)  # u(0) is not finite
     assert ok.ok and not partial.ok and not python.ok and len(empty.t) == 0
     assert 0 < len(partial.t) < 500 and partial.cause  # a partial result with its cause
     return {"ok": ok, "partial": partial, "python": python, "empty": empty}

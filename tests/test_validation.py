@@ -4,6 +4,7 @@ never a TypeError/AttributeError from inside NumPy, a silent NaN, or invalid out
 import dataclasses
 import functools
 import re
+from fractions import Fraction
 
 import numpy as np
 import pytest
@@ -509,6 +510,7 @@ def test_run_arguments_refuse_strings_parameters_read_them():
     (1.0, 0.01, 100), (0.3, 0.1, 3), (0.1 * 3, 0.1, 3), (12.34, 0.01, 1234), (0.01, 0.01, 1),
     (1.0 + 5e-11, 0.01, 100),  # 5e-9 samples from 100: within the 1e-9 relative tolerance
     (500.0, 0.01, 50_000), (1e300, 0.01, round(1e302)),
+    (1.7e308, 0.01, round(Fraction(1.7e308) / Fraction(0.01))),  # 1.7e310 samples: past a float, exact
 ])
 def test_a_whole_number_of_samples_is_accepted(duration, Ts, n):
     """0.3 / 0.1 is 2.9999999999999996 in floats: a multiple, to rounding."""
@@ -525,7 +527,6 @@ def test_a_whole_number_of_samples_is_accepted(duration, Ts, n):
     (0.25, 0.1, "duration = 0.25 s is 2.5 samples of Ts = 0.1 s, not a whole number; give 0.2 s (2 samples) or 0.3 s"),
     (0.004, 0.01, "duration=0.004 s is shorter than one sample (Ts=0.01 s); the shortest run is 0.01 s"),
     (0.006, 0.01, "duration=0.006 s is shorter than one sample"),  # it ran one sample of 0.01 s
-    (1e10, 1e-300, "duration = 1e+10 s is more samples of Ts = 1e-300 s than a float holds"),
 ])
 def test_another_duration_is_refused_naming_ts_and_the_two_nearest(duration, Ts, says):
     """It was rounded to the nearest sample without a word (1.005 s ran 100 or 101 samples)."""

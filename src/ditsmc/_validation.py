@@ -110,8 +110,8 @@ def sample_count(name: str, duration: float, Ts: float, *, ts_name: str = "Ts") 
     rounding another duration silently ran a different length).  ``duration`` and ``Ts`` are
     finite floats > 0, checked before."""
     steps = duration / Ts
-    if not math.isfinite(steps):
-        raise ValueError(f"{name} = {duration:g} s is more samples of {ts_name} = {Ts:g} s than a float holds")
+    if not math.isfinite(steps):  # past 1.8e308 samples: exactly, and a whole number to ~1e-16 at that size
+        return round(Fraction(duration) / Fraction(Ts))  # (what memory checks then refuse)
     k = round(steps)
     if k >= 1 and abs(steps - k) <= SAMPLE_TOLERANCE * k:
         return int(k)
