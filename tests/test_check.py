@@ -965,3 +965,27 @@ def test_cli_per_joint_gains(capsys):
             main(["check", "--controller", "DSMC", f"--c={bad}"])
         assert exc.value.code == 2
         assert "argument --c" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    "argv, option, says",
+    [
+        # eigvals refused a matrix of infs: "argument --setup: Array must not contain infs or NaNs"
+        (["--lambda1", "1e308"], "--lambda1", "lambda1=1e+308, lambda2=1.135"),
+        (["--controller", "ADITSMC", "--zeta", "1e-308"], "--zeta", "zeta=1e-308"),
+        (["--c", "1e308"], "--c", "c=1e+308: the linear analysis overflows"),
+        # the plant's ZOH along the offset overflowed: the message printed 48 numbers on 12 lines
+        (["--controller", "DITSMC", "--lambda2", "1000"], "--lambda2",
+         "lambda2=1000, alpha=0.894737, beta=0.05, c=20: the linear analysis overflows (A_l = <array of shape"),
+        (["--alpha", "1e300"], "--alpha", "alpha must lie in (0, 1), got '1e300'"),  # not its 301 digits
+        (["--duration", "1e308"], "--duration", "is more than 1e309 samples of Ts=0.01 s"),  # OverflowError, exit 70
+    ],
+)
+def test_cli_overflowing_gains_name_their_option_in_one_line(capsys, argv, option, says):
+    with pytest.raises(SystemExit) as exc:
+        main(["check", "--duration", "1", "--n-points", "3", *argv])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    last = err.strip().splitlines()[-1]
+    assert "Traceback" not in err and err.count("\n") == err.count("\n", 0, err.index("ditsmc check: error")) + 1, err
+    assert last.startswith(f"ditsmc check: error: argument {option}: ") and says in last, last

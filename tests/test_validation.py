@@ -566,3 +566,32 @@ def test_the_cli_refuses_a_duration_off_the_samples(argv, says, capsys, tmp_path
     err = capsys.readouterr().err
     assert rc == 2 and says in err.strip().splitlines()[-1] and "Traceback" not in err, err
     assert not (tmp_path / "x").exists()
+
+
+@pytest.mark.parametrize("make, says", [
+    (lambda: ditsmc.Sensor(angle_noise_std=1e308), "angle_noise_std = 1e+308 rad is beyond 100000 rad"),
+    (lambda: ditsmc.Sensor(velocity_noise_std=[0.0, 2e5]), "velocity_noise_std = 200000 rad/s is beyond 100000 rad/s"),
+    (lambda: ditsmc.Disturbance(position_noise_std=1e6), "position_noise_std = 1e+06 rad is beyond 100000 rad"),
+    (lambda: ditsmc.Disturbance(velocity_noise_std=1e300), "velocity_noise_std = 1e+300 rad/s is beyond"),
+])
+def test_noise_on_a_measured_angle_is_held_to_the_angle_bound(make, says):
+    """An angle noise of 1e308 rad reached the law, which refused its state mid-run (ditsmc compare
+    --angle-noise 1e308: "internal error: ValueError: x must have entries of magnitude <= 1e+150")."""
+    with pytest.raises(ValueError, match="^" + re.escape(says)):
+        make()
+    ditsmc.Sensor(angle_noise_std=1e5)  # the bound itself is accepted
+    ditsmc.Disturbance(torque_noise_std=1e300)  # a torque is not an angle: its own overflow checks apply
+
+
+@pytest.mark.parametrize("argv, says", [
+    (["--angle-noise", "1e308"], "--angle-noise: angle_noise_std = 1e+308 rad is beyond 100000 rad"),
+    (["--sweep", "0,1e6"], "--sweep level: angle_noise_std = 1e+06 rad is beyond 100000 rad"),
+])
+def test_compare_refuses_an_angle_noise_beyond_the_bound_by_its_option(argv, says, capsys, tmp_path):
+    from ditsmc.cli import main
+
+    assert main(["compare", "--out", str(tmp_path / "c"), *argv]) == 2
+    err = capsys.readouterr().err
+    assert err == f"ditsmc compare: error: {says}: the measured angles would be where sin and cos lose accuracy " \
+                  "(ditsmc holds angles and angular velocities to +-1e5)\n", err
+    assert not (tmp_path / "c").exists()

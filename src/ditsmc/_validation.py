@@ -25,7 +25,11 @@ def overflow(what: str, args: dict[str, Any], detail: str) -> NonFiniteResult:
         return float(np.max(np.abs(np.asarray(kv[1], dtype=float)), initial=0.0))
 
     name, value = max(args.items(), key=size)
-    return NonFiniteResult(f"{name} = {value} makes {what} overflow ({detail})")
+    arr = np.asarray(value)
+    # one line: a few entries as they are, a larger array by its shape and largest entry
+    shown = (" ".join(str(value).split()) if arr.size <= 4 else
+             f"<array of shape {arr.shape}, largest |entry| {size((name, value)):.3g}>")
+    return NonFiniteResult(f"{name} = {shown} makes {what} overflow ({detail})")
 
 
 def real_number(name: str, value: Any, *, strings: bool = True) -> float:
@@ -257,10 +261,11 @@ def odd_ratio(name: str, value: Any) -> Fraction:
     except (TypeError, ValueError, ZeroDivisionError, OverflowError) as exc:
         msg = str(exc) if str(exc).startswith(name) else f"{name} must be a ratio of odd integers p/q, got {value!r}"
         raise ValueError(msg) from None
+    shown = frac if len(str(frac)) <= 40 else repr(value)  # "1e300" as given, not its 301 digits
     if not 0 < frac < 1:
-        raise ValueError(f"{name} must lie in (0, 1), got {frac}")
+        raise ValueError(f"{name} must lie in (0, 1), got {shown}")
     if frac.numerator % 2 == 0 or frac.denominator % 2 == 0:
-        raise ValueError(f"{name} must be a ratio of odd integers (e.g. 17/19), got {frac}")
+        raise ValueError(f"{name} must be a ratio of odd integers (e.g. 17/19), got {shown}")
     return frac
 
 

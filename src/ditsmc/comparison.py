@@ -564,6 +564,10 @@ def run(args: argparse.Namespace) -> int:
             if args.velocity != "difference":
                 raise ValueError("--velocity-filter applies only to --velocity difference "
                                  "(a measured velocity is not filtered)")
+        try:  # Sensor's own bound (within 1e5 rad), by the option's name
+            Sensor(angle_noise_std=args.angle_noise)
+        except ValueError as exc:
+            raise ValueError(f"--angle-noise: {exc}") from None
         sensor = Sensor(angle_noise_std=args.angle_noise, velocity=args.velocity,
                         velocity_filter_bandwidth=args.velocity_filter)
         items = args.sweep.split(",") if args.sweep.strip() else []
@@ -575,6 +579,10 @@ def run(args: argparse.Namespace) -> int:
             raise ValueError(f"--sweep must be comma-separated numbers, got {args.sweep!r}") from None
         for lv in levels:
             positive_float("--sweep level", lv, allow_zero=True)
+            try:
+                Sensor(angle_noise_std=lv)
+            except ValueError as exc:
+                raise ValueError(f"--sweep level: {exc}") from None
         positive_float("--duration", args.duration)
         positive_float("--bandwidth", args.bandwidth)
         if args.duration <= TRANSIENT:

@@ -18,12 +18,12 @@ import numpy as np
 from numba import njit
 from numpy.random.bit_generator import ISeedSequence
 
-from ._validation import positive_float, positive_int, real_array, real_number, seed_value
+from ._validation import MAX_ANGLE, positive_float, positive_int, real_array, real_number, seed_value
 
 __all__ = ["Disturbance", "DisturbanceSamples", "DisturbanceStream"]
 
 
-def _per_joint(name: str, value: object, n: int | None, *, nonneg: bool) -> np.ndarray:
+def _per_joint(name: str, value: object, n: int | None, *, nonneg: bool, angle: str = "") -> np.ndarray:
     """``value`` as a finite float array of shape (n,) (a scalar applies to every joint).
 
     With ``n=None`` (when the number of joints is not known yet) any scalar or non-empty 1-D
@@ -49,6 +49,10 @@ def _per_joint(name: str, value: object, n: int | None, *, nonneg: bool) -> np.n
         raise ValueError(f"{name} must be finite and >= 0, got {arr}")
     if not np.all(np.isfinite(arr)):
         raise ValueError(f"{name} must be finite, got {arr}")
+    if angle and arr.size and np.max(np.abs(arr)) > MAX_ANGLE:  # noise on a measured angle or velocity
+        raise ValueError(f"{name} = {np.max(np.abs(arr)):g} {angle} is beyond {MAX_ANGLE:g} {angle}: the measured "
+                         "angles would be where sin and cos lose accuracy (ditsmc holds angles and angular "
+                         "velocities to +-1e5)")
     return arr
 
 
@@ -108,8 +112,9 @@ class Disturbance:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "load_time", positive_float("load_time", self.load_time, allow_zero=True))
-        for name in ("torque_noise_std", "position_noise_std", "velocity_noise_std"):
-            _per_joint(name, getattr(self, name), None, nonneg=True)  # vs n_joints: in stream()
+        _per_joint("torque_noise_std", self.torque_noise_std, None, nonneg=True)  # vs n_joints: in stream()
+        _per_joint("position_noise_std", self.position_noise_std, None, nonneg=True, angle="rad")
+        _per_joint("velocity_noise_std", self.velocity_noise_std, None, nonneg=True, angle="rad/s")
         _per_joint("load", self.load, None, nonneg=False)
 
     def sample(self, *, n_steps: int, n_joints: int, Ts: float, seed: int) -> DisturbanceSamples:

@@ -79,8 +79,8 @@ class Sensor:
     velocity_filter_bandwidth: float | None = None
 
     def __post_init__(self) -> None:
-        _per_joint("angle_noise_std", self.angle_noise_std, None, nonneg=True)
-        _per_joint("velocity_noise_std", self.velocity_noise_std, None, nonneg=True)
+        _per_joint("angle_noise_std", self.angle_noise_std, None, nonneg=True, angle="rad")
+        _per_joint("velocity_noise_std", self.velocity_noise_std, None, nonneg=True, angle="rad/s")
         if self.counts_per_rev is not None:
             object.__setattr__(self, "counts_per_rev", positive_int("counts_per_rev", self.counts_per_rev))
         one_of("velocity", self.velocity, ("measured", "difference"))

@@ -167,7 +167,7 @@ def run(args: argparse.Namespace) -> int:
         except ValueError as exc:
             # a gain the user gave and the message names first (the design's gains reach here
             # when a derived quantity such as the 2-cycle overflows), then the check's own options
-            named = [k for k in given if f"{k}=" in str(exc)]
+            named = [k for k in (*given, *(["c"] if args.c is not None else [])) if f"{k}=" in str(exc)]
             return fail(_option_in(str(exc), (*named, "duration", "n_points", "tol"), named[0] if named else "setup"), str(exc))
     verdicts = [c.verdict for c in checks]
     status = (

@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-from .._validation import positive_float, sample_count, vector
+from .._validation import NonFiniteResult, positive_float, sample_count, vector
 from ..controllers.base import SlidingModeController
 from ..disturbances import Disturbance
 from ..model import Arm
@@ -113,6 +113,19 @@ class DesignCheck:
 # The matrices here are 2n x 2n: BLAS threads only cost time (an 8 x 8 expm took 57 us on one
 # OpenBLAS thread, 700 us on two, on this project's 2-core machine); the report spends its time here.
 @threadpool_limits.wrap(limits=1, user_api="blas")
+def _gains_text(controller: SlidingModeController) -> str:
+    """The design's gains as ``name=value`` (what ``ditsmc check`` matches to its options)."""
+    names = ("lambda1", "lambda2", "alpha", "zeta", "beta", "c")
+    parts = [f"{k}={_plain(getattr(controller, k))}" for k in names if getattr(controller, k, None) is not None]
+    return ", ".join(parts) or type(controller).__name__
+
+
+def _plain(v: object) -> str:
+    if isinstance(v, np.ndarray):
+        return "[" + ", ".join(f"{x:g}" for x in v.tolist()) + "]"
+    return f"{v:g}" if isinstance(v, float) else str(v)
+
+
 def check_design(
     controller: SlidingModeController,
     reference: Reference,
@@ -194,8 +207,9 @@ def check_design(
     duration = positive_float("duration", duration)
     N = sample_count("duration", duration, Ts)
     if N > _MAX_SAMPLES:
+        count = f"{N:.3g}" if N < 2**1023 else f"more than 1e{len(str(N)) - 1}"  # an int past a float's range
         raise ValueError(
-            f"duration={duration:g} s is {N:.3g} samples of Ts={Ts} s, more than 2**53: the sample "
+            f"duration={duration:g} s is {count} samples of Ts={Ts} s, more than 2**53: the sample "
             "times k Ts would no longer be distinct"
         )
     if isinstance(n_points, bool) or not isinstance(n_points, (int, np.integer)) or n_points < 2:
@@ -221,54 +235,60 @@ def check_design(
     else:
         x0 = vector("x0", x0, 2 * n)
 
-    # ---------------------------------------------------------------- models
-    S = np.asarray(controller.S, dtype=float)
-    u_ff = np.stack([_feedforward(plant, qr[j], qdr[j], qddr[j]) for j in range(len(ks))])
-    A_p, B_p = _plant_zoh(plant, qr, qdr, u_ff, Ts)
-    A_c, B_c = _controller_models(controller, qr)
-    G = linear_part_gain(controller)
+    try:
+        # ---------------------------------------------------------------- models
+        S = np.asarray(controller.S, dtype=float)
+        u_ff = np.stack([_feedforward(plant, qr[j], qdr[j], qddr[j]) for j in range(len(ks))])
+        A_p, B_p = _plant_zoh(plant, qr, qdr, u_ff, Ts)
+        A_c, B_c = _controller_models(controller, qr)
+        G = linear_part_gain(controller)
 
-    # ---------------------------------------------------------------- (a) linear part
-    phi = closed_loop_matrix(S, A_p, B_p, A_c, B_c, G)
-    loop = _loop_report("linear part", phi, G, n, t, qr, weights, tol, exempt_sliding=True)
-    zd = _zero_report(controller, S, A_p, B_p, t, tol)
+        # ---------------------------------------------------------------- (a) linear part
+        phi = closed_loop_matrix(S, A_p, B_p, A_c, B_c, G)
+        loop = _loop_report("linear part", phi, G, n, t, qr, weights, tol, exempt_sliding=True)
+        zd = _zero_report(controller, S, A_p, B_p, t, tol)
 
-    # ---------------------------------------------------------------- (b) delay margin
-    dm = _margin_report(controller, plant, S, B_p, B_c, qr, t, weights)
+        # ---------------------------------------------------------------- (b) delay margin
+        dm = _margin_report(controller, plant, S, B_p, B_c, qr, t, weights)
 
-    # ---------------------------------------------------------------- (f) the offset the law
-    # leaves, and (b) along it
-    off = _offset_report(controller, law, plant, S, A_c, B_c, ks, t, qr, qdr, qddr, x0, weights)
-    off = replace(off, left_out=left_out(disturbance, plant))
+        # ---------------------------------------------------------------- (f) the offset the law
+        # leaves, and (b) along it
+        off = _offset_report(controller, law, plant, S, A_c, B_c, ks, t, qr, qdr, qddr, x0, weights)
+        off = replace(off, left_out=left_out(disturbance, plant))
 
-    # ---------------------------------------------------------------- (c) band, reaching
-    qs = _quasi_sliding(
-        controller, law, plant, disturbance, S, A_c, B_p, G, reference, Ts, ks, N, x0, qr, qdr,
-        kappa_quantile,
-    )
-
-    # ---------------------------------------------------------------- (d) 2-cycle, chatter
-    cy = _cycle_report(controller, law, qs, S, A_p, B_p, A_c, B_c, n, t, qr, weights, tol)
-
-    # ---------------------------------------------------------------- (a) continued: does the
-    # reaching law hold a mode of the linear part that is outside the unit circle?
-    hold = None
-    if loop.max_radius > 1 + tol:
-        hold = sliding_hold(
-            controller, law, S, A_p, B_p, A_c, B_c, G, tol, kappa=qs.kappa,
-            cycle_amplitude=cy.amplitude, sigma0=qs.s0 / getattr(controller, "lambda1", 1.0),
+        # ---------------------------------------------------------------- (c) band, reaching
+        qs = _quasi_sliding(
+            controller, law, plant, disturbance, S, A_c, B_p, G, reference, Ts, ks, N, x0, qr, qdr,
+            kappa_quantile,
         )
-    # the chatter's robustness is judged on the loop the verdict stands on
-    if loop.max_radius <= 1 + tol:
-        gain_robust: float | None = G
-    elif hold is not None and (hold.holds or hold.holds_weakly):
-        gain_robust = hold.gain_held
-    else:
-        gain_robust = None
-    ch = _chatter_report(
-        controller, law, cy, G, phi, S, plant, B_p, A_c, B_c, qr, qdr, u_ff, t, weights, tol, n, Ts,
-        gain_robust=gain_robust,
-    )
+
+        # ---------------------------------------------------------------- (d) 2-cycle, chatter
+        cy = _cycle_report(controller, law, qs, S, A_p, B_p, A_c, B_c, n, t, qr, weights, tol)
+
+        # ---------------------------------------------------------------- (a) continued: does the
+        # reaching law hold a mode of the linear part that is outside the unit circle?
+        hold = None
+        if loop.max_radius > 1 + tol:
+            hold = sliding_hold(
+                controller, law, S, A_p, B_p, A_c, B_c, G, tol, kappa=qs.kappa,
+                cycle_amplitude=cy.amplitude, sigma0=qs.s0 / getattr(controller, "lambda1", 1.0),
+            )
+        # the chatter's robustness is judged on the loop the verdict stands on
+        if loop.max_radius <= 1 + tol:
+            gain_robust: float | None = G
+        elif hold is not None and (hold.holds or hold.holds_weakly):
+            gain_robust = hold.gain_held
+        else:
+            gain_robust = None
+        ch = _chatter_report(
+            controller, law, cy, G, phi, S, plant, B_p, A_c, B_c, qr, qdr, u_ff, t, weights, tol, n, Ts,
+            gain_robust=gain_robust,
+        )
+    except np.linalg.LinAlgError as exc:  # a model or loop matrix became inf/NaN: eigvals refuses it
+        raise ValueError(f"{_gains_text(controller)}: the linear analysis overflows (a matrix of the model or "
+                         f"closed loop is not finite: {exc})") from None
+    except NonFiniteResult as exc:  # the plant's ZOH along the offset the gains leave, say
+        raise ValueError(f"{_gains_text(controller)}: the linear analysis overflows ({exc})") from None
 
     # ---------------------------------------------------------------- (e) verdict
     verdict, reasons = _verdict(loop, zd, dm, qs, cy, ch, tol, growth_limit, hold, off)
