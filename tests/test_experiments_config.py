@@ -180,6 +180,8 @@ MALFORMED = [
     (GOOD + '[sweep]\ngrid = { "run.Ts" = [0.01, 0.03] }\n', "run.duration = 2 s is 66.6666666667 samples of run.Ts = 0.03 s"),
     (GOOD.replace("duration = 2.0", "duration = 0.004").replace("transient = 0.5", "transient = 0.0"),
      "run.duration=0.004 s is shorter than one sample (run.Ts=0.01 s)"),
+    # found by fuzzing the loader: "internal error: OverflowError: cannot convert float infinity to integer"
+    (GOOD.replace("duration = 2.0", "duration = 1e308"), "run.duration = 1e+308 s (10^309 samples of run.Ts = 0.01 s) needs about"),
 ]
 
 
@@ -383,3 +385,25 @@ def test_scheduler_addresses_dask_reads_are_accepted(address) -> None:
     assert scheduler_address("scheduler", address) == address
     host, port = parse_host_port(parse_address(address)[1])  # dask's own reading: the oracle
     assert 1 <= port <= 65535 and host
+
+
+def test_fuzzed_values_the_loader_now_takes(tmp_path: Path, capsys) -> None:
+    """Found by fuzzing the loader: disturbance.load_time = 1e308 (past the end of any run) was
+    "internal error: OverflowError"; a transient of -0.0 printed "after -0 s"; a built-in
+    reference whose samples overflow printed a RuntimeWarning above its one-line refusal."""
+    exp = tmp_path / "exp.toml"
+    exp.write_text(GOOD.replace("transient = 0.5", "transient = -0.0") + "[disturbance]\nload = 5.0\nload_time = 1e308\n")
+    assert main(["run", str(exp)]) == 0
+    out = capsys.readouterr().out
+    assert ": ok; " in out and "after 0 s:" in out, out
+    plain = tmp_path / "plain.toml"
+    plain.write_text(GOOD.replace("transient = 0.5", "transient = 0.0"))
+    assert main(["run", str(plain)]) == 0
+    assert capsys.readouterr().out.split(": ", 1)[1] == out.split(": ", 1)[1]  # the load never starts
+    exp.write_text(GOOD + '[reference]\nkind = "complex"\nw2 = 1e308\n')
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)
+        assert main(["run", str(exp)]) == 2
+    assert capsys.readouterr().err == f"ditsmc run: {exp}: reference: reference is not finite at t = 0.0 s (sample 0)\n"

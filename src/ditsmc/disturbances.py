@@ -11,6 +11,7 @@ Parameter mismatch (a payload, a wrong inertia) is not a disturbance object: giv
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -204,7 +205,9 @@ class DisturbanceStream:
             _nonneg("velocity_noise_std", dist.velocity_noise_std, n),
         ])
         self.load = _per_joint("load", dist.load, n, nonneg=False)
-        self.load_start = int(np.ceil(dist.load_time / Ts - 1e-9))
+        start = dist.load_time / Ts
+        # past a float's range (load_time = 1e308 s) the load starts after any run: a step no run reaches
+        self.load_start = int(np.ceil(start - 1e-9)) if math.isfinite(start) else 2**63
         self._torque = np.random.default_rng(torque_ss) if self.torque_sd.any() else None
         self._meas = np.random.default_rng(meas_ss) if self.meas_sd.any() else None
         self._next = 0

@@ -248,7 +248,8 @@ def sample(
     if n_joints is not None:
         n_joints = positive_int("n_joints", n_joints)
     t = np.arange(n_steps + 1, dtype=np.float64) * Ts  # the integers exactly, as float64 (faster than int64)
-    out = reference(t)
+    with np.errstate(all="ignore"):  # a non-finite sample is refused below, by its time
+        out = reference(t)
     if not isinstance(out, (tuple, list)) or len(out) != 2:
         raise ValueError(f"reference must return (q_r, qd_r), got {type(out).__name__}")
     q, qd = (_real_array(f"reference's {k}", a) for k, a in zip(("q", "qd"), out))

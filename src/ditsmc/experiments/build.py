@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 
 from .._memory import check_memory, format_count
-from .._validation import initial_state
+from .._validation import initial_state, sample_count
 from ..discretize import discretize
 from ..disturbances import Disturbance
 from ..model import TwoLinkArm
@@ -301,7 +301,7 @@ class Builder:
                 initial_state("run.x0", run["x0"], n, run["state_bound"])
             except ValueError as exc:
                 raise ConfigError(str(exc).replace("outside state_bound", "outside run.state_bound")) from None
-        n_steps = int(round(run["duration"] / Ts))
+        n_steps = sample_count("run.duration", run["duration"], Ts)  # a whole number: checked by parse
 
         def sampled() -> bool:
             # the samples, and the reference's own arrays for them, must fit before anything runs

@@ -74,6 +74,7 @@ def _number(path: str, v: Any, *, lo: float | None = None, lo_open: bool = False
         raise ConfigError(f"{path} must be finite, got an integer of {len(str(abs(v)))} digits") from None
     if not math.isfinite(v):
         raise ConfigError(f"{path} must be finite, got {v!r}")
+    v += 0.0  # -0.0 is 0 (it printed "after -0 s")
     if lo is not None and (v < lo or (lo_open and v == lo)):
         raise ConfigError(f"{path} must be {'>' if lo_open else '>='} {lo:g}, got {v!r}")
     if angle and abs(v) > MAX_ANGLE:

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
 
+from .._validation import sample_count
 from ..batch import Scenario
 from ..engine import default_workers
 from .build import Builder
@@ -115,7 +116,7 @@ def block_specs(builder: Builder, specs: list[RunSpec], *, block_size: int | Non
         groups.setdefault(builder.point(spec.point).group, []).append(spec)
     for items in groups.values():
         run = builder.point(items[0].point).run
-        n_steps = int(round(run["duration"] / run["Ts"]))
+        n_steps = sample_count("run.duration", run["duration"], run["Ts"])
         size = block_size or default_block_size(n_steps, len(items), executor=executor, workers=workers)
         for a in range(0, len(items), size):
             chunk = tuple(items[a:a + size])
