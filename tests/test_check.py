@@ -989,3 +989,13 @@ def test_cli_overflowing_gains_name_their_option_in_one_line(capsys, argv, optio
     last = err.strip().splitlines()[-1]
     assert "Traceback" not in err and err.count("\n") == err.count("\n", 0, err.index("ditsmc check: error")) + 1, err
     assert last.startswith(f"ditsmc check: error: argument {option}: ") and says in last, last
+
+
+def test_a_noise_whose_square_overflows_still_checks(capsys):
+    """kappa^2 of a 1e300 N*m torque noise raised Python's OverflowError in the sliding-hold
+    analysis (exit 70; also `ditsmc reproduce --seeds 2 --noise 1e300`, in the report's design
+    checks): the noise band is unbounded, and the literal loops it reaches are unstable."""
+    status = main(["check", "--formulation", "literal", "--noise", "1e300", "--duration", "2", "--n-points", "5"])
+    captured = capsys.readouterr()
+    assert status == 1 and "Traceback" not in captured.err and captured.err == "", captured.err
+    assert captured.out.rstrip().endswith("-> exit 1")

@@ -31,6 +31,7 @@ and 0.1 (not held, divergent).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -201,6 +202,9 @@ def sliding_hold(
     """
     kappa = float(kappa)
     n = S.shape[0]
+    # kappa^2 past a float's range (a torque noise of 1e300 N*m, say) is an unbounded noise band:
+    # inf, not Python's OverflowError; other kappas keep the arithmetic as it was, bit for bit
+    kappa2 = kappa**2 if abs(kappa) < 1e154 else math.inf
     # per joint: gains that differ between joints (one value on every joint is the scalar design)
     per_joint = any(np.ptp(np.atleast_1d(np.asarray(getattr(controller, k), float))) > 0
                     for k in ("lambda1", "lambda2", "beta_eff", "zeta", "c") if getattr(controller, k, None) is not None)
@@ -216,7 +220,7 @@ def sliding_hold(
         def hold_amplitude(g_crit: float) -> np.ndarray:
             return beta / g_crit
 
-        a_noise = kappa**2 / (2.0 * beta)
+        a_noise = kappa2 / (2.0 * beta)
     else:
         term = "terminal term g sig(sigma)^alpha"
         alpha = float(controller.alpha)
@@ -229,7 +233,7 @@ def sliding_hold(
             # g a^(alpha-1) = gamma  <=>  a = (g / gamma)^(1/(1-alpha)), in logs (it overflows)
             return np.exp(np.minimum(np.log(g / g_crit) / (1.0 - alpha), 700.0))
 
-        a_noise = (kappa**2 / (2.0 * g)) ** (1.0 / (1.0 + alpha))
+        a_noise = (kappa2 / (2.0 * g)) ** (1.0 / (1.0 + alpha))
     a_noise = np.maximum(a_noise, kappa)
     s0_j = np.abs(np.asarray(sigma0, float))
     # scalar gains: every joint alike, sigma0 the largest (as before per-joint gains)
