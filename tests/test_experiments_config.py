@@ -407,3 +407,26 @@ def test_fuzzed_values_the_loader_now_takes(tmp_path: Path, capsys) -> None:
         warnings.simplefilter("error", RuntimeWarning)
         assert main(["run", str(exp)]) == 2
     assert capsys.readouterr().err == f"ditsmc run: {exp}: reference: reference is not finite at t = 0.0 s (sample 0)\n"
+
+
+def test_a_scheduler_where_nothing_listens_is_refused_before_the_store(tmp_path: Path, capsys) -> None:
+    """A well-formed address with no scheduler behind it was found by dask's Client after 30 s,
+    once the store was made (exit 1, "finished runs are kept").  The oracle: a port this test
+    has just bound and closed, so nothing listens on it."""
+    import socket
+
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        port = sock.getsockname()[1]
+    address = f"tcp://127.0.0.1:{port}"
+    exp = tmp_path / "exp.toml"
+    exp.write_text(GOOD)
+    out = tmp_path / "s"
+    assert main(["sweep", str(exp), "--out", str(out), "--executor", "dask", "--scheduler", address]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"ditsmc sweep: --scheduler {address!r}: nothing accepts a connection at {address} (") \
+        and err.endswith("is a `dask scheduler` running there? (nothing written)\n"), err
+    exp_, builder = load(exp)
+    with pytest.raises(ValueError, match=f"^scheduler {re.escape(repr(address))}: nothing accepts a connection"):
+        run_sweep(exp_, builder, out, executor="dask", scheduler=address)
+    assert not out.exists()

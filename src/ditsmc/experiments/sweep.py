@@ -9,6 +9,7 @@ ends with the same ``metrics.csv``, byte for byte.
 
 from __future__ import annotations
 
+import socket
 import sys
 import time
 from collections.abc import Callable, Iterator
@@ -100,6 +101,20 @@ def scheduler_address(name: str, value: object) -> str:
     return value
 
 
+def unreachable(address: str, *, timeout: float = 10.0) -> str | None:
+    """Why nothing accepts a connection at scheduler ``address`` (checked by
+    :func:`scheduler_address`), or None: a TCP connection is opened and closed at once, so a
+    scheduler that is down or a wrong port is found before a store is made (Dask's client would
+    find it after 30 s, with the store made)."""
+    rest = address.partition("://")[2] or address
+    host, _, port = rest.rpartition(":")
+    try:
+        with socket.create_connection((host.strip("[]"), int(port)), timeout=timeout):
+            return None
+    except OSError as exc:
+        return f"nothing accepts a connection at {address} ({exc.strerror or type(exc).__name__})"
+
+
 def default_block_size(n_steps: int, n_runs: int, *, executor: str, workers: int) -> int:
     local = max(2 * workers, min(MAX_BLOCK, LOCAL_BLOCK_RUN_STEPS // max(1, n_steps)))
     if executor == "local":
@@ -180,8 +195,8 @@ def run_sweep(
     StoreError
         The store was made from another experiment, or is not a store.
     ValueError
-        An unknown ``executor``, or a ``scheduler`` that is not an address (or is given without
-        ``executor="dask"``), before the store is opened.
+        An unknown ``executor``, or a ``scheduler`` that is not an address, where nothing accepts
+        a connection, or given without ``executor="dask"``; before the store is opened.
     """
     t0 = time.perf_counter()
     if executor not in ("local", "dask"):
@@ -190,6 +205,9 @@ def run_sweep(
         if executor != "dask":
             raise ValueError(f"scheduler applies only to executor='dask', got executor={executor!r}")
         scheduler_address("scheduler", scheduler)
+        why = unreachable(scheduler)
+        if why:
+            raise ValueError(f"scheduler {scheduler!r}: {why}; is a `dask scheduler` running there?")
     plan = make_plan(exp)
     first = builder.point(plan[0].point)
     store = Store.open(store_dir, exp, n_runs=len(plan), swept=list(exp.grid), n_joints=first.n_joints)

@@ -31,8 +31,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--executor", choices=("local", "dask"), default="local",
                         help="local (default: this process, all cores, no network port) or dask")
     parser.add_argument("--scheduler", metavar="ADDRESS",
-                        help="a running Dask scheduler, [tcp|tls|ws|wss://]HOST:PORT (checked before anything "
-                             "runs); default: a LocalCluster on 127.0.0.1")
+                        help="a running Dask scheduler, [tcp|tls|ws|wss://]HOST:PORT (its form, and that it "
+                             "accepts a connection, are checked before anything runs); default: a LocalCluster "
+                             "on 127.0.0.1")
     parser.add_argument("--workers", type=int, metavar="N",
                         help="threads (local) or LocalCluster worker processes (dask); default one per core")
     parser.add_argument("--block-size", type=int, metavar="RUNS",
@@ -46,12 +47,16 @@ def run(args: argparse.Namespace) -> int:
     if args.scheduler is not None and args.workers is not None:
         return fail("sweep", "--workers sizes the LocalCluster; with --scheduler the cluster's own workers run")
     if args.scheduler is not None:
-        from ..sweep import scheduler_address
+        from ..sweep import scheduler_address, unreachable
 
         try:
             scheduler_address("--scheduler", args.scheduler)
         except ValueError as exc:
             return fail("sweep", exc)
+        why = unreachable(args.scheduler)
+        if why:
+            return fail("sweep", f"--scheduler {args.scheduler!r}: {why}; is a `dask scheduler` running there? "
+                                 "(nothing written)")
     if not args.out.strip():  # Path("") is the current directory
         return fail("sweep", f"--out must name a store directory, got {args.out!r}")
     for name in ("workers", "block_size"):
