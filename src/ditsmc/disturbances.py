@@ -206,8 +206,9 @@ class DisturbanceStream:
         ])
         self.load = _per_joint("load", dist.load, n, nonneg=False)
         start = dist.load_time / Ts
-        # past a float's range (load_time = 1e308 s) the load starts after any run: a step no run reaches
-        self.load_start = int(np.ceil(start - 1e-9)) if math.isfinite(start) else 2**63
+        # a load that starts after any run (load_time = 1e300 s; past a float's range for 1e308)
+        # starts at sample 2**62, which no run reaches and the compiled kernels hold as an int64
+        self.load_start = min(int(np.ceil(start - 1e-9)), 2**62) if math.isfinite(start) else 2**62
         self._torque = np.random.default_rng(torque_ss) if self.torque_sd.any() else None
         self._meas = np.random.default_rng(meas_ss) if self.meas_sd.any() else None
         self._next = 0
@@ -243,6 +244,18 @@ class DisturbanceStream:
             _scaled_normals(self._meas, self.meas_sd, noise)
         elif noise is not None:
             noise[:] = 0.0
+
+    def hand_over(self, k0: int, count: int) -> tuple[np.random.Generator | None, np.random.Generator | None]:
+        """The torque and the measurement noise generators (None: that noise is off), for a
+        compiled loop that draws samples k0 .. k0 + count - 1 itself, as :meth:`draw_into`
+        would: per sample, the torque noise ``standard_normal() * torque_sd[j]`` joint after
+        joint plus ``load`` from sample ``load_start`` on (if any), and the measurement noise
+        ``standard_normal() * meas_sd[i]`` component after component (the numbers
+        ``_fill_scaled_normals`` gives in any chunks).  Those samples count as drawn."""
+        if k0 != self._next:
+            raise ValueError(f"chunks must be drawn in order: expected k0={self._next}, got {k0}")
+        self._next = k0 + positive_int("count", count, allow_zero=True)
+        return self._torque, self._meas
 
     def siblings(self, seeds: Sequence[int]) -> list[DisturbanceStream]:
         """Streams with this one's (validated) settings, one per seed, each drawing exactly what

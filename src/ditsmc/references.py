@@ -247,7 +247,7 @@ def sample(
     n_steps = positive_int("n_steps", n_steps, allow_zero=True)
     if n_joints is not None:
         n_joints = positive_int("n_joints", n_joints)
-    t = np.arange(n_steps + 1, dtype=np.float64) * Ts  # the integers exactly, as float64 (faster than int64)
+    t = sample_times(Ts, n_steps)
     with np.errstate(all="ignore"):  # a non-finite sample is refused below, by its time
         out = reference(t)
     if not isinstance(out, (tuple, list)) or len(out) != 2:
@@ -281,6 +281,11 @@ def sample(
                          f"beyond +-{MAX_ANGLE:g} {unit}, where sin and cos of the angles lose accuracy "
                          "(ditsmc holds angles and angular velocities to that bound)")
     return t, xr
+
+
+def sample_times(Ts: float, n_steps: int) -> np.ndarray:
+    """The times :func:`sample` samples at, k Ts for k = 0..n_steps (s): ``float(k) * Ts``."""
+    return np.arange(n_steps + 1, dtype=np.float64) * Ts  # the integers exactly, as float64 (faster than int64)
 
 
 def _real_array(name: str, value: object) -> np.ndarray:
