@@ -571,16 +571,16 @@ def test_the_cli_refuses_a_duration_off_the_samples(argv, says, capsys, tmp_path
 @pytest.mark.parametrize("make, says", [
     (lambda: ditsmc.Sensor(angle_noise_std=1e308), "angle_noise_std = 1e+308 rad is beyond 100000 rad"),
     (lambda: ditsmc.Sensor(velocity_noise_std=[0.0, 2e5]), "velocity_noise_std = 200000 rad/s is beyond 100000 rad/s"),
-    (lambda: ditsmc.Disturbance(position_noise_std=1e6), "position_noise_std = 1e+06 rad is beyond 100000 rad"),
-    (lambda: ditsmc.Disturbance(velocity_noise_std=1e300), "velocity_noise_std = 1e+300 rad/s is beyond"),
 ])
-def test_noise_on_a_measured_angle_is_held_to_the_angle_bound(make, says):
+def test_a_sensors_noise_is_held_to_the_angle_bound(make, says):
     """An angle noise of 1e308 rad reached the law, which refused its state mid-run (ditsmc compare
     --angle-noise 1e308: "internal error: ValueError: x must have entries of magnitude <= 1e+150")."""
     with pytest.raises(ValueError, match="^" + re.escape(says)):
         make()
     ditsmc.Sensor(angle_noise_std=1e5)  # the bound itself is accepted
-    ditsmc.Disturbance(torque_noise_std=1e300)  # a torque is not an angle: its own overflow checks apply
+    # the Disturbance's measurement noise is not held to it: a run it drives off the floats is a
+    # run that diverged (test_simulation's test_a_run_driven_off_the_floats_stops_as_diverged...)
+    ditsmc.Disturbance(position_noise_std=1e300, torque_noise_std=1e300)
 
 
 @pytest.mark.parametrize("argv, says", [

@@ -113,9 +113,10 @@ class Disturbance:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "load_time", positive_float("load_time", self.load_time, allow_zero=True))
-        _per_joint("torque_noise_std", self.torque_noise_std, None, nonneg=True)  # vs n_joints: in stream()
-        _per_joint("position_noise_std", self.position_noise_std, None, nonneg=True, angle="rad")
-        _per_joint("velocity_noise_std", self.velocity_noise_std, None, nonneg=True, angle="rad/s")
+        # vs n_joints: in stream().  The measurement noise is not held to the angle bound (the
+        # Sensor's is): a noise that overflows the law is a run that diverged (issue 8 §1, tested)
+        for name in ("torque_noise_std", "position_noise_std", "velocity_noise_std"):
+            _per_joint(name, getattr(self, name), None, nonneg=True)
         _per_joint("load", self.load, None, nonneg=False)
 
     def sample(self, *, n_steps: int, n_joints: int, Ts: float, seed: int) -> DisturbanceSamples:
