@@ -289,8 +289,9 @@ def test_bad_batches_name_the_problem(model):
         simulate_batch([Scenario(ADITSMC(model), disturbance=0.1)], ditsmc.PaperReference(), duration=1.0)
     with pytest.raises(ValueError, match=r"^substeps = 1,000,000,000 is more than 10,000"):
         simulate_batch([Scenario(ADITSMC(model))], ditsmc.PaperReference(), duration=0.01, substeps=10**9)
-    # a transient no sample passes: refused (it scored NaN max |e| and RMS for finished runs)
-    for kw in ({"duration": 1.0}, {"duration": 1.0, "transient": 1.5}, {"duration": 0.014, "transient": 0.012}):
+    # a transient no sample passes: refused (it scored NaN max |e| and RMS for finished runs); a
+    # duration is a whole number of samples now, so the transient lies past the last one
+    for kw in ({"duration": 1.0}, {"duration": 1.0, "transient": 1.5}, {"duration": 0.02, "transient": 0.021}):
         with pytest.raises(ValueError, match=r"^transient = [\d.]+ s leaves no sample: the run ends at t = "):
             simulate_batch([Scenario(ADITSMC(model))], ditsmc.PaperReference(), **kw)
     three = ditsmc.FunctionReference(lambda t: np.zeros((t.size, 3)), n_joints=3)

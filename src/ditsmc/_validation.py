@@ -124,8 +124,8 @@ def sample_count(name: str, duration: float, Ts: float, *, ts_name: str = "Ts") 
                          f"run is {Ts:g} s")
     lo = math.floor(steps)
     raise ValueError(f"{name} = {duration:.12g} s is {steps:.12g} samples of {ts_name} = {Ts:g} s, not a whole "
-                     f"number; give {lo * Ts:.12g} s ({lo:,} samples) or {(lo + 1) * Ts:.12g} s "
-                     f"({lo + 1:,} samples)")
+                     f"number; give {lo * Ts:.12g} s ({lo:,} sample{'s' if lo != 1 else ''}) or "
+                     f"{(lo + 1) * Ts:.12g} s ({lo + 1:,} samples)")
 
 
 MAX_SUBSTEPS = 10_000
