@@ -4,12 +4,13 @@ stderr naming the file, the dotted key and what was expected, no traceback, noth
 from __future__ import annotations
 
 import math
+import re
 from pathlib import Path
 
 import pytest
 
 from ditsmc.cli import main
-from ditsmc.experiments import ConfigError, load, parse_text
+from ditsmc.experiments import ConfigError, load, parse_text, run_sweep
 from ditsmc.experiments.config import law_keys, laws
 
 GOOD = """\
@@ -158,6 +159,29 @@ MALFORMED = [
     (GOOD.replace('"ADITSMC"', '"Computed"'), "got 'Computed' (did you mean 'ComputedTorque'?)"),
     (GOOD.replace('"ADITSMC"', '"PID"\nbandwidth = 10.0') + '[sweep]\ngrid = { "controller.law" = ["PID", "ComputedTorque"] }\n',
      "sweep.grid.controller.law[1]: unknown key controller.bandwidth"),
+    # angles beyond +-1e5 rad (accepted before: sin of an angle whose ulp is ~1e284 rad), and an
+    # initial state outside the state bound (it ran and stopped at its first step)
+    (GOOD + '[reference]\nkind = "sinusoid"\namplitude = 0.5\nomega = 0.3\noffset = [0.1, 1e300]\n',
+     "reference.offset[1] = 1e+300 rad is beyond +-100000 rad, where sin and cos of the angles lose accuracy"),
+    (GOOD + '[reference]\nkind = "sinusoid"\namplitude = 0.5\nomega = 0.3\nphase = -1e6\n',
+     "reference.phase = -1e+06 rad is beyond +-100000 rad"),
+    (GOOD + '[reference]\nkind = "complex"\na = 2e5\n', "reference.a = 200000 rad is beyond +-100000 rad"),
+    (GOOD + '[reference]\nkind = "sinusoid"\namplitude = 0.5\nomega = 1e6\n',
+     "reference: reference qd1 = 500000 rad/s at t = 0 s (sample 0) is beyond +-100000 rad/s"),
+    (GOOD.replace("transient = 0.5", "transient = 0.5\nx0 = [0, 0, 0, 1e300]"),
+     "run.x0 has qd2 = 1e+300 rad/s, outside run.state_bound 1000 (the run would stop as diverged at its first step)"),
+    (GOOD.replace("transient = 0.5", "transient = 0.5\nx0 = [0, 0, 0, " + "9" * 400 + "]"),
+     "run.x0[3] must be finite, got an integer of 400 digits"),
+    # a duration that is not a whole number of samples (it was rounded without a word)
+    (GOOD.replace("duration = 2.0", "duration = 2.005"),
+     "run.duration = 2.005 s is 200.5 samples of run.Ts = 0.01 s, not a whole number; give 2 s (200 samples) or 2.01 s (201 samples)"),
+    (GOOD.replace("duration = 2.0", "duration = 2.0\nTs = 0.003"), "run.duration = 2 s is 666.666666667 samples of run.Ts = 0.003 s"),
+    (GOOD + '[sweep]\ngrid = { "run.duration" = [2.0, 2.015] }\n', "run.duration = 2.015 s is 201.5 samples"),
+    (GOOD + '[sweep]\ngrid = { "run.Ts" = [0.01, 0.03] }\n', "run.duration = 2 s is 66.6666666667 samples of run.Ts = 0.03 s"),
+    (GOOD.replace("duration = 2.0", "duration = 0.004").replace("transient = 0.5", "transient = 0.0"),
+     "run.duration=0.004 s is shorter than one sample (run.Ts=0.01 s)"),
+    # found by fuzzing the loader: "internal error: OverflowError: cannot convert float infinity to integer"
+    (GOOD.replace("duration = 2.0", "duration = 1e308"), "run.duration = 1e+308 s (10^309 samples of run.Ts = 0.01 s) needs about"),
 ]
 
 
@@ -321,3 +345,88 @@ def test_the_readme_experiment_file_is_valid() -> None:
     assert exp.base["controller"]["estimator"] == "tde" and exp.base["sensor"]["angle_noise_std"] == 0.0
     assert exp.grid == {"controller.lambda1": [0.95, 0.975], "disturbance.torque_noise_std": [0.02, 0.05]}
     assert exp.seeds == 20
+
+
+@pytest.mark.parametrize("address, why", [
+    ("notaurl", "is not a scheduler address SCHEME://HOST:PORT"),
+    ("tcp://host", "is not a scheduler address SCHEME://HOST:PORT"),
+    ("tcp://h:0", "with a port 1-65535"),
+    ("tcp://h:65536", "with a port 1-65535"),
+    ("http://h:8786", "unknown scheme 'http', expected one of tcp, tls, ws, wss"),
+    ("tcp://:8786", "has no usable host before :8786"),
+    ("tcp://::1:8786", "has no usable host before :8786"),
+    ("tcp://a b:8786", "has no usable host before :8786"),
+])
+def test_a_scheduler_that_is_not_an_address_is_refused_before_the_store(tmp_path: Path, capsys, address, why) -> None:
+    """It was refused by dask's Client once the sweep had made its store ("finished runs are kept")."""
+    exp = tmp_path / "exp.toml"
+    exp.write_text(GOOD)
+    out = tmp_path / "s"
+    assert main(["sweep", str(exp), "--out", str(out), "--executor", "dask", "--scheduler", address]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"ditsmc sweep: --scheduler {address!r}") and why in err and err.count("\n") == 1, err
+    exp_, builder = load(exp)
+    with pytest.raises(ValueError, match=f"^scheduler {re.escape(repr(address))}"):
+        run_sweep(exp_, builder, out, executor="dask", scheduler=address)
+    with pytest.raises(ValueError, match="^scheduler applies only to executor='dask'"):
+        run_sweep(exp_, builder, out, scheduler="tcp://127.0.0.1:8786")
+    with pytest.raises(ValueError, match="^executor must be 'local' or 'dask', got 'threads'"):
+        run_sweep(exp_, builder, out, executor="threads")
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("address", ["tcp://127.0.0.1:8786", "127.0.0.1:8786", "tls://sched.example.org:8786",
+                                     "ws://[::1]:1", "wss://h-1.b:65535"])
+def test_scheduler_addresses_dask_reads_are_accepted(address) -> None:
+    from distributed.comm import parse_address, parse_host_port
+
+    from ditsmc.experiments.sweep import scheduler_address
+
+    assert scheduler_address("scheduler", address) == address
+    host, port = parse_host_port(parse_address(address)[1])  # dask's own reading: the oracle
+    assert 1 <= port <= 65535 and host
+
+
+def test_fuzzed_values_the_loader_now_takes(tmp_path: Path, capsys) -> None:
+    """Found by fuzzing the loader: disturbance.load_time = 1e308 (past the end of any run) was
+    "internal error: OverflowError"; a transient of -0.0 printed "after -0 s"; a built-in
+    reference whose samples overflow printed a RuntimeWarning above its one-line refusal."""
+    exp = tmp_path / "exp.toml"
+    exp.write_text(GOOD.replace("transient = 0.5", "transient = -0.0") + "[disturbance]\nload = 5.0\nload_time = 1e308\n")
+    assert main(["run", str(exp)]) == 0
+    out = capsys.readouterr().out
+    assert ": ok; " in out and "after 0 s:" in out, out
+    plain = tmp_path / "plain.toml"
+    plain.write_text(GOOD.replace("transient = 0.5", "transient = 0.0"))
+    assert main(["run", str(plain)]) == 0
+    assert capsys.readouterr().out.split(": ", 1)[1] == out.split(": ", 1)[1]  # the load never starts
+    exp.write_text(GOOD + '[reference]\nkind = "complex"\nw2 = 1e308\n')
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)
+        assert main(["run", str(exp)]) == 2
+    assert capsys.readouterr().err == f"ditsmc run: {exp}: reference: reference is not finite at t = 0.0 s (sample 0)\n"
+
+
+def test_a_scheduler_where_nothing_listens_is_refused_before_the_store(tmp_path: Path, capsys) -> None:
+    """A well-formed address with no scheduler behind it was found by dask's Client after 30 s,
+    once the store was made (exit 1, "finished runs are kept").  The oracle: a port this test
+    has just bound and closed, so nothing listens on it."""
+    import socket
+
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        port = sock.getsockname()[1]
+    address = f"tcp://127.0.0.1:{port}"
+    exp = tmp_path / "exp.toml"
+    exp.write_text(GOOD)
+    out = tmp_path / "s"
+    assert main(["sweep", str(exp), "--out", str(out), "--executor", "dask", "--scheduler", address]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"ditsmc sweep: --scheduler {address!r}: nothing accepts a connection at {address} (") \
+        and err.endswith("is a `dask scheduler` running there? (nothing written)\n"), err
+    exp_, builder = load(exp)
+    with pytest.raises(ValueError, match=f"^scheduler {re.escape(repr(address))}: nothing accepts a connection"):
+        run_sweep(exp_, builder, out, executor="dask", scheduler=address)
+    assert not out.exists()

@@ -9,6 +9,7 @@ ends with the same ``metrics.csv``, byte for byte.
 
 from __future__ import annotations
 
+import socket
 import sys
 import time
 from collections.abc import Callable, Iterator
@@ -16,6 +17,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
 
+from .._validation import sample_count
 from ..batch import Scenario
 from ..engine import default_workers
 from .build import Builder
@@ -24,7 +26,7 @@ from .execute import Block, BlockDone, run_local
 from .plan import RunSpec, make_plan
 from .store import Store
 
-__all__ = ["SweepSummary", "block_specs", "build_block", "make_blocks", "run_sweep"]
+__all__ = ["SweepSummary", "block_specs", "build_block", "make_blocks", "run_sweep", "scheduler_address"]
 
 #: Run-steps per local block (about 1.5 s of the compiled batch on two cores): large enough to
 #: keep both cores busy, small enough that an interruption loses little and progress moves.
@@ -66,6 +68,53 @@ class SweepSummary:
                 f"{self.total - self.diverged} ok, {self.diverged} diverged; {self.seconds:.1f} s")
 
 
+#: The address schemes a Dask client connects to from a plain address (``inproc`` is in-process
+#: only, ``ucx`` needs an extra package).
+SCHEDULER_SCHEMES = ("tcp", "tls", "ws", "wss")
+
+
+def scheduler_address(name: str, value: object) -> str:
+    """``value`` if it is a Dask scheduler address ``[SCHEME://]HOST:PORT`` (SCHEME one of
+    :data:`SCHEDULER_SCHEMES`, ``tcp`` if left out; HOST a name, an IPv4 address or a bracketed
+    IPv6 one; PORT 1-65535), else a ValueError naming ``name``.
+
+    Only the form is checked, before a store is made or a run starts; whether a scheduler
+    listens there is found when the sweep connects to it (30 s at most).
+    """
+    if not isinstance(value, str):
+        raise ValueError(f"{name} must be a scheduler address SCHEME://HOST:PORT, got {value!r}")
+    example = "e.g. tcp://127.0.0.1:8786"
+    scheme, sep, rest = value.partition("://")
+    if not sep:
+        scheme, rest = "tcp", value
+    if scheme not in SCHEDULER_SCHEMES:
+        raise ValueError(f"{name} {value!r}: unknown scheme {scheme!r}, expected one of "
+                         f"{', '.join(SCHEDULER_SCHEMES)} ({example})")
+    host, colon, port = rest.rpartition(":")
+    if not colon or not port.isdigit() or not 1 <= int(port) <= 65535:
+        raise ValueError(f"{name} {value!r} is not a scheduler address SCHEME://HOST:PORT with a port "
+                         f"1-65535 ({example})")
+    bracketed = host.startswith("[") and host.endswith("]") and len(host) > 2
+    if not host or any(c.isspace() or c in "/?#@" for c in host) or (":" in host and not bracketed):
+        raise ValueError(f"{name} {value!r} has no usable host before :{port} (a name, an IPv4 address "
+                         f"or a bracketed IPv6 one; {example})")
+    return value
+
+
+def unreachable(address: str, *, timeout: float = 10.0) -> str | None:
+    """Why nothing accepts a connection at scheduler ``address`` (checked by
+    :func:`scheduler_address`), or None: a TCP connection is opened and closed at once, so a
+    scheduler that is down or a wrong port is found before a store is made (Dask's client would
+    find it after 30 s, with the store made)."""
+    rest = address.partition("://")[2] or address
+    host, _, port = rest.rpartition(":")
+    try:
+        with socket.create_connection((host.strip("[]"), int(port)), timeout=timeout):
+            return None
+    except OSError as exc:
+        return f"nothing accepts a connection at {address} ({exc.strerror or type(exc).__name__})"
+
+
 def default_block_size(n_steps: int, n_runs: int, *, executor: str, workers: int) -> int:
     local = max(2 * workers, min(MAX_BLOCK, LOCAL_BLOCK_RUN_STEPS // max(1, n_steps)))
     if executor == "local":
@@ -82,7 +131,7 @@ def block_specs(builder: Builder, specs: list[RunSpec], *, block_size: int | Non
         groups.setdefault(builder.point(spec.point).group, []).append(spec)
     for items in groups.values():
         run = builder.point(items[0].point).run
-        n_steps = int(round(run["duration"] / run["Ts"]))
+        n_steps = sample_count("run.duration", run["duration"], run["Ts"])
         size = block_size or default_block_size(n_steps, len(items), executor=executor, workers=workers)
         for a in range(0, len(items), size):
             chunk = tuple(items[a:a + size])
@@ -145,8 +194,20 @@ def run_sweep(
     ------
     StoreError
         The store was made from another experiment, or is not a store.
+    ValueError
+        An unknown ``executor``, or a ``scheduler`` that is not an address, where nothing accepts
+        a connection, or given without ``executor="dask"``; before the store is opened.
     """
     t0 = time.perf_counter()
+    if executor not in ("local", "dask"):
+        raise ValueError(f"executor must be 'local' or 'dask', got {executor!r}")
+    if scheduler is not None:
+        if executor != "dask":
+            raise ValueError(f"scheduler applies only to executor='dask', got executor={executor!r}")
+        scheduler_address("scheduler", scheduler)
+        why = unreachable(scheduler)
+        if why:
+            raise ValueError(f"scheduler {scheduler!r}: {why}; is a `dask scheduler` running there?")
     plan = make_plan(exp)
     first = builder.point(plan[0].point)
     store = Store.open(store_dir, exp, n_runs=len(plan), swept=list(exp.grid), n_joints=first.n_joints)
@@ -192,7 +253,7 @@ def run_sweep(
         elif executor == "local":
             blocks = make_blocks(builder, todo, block_size=block_size, executor=executor, workers=n_workers)
             run_local(blocks, workers=n_workers, on_done=record)
-        elif executor == "dask":
+        else:  # "dask", checked above
             from .dask_executor import Task, run_dask
 
             # a task is the experiment (plain data) and its runs: workers build arms, MuJoCo models
@@ -200,8 +261,6 @@ def run_sweep(
             tasks = (Task(key=key, exp=exp, specs=chunk) for key, chunk in
                      block_specs(builder, todo, block_size=block_size, executor=executor, workers=n_workers))
             run_dask(tasks, scheduler=scheduler, workers=workers, on_done=record, builder=builder)
-        else:
-            raise ValueError(f"executor must be 'local' or 'dask', got {executor!r}")
     finally:
         if bar is not None:
             bar.close()
