@@ -151,3 +151,18 @@ def test_the_compiled_draws_equal_numpys_and_leave_the_generator_where_numpy_wou
         b.standard_normal(out=want)
         want *= sd
         np.testing.assert_array_equal(got, want)
+
+
+@pytest.mark.parametrize("load_time", [1e300, 1e308])
+def test_a_load_that_starts_after_any_run_never_applies(load_time):
+    """load_time / Ts past a float (1e308 s) was an OverflowError, and past an int64 (1e300 s) one
+    in the compiled single-run kernel: such a load starts at sample 2**62, and the run equals the
+    run without it, bit for bit."""
+    import ditsmc
+
+    ctrl = ditsmc.ADITSMC(ditsmc.discretize(ditsmc.TwoLinkArm(), 0.01))
+    late = ditsmc.simulate(ctrl, ditsmc.PaperReference(), duration=0.5,
+                           disturbance=ditsmc.Disturbance(load=5.0, load_time=load_time))
+    none = ditsmc.simulate(ctrl, ditsmc.PaperReference(), duration=0.5)
+    assert np.array_equal(late.x, none.x) and not late.d.any()
+    assert ditsmc.Disturbance(load=5.0, load_time=load_time).stream(n_joints=2, Ts=0.01, seed=0).load_start == 2**62

@@ -25,7 +25,11 @@ def overflow(what: str, args: dict[str, Any], detail: str) -> NonFiniteResult:
         return float(np.max(np.abs(np.asarray(kv[1], dtype=float)), initial=0.0))
 
     name, value = max(args.items(), key=size)
-    return NonFiniteResult(f"{name} = {value} makes {what} overflow ({detail})")
+    arr = np.asarray(value)
+    # one line: a few entries as they are, a larger array by its shape and largest entry
+    shown = (" ".join(str(value).split()) if arr.size <= 4 else
+             f"<array of shape {arr.shape}, largest |entry| {size((name, value)):.3g}>")
+    return NonFiniteResult(f"{name} = {shown} makes {what} overflow ({detail})")
 
 
 def real_number(name: str, value: Any, *, strings: bool = True) -> float:
@@ -94,6 +98,34 @@ def positive_int(name: str, value: Any, *, allow_zero: bool = False) -> int:
     if value < 0 or (value == 0 and not allow_zero):
         raise ValueError(f"{name} must be a {kind} integer ({bound}), got {value!r}")
     return int(value)
+
+
+SAMPLE_TOLERANCE = 1e-9
+"""How far (relative) a duration may be from a whole number of sampling periods and still count
+as that number: the rounding of a decimal duration and Ts (``0.3 / 0.1`` is 2.9999999999999996)
+is ~1e-16; a duration typed 1e-9 away from a multiple is a multiple meant.  MuJoCo's timestep
+is held to Ts with the same tolerance (:meth:`ditsmc.MujocoPlant.substeps`)."""
+
+
+def sample_count(name: str, duration: float, Ts: float, *, ts_name: str = "Ts") -> int:
+    """The number of samples N of a run of ``duration`` s at ``Ts`` s: ``duration / Ts`` when it
+    is a whole number N >= 1 to :data:`SAMPLE_TOLERANCE` (relative), else a ValueError naming
+    ``name``, Ts and the two nearest durations that are (a run samples at k Ts, k = 0..N, and
+    rounding another duration silently ran a different length).  ``duration`` and ``Ts`` are
+    finite floats > 0, checked before."""
+    steps = duration / Ts
+    if not math.isfinite(steps):  # past 1.8e308 samples: exactly, and a whole number to ~1e-16 at that size
+        return round(Fraction(duration) / Fraction(Ts))  # (what memory checks then refuse)
+    k = round(steps)
+    if k >= 1 and abs(steps - k) <= SAMPLE_TOLERANCE * k:
+        return int(k)
+    if steps < 1:
+        raise ValueError(f"{name}={duration:g} s is shorter than one sample ({ts_name}={Ts:g} s); the shortest "
+                         f"run is {Ts:g} s")
+    lo = math.floor(steps)
+    raise ValueError(f"{name} = {duration:.12g} s is {steps:.12g} samples of {ts_name} = {Ts:g} s, not a whole "
+                     f"number; give {lo * Ts:.12g} s ({lo:,} sample{'s' if lo != 1 else ''}) or "
+                     f"{(lo + 1) * Ts:.12g} s ({lo + 1:,} samples)")
 
 
 MAX_SUBSTEPS = 10_000
@@ -172,6 +204,36 @@ def vector(name: str, value: Any, size: int) -> np.ndarray:
     return arr
 
 
+MAX_ANGLE = 1e5
+"""The largest |angle| (rad) and |angular velocity| (rad/s) an operating point or a reference
+may hold, and the largest ``state_bound`` the compiled engines take: their sin/cos keep 1 ulp
+below it (:mod:`ditsmc._fastmath`), and an angle of 1e5 rad is still known to 1.5e-11 rad (its
+ulp); at 1e16 rad the ulp is 2 rad and the angle says nothing about where the joint is."""
+
+
+def angle_vector(name: str, value: Any, size: int, *, unit: str = "rad") -> np.ndarray:
+    """:func:`vector`, each entry also within +-:data:`MAX_ANGLE` (else a ValueError naming ``name``)."""
+    arr = vector(name, value, size)
+    if size and np.max(np.abs(arr)) > MAX_ANGLE:
+        j = int(np.argmax(np.abs(arr)))
+        raise ValueError(f"{name}[{j}] = {arr[j]:g} {unit} is beyond +-{MAX_ANGLE:g} {unit}, where sin and cos "
+                         f"of the angles lose accuracy (ditsmc holds angles and angular velocities to that bound)")
+    return arr
+
+
+def initial_state(name: str, value: Any, n: int, state_bound: float) -> np.ndarray:
+    """An initial state ``[q, qd]`` of shape ``(2n,)``, finite and within ``state_bound`` (a run
+    started outside it would stop at its first step, or overflow), else a ValueError naming
+    ``name``."""
+    arr = vector(name, value, 2 * n)
+    j = int(np.argmax(np.abs(arr)))
+    if abs(arr[j]) > state_bound:
+        what = f"q{j + 1} = {arr[j]:g} rad" if j < n else f"qd{j - n + 1} = {arr[j]:g} rad/s"
+        raise ValueError(f"{name} has {what}, outside state_bound {state_bound:g} (the run would stop as "
+                         "diverged at its first step)")
+    return arr
+
+
 def odd_ratio(name: str, value: Any) -> Fraction:
     """Return ``value`` as a Fraction p/q with p, q odd and 0 < p/q < 1.
 
@@ -199,10 +261,11 @@ def odd_ratio(name: str, value: Any) -> Fraction:
     except (TypeError, ValueError, ZeroDivisionError, OverflowError) as exc:
         msg = str(exc) if str(exc).startswith(name) else f"{name} must be a ratio of odd integers p/q, got {value!r}"
         raise ValueError(msg) from None
+    shown = frac if len(str(frac)) <= 40 else repr(value)  # "1e300" as given, not its 301 digits
     if not 0 < frac < 1:
-        raise ValueError(f"{name} must lie in (0, 1), got {frac}")
+        raise ValueError(f"{name} must lie in (0, 1), got {shown}")
     if frac.numerator % 2 == 0 or frac.denominator % 2 == 0:
-        raise ValueError(f"{name} must be a ratio of odd integers (e.g. 17/19), got {frac}")
+        raise ValueError(f"{name} must be a ratio of odd integers (e.g. 17/19), got {shown}")
     return frac
 
 

@@ -11,6 +11,7 @@ Parameter mismatch (a payload, a wrong inertia) is not a disturbance object: giv
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -18,12 +19,12 @@ import numpy as np
 from numba import njit
 from numpy.random.bit_generator import ISeedSequence
 
-from ._validation import positive_float, positive_int, real_array, real_number, seed_value
+from ._validation import MAX_ANGLE, positive_float, positive_int, real_array, real_number, seed_value
 
 __all__ = ["Disturbance", "DisturbanceSamples", "DisturbanceStream"]
 
 
-def _per_joint(name: str, value: object, n: int | None, *, nonneg: bool) -> np.ndarray:
+def _per_joint(name: str, value: object, n: int | None, *, nonneg: bool, angle: str = "") -> np.ndarray:
     """``value`` as a finite float array of shape (n,) (a scalar applies to every joint).
 
     With ``n=None`` (when the number of joints is not known yet) any scalar or non-empty 1-D
@@ -49,6 +50,10 @@ def _per_joint(name: str, value: object, n: int | None, *, nonneg: bool) -> np.n
         raise ValueError(f"{name} must be finite and >= 0, got {arr}")
     if not np.all(np.isfinite(arr)):
         raise ValueError(f"{name} must be finite, got {arr}")
+    if angle and arr.size and np.max(np.abs(arr)) > MAX_ANGLE:  # noise on a measured angle or velocity
+        raise ValueError(f"{name} = {np.max(np.abs(arr)):g} {angle} is beyond {MAX_ANGLE:g} {angle}: the measured "
+                         "angles would be where sin and cos lose accuracy (ditsmc holds angles and angular "
+                         "velocities to +-1e5)")
     return arr
 
 
@@ -108,8 +113,10 @@ class Disturbance:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "load_time", positive_float("load_time", self.load_time, allow_zero=True))
+        # vs n_joints: in stream().  The measurement noise is not held to the angle bound (the
+        # Sensor's is): a noise that overflows the law is a run that diverged (issue 8 §1, tested)
         for name in ("torque_noise_std", "position_noise_std", "velocity_noise_std"):
-            _per_joint(name, getattr(self, name), None, nonneg=True)  # vs n_joints: in stream()
+            _per_joint(name, getattr(self, name), None, nonneg=True)
         _per_joint("load", self.load, None, nonneg=False)
 
     def sample(self, *, n_steps: int, n_joints: int, Ts: float, seed: int) -> DisturbanceSamples:
@@ -199,7 +206,10 @@ class DisturbanceStream:
             _nonneg("velocity_noise_std", dist.velocity_noise_std, n),
         ])
         self.load = _per_joint("load", dist.load, n, nonneg=False)
-        self.load_start = int(np.ceil(dist.load_time / Ts - 1e-9))
+        start = dist.load_time / Ts
+        # a load that starts after any run (load_time = 1e300 s; past a float's range for 1e308)
+        # starts at sample 2**62, which no run reaches and the compiled kernels hold as an int64
+        self.load_start = min(int(np.ceil(start - 1e-9)), 2**62) if math.isfinite(start) else 2**62
         self._torque = np.random.default_rng(torque_ss) if self.torque_sd.any() else None
         self._meas = np.random.default_rng(meas_ss) if self.meas_sd.any() else None
         self._next = 0
