@@ -37,7 +37,11 @@ _llvm.set_option("ditsmc", f"-vectorize-memory-check-threshold={MEMORY_CHECK_THR
 # benchmarks/arm_bits.py differ, all on the Panda).  LLVM also reads the width from a function
 # attribute, "prefer-vector-width" (what clang's -mprefer-vector-width sets): the paper's batch
 # kernels ask for 512 bits with it, one function at a time (engine._kernel.advance and
-# _plant_substep, controllers._compiled._control_phase, _fastmath.abs_pow: no fast-math in any).
+# _plant_substep, controllers._compiled._control_phase, _fastmath.abs_pow: no fast-math in any),
+# and so do the n-joint engine's lane kernel (engine._arm_kernel.advance_lanes) and every
+# function of the lane ABA (arms._compiled_soa: contraction only, which the width does not
+# touch).  The n-joint law's own functions keep LLVM's default width: marking advance_lanes moves
+# no bit of them (benchmarks/arm_bits.py, tests/test_soa.py, tests/test_wide_vectors.py).
 
 PREFER_512 = '"prefer-vector-width"="512"'
 """The LLVM function attribute :func:`prefer_512_bit_vectors` puts on its caller."""

@@ -6,7 +6,8 @@ algorithm (Featherstone 2008, Table 7.1, with the same 3-vector / 3x3 form, arma
 and dry friction) for W runs ("lanes") together: every scalar of the scalar kernel becomes a
 length-W vector, the joint loops and the tree's branches (joint type, principal axis, parent)
 stay outside, and the loop over lanes is innermost, so that LLVM computes four lanes per AVX2
-instruction.  The lanes share the tree's structure (parents, joint types, which revolute joints
+instruction, or eight per AVX-512 instruction where the CPU has it (every function here and the
+engine's advance_lanes ask for 512-bit vectors: :func:`ditsmc._vectorize.prefer_512_bit_vectors`).  The lanes share the tree's structure (parents, joint types, which revolute joints
 turn about a principal axis); every number of the tree (placements, axes, inertias, armature,
 damping, friction, gravity) is per lane, so runs whose plants differ only in their numbers
 (a payload sweep) share a block.  :func:`structure_key` says which trees can share one.
@@ -51,6 +52,7 @@ import numpy as np
 from numba import njit
 
 from .._fastmath import sincos
+from .._vectorize import prefer_512_bit_vectors
 from ._compiled import (
     NT,
     T_ARM,
@@ -161,6 +163,7 @@ def _rotate_principal(T, K, ti, ki, k, ci, cj, sg, W):
 @njit(**_J)
 def _kinematics_lanes(T, K, W):
     """K[:, S_R], K[:, S_P] of every lane (as ``_compiled.kinematics``)."""
+    prefer_512_bit_vectors()
     n = T.shape[0] // (NT * L) - 1
     for i in range(n):
         princ = T[(i * NT + T_PRINC) * L]
@@ -225,6 +228,7 @@ def _kinematics_lanes(T, K, W):
 def _pass1(T, K, X, W):
     """Root to tips: velocities, c, pA = v x* (I v).  Row n of K is the base: zero velocity,
     acceleration -g.  (IA starts as the body's own inertia in :func:`_pass2`.)"""
+    prefer_512_bit_vectors()
     n = T.shape[0] // (NT * L) - 1
     kb = U(n * NKS * L)
     tg = U(n * NT * L)
@@ -314,6 +318,7 @@ def _handoff(K, X, ki, W):
     parent is written to X (A, B, C, n, f: 33 fields) and added to the parent's row by
     :func:`_pass2` in a loop of its own: a loop that wrote the parent's row (at a run-time
     distance from joint i's) would need a run-time alias check for every pair of pointers."""
+    prefer_512_bit_vectors()
     for l in range(W):
         un0, un1, un2 = K[ki + U(S_U * L) + l], K[ki + U((S_U + 1) * L) + l], K[ki + U((S_U + 2) * L) + l]
         uf0, uf1, uf2 = K[ki + U((S_U + 3) * L) + l], K[ki + U((S_U + 4) * L) + l], K[ki + U((S_U + 5) * L) + l]
@@ -507,6 +512,7 @@ def _pivot_principal(T, K, X, ti, ki, k, sg, W):
 def _pivot_general(T, K, X, ti, ki, revolute, W):
     """U, D, u of a revolute joint about any axis a, U = (A a, B^T a), or a prismatic one,
     U = (B a, C a)."""
+    prefer_512_bit_vectors()
     for l in range(W):
         ax, ay, az = T[ti + U(T_AXIS * L) + l], T[ti + U((T_AXIS + 1) * L) + l], T[ti + U((T_AXIS + 2) * L) + l]
         w = K[ki + U(S_QD * L) + l]
@@ -540,6 +546,7 @@ def _pivot_general(T, K, X, ti, ki, revolute, W):
 @njit(**_J)
 def _body_inertia(T, K, ti, ki, W):
     """IA = [[Io, [h]x], [[h]x^T, m 1]], the body's own spatial inertia (a joint without children)."""
+    prefer_512_bit_vectors()
     for l in range(W):
         m = T[ti + U(T_MASS * L) + l]
         h0, h1, h2 = T[ti + U(T_H * L) + l], T[ti + U((T_H + 1) * L) + l], T[ti + U((T_H + 2) * L) + l]
@@ -566,6 +573,7 @@ def _accumulate_first(T, K, X, tp, kp, W):
     it (X), written in one go; n, f += X.  The sums the scalar kernel forms (the body's inertia
     stored, then the child's added: x + 0.0 is not folded without fast-math), without storing the
     body's inertia in pass 1 first (27 stores per joint and lane, a third of pass 1's time)."""
+    prefer_512_bit_vectors()
     for l in range(W):
         m = T[tp + U(T_MASS * L) + l]
         h0, h1, h2 = T[tp + U(T_H * L) + l], T[tp + U((T_H + 1) * L) + l], T[tp + U((T_H + 2) * L) + l]
@@ -606,6 +614,7 @@ def _accumulate_first(T, K, X, tp, kp, W):
 @njit(**_J)
 def _accumulate(K, X, kp, W):
     """The parent's row += what joint i hands it (X: A, B, C, then n, f)."""
+    prefer_512_bit_vectors()
     for j in range(27):
         a = kp + U((S_IA + j) * L)
         b = U(j * L)
@@ -623,6 +632,7 @@ def _pass2(T, K, X, W):
     """Tips to root: U, D, u of each joint, its articulated inertia and bias force handed to the
     parent (:func:`_handoff`, :func:`_accumulate`).  Scratch row ``X_OK`` becomes 0 where a pivot D is
     not positive."""
+    prefer_512_bit_vectors()
     n = T.shape[0] // (NT * L) - 1
     for i in range(n):
         K[U((i * NKS + S_INIT) * L)] = 0.0
@@ -658,6 +668,7 @@ def _pass2(T, K, X, W):
 @njit(**_J)
 def _pass3(T, K, X, W):
     """Root to tips: accelerations (the base row n holds -g)."""
+    prefer_512_bit_vectors()
     n = T.shape[0] // (NT * L) - 1
     for i in range(n):
         par = int(T[(i * NT + T_PARENT) * L])
@@ -706,6 +717,7 @@ def _pass3(T, K, X, W):
 def _lanes_in(q, qd, tau, K, X, W, Wp):
     """q, qd, tau of the W lanes into the workspace, lanes W..Wp zero (a valid state of the padding
     lanes' trees, see :func:`lane_trees`), and the scratch row X_OK to 1."""
+    prefer_512_bit_vectors()
     n = q.shape[0]
     for i in range(n):
         ki = U(i * NKS * L)
@@ -725,6 +737,7 @@ def _lanes_in(q, qd, tau, K, X, W, Wp):
 @njit(**_J)
 def _lanes_out(K, X, qdd, ok, W):
     """qdd and ok of the W lanes from the workspace."""
+    prefer_512_bit_vectors()
     n = qdd.shape[0]
     for i in range(n):
         ki = U(i * NKS * L)
@@ -750,6 +763,7 @@ def aba_lanes(T, q, qd, tau, K, X, qdd, ok):
     ok : (LANES,) -- set to 0.0 in the lanes where a pivot D is not positive (M + diag a is not
         positive definite there; that lane's qdd is meaningless); other lanes left as they were
     """
+    prefer_512_bit_vectors()
     W = U(q.shape[1])
     Wp = (W + U(V - 1)) // U(V) * U(V)
     # every field of K and X starts on a 64-byte boundary (a cache line; a 512-bit load or store

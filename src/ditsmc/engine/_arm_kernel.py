@@ -48,6 +48,7 @@ from ..controllers._compiled_arm import (  # noqa: F401 -- the parameter row's l
 )
 
 # status codes: the two-link kernel's, so that one chunk loop (engine.drive_chunks) reads both
+from .._vectorize import prefer_512_bit_vectors
 from ._kernel import OK, STATE_BOUND, STATE_NONFINITE, TORQUE_NONFINITE
 
 # accumulators: squared error, IAFV, samples, late samples; then per joint max |e|, late e^2, clips
@@ -235,6 +236,7 @@ def advance_lanes(k0, k1, P, TM, TL, S, status, stop, aux, acc, XR, D, NZ, Ts, s
     Parameters as :func:`advance`, except ``TL`` -- the plants' lane table
     (:func:`ditsmc.arms._compiled_soa.lane_trees`, W columns) in place of ``TP``.
     """
+    prefer_512_bit_vectors()
     W = S.shape[0]
     n = TM.shape[1] - 1
     m = 2 * n
