@@ -88,7 +88,7 @@ def describe_width() -> str:
     if "-prefer-256-bit" in features.split(","):
         return "512-bit vectors in every kernel (-prefer-256-bit in NUMBA_CPU_FEATURES)"
     if wants_512_bit(features):
-        return "512-bit vectors in the paper's batch kernels (AVX-512; prefer-vector-width=512)"
+        return "512-bit vectors in the paper's batch kernels and the n-joint lane kernel (AVX-512; prefer-vector-width=512)"
     if "+avx512f" in features.split(","):
         return "256-bit vectors (+prefer-256-bit in NUMBA_CPU_FEATURES)"
     return "LLVM's default vector width (no AVX-512)"
