@@ -16,22 +16,17 @@ import dataclasses
 import numpy as np
 import pinocchio as pin
 import pytest
-from test_rigid_body import ARMS, random_arm, random_spec, shipped
+import test_rigid_body
+from test_rigid_body import random_arm, random_spec, shipped
 
 from ditsmc.arms import ChainSpec, load_arm, write_mjcf
 from ditsmc.arms import _compiled as rb
 from ditsmc.arms import _compiled_soa as soa
 
+arm = test_rigid_body.arm  # the same fixture: every shipped arm and random chains of 1-8 joints
+
 TOL = 1e-10
 N_STATES = 200  # per arm, in blocks of LANES
-
-
-@pytest.fixture(scope="module", params=ARMS, ids=[f"{k}-{v}" for k, v in ARMS])
-def arm(request, tmp_path_factory):
-    kind, arg = request.param
-    if kind == "shipped":
-        return shipped(arg)
-    return random_arm(tmp_path_factory, arg, principal=kind == "principal")
 
 
 def lanes(T, q, qd, tau):

@@ -28,6 +28,7 @@ import math
 import numpy as np
 from numba import njit
 
+from .._vectorize import prefer_512_bit_vectors
 from ..arms import _compiled as rb
 from ..arms import _compiled_soa as soa
 from ..controllers._compiled_arm import (  # noqa: F401 -- the parameter row's layout, re-exported
@@ -48,7 +49,6 @@ from ..controllers._compiled_arm import (  # noqa: F401 -- the parameter row's l
 )
 
 # status codes: the two-link kernel's, so that one chunk loop (engine.drive_chunks) reads both
-from .._vectorize import prefer_512_bit_vectors
 from ._kernel import OK, STATE_BOUND, STATE_NONFINITE, TORQUE_NONFINITE
 
 # accumulators: squared error, IAFV, samples, late samples; then per joint max |e|, late e^2, clips
