@@ -20,6 +20,9 @@ from ditsmc import Disturbance, PaperReference
 from ditsmc import claims_map as cm
 from ditsmc._outdir import STORES, check
 from ditsmc.batch import Scenario, simulate_batch
+from ditsmc.claims_map import hook as cm_hook
+from ditsmc.claims_map import text as cm_text
+from ditsmc.claims_map import verdicts as cm_verdicts
 from ditsmc.cli import main
 from ditsmc.experiments import Store
 from ditsmc.paper import make_controller
@@ -386,7 +389,8 @@ def test_reproduces_hook_removes_its_sibling_after_the_block_and_on_error(tmp_pa
         assert root.parent == tmp_path and root.name.startswith(".paper.") and root.name.endswith(".partial")
         return study
 
-    monkeypatch.setattr(cm, "with_claims_map", fake)
+    # where swept_beside looks it up: replaced on the package, the real map would run
+    monkeypatch.setattr(cm_hook, "with_claims_map", fake)
     study = types.SimpleNamespace(settings=types.SimpleNamespace(horizon=500.0, transient=20.0, seed=0),
                                   claims_map=types.SimpleNamespace(summary_line=lambda: "x"))
     with cm.swept_beside(study, tmp_path / "paper") as got:
@@ -427,13 +431,13 @@ def test_figures_drawn_a_few_at_a_time_are_those_drawn_all_at_once(planted, tmp_
 def test_the_settings_sentence_warns_from_the_numbers():
     """Coverage of the 250 s period after the transient: 0.01 s is 0.004 %; 2^-4 = 0.0625 >= 0.05
     cannot be significant, 2^-5 = 0.03125 can; the defaults (100 s = 40 %, 2^-20) do not warn."""
-    short = cm._adequacy(cm.MapSettings(duration=0.02, transient=0.01, seeds=20))
+    short = cm_text._adequacy(cm.MapSettings(duration=0.02, transient=0.01, seeds=20))
     assert "**Caution:** 0.01 s after the transient cover only 0.004 % of the reference's 250 s period" in short
     assert "can be detected" in short and short.count("Caution") == 1
-    few = cm._adequacy(cm.MapSettings(seeds=4))
+    few = cm_text._adequacy(cm.MapSettings(seeds=4))
     assert "2^-4 (0.062) >= α = 0.05, so no ordering can be significant" in few and "40 %" in few
-    assert "Caution" not in cm._adequacy(cm.MapSettings(seeds=5))
-    default = cm._adequacy(cm.MapSettings())
+    assert "Caution" not in cm_text._adequacy(cm.MapSettings(seeds=5))
+    default = cm_text._adequacy(cm.MapSettings())
     assert "Caution" not in default and "cover 40 % of the reference's 250 s period" in default
 
 
@@ -449,14 +453,14 @@ def test_multiple_comparisons_are_counted_and_bonferroni_applied_to_the_p_values
     (the IAFVs are equal, not established either way; the headline's "holds" needs no test)."""
     r = np.arange(8.0)
     cmap = _one_point_map(planted, _point(1.0 + r, 2.0 + r, 3.0 + r))
-    assert cm._tests_of(cmap) == 9 and cm.bonferroni_changes(cmap) == []
-    assert "Under Bonferroni (α / 9 = 0.0056 per test) no verdict would change." in cm._multiplicity(cmap)
-    assert "1 points × 5 claims (9 signed-rank tests" in cm._multiplicity(cmap)
+    assert cm_text._tests_of(cmap) == 9 and cm.bonferroni_changes(cmap) == []
+    assert "Under Bonferroni (α / 9 = 0.0056 per test) no verdict would change." in cm_text._multiplicity(cmap)
+    assert "1 points × 5 claims (9 signed-rank tests" in cm_text._multiplicity(cmap)
     r = np.arange(6.0)
     cmap = _one_point_map(planted, _point(1.0 + r, 2.0 + r, 3.0 + r))
     assert cm.bonferroni_changes(cmap) == [("h", 1.0, "mse_aditsmc_best", "holds", "not established"),
                                            ("h", 1.0, "mse_dsmc_worst", "holds", "not established")]
-    assert "2 verdicts would change" in cm._multiplicity(cmap)
+    assert "2 verdicts would change" in cm_text._multiplicity(cmap)
 
 
 def test_judging_again_at_another_alpha_reuses_the_tests_and_gives_what_judging_afresh_gives(monkeypatch):
@@ -470,7 +474,8 @@ def test_judging_again_at_another_alpha_reuses_the_tests_and_gives_what_judging_
         first = cm.judge(d, SMALL)
         fresh = cm.judge(d, SMALL, alpha=0.05 / 9)
         with monkeypatch.context() as m:
-            m.setattr(cm, "paired_test", lambda *a, **k: pytest.fail("a test computed again"))
+            # where judge looks it up (verdicts; the package does not re-export paired_test)
+            m.setattr(cm_verdicts, "paired_test", lambda *a, **k: pytest.fail("a test computed again"))
             again = cm.judge(d, SMALL, alpha=0.05 / 9, known=first)
         assert again == fresh
 
@@ -518,3 +523,28 @@ def test_a_full_disk_while_the_map_runs_is_a_write_failure(tmp_path, monkeypatch
     err = capsys.readouterr().err
     assert "could not write --out" in err and "No space left on device" in err and "internal error" not in err
     assert not out.exists() and list(tmp_path.iterdir()) == []  # nothing half-written, no sibling left
+
+
+def test_the_stages_import_only_earlier_ones_and_neither_matplotlib_nor_scipy_stats():
+    """The subpackage reads as the data flows: each module imports, when it is imported, only the
+    stages before it (so no circle), and importing the package in a fresh process loads neither
+    matplotlib (imported by draw) nor scipy.stats."""
+    import ast
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    import ditsmc
+
+    order = ["definition", "sweeps", "verdicts", "reading", "text", "drawing", "hook"]
+    here = Path(cm.__file__).parent
+    assert sorted(p.stem for p in here.glob("*.py")) == sorted(["__init__", *order])
+    for i, name in enumerate(order):
+        tree = ast.parse((here / f"{name}.py").read_text())
+        siblings = {n.module for n in tree.body if isinstance(n, ast.ImportFrom) and n.level == 1}
+        assert siblings <= set(order[:i]), (name, siblings - set(order[:i]))
+    code = "import sys, ditsmc.claims_map; print([m for m in ('matplotlib', 'scipy.stats') if m in sys.modules])"
+    env = {**os.environ, "PYTHONPATH": str(Path(ditsmc.__file__).parents[1])}
+    assert subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
+                          check=True).stdout.strip() == "[]"
