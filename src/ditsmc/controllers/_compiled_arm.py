@@ -20,8 +20,11 @@ With ``linearization="reference"`` (the closed-form case) A is the double integr
 B = [Ts^2/2 M^-1; Ts M^-1] with M = M_model(q_r(k)) from the compiled CRBA
 (:mod:`ditsmc.arms._compiled`), so that S B = diag(cS Ts^2/2 + vS Ts) M^-1 and
 u = M (rhs / d) needs no factorization; M^-1 u is rhs / d, and a Cholesky solve only where the
-torque was clipped (or for D_hat(0) from G).  With ``"fixed"`` A, B and (S B)^-1 come with the
-parameters.
+torque was clipped (or for D_hat(0) from G).  M is computed again only when its inputs change:
+:func:`control` keeps the last one with its key (model group, q_r(k) bit for bit), so that the
+runs of a batch block, which share the reference, share one CRBA per sample after the start-up
+fade (a departure in cost only: the same bits).  With ``"fixed"`` A, B and (S B)^-1 come with
+the parameters.
 
 :meth:`SlidingModeController.step` calls :func:`contract_step` here for a controller whose model
 is a stock :class:`~ditsmc.arms.RigidBodyArm`; the arm engine (:mod:`ditsmc.engine._arm_kernel`)
@@ -61,7 +64,9 @@ __all__ = ["contract_step", "control", "law_params", "n_params", "n_state", "off
 
 # law/run header of the parameter row; per-joint blocks follow from H_END.  H_BOUND and H_LATE
 # are the engine's (state bound, first sample of the late-error metrics), unused by the law.
-(H_VS, H_ALPHA, H_W, H_LINREF, H_SAT, H_DGRAV, H_FADE, H_BOUND, H_LATE) = range(9)
+# H_MGROUP: the run's model group for the reuse of M_model(q_r) (control's docstring), set by the
+# engine and by step_array; law_params leaves it -1 (never reused)
+(H_VS, H_ALPHA, H_W, H_LINREF, H_SAT, H_DGRAV, H_FADE, H_BOUND, H_LATE, H_MGROUP) = range(10)
 H_END = 16
 
 
@@ -113,7 +118,8 @@ def _per_joint(value, n: int) -> np.ndarray:
 
 
 def law_params(controller) -> np.ndarray:
-    """The parameter row (n_params(n),) of a built controller; H_BOUND and H_LATE left 0."""
+    """The parameter row (n_params(n),) of a built controller; H_BOUND and H_LATE left 0, H_MGROUP
+    -1 (M never reused: the caller that knows which runs share a model tree sets it)."""
     reason = unsupported_reason(controller)
     if reason:
         raise ValueError(reason)
@@ -132,6 +138,7 @@ def law_params(controller) -> np.ndarray:
     p[H_SAT] = 0.0 if limits is None else 1.0
     p[H_DGRAV] = 1.0 if controller.d_hat0 == "gravity" else 0.0
     p[H_FADE] = controller.startup_time
+    p[H_MGROUP] = -1.0
     p[o_cs:o_cs + n] = 1.0 if literal else _per_joint(controller.c, n)
     p[o_l1:o_l1 + n] = _per_joint(form["l1"], n)
     p[o_l2:o_l2 + n] = _per_joint(form["l2"], n)
@@ -146,8 +153,15 @@ def law_params(controller) -> np.ndarray:
 
 
 @njit(cache=True, nogil=True, error_model="numpy", no_cfunc_wrapper=True)
-def control(k, P, Tm, S, xm, xr, xn, Ts, K, Mm, Mw, zero, out_u, out_rec, ax, bu, y, tmp):
+def control(k, P, Tm, S, xm, xr, xn, Ts, K, Mm, Mw, Mk, zero, out_u, out_rec, ax, bu, y, tmp):
     """u(k) of the law in the module docstring for one run; S (memory) updated.
+
+    With ``linearization="reference"``, M = M_model(q_r(k)) is reused from ``Mm`` when it was
+    computed there for the same inputs: the same model group (``P[H_MGROUP]``, >= 0; runs share a
+    group only if their packed model trees are byte-equal) and a faded q_r(k) equal bit for bit
+    (``==`` and, for zeros, the sign; NaN never equals, so it is recomputed).  The CRBA is a
+    function of those bits only, so reuse gives the bits a fresh CRBA would.  In a batch block
+    the runs share the reference, so after the start-up fade one CRBA per sample serves the block.
 
     Parameters
     ----------
@@ -158,7 +172,10 @@ def control(k, P, Tm, S, xm, xr, xn, Ts, K, Mm, Mw, zero, out_u, out_rec, ax, bu
     S : (n_state(n),) float64 -- memory, updated: E, x_pred, the fade's offset (not u(k-1) or
         the has-previous flag, which the caller sets once the step is kept)
     xm, xr, xn : (2n,) -- measured state, x_r(k), x_r(k+1)
-    K : (n, NK), Mm, Mw : (n, n), zero : (n,) zeros -- scratch
+    K : (n, NK), Mw : (n, n), zero : (n,) zeros -- scratch
+    Mm : (n, n), Mk : (n + 1,) -- M_model(q_r) and its key, updated: Mk[0] the model group the
+        M in Mm was computed for (-1: none, so Mk starts at -1), Mk[1:] its q_r.  Only this
+        function writes them; they must be reset to -1 (Mk[0]) when Tm changes within a group.
     out_u : (n,) -- u(k)
     out_rec : (8n,) -- sigma, s, E, beta_hat, J, D_hat (2n), clipped (0/1)
     ax : (2n,), bu, y : (n,), tmp : (4n,) -- scratch
@@ -199,8 +216,23 @@ def control(k, P, Tm, S, xm, xr, xn, Ts, K, Mm, Mw, zero, out_u, out_rec, ax, bu
     half_ts2 = 0.5 * Ts * Ts
     # A x: double integrator (reference) or the fixed A
     if linref:
-        kinematics(Tm, tmp, K)  # reads q_r(k) = tmp[:n]
-        _crba_after_kinematics(Tm, K, Mm)
+        g = P[H_MGROUP]
+        fresh = g < 0.0 or Mk[0] != g
+        if not fresh:
+            for i in range(n):
+                a = tmp[i]
+                b = Mk[1 + i]
+                # bit for bit: == is false for NaN, true for 0.0 == -0.0 (the sign then decides)
+                if a != b or (a == 0.0 and math.copysign(1.0, a) != math.copysign(1.0, b)):
+                    fresh = True
+                    break
+        if fresh:
+            # K holds nothing else of this call's: D_hat(0) from G runs its own kinematics
+            kinematics(Tm, tmp, K)  # reads q_r(k) = tmp[:n]
+            _crba_after_kinematics(Tm, K, Mm)
+            for i in range(n):
+                Mk[1 + i] = tmp[i]
+            Mk[0] = g if g >= 0.0 else -1.0
         for i in range(n):
             ax[i] = xm[i] + Ts * xm[n + i]
             ax[n + i] = xm[n + i]
@@ -312,7 +344,8 @@ B_TS, B_K, B_P = 0, 1, 2
 
 
 def blob_layout(n: int) -> tuple[int, ...]:
-    """Start of each block of :func:`contract_step`'s array, and its length: P, T, S, I, W, K, M2, end."""
+    """Start of each block of :func:`contract_step`'s array, and its length: P, T, S, I, W, K, M2
+    (Mm, Mw), Mk, end."""
     return _blob_layout.py_func(n)
 
 
@@ -324,17 +357,20 @@ def _blob_layout(n):
     o_W = o_I + 8 * n
     o_K = o_W + 8 * n + 2 + 17 * n
     o_M = o_K + n * NK
-    return B_P, o_T, o_S, o_I, o_W, o_K, o_M, o_M + 2 * n * n
+    o_Mk = o_M + 2 * n * n
+    return B_P, o_T, o_S, o_I, o_W, o_K, o_M, o_Mk, o_Mk + n + 1
 
 
 def step_array(controller) -> np.ndarray:
     """:func:`contract_step`'s array for a controller, as after ``reset()``."""
     n = controller.n_joints
-    o_P, o_T, o_S, _, _, _, _, end = blob_layout(n)
+    o_P, o_T, o_S, _, _, _, _, o_Mk, end = blob_layout(n)
     B = np.zeros(end)
     B[B_TS] = controller.Ts
     B[o_P:o_T] = law_params(controller)
+    B[o_P + H_MGROUP] = 0.0  # one model tree per array: M_model(q_r) reused while q_r repeats
     B[o_T:o_S] = packed_tree(controller.model.arm).ravel()
+    B[o_Mk] = -1.0  # no M computed yet
     return B
 
 
@@ -347,7 +383,8 @@ def contract_step(x, xr, xn, B):
     x, xr, xn : (2n,) float64 -- measurement, x_r(k), x_r(k+1)
     B : float64 array of :func:`step_array` -- Ts, k, the law's parameters, the model's packed
         tree, the memory S (its first 2n entries hold the last accepted measurement), the
-        internals I of the last accepted step (``control``'s ``out_rec``), scratch
+        internals I of the last accepted step (``control``'s ``out_rec``), scratch, and
+        M_model(q_r) with its key (``control``'s Mm, Mk: reused while q_r(k) repeats bit for bit)
 
     Returns ``(code, u)``.  ``code == STEP_OK``: u(k), shape (n,), and ``B`` holds this step
     (k + 1, S, I).  Otherwise the call is refused and ``B``'s k, S and I are exactly as before
@@ -361,7 +398,7 @@ def contract_step(x, xr, xn, B):
     code = refused_measurement(x, xr, xn)
     if code != STEP_OK:
         return code, u
-    o_P, o_T, o_S, o_I, o_W, o_K, o_M, end = _blob_layout(n)
+    o_P, o_T, o_S, o_I, o_W, o_K, o_M, o_Mk, end = _blob_layout(n)
     P = B[o_P:o_T]
     Tm = B[o_T:o_S].reshape((n + 1, NT))
     S = B[o_S:o_I]
@@ -369,7 +406,8 @@ def contract_step(x, xr, xn, B):
     W = B[o_W:o_K]
     K = B[o_K:o_M].reshape((n, NK))
     Mm = B[o_M:o_M + n * n].reshape((n, n))
-    Mw = B[o_M + n * n:end].reshape((n, n))
+    Mw = B[o_M + n * n:o_Mk].reshape((n, n))
+    Mk = B[o_Mk:end]
     ns = S.shape[0]
     S2 = W[:ns]
     for i in range(ns):
@@ -390,7 +428,7 @@ def contract_step(x, xr, xn, B):
     rec = W[a:a + 8 * n]
     for i in range(n):
         zero[i] = 0.0
-    control(int(B[B_K]), P, Tm, S2, S2[:m], xr, xn, B[B_TS], K, Mm, Mw, zero, u, rec, ax, bu, y, tmp)
+    control(int(B[B_K]), P, Tm, S2, S2[:m], xr, xn, B[B_TS], K, Mm, Mw, Mk, zero, u, rec, ax, bu, y, tmp)
     for i in range(n):
         if not math.isfinite(u[i]):
             return STEP_OVERFLOW, u

@@ -39,6 +39,7 @@ from ..controllers._compiled_arm import (  # noqa: F401 -- the parameter row's l
     H_FADE,
     H_LATE,
     H_LINREF,
+    H_MGROUP,
     H_SAT,
     H_VS,
     H_W,
@@ -107,7 +108,8 @@ def advance(k0, k1, P, TM, TP, S, status, stop, aux, acc, XR, D, NZ, Ts, substep
 
     Parameters
     ----------
-    P : (R, n_params(n)) float64
+    P : (R, n_params(n)) float64 -- H_MGROUP: runs of one group (>= 0) have byte-equal model
+        trees and share M_model(q_r) where their q_r(k) are equal (:func:`control`); -1: never
     TM, TP : (R, n + 1, NT) float64 -- packed model and plant trees
     S : (R, n_state(n)) float64, updated (plant state in the first 2n entries)
     status, stop : (R,) int64, updated
@@ -126,6 +128,7 @@ def advance(k0, k1, P, TM, TP, S, status, stop, aux, acc, XR, D, NZ, Ts, substep
     K = np.zeros((n, rb.NK))
     Mm = np.zeros((n, n))
     Mw = np.zeros((n, n))
+    Mk = np.full(n + 1, -1.0)  # the key of the M_model(q_r) in Mm (control): none yet
     zero = np.zeros(n)
     u = np.zeros(n)
     tau = np.zeros(n)
@@ -155,7 +158,7 @@ def advance(k0, k1, P, TM, TP, S, status, stop, aux, acc, XR, D, NZ, Ts, substep
                 xm[i] = x[i] + NZ[r, j, i] if has_noise else x[i]
                 xr0[i] = XR[k, i]
                 xr1[i] = XR[k + 1, i]
-            control(k, Pr, Tmr, Sr, xm, xr0, xr1, Ts, K, Mm, Mw, zero, u, inner, ax, bu, y, tmp)
+            control(k, Pr, Tmr, Sr, xm, xr0, xr1, Ts, K, Mm, Mw, Mk, zero, u, inner, ax, bu, y, tmp)
             finite = True
             for i in range(n):
                 if not math.isfinite(u[i]):
@@ -246,6 +249,7 @@ def advance_lanes(k0, k1, P, TM, TL, S, status, stop, aux, acc, XR, D, NZ, Ts, s
     K = np.zeros((n, rb.NK))
     Mm = np.zeros((n, n))
     Mw = np.zeros((n, n))
+    Mk = np.full(n + 1, -1.0)  # the key of the M_model(q_r) in Mm (control): none yet
     zero = np.zeros(n)
     u = np.zeros(n)
     xm = np.zeros(m)
@@ -277,7 +281,7 @@ def advance_lanes(k0, k1, P, TM, TL, S, status, stop, aux, acc, XR, D, NZ, Ts, s
             late = Pr[H_LATE]
             for i in range(m):
                 xm[i] = xr_[i] + NZ[r, j, i] if has_noise else xr_[i]
-            control(k, Pr, TM[r], Sr, xm, XR[k], XR[k + 1], Ts, K, Mm, Mw, zero, u, inner, ax, bu, y, tmp)
+            control(k, Pr, TM[r], Sr, xm, XR[k], XR[k + 1], Ts, K, Mm, Mw, Mk, zero, u, inner, ax, bu, y, tmp)
             finite = True
             for i in range(n):
                 if not math.isfinite(u[i]):
@@ -397,4 +401,4 @@ def compile_in_two_processes(n: int) -> bool:
     return compile_beside(
         lambda: rb.aba_x.compile(sig(T, vm, vn, K, np.zeros(4 * m), n)),
         lambda: control.compile(sig(0, np.zeros(n_params(n)), T, np.zeros(n_state(n)), vm, vm, vm, 0.01, K, M,
-                                    M, vn, vn, np.zeros(8 * n), vm, vn, vn, np.zeros(2 * m))))
+                                    M, np.zeros(n + 1), vn, vn, np.zeros(8 * n), vm, vn, vn, np.zeros(2 * m))))

@@ -116,7 +116,9 @@ def run_arm_block(P: np.ndarray, TM: np.ndarray, TP: np.ndarray, x0: np.ndarray,
     stop = np.full(R, n_steps, dtype=np.int64)
     aux = np.zeros((R, 2))
     acc = np.zeros((R, AK.n_acc(n)))
-    P, TM, TP, xr = (kernel_array(a) for a in (P, TM, TP, xr))
+    TM, TP, xr = (kernel_array(a) for a in (TM, TP, xr))
+    P = np.array(P, dtype=np.float64, order="C")  # a copy: the caller's rows keep their H_MGROUP
+    P[:, AK.H_MGROUP] = model_groups(TM)
     groups = lane_groups(TP)
     if groups is None:
         announce_compile(AK.advance, "the arm engine", "about 10 s")
@@ -140,6 +142,16 @@ def run_arm_block(P: np.ndarray, TM: np.ndarray, TP: np.ndarray, x0: np.ndarray,
                                           n_torque=n, width=11 * n, record=record)
     return ArmBlockOutput(status=status, stop=stop, aux=aux, acc=acc, last_u=S[:, 5 * n:6 * n].copy(),
                           rec=rec_all, d=d_all, last_d=last_d)
+
+
+def model_groups(TM: np.ndarray) -> np.ndarray:
+    """Model group of each of R runs (R,) float64, 0, 1, ... in order of first appearance: runs
+    whose packed model trees ``TM[r]`` are byte-equal share a group, so that the law reuses one
+    M_model(q_r) for them where their faded references are equal bit for bit
+    (:func:`ditsmc.controllers._compiled_arm.control`, ``H_MGROUP``).  Bytes, not values: a -0.0
+    for a 0.0 only splits a group (a missed reuse, never a wrong one)."""
+    seen: dict[bytes, int] = {}
+    return np.array([seen.setdefault(TM[r].tobytes(), len(seen)) for r in range(TM.shape[0])], dtype=float)
 
 
 MIN_LANES = 4  # below, the lanes' loop overheads cost more than the scalar kernel (RESULTS.md)
