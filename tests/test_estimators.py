@@ -129,27 +129,47 @@ def _digest(r):
     return hashlib.sha256(np.ascontiguousarray(r.u).tobytes() + np.ascontiguousarray(r.x).tobytes()).hexdigest()[:16]
 
 
-# Recorded before estimators were pluggable (commit 3dfcb89 of branch mjplant): u and x of 5 s runs.
-BEFORE = {("ADITSMC", "compiled"): "b9f0ede76ea5babc", ("ADITSMC", "python"): "d4f150a0c5c76c07",
-          ("DITSMC", "compiled"): "532b7bf6142e27cf", ("DITSMC", "python"): "341ac5998a018c81",
-          ("DSMC", "compiled"): "cd024da652bfaec0", ("DSMC", "python"): "54694405e597ec81"}
+# Recorded before estimators were pluggable (commit 3dfcb89 of branch mjplant): u and x of 5 s runs on the
+# compiled engine, whose bits do not depend on the CPU (numba's code; the same digests on an Intel Xeon
+# and an AMD EPYC).  The Python engine's bits do: NumPy's and OpenBLAS's kernels are picked by CPU (its
+# digests recorded on the Xeon differ on the EPYC), so it is held to the compiled run instead, to the
+# engines' tolerance: measured 2e-14 rad and 2e-11 N*m (of 245) apart over these runs.
+BEFORE = {"ADITSMC": "b9f0ede76ea5babc", "DITSMC": "532b7bf6142e27cf", "DSMC": "cd024da652bfaec0"}
+_NOISE = dict(torque_noise_std=0.039, position_noise_std=1e-4)
 
 
-@pytest.mark.parametrize("name,engine", sorted(BEFORE))
-def test_tde_is_bit_identical_to_before(name, engine):
-    c = make_controller(name, estimator="tde")
-    r = ditsmc.simulate(c, setup("paper").reference, duration=5.0, seed=3, engine=engine,
-                        disturbance=ditsmc.Disturbance(torque_noise_std=0.039, position_noise_std=1e-4))
-    assert _digest(r) == BEFORE[(name, engine)]
+@pytest.mark.parametrize("name", sorted(BEFORE))
+def test_tde_is_bit_identical_to_before_and_the_python_engine_within_1e_12(name):
+    runs = {engine: ditsmc.simulate(make_controller(name, estimator="tde"), setup("paper").reference, duration=5.0,
+                                    seed=3, engine=engine, disturbance=ditsmc.Disturbance(**_NOISE))
+            for engine in ("compiled", "python")}
+    assert _digest(runs["compiled"]) == BEFORE[name]
+    np.testing.assert_allclose(runs["python"].x, runs["compiled"].x, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(runs["python"].u, runs["compiled"].u, rtol=0, atol=1e-9)
 
 
-def test_tde_bit_identical_with_gravity_start_and_per_joint_gains():
-    for kw, digest in (({"d_hat0": "gravity"}, "eb37de9b34ce1f57"),
-                       ({"c": [20.0, 15.0], "startup_time": 1.0}, "4bf59b8ce4d45952")):
-        c = make_controller("ADITSMC", **kw)
-        r = ditsmc.simulate(c, setup("paper").reference, duration=5.0, x0=[0.1, 0.9, 0, 0], seed=3, engine="python",
-                            disturbance=ditsmc.Disturbance(torque_noise_std=0.039, position_noise_std=1e-4))
-        assert _digest(r) == digest, kw
+# The Python engine only (the compiled paper's-arm kernel takes neither): x at 5 s, u at samples 0, 1
+# and the last, and sum |u|, recorded on the EPYC and held to 1e-9 relative -- far above the 1e-14 that
+# separates CPUs, far below any change of the law (dropping D_hat(0) = -B G moves u(0) by 190 N*m).
+GRAVITY_AND_PER_JOINT = (
+    ({"d_hat0": "gravity"},
+     [0.12465078519481591, 0.9926676856518815, 0.023765020238036536, -0.0034909107217453725],
+     [172.0452593349492, 43.54890213804018, 169.95765722337828, 40.414673207141306, 188.98402223213185,
+      40.715945968248526], 115258.86023889133),
+    ({"c": [20.0, 15.0], "startup_time": 1.0},
+     [0.1251280147245331, 0.9921960920028938, 0.023834940187011322, -0.003604052135098523],
+     [15.933529329334007, 6.998834436118591, 244.85927506636557, 63.51754961513113, 188.23086616872754,
+      40.228817666170656], 115256.329900194),
+)
+
+
+@pytest.mark.parametrize(("kw", "x_end", "u_at", "u_abs_sum"), GRAVITY_AND_PER_JOINT, ids=("gravity", "per-joint"))
+def test_tde_with_gravity_start_and_per_joint_gains_as_recorded(kw, x_end, u_at, u_abs_sum):
+    r = ditsmc.simulate(make_controller("ADITSMC", **kw), setup("paper").reference, duration=5.0, x0=[0.1, 0.9, 0, 0],
+                        seed=3, engine="python", disturbance=ditsmc.Disturbance(**_NOISE))
+    np.testing.assert_allclose(r.x[-1], x_end, rtol=1e-9)
+    np.testing.assert_allclose(r.u[[0, 1, -1]].ravel(), u_at, rtol=1e-9)
+    assert abs(float(np.abs(r.u).sum()) / u_abs_sum - 1.0) < 1e-9
 
 
 def test_other_estimators_pick_the_python_engine_and_refuse_the_compiled_one():

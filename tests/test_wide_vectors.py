@@ -1,9 +1,10 @@
 """512-bit vectors in the paper's batch kernels (ditsmc._vectorize.prefer_512_bit_vectors): who
 gets them, that LLVM receives the request, what numba's cache does with it, and that no result
-bit moves.
+bit moves; and the n-joint law's pin at 256 bits (pin_256_bit_vectors).
 
-Oracle for the bits: the same runs compiled at LLVM's default width for this CPU (256-bit:
-``+prefer-256-bit`` in ``NUMBA_CPU_FEATURES``, which the marker honours), in another process,
+Oracle for the bits: the same runs compiled at 256 bits (``+prefer-256-bit`` in
+``NUMBA_CPU_FEATURES``, which the marker honours; LLVM's own choice on Intel's AVX-512 cores, where
+AMD's Zen 4 and 5 take 512 bits unasked, hence the n-joint law's pin at 256), in another process,
 compared with ``array_equal`` -- the paper's arm in a batch of 13 runs (six laws, torque and
 velocity noise, two of them diverging; lanes in the 8-wide vector body, its epilogue and the
 scalar remainder) and alone, the Panda in a batch of 5 (the lane kernel) and alone.  Each
@@ -26,7 +27,7 @@ import numpy as np
 import pytest
 from numba import njit
 
-from ditsmc._vectorize import PREFER_512, prefer_512_bit_vectors, wants_512_bit
+from ditsmc._vectorize import PIN_256, PREFER_512, pin_256_bit_vectors, prefer_512_bit_vectors, wants_512_bit
 
 HOST = llvm.get_host_cpu_features().flatten()
 HAS_AVX512 = wants_512_bit(HOST)
@@ -81,7 +82,8 @@ def test_the_marker_reaches_llvm_and_zmm_registers_come_out():
     assert PREFER_512 not in ir_u
     if HAS_AVX512:
         assert PREFER_512 in ir_m
-        assert "zmm" in asm_m and "zmm" not in asm_u  # LLVM's tuning for this CPU: 256 bits unasked
+        # unmarked, LLVM's tuning decides: 256 bits on Intel's AVX-512 cores, 512 on AMD's Zen 4 and 5
+        assert "zmm" in asm_m
     else:
         assert PREFER_512 not in ir_m
 
@@ -102,6 +104,47 @@ def test_a_target_without_avx512_or_asking_for_256_bits_gets_nothing(features):
     out = subprocess.run([sys.executable, "-c", _PROBE_MARKER, os.path.dirname(__file__)], capture_output=True,
                          text=True, env=_env(NUMBA_CPU_FEATURES=value), timeout=120, check=True)
     assert out.stdout.split() == ["False", "False"]
+
+
+# ---------------------------------------------------------------- the pin at 256 bits
+@njit(cache=False, fastmath={"reassoc", "contract"})
+def _pinned(a):
+    pin_256_bit_vectors()
+    s = 0.0
+    for i in range(a.shape[0]):
+        s += a[i] * a[i]
+    return s
+
+
+@njit(cache=False, fastmath={"reassoc", "contract"})
+def _unpinned(a):
+    s = 0.0
+    for i in range(a.shape[0]):
+        s += a[i] * a[i]
+    return s
+
+
+_PROBE_PIN = textwrap.dedent("""
+    import sys
+    sys.path.insert(0, sys.argv[1])
+    import numpy as np
+    import test_wide_vectors as t
+    a = np.linspace(0.0, 1.0, 1001)
+    for f in (t._pinned, t._unpinned):
+        assert abs(f(a) - float(a @ a)) < 1e-10
+    (ir_p,), (asm_p,), (asm_u,) = t._pinned.inspect_llvm().values(), t._pinned.inspect_asm().values(), t._unpinned.inspect_asm().values()
+    print(t.PIN_256 in ir_p, "zmm" in asm_p, "zmm" in asm_u, "ymm" in asm_p)
+""")
+
+
+@needs_avx512
+def test_the_pin_keeps_a_reassociated_sum_at_256_bits_where_everything_else_is_512():
+    """A reduction compiled with reassociation, pinned, in a process asking for 512 bits in every
+    function (``-prefer-256-bit``): the pinned copy stays at 256 (ymm, no zmm), the unpinned one
+    goes to 512 -- as it did unasked on an AMD Zen 5 host, where this moved the Panda's bits."""
+    out = subprocess.run([sys.executable, "-c", _PROBE_PIN, os.path.dirname(__file__)], capture_output=True,
+                         text=True, env=_env(NUMBA_CPU_FEATURES=HOST + ",-prefer-256-bit"), timeout=120, check=True)
+    assert out.stdout.split() == ["True", "False", "True", "True"]
 
 
 # ---------------------------------------------------------------- numba's cache

@@ -1,5 +1,6 @@
-"""Two LLVM settings for the compiled kernels: the runtime alias checks their loops need, and
-512-bit vectors where the CPU has AVX-512 (:func:`prefer_512_bit_vectors`).
+"""Three LLVM settings for the compiled kernels: the runtime alias checks their loops need,
+512-bit vectors where the CPU has AVX-512 (:func:`prefer_512_bit_vectors`), and a fixed width for
+the code whose sums are reassociated (:func:`pin_256_bit_vectors`).
 
 numba passes arrays to LLVM without ``noalias``, so a loop over runs that writes some rows and
 reads others vectorizes only behind runtime checks that the rows do not overlap.  The law's
@@ -40,8 +41,7 @@ _llvm.set_option("ditsmc", f"-vectorize-memory-check-threshold={MEMORY_CHECK_THR
 # _plant_substep, controllers._compiled._control_phase, _fastmath.abs_pow: no fast-math in any),
 # and so do the n-joint engine's lane kernel (engine._arm_kernel.advance_lanes) and every
 # function of the lane ABA (arms._compiled_soa: contraction only, which the width does not
-# touch).  The n-joint law's own functions keep LLVM's default width: marking advance_lanes moves
-# no bit of them (benchmarks/arm_bits.py, tests/test_soa.py, tests/test_wide_vectors.py).
+# touch).  The n-joint law's own functions are pinned at 256 bits instead (:func:`pin_256_bit_vectors`).
 
 PREFER_512 = '"prefer-vector-width"="512"'
 """The LLVM function attribute :func:`prefer_512_bit_vectors` puts on its caller."""
@@ -79,6 +79,31 @@ def prefer_512_bit_vectors(typingctx):
     return types.none(), codegen
 
 
+PIN_256 = '"prefer-vector-width"="256"'
+"""The LLVM function attribute :func:`pin_256_bit_vectors` puts on its caller."""
+
+
+@intrinsic
+def pin_256_bit_vectors(typingctx):
+    """Compile the calling function's loops with at most 256-bit vectors, whatever the CPU and
+    ``NUMBA_CPU_FEATURES``: for code compiled with reassociation (the n-joint law's RNEA, CRBA and
+    Cholesky, ``arms._compiled._FM``, and the law's functions they may be inlined into), whose
+    sums LLVM regroups by the vector width, so that their bits do not depend on the width.
+
+    LLVM's tuning picks the width by CPU: 256 bits on Intel's AVX-512 cores ("prefer-256-bit"),
+    512 on AMD's Zen 4 and Zen 5, which changed every Panda result bit between an AMD host's
+    default and the same host with ``+prefer-256-bit`` (``tests/test_wide_vectors.py``).  Pinned
+    at 256 the law compiles as it does on the Intel hosts and on AVX2-only ones, and the
+    process-wide ``-prefer-256-bit`` no longer reaches it.  Call it first in the function's body.
+    """
+
+    def codegen(context, builder, signature, args):
+        set.add(builder.function.attributes, PIN_256)
+        return context.get_dummy_value()
+
+    return types.none(), codegen
+
+
 def describe_width() -> str:
     """The vector width of the paper's batch kernels in this process, in words (the benchmarks
     write it beside their numbers)."""
@@ -86,7 +111,8 @@ def describe_width() -> str:
 
     features = cpu_target.target_context.codegen().magic_tuple()[2]
     if "-prefer-256-bit" in features.split(","):
-        return "512-bit vectors in every kernel (-prefer-256-bit in NUMBA_CPU_FEATURES)"
+        return ("512-bit vectors in every kernel but the n-joint law's, pinned at 256 "
+                "(-prefer-256-bit in NUMBA_CPU_FEATURES)")
     if wants_512_bit(features):
         return "512-bit vectors in the paper's batch kernels and the n-joint lane kernel (AVX-512; prefer-vector-width=512)"
     if "+avx512f" in features.split(","):

@@ -48,6 +48,7 @@ import numpy as np
 from numba import njit
 
 from .._fastmath import sincos
+from .._vectorize import pin_256_bit_vectors
 from .rigid_body import RigidBodyArm
 
 _FM = {"contract", "reassoc", "nsz", "arcp"}  # no nnan/ninf: NaN and inf must still propagate
@@ -211,6 +212,7 @@ def kinematics(T, q, K):
 @njit(cache=True, nogil=True, error_model="numpy", fastmath=_FM, no_cfunc_wrapper=True)
 def _rnea_after_kinematics(T, qd, qdd, gravity, K, tau):
     """RNEA with the rotations already in K: tau = M qdd + C qd + (G if gravity) + a qdd."""
+    pin_256_bit_vectors()  # reassociated sums: their bits must not follow the CPU's width
     n = T.shape[0] - 1
     gx = T[n, 0] if gravity else 0.0
     gy = T[n, 1] if gravity else 0.0
@@ -332,6 +334,7 @@ def _rnea_after_kinematics(T, qd, qdd, gravity, K, tau):
 @njit(cache=True, nogil=True, error_model="numpy", fastmath=_FM, no_cfunc_wrapper=True)
 def _crba_after_kinematics(T, K, M):
     """CRBA with the rotations already in K: M = M(q) + diag(armature), full (symmetric)."""
+    pin_256_bit_vectors()  # reassociated sums: their bits must not follow the CPU's width
     n = T.shape[0] - 1
     for i in range(n):
         K[i, K_CM] = T[i, T_MASS]
@@ -433,6 +436,7 @@ def _crba_after_kinematics(T, K, M):
 def rnea(T, q, qd, qdd, gravity, K, tau):
     """Inverse dynamics into ``tau`` (n,): M(q) qdd + C(q, qd) qd + G(q) + armature * qdd
     (pinocchio ``rnea``); ``gravity=False`` leaves G out.  No damping or friction."""
+    pin_256_bit_vectors()  # reassociated sums: their bits must not follow the CPU's width
     kinematics(T, q, K)
     _rnea_after_kinematics(T, qd, qdd, gravity, K, tau)
 
@@ -440,6 +444,7 @@ def rnea(T, q, qd, qdd, gravity, K, tau):
 @njit(cache=True, nogil=True, error_model="numpy", fastmath=_FM, no_cfunc_wrapper=True)
 def crba(T, q, K, M):
     """M(q) + diag(armature) into ``M`` (n, n), both triangles (pinocchio ``crba``)."""
+    pin_256_bit_vectors()  # reassociated sums: their bits must not follow the CPU's width
     kinematics(T, q, K)
     _crba_after_kinematics(T, K, M)
 
@@ -449,6 +454,7 @@ def cholesky_solve(M, b):
     """Solve M y = b in place (b becomes y) for a symmetric positive-definite M, which is
     overwritten by its Cholesky factor L (lower triangle, M = L L^T).  Returns False when M is
     not positive definite in floating point (b is then meaningless)."""
+    pin_256_bit_vectors()  # reassociated sums: their bits must not follow the CPU's width
     n = M.shape[0]
     for j in range(n):
         d = M[j, j]
@@ -483,6 +489,7 @@ def forward_dynamics(T, q, qd, tau, K, M, zero, qdd):
     (as :meth:`~ditsmc.arms.RigidBodyArm.forward_dynamics`).  ``zero`` is an (n,) array of
     zeros (scratch for the RNEA's qdd), ``M`` (n, n) scratch.  Returns False when M + diag a
     is not positive definite (qdd is then meaningless)."""
+    pin_256_bit_vectors()  # reassociated sums: their bits must not follow the CPU's width
     n = T.shape[0] - 1
     kinematics(T, q, K)
     _rnea_after_kinematics(T, qd, zero, True, K, qdd)  # qdd holds the bias C qd + G for now

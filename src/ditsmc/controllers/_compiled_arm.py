@@ -54,6 +54,7 @@ from ..arms._compiled import (
     kinematics,
     packed_tree,
 )
+from .._vectorize import pin_256_bit_vectors
 from ._compiled import (
     STEP_OK,
     STEP_OVERFLOW,
@@ -180,6 +181,7 @@ def control(k, P, Tm, S, xm, xr, xn, Ts, K, Mm, Mw, Mk, zero, out_u, out_rec, ax
     out_rec : (8n,) -- sigma, s, E, beta_hat, J, D_hat (2n), clipped (0/1)
     ax : (2n,), bu, y : (n,), tmp : (4n,) -- scratch
     """
+    pin_256_bit_vectors()  # the RNEA's and CRBA's reassociated sums may be inlined here (_vectorize)
     m = xm.shape[0]
     n = m // 2
     o_cs, o_l1, o_l2, o_kz, o_beta, o_lim, o_A, o_B, o_SBi = _offsets(n)
@@ -392,6 +394,7 @@ def contract_step(x, xr, xn, B):
     that is not finite or exceeds ``MEASUREMENT_LIMIT``; ``STEP_OVERFLOW`` when finite
     measurements give a non-finite torque, internal or prediction.
     """
+    pin_256_bit_vectors()  # the RNEA's and CRBA's reassociated sums may be inlined here (_vectorize)
     m = x.shape[0]
     n = m // 2
     u = np.empty(n)
