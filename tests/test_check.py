@@ -982,8 +982,18 @@ def test_cli_per_joint_gains(capsys):
     ],
 )
 def test_cli_overflowing_gains_name_their_option_in_one_line(capsys, argv, option, says):
-    with pytest.raises(SystemExit) as exc:
-        main(["check", "--duration", "1", "--n-points", "3", *argv])
+    """One line naming the option, and no NumPy RuntimeWarning above it: --lambda1 1e308 and
+    --zeta 1e-308 (ADITSMC's G = 1 - lambda1 Ts/zeta near -1e304) warned "overflow/invalid value
+    encountered in matmul" twice each in the closed loop's products, --c 1e308 once in the
+    sliding zeros' S A, before the refusal; the overflow is now detected by a finite check
+    under np.errstate and refused by name."""
+    import warnings
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        with pytest.raises(SystemExit) as exc:
+            main(["check", "--duration", "1", "--n-points", "3", *argv])
+    assert [str(w.message) for w in caught if issubclass(w.category, RuntimeWarning)] == []
     assert exc.value.code == 2
     err = capsys.readouterr().err
     last = err.strip().splitlines()[-1]

@@ -7,6 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .._validation import overflow
 from ..controllers import ADITSMC
 from ..controllers.base import SlidingModeController
 from .sampling import _joint_of_mode, _law, _one_or_per_joint, _sort_eigs
@@ -55,6 +56,12 @@ def closed_loop_matrix(
     Returns
     -------
     ndarray, shape (..., 5n, 5n)
+
+    Raises
+    ------
+    NonFiniteResult
+        A ValueError naming the largest of the arguments, when Phi is not finite: a gain so large
+        (lambda1 Ts/zeta of ADITSMC's G near 1e308, say) that the products overflow.
     """
     S = np.asarray(S, dtype=float)
     A_p, B_p, A_c, B_c = (np.asarray(a, dtype=float) for a in (A_p, B_p, A_c, B_c))
@@ -62,14 +69,21 @@ def closed_loop_matrix(
     lead = np.broadcast_shapes(A_p.shape[:-2], B_p.shape[:-2], A_c.shape[:-2], B_c.shape[:-2])
     A_p, A_c = (np.broadcast_to(a, lead + (n2, n2)) for a in (A_p, A_c))
     B_p, B_c = (np.broadcast_to(b, lead + (n2, n)) for b in (B_p, B_c))
-    K = np.linalg.inv(S @ B_c)
-    SA = S @ A_c
-    # target = diag(G) sigma: a per-joint G scales S's rows (a scalar G all of them)
-    L_x = K @ (np.asarray(gain, dtype=float)[..., None] * S - SA - S)
-    L_p = K @ SA
+    # finite gains may still overflow the products (G = 1 - lambda1 Ts/zeta of 1e308): refused
+    # below by a finite check that names the cause, not warned about on the way
+    with np.errstate(over="ignore", invalid="ignore"):
+        K = np.linalg.inv(S @ B_c)
+        SA = S @ A_c
+        # target = diag(G) sigma: a per-joint G scales S's rows (a scalar G all of them)
+        L_x = K @ (np.asarray(gain, dtype=float)[..., None] * S - SA - S)
+        L_p = K @ SA
+        top = (A_p + B_p @ L_x, B_p @ L_p)
+    if not all(np.isfinite(a).all() for a in (L_x, L_p, *top)):
+        raise overflow("the closed loop Phi", {"gain": gain, "S": S, "A_p": A_p, "B_p": B_p, "A_c": A_c, "B_c": B_c},
+                       "its entries are not finite")
     phi = np.zeros(lead + (5 * n, 5 * n))
-    phi[..., :n2, :n2] = A_p + B_p @ L_x
-    phi[..., :n2, n2 : 2 * n2] = B_p @ L_p
+    phi[..., :n2, :n2] = top[0]
+    phi[..., :n2, n2 : 2 * n2] = top[1]
     phi[..., :n2, 2 * n2 :] = B_p
     phi[..., n2 : 2 * n2, :n2] = np.eye(n2)
     phi[..., 2 * n2 :, :n2] = L_x

@@ -6,6 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .._validation import overflow
 from .sampling import _one_or_per_joint, _sort_eigs
 
 
@@ -57,7 +58,12 @@ def sliding_zeros(S: np.ndarray, A: np.ndarray, B: np.ndarray) -> np.ndarray:
     n = S.shape[0]
     _, _, vt = np.linalg.svd(S)
     Nk = vt[n:].T  # orthonormal basis of ker S, (2n, n)
-    Z = A - B @ np.linalg.solve(S @ B, S @ A)
+    # S of finite but huge entries (c = 1e308) overflows S A: refused by name below, not warned
+    with np.errstate(over="ignore", invalid="ignore"):
+        Z = A - B @ np.linalg.solve(S @ B, S @ A)
+    if not np.isfinite(Z).all():
+        raise overflow("the zeros of sigma", {"S": S, "A": A, "B": B},
+                       "A - B (S B)^-1 S A is not finite")
     return np.linalg.eigvals(Nk.T @ Z @ Nk)
 
 
