@@ -780,10 +780,84 @@ def test_offset_follows_the_simulated_error_where_the_reference_acceleration_mat
     np.testing.assert_allclose(off.offset[sel], e_sim, rtol=0, atol=2.5e-4)
 
 
+def _paper_rigid_body(tmp_path, **dynamics):
+    """The paper's arm as a RigidBodyArm (``robots``' paper spec: M, C and G those of
+    TwoLinkArm()) with joint ``damping`` (N*m*s/rad) and/or dry ``friction`` (N*m) on both
+    joints, through its URDF ``<dynamics>`` as a user's arm would come."""
+    from ditsmc.arms.loader import load_arm
+    from ditsmc.arms.writer import write_urdf
+    from ditsmc.robots.specs import paper_spec
+
+    spec = paper_spec()
+    spec = replace(spec, bodies=tuple(replace(b, joint=replace(b.joint, **dynamics)) for b in spec.bodies))
+    path = tmp_path / f"paper_{'_'.join(f'{k}{v:g}' for k, v in dynamics.items()) or 'bare'}.urdf"
+    path.write_text(write_urdf(spec))
+    return load_arm(path, gravity=spec.gravity)
+
+
+def test_feedforward_is_the_plants_inverse_dynamics_with_damping_and_friction(tmp_path):
+    """Oracle: the plant's own forward dynamics (the law the simulator integrates: viscous
+    b qd and the ideal Coulomb f sign(qd), sign(0) = 0).  At u_ff of the check, qdd is the one
+    asked for, to 1e-12 rad/s^2 (measured 3e-15), at states with a joint at rest too; without the
+    damping and friction torque (the feed-forward before) it is off by M^-1 (b qd + f sign(qd)),
+    > 0.1 rad/s^2 here."""
+    from ditsmc.check.sampling import _feedforward
+
+    plant = _paper_rigid_body(tmp_path, damping=3.0, friction=2.0)
+    rng = np.random.default_rng(5)
+    for qd in ([0.7, -0.4], [0.0, 0.3], [-0.2, 0.0]):
+        q, qd, qdd = rng.uniform(-2, 2, 2), np.array(qd), rng.uniform(-1, 1, 2)
+        x = np.concatenate([q, qd])
+        got = plant.forward_dynamics(x, _feedforward(plant, q, qd, qdd))
+        np.testing.assert_allclose(got, np.concatenate([qd, qdd]), rtol=0, atol=1e-12)
+        rigid = plant.mass_matrix(q) @ qdd + plant.coriolis_matrix(q, qd) @ qd + plant.gravity(q)
+        assert np.abs(plant.forward_dynamics(x, rigid)[2:] - qdd).max() > 0.1
+
+
+# DSMC with c = 5 on the §4.2 reference (as OFFSET_SWEEP_C, 100 s, the paper's noise), the plant
+# the paper's arm with b = 100 N*m*s/rad of viscous damping (2.5 N*m at the reference's 0.025
+# rad/s) or f = 2 N*m of dry friction on both joints, the controller's model without them.
+# Measured (max |q_i - q_r,i| over the run, joint 1 / joint 2, rad):
+#   damping   simulated 0.029296 / 0.043164, predicted 0.029312 / 0.043153 (+0.06 %, -0.02 %);
+#             the prediction without the damping term 0.028628 / 0.039683 (-2.3 %, -8.1 %)
+#   friction  simulated 0.029636 / 0.043376, predicted 0.029631 / 0.043362 (-0.02 %, -0.03 %);
+#             without the friction term (-3.4 %, -8.5 %)
+# (and, not tested: b = 400 -> +0.2 %, 0.04 %, without -14 %, -28 %; f = 10 -> 0.04 %, without
+# -20 %, -34 %; c = 20 with either: within 0.05 %; c = 1 with b = 400: +3.3 %, +3.9 %, the fixed
+# point not settled in 12 passes.)
+OFFSET_DYNAMICS_RTOL = 0.005
+
+
+@pytest.mark.parametrize("dynamics", [{"damping": 100.0}, {"friction": 2.0}], ids=["damping", "friction"])
+def test_offset_holds_the_plants_damping_and_friction(tmp_path, dynamics):
+    """Oracle: simulation of the damped (frictional) plant.  The predicted max offset is the
+    simulated one within OFFSET_DYNAMICS_RTOL = 0.5 % per joint (measured 0.06 %); the same
+    check with the term left out of u (the plant without it: the check's prediction before) is
+    more than 10 x that tolerance off on some joint (measured 8 %), so dropping it fails here.
+    Nothing of the plant is said to be left out; the plant line says the term is taken."""
+    ctrl = DSMC(discretize(ARM, TS), c=5.0)
+    plant = _paper_rigid_body(tmp_path, **dynamics)
+    kw = dict(disturbance=NOISE, duration=100, n_points=101)
+    chk = check_design(ctrl, PaperReference(), plant=plant, **kw)
+    off = chk.offset
+    bare = check_design(ctrl, PaperReference(), plant=_paper_rigid_body(tmp_path), **kw).offset
+    res = ditsmc.simulate(ctrl, PaperReference(), plant=plant, duration=100, disturbance=NOISE,
+                          on_divergence="return", state_bound=BOUND)
+    assert res.status == "ok"
+    e_sim = np.abs(res.q - res.q_ref).max(axis=0)
+    assert off.converged and off.left_out == ("torque noise std 0.039 N*m",)
+    (name, value), = dynamics.items()
+    said = {"damping": f"damping {value:g} N*m*s/rad", "friction": f"dry friction {value:g} N*m"}[name]
+    assert f", {said} (in the feed-forward)" in chk.format()  # the plant line says it was taken
+    np.testing.assert_allclose(off.max_offset, e_sim, rtol=OFFSET_DYNAMICS_RTOL)
+    assert np.abs(bare.max_offset / e_sim - 1).max() > 10 * OFFSET_DYNAMICS_RTOL
+
+
 def test_offset_says_what_it_leaves_out_of_the_settings(capsys):
     """Part (f) leaves out the torque noise, measurement noise and a load: the report says which
     of them were set (text and JSON), and says nothing where none was (--noise 0); the paper's
-    arm has no torque limits, so the plant line names none."""
+    arm has no torque limits, so the plant line names none.  (The plant's damping and friction
+    are in the prediction: test_offset_holds_the_plants_damping_and_friction.)"""
     dist = Disturbance(torque_noise_std=0.039, position_noise_std=[1e-4, 0.0], load=2.0, load_time=5.0)
     chk = check_design(DSMC(discretize(ARM, TS)), PaperReference(), disturbance=dist, duration=5, n_points=6)
     assert chk.offset.left_out == ("torque noise std 0.039 N*m", "position noise std (0.0001, 0) rad",

@@ -32,10 +32,12 @@ def test_check_arm_text_names_the_reference(capsys):
     assert main(["check", "--arm", "panda", "--controller", "ADITSMC", "--duration", "10", "--n-points", "11"]) == 0
     out = capsys.readouterr().out
     assert "reference: q_c + 0.3 sin(w_i t)" in out and "Verdict: STABLE" in out
-    # what the check leaves out of the arm, said, not silently ignored: the torque limits (every
-    # part) and part (f)'s damping and the torque noise
-    assert "torque limits (87, 87, 87, 87, 12, 12, 12) N*m not modelled (every part of the check is unsaturated)" in out
-    assert "left out of (f)'s prediction, though set: torque noise std 0.039 N*m; the plant's damping 0.003\n" in out
+    # what the check takes of the arm and what it leaves out, said, not silently ignored: the
+    # damping (in every part's feed-forward), the torque limits (no part) and the torque noise
+    # (part (f))
+    assert ("damping 0.003 N*m*s/rad (in the feed-forward), torque limits (87, 87, 87, 87, 12, 12, 12) N*m "
+            "not modelled (every part of the check is unsaturated)") in out
+    assert "left out of (f)'s prediction, though set: torque noise std 0.039 N*m\n" in out
 
 
 @pytest.mark.parametrize("extra, option", [

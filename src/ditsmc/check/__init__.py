@@ -5,7 +5,8 @@
 
 (a) the eigenvalues of the sampled closed loop linearized along the reference -- the plant's
     zero-order-hold model at x_r(k) (eq. 3-7 with the *plant's* parameters, gravity, Coriolis
-    terms and the feed-forward torque), the delay estimate's memory x(k-1), u(k-1) (eq. 16) and
+    terms, damping and the feed-forward torque, which holds the plant's damping and dry friction
+    too: :func:`.sampling._feedforward`), the delay estimate's memory x(k-1), u(k-1) (eq. 16) and
     the controller's linear part -- and the zeros of the sliding variable;
 (b) the delay-estimation margin rho(I - (S B_model)^-1 S B_plant) and its inertia form
     rho(I - Mbar M_plant(q)^-1) over the reference;

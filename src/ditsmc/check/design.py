@@ -159,8 +159,8 @@ def check_design(
         Sampled at k Ts like :func:`ditsmc.simulate` does, k = 0..duration/Ts (a whole number).
     plant : Arm, optional
         The arm being controlled (default: the controller's model arm, no mismatch).  Its ZOH
-        model at x_r(k), with gravity, Coriolis terms and the feed-forward torque, is the plant
-        of the linear analysis.
+        model at x_r(k), with gravity, Coriolis terms, damping and the feed-forward torque (its
+        damping and dry friction included), is the plant of the linear analysis.
     disturbance : Disturbance, optional
         Sets kappa (part (c)); no effect on the eigenvalues.
     duration : float
@@ -254,7 +254,7 @@ def check_design(
         # ---------------------------------------------------------------- (f) the offset the law
         # leaves, and (b) along it
         off = _offset_report(controller, law, plant, S, A_c, B_c, ks, t, qr, qdr, qddr, x0, weights)
-        off = replace(off, left_out=left_out(disturbance, plant))
+        off = replace(off, left_out=left_out(disturbance))
 
         # ---------------------------------------------------------------- (c) band, reaching
         qs = _quasi_sliding(

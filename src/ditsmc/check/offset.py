@@ -20,8 +20,10 @@ in simulation, and the run diverges at 48 s (a (-1)^k torque burst of 5e4 N*m).
 
 The check computes that offset trajectory: at each checked point the recursion above, with
 S D(k) evaluated at the offset state q_r + e (x_next by a Taylor step along the reference's
-acceleration, u = M_p(q) qdd_r + C_p(q, qd_r) qd_r + G_p(q), the torque that keeps the arm on
-the reference's shape there), r applied over the samples between points (the relay and the
+acceleration, u = M_p(q) qdd_r + C_p(q, qd_r) qd_r + G_p(q) + b qd_r + f sign(qd_r), the torque
+that keeps the arm on the reference's shape there, with the plant's viscous damping b and dry
+friction f in the law its forward dynamics integrate -- the ideal Coulomb sign, sign(0) = 0 --
+so that S D(k) holds the one-sample disturbance they cause too), r applied over the samples between points (the relay and the
 terminal term never carry sigma past 0), and e from sigma through the zero dynamics
 (e' = -c e + sigma, exact over each interval; literal S = [I 0]: e = sigma); then the offset is
 fed back into S D and the whole trajectory recomputed until it settles (at most
@@ -39,9 +41,17 @@ offset crosses 1 between c = 0.4 (1.37) and 0.45 (0.77): c = 0.2 and 0.3 diverge
 ``growth_limit`` -- unstable; >= 1 more briefly, or within 10 tol of 1 -- marginal; an offset
 above ``OFFSET_NOTE`` (0.05 rad) is remarked on.
 
+Damping and friction (``tests/test_check.py``, ``test_offset_holds_the_plants_damping_and_friction``):
+the same DSMC with c = 5 on the paper's arm as a RigidBodyArm with b = 100 N*m*s/rad (2.5 N*m at
+the reference's 0.025 rad/s) or f = 2 N*m on both joints, the model without them: the predicted
+max offset is the simulated within 0.06 % (0.0293 / 0.0432 rad); left out of u, the prediction
+was 2.3 % / 8.1 % (damping) and 3.4 % / 8.5 % (friction) short.  The friction's sign is qd_r's:
+where the arm's qd = qd_r + e' differs in sign from qd_r (a few samples about a reversal of
+qd_r) S D(k) switches late or early, which the max offset did not show (0.03 %).
+
 What it leaves out (the report says which of these the check's settings set, :func:`left_out`):
-the torque noise (it enters S D(k) white, not summed), measurement noise, a load, the plant's
-damping and friction, the start-up fade and torque limits of other arms, estimators other than eq. 16's, and what happens between checked
+the torque noise (it enters S D(k) white, not summed), measurement noise, a load, the start-up
+fade and torque limits of other arms, estimators other than eq. 16's, and what happens between checked
 points -- a fast reaching law's start transient is not resolved (DITSMC with c = 0.3: 0.061 rad
 at 1.3 s in simulation, 0.025 rad predicted at 1 s; after 20 s 0.015 rad): for the terminal laws
 the prediction is the order of magnitude, for DSMC's slow relay the offset itself (1 %).
@@ -58,6 +68,7 @@ import numpy as np
 
 from .closed_loop import _growth
 from .delay_margin import delay_loop_radius
+from .sampling import _feedforward
 
 #: Fixed-point passes over the offset trajectory (S D depends on the offset it causes).
 _ITERATIONS = 12
@@ -114,12 +125,13 @@ class OffsetReport:
     left_out: tuple[str, ...] = ()
 
 
-def left_out(disturbance, plant) -> tuple[str, ...]:
-    """What part (f) leaves out of a check's ``disturbance`` and ``plant``, where they set it:
-    the torque noise (white in S D(k), not summed), measurement noise, a load (a step in S D(k)
-    after ``load_time``), and the plant's damping or dry friction (the feed-forward u is
-    M qdd_r + C qd_r + G).  Said beside the prediction so that no setting is silently ignored.
-    (The plant's torque limits no part of the check models: the settings line says so.)"""
+def left_out(disturbance) -> tuple[str, ...]:
+    """What part (f) leaves out of a check's ``disturbance``, where it sets it: the torque noise
+    (white in S D(k), not summed), measurement noise and a load (a step in S D(k) after
+    ``load_time``).  Said beside the prediction so that no setting is silently ignored.  The
+    plant's damping and dry friction are not among them: the feed-forward u of S D(k) holds
+    them (module docstring).  (The plant's torque limits no part of the check models: the
+    settings line says so.)"""
     d = disturbance.describe()
     out = []
     for key, label, unit in (("torque_noise_std", "torque noise std", "N*m"),
@@ -130,10 +142,6 @@ def left_out(disturbance, plant) -> tuple[str, ...]:
         if v.any():
             text = f"{label} {_values(v)} {unit}"
             out.append(text + (f" from t = {d['load_time']:g} s" if key == "load" else ""))
-    for name in ("damping", "friction"):
-        v = np.asarray(getattr(plant, name, 0.0), float)
-        if v.any():
-            out.append(f"the plant's {name} {_values(v)}")
     return tuple(out)
 
 
@@ -189,7 +197,7 @@ def _offset_report(controller, law, plant, S, A_c, B_c, ks, t, qr, qdr, qddr, x0
             q = qr[j] + e[j]
             x = np.concatenate([q, qdr[j]])
             x_next = np.concatenate([q + Ts * qdr[j] + 0.5 * Ts**2 * qddr[j], qdr[j] + Ts * qddr[j]])
-            u = plant.mass_matrix(q) @ qddr[j] + plant.coriolis_matrix(q, qdr[j]) @ qdr[j] + plant.gravity(q)
+            u = _feedforward(plant, q, qdr[j], qddr[j])  # damping and friction at qd_r included
             out[j] = S @ (x_next - A_c[j] @ x - B_c[j] @ u)
         return out
 

@@ -306,12 +306,23 @@ def _plant_text(plant: Arm, model_arm: Arm) -> str:
         d = _arm_dict(plant)
         keys = [k for k in ("v", "q01", "q02", "g1", "g2") if k in d]
         text = f"{type(plant).__name__}(" + ", ".join(f"{k}={d[k]:.4g}" for k in keys) + ") -- differs from the model"
+    # damping and friction are in every part's feed-forward (check.sampling._feedforward): said,
+    # so that a reader sees they were taken, as the torque limits below are said not to be
+    for name, label, unit in (("damping", "damping", "N*m*s/rad"), ("friction", "dry friction", "N*m")):
+        v = np.asarray(getattr(plant, name, 0.0), float)
+        if v.any():
+            text += f", {label} {_shown(v)} {unit} (in the feed-forward)"
     limits = getattr(plant, "torque_limits", None)
     if limits is not None and np.isfinite(np.asarray(limits, float)).any():
         v = np.asarray(limits, float)
-        shown = f"{v[0]:g}" if np.all(v == v[0]) else "(" + ", ".join(f"{x:g}" for x in v) + ")"
-        text += f", torque limits {shown} N*m not modelled (every part of the check is unsaturated)"
+        text += f", torque limits {_shown(v)} N*m not modelled (every part of the check is unsaturated)"
     return text
+
+
+def _shown(v: np.ndarray) -> str:
+    """One value when every joint's is the same, else all of them: ``87`` or ``(87, 12)``."""
+    v = np.atleast_1d(v)
+    return f"{v[0]:g}" if np.all(v == v[0]) else "(" + ", ".join(f"{x:g}" for x in v) + ")"
 
 
 def _disturbance_text(dist: Disturbance) -> str:

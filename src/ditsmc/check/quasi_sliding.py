@@ -24,7 +24,8 @@ class QuasiSlidingReport:
     and the measurement noise n (F = -S (A_c + (1 - G) I) n(k) + S A_c n(k-1)), z_q the two-sided
     Gaussian quantile ``quantile``; kappa_model = max_k |S (D_nom(k) - D_nom(k-1))| for the
     deterministic model error along the reference, D_nom(k) = x_plant(k+1) - A_c x_r(k) - B_c
-    u_ff(k + 1/2) (u_ff = M q_r'' + C q_r' + G of the plant, x_plant(k+1) the plant's RK4 step from
+    u_ff(k + 1/2) (u_ff = M q_r'' + C q_r' + G + b q_r' + f sign(q_r') of the plant, its damping
+    and dry friction included; x_plant(k+1) the plant's RK4 step from
     x_r(k)); kappa_load = max_i |(S B_p L)_i| for a step load L (it enters F once).
 
     All values are in sliding-error units (rad literal, rad/s corrected); the reaching bound uses

@@ -48,9 +48,27 @@ def _reference_derivatives(reference: Reference, Ts: float, ks: np.ndarray, N: i
 
 
 def _feedforward(plant: Arm, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
-    """u_ff = M(q) qdd + C(q, qd) qd + G(q): the torque that moves the plant along the reference
-    (eq. 1 with d = 0), N*m."""
-    return plant.mass_matrix(q) @ qdd + plant.coriolis_matrix(q, qd) @ qd + plant.gravity(q)
+    """u_ff = M(q) qdd + C(q, qd) qd + G(q) + b qd + f sign(qd): the torque that moves the plant
+    along the reference (eq. 1 with d = 0, and the plant's viscous damping b and dry friction f
+    that its forward dynamics integrate: :func:`_resisting`), N*m, shape (n,)."""
+    return plant.mass_matrix(q) @ qdd + plant.coriolis_matrix(q, qd) @ qd + plant.gravity(q) + _resisting(plant, qd)
+
+
+def _resisting(plant: Arm, qd: np.ndarray) -> np.ndarray:
+    """b qd + f sign(qd), N*m, shape (n,): the torque the plant's damping and dry friction take
+    at the joint velocities qd (rad/s), which the feed-forward must add to stay on the reference.
+
+    The law is the plant's own: ``-plant.passive_torque(qd)`` where the plant has one
+    (:class:`~ditsmc.arms.RigidBodyArm`: the ideal Coulomb law, sign(0) = 0, as its
+    ``forward_dynamics`` and the compiled engine integrate it), else the :class:`~ditsmc.model.Arm`
+    protocol's ``damping`` and ``friction`` in that law (zeros for :class:`~ditsmc.model.TwoLinkArm`:
+    eq. 57 has neither, and the sum is then exactly 0)."""
+    passive = getattr(plant, "passive_torque", None)
+    if passive is not None:
+        return -np.asarray(passive(qd), dtype=float)
+    b = np.asarray(getattr(plant, "damping", 0.0), dtype=float)
+    f = np.asarray(getattr(plant, "friction", 0.0), dtype=float)
+    return b * qd + f * np.sign(qd)
 
 
 def _plant_jacobians(plant: Arm, q: np.ndarray, qd: np.ndarray, u: np.ndarray):
