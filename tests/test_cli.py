@@ -266,46 +266,70 @@ def _running(pid):
         return False
 
 
-def _start_reproduce(out, *extra):
+def _start_reproduce(out, *extra, **env):
     return subprocess.Popen([sys.executable, "-m", "ditsmc", "reproduce", "--horizon", "30", "--noise-levels", "",
                              "--no-claims-map", "--jobs", "2", "--out", str(out), *extra], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, env=_env(), start_new_session=True)
+                            stderr=subprocess.PIPE, text=True, env=_env(**env), start_new_session=True)
 
 
-def _wait_for_drawing_processes(proc, timeout=60.0):
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        kids = _children(proc.pid)
-        if len(kids) >= 2:
-            return kids
-        if proc.poll() is not None:
-            break
-        time.sleep(0.02)
-    proc.kill()
-    pytest.fail(f"the figures were not drawn in two processes: {proc.communicate()}")
+#: What ``ditsmc reproduce`` logs once :func:`ditsmc.figures.draw_ahead` has returned: the drawing
+#: processes run, and the parent no longer ignores SIGINT (it does while it forks them, so that
+#: they inherit SIG_IGN: a Ctrl-C inside that window is lost -- the race this marker closes).
+DRAWING = re.compile(r"\] drawing \d+ figures in 2 processes, beside what follows\n")  # the whole line:
+# tqdm.write writes the newline apart from the text
+
+
+def _wait_for_drawing_processes(proc, timeout=120.0):
+    """Read ``proc``'s stderr up to the line :data:`DRAWING` and return (the text read, the
+    drawing processes: two children besides the forked share of "Beyond the paper").  Waiting
+    for the line, not for the children to appear, is what makes the tests below deterministic:
+    the children appear inside the window in which the parent ignores SIGINT.  Read from the
+    descriptor (not the text file object, whose read-ahead ``communicate`` would not see)."""
+    import select
+
+    fd, data, end = proc.stderr.fileno(), b"", time.monotonic() + timeout
+    while not DRAWING.search(data.decode(errors="replace")):
+        ready, _, _ = select.select([fd], [], [], max(end - time.monotonic(), 0.0))
+        chunk = os.read(fd, 65536) if ready else b""
+        if not chunk:  # EOF (the run ended) or the timeout
+            proc.kill()
+            pytest.fail(f"no drawing line: {data.decode(errors='replace')}{proc.communicate()}")
+        data += chunk
+    kids = _children(proc.pid)
+    if len(kids) < 2:
+        proc.kill()
+        pytest.fail(f"the figures were not drawn in two processes: {kids} {data.decode()}{proc.communicate()}")
+    return data.decode(), kids
 
 
 @pytest.mark.skipif(not Path("/proc/self/status").exists(), reason="needs /proc to find the drawing processes")
 def test_ctrl_c_while_drawing_is_one_line_exit_130_and_leaves_nothing_half_written(tmp_path):
-    out = tmp_path / "paper"
-    proc = _start_reproduce(out)
-    _wait_for_drawing_processes(proc)
-    time.sleep(0.2)
+    out, tmp = tmp_path / "paper", tmp_path / "tmp"
+    tmp.mkdir()
+    proc = _start_reproduce(out, TMPDIR=str(tmp))  # the figures drawn ahead go to a temporary directory
+    head, kids = _wait_for_drawing_processes(proc)
+    assert sum(map(_running, kids)) >= 2  # still drawing when the Ctrl-C comes
     os.killpg(proc.pid, signal.SIGINT)  # what Ctrl-C does: the whole foreground process group
-    stdout, stderr = proc.communicate(timeout=60)
+    stdout, rest = proc.communicate(timeout=60)
+    stderr = head + rest
     assert proc.returncode == 130, stderr
     assert stderr.splitlines()[-1] == "ditsmc reproduce: interrupted"
     assert "Traceback" not in stderr and "KeyboardInterrupt" not in stderr and stdout == ""
+    end = time.monotonic() + 5
+    while any(_running(k) for k in kids) and time.monotonic() < end:
+        time.sleep(0.02)
+    assert not any(_running(k) for k in kids)  # the drawing processes were stopped
     assert not out.exists()
-    assert list(tmp_path.iterdir()) == []  # no staging sibling, no figures/.*.tmp anywhere
+    assert list(tmp_path.iterdir()) == [tmp]  # no staging sibling, no figures/.*.tmp anywhere
+    assert list(tmp.iterdir()) == []  # nor the figures drawn ahead
 
 
 @pytest.mark.skipif(not Path("/proc/self/status").exists(), reason="needs /proc to find the drawing processes")
 def test_the_drawing_processes_end_with_their_parent(tmp_path):
     out = tmp_path / "paper"
     proc = _start_reproduce(out)
-    kids = _wait_for_drawing_processes(proc)
-    time.sleep(0.2)
+    _, kids = _wait_for_drawing_processes(proc)
+    assert sum(map(_running, kids)) >= 2
     proc.kill()  # SIGKILL: the parent gets no chance to stop them
     proc.communicate(timeout=60)
     end = time.monotonic() + 5
