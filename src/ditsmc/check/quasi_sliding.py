@@ -28,6 +28,12 @@ class QuasiSlidingReport:
     and dry friction included; x_plant(k+1) the plant's RK4 step from
     x_r(k)); kappa_load = max_i |(S B_p L)_i| for a step load L (it enters F once).
 
+    Left out: the plant's dry friction reversing.  Where a joint's velocity changes sign, D(k)
+    jumps by up to 2 f_i B_p e_i -- like a load step, once per reversal, but kappa_model only sees
+    the checked points.  Measured: DITSMC (Table 1) on the paper's arm with f = 2 N*m, the §4.2
+    reference, |F| reaches 4.8e-3 rad/s = 1.8 kappa (2.7e-3) at q_r1's reversal at 62.5 s, over
+    kappa for 11 samples, without torque noise (the bound 2 f |S B e_1| is 1.8e-2 rad/s).
+
     All values are in sliding-error units (rad literal, rad/s corrected); the reaching bound uses
     s = lambda1 sigma + lambda2 E(k-1), for which the corrected eq. 25 reads s(k+1) = s(k) -
     lambda1 beta sgn(s(k)) + lambda1 F(k), so s-units are lambda1 times sigma-units.
