@@ -24,8 +24,15 @@ class QuasiSlidingReport:
     and the measurement noise n (F = -S (A_c + (1 - G) I) n(k) + S A_c n(k-1)), z_q the two-sided
     Gaussian quantile ``quantile``; kappa_model = max_k |S (D_nom(k) - D_nom(k-1))| for the
     deterministic model error along the reference, D_nom(k) = x_plant(k+1) - A_c x_r(k) - B_c
-    u_ff(k + 1/2) (u_ff = M q_r'' + C q_r' + G of the plant, x_plant(k+1) the plant's RK4 step from
+    u_ff(k + 1/2) (u_ff = M q_r'' + C q_r' + G + b q_r' + f sign(q_r') of the plant, its damping
+    and dry friction included; x_plant(k+1) the plant's RK4 step from
     x_r(k)); kappa_load = max_i |(S B_p L)_i| for a step load L (it enters F once).
+
+    Left out: the plant's dry friction reversing.  Where a joint's velocity changes sign, D(k)
+    jumps by up to 2 f_i B_p e_i -- like a load step, once per reversal, but kappa_model only sees
+    the checked points.  Measured: DITSMC (Table 1) on the paper's arm with f = 2 N*m, the §4.2
+    reference, |F| reaches 4.8e-3 rad/s = 1.8 kappa (2.7e-3) at q_r1's reversal at 62.5 s, over
+    kappa for 11 samples, without torque noise (the bound 2 f |S B e_1| is 1.8e-2 rad/s).
 
     All values are in sliding-error units (rad literal, rad/s corrected); the reaching bound uses
     s = lambda1 sigma + lambda2 E(k-1), for which the corrected eq. 25 reads s(k+1) = s(k) -
