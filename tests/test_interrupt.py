@@ -65,3 +65,37 @@ def test_the_cli_says_interrupted_not_internal_error(monkeypatch, capsys):
     code = cli.main(["reproduce", "--out", "unused", "--quiet"])
     assert code == 130
     assert capsys.readouterr().err == "ditsmc reproduce: interrupted\n"
+
+
+# ---------------------------------------------------------------- Ctrl-C while the drawing processes fork
+@pytest.mark.skipif(not hasattr(__import__("signal"), "pthread_sigmask"), reason="needs pthread_sigmask")
+def test_a_ctrl_c_while_the_drawing_processes_fork_is_delivered_after_not_lost():
+    """A SIGINT sent inside ``figures._children_ignore_sigint`` (where the drawing processes are
+    forked) arrives as KeyboardInterrupt as the block ends; it used to be ignored there and lost
+    (the run then exited 0).  A process forked inside the block, after the drawing processes'
+    initializer, ignores SIGINT and keeps running; the parent's own mask is as before."""
+    import multiprocessing
+    import os
+    import signal
+    import time
+
+    from ditsmc import figures
+
+    mask = signal.pthread_sigmask(signal.SIG_BLOCK, set())
+    reached_end = False
+    with pytest.raises(KeyboardInterrupt):
+        with figures._children_ignore_sigint():
+            pool = multiprocessing.get_context("fork").Pool(1, initializer=figures._drawing_process,
+                                                             initargs=(os.getpid(),))
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(0.05)  # blocked: nothing happens yet
+            reached_end = True
+    try:
+        assert reached_end
+        assert signal.pthread_sigmask(signal.SIG_BLOCK, set()) == mask
+        (child,) = pool._pool
+        os.kill(child.pid, signal.SIGINT)
+        assert pool.apply(os.getpid, ()) == child.pid  # still there, still working
+    finally:
+        pool.terminate()
+        pool.join()

@@ -434,7 +434,7 @@ def _call(task: tuple[Callable[..., Any], tuple, dict]) -> Any:
 
 
 def _drawing_process(parent: int) -> None:
-    """Pool initializer: a drawing process ends with the process that started it.
+    """Pool initializer: a drawing process ignores Ctrl-C and ends with the process that started it.
 
     On Linux the kernel kills it when the parent dies (``prctl(PR_SET_PDEATHSIG, SIGKILL)``),
     so that a parent killed outright (SIGKILL, the OOM killer) leaves nobody writing; elsewhere
@@ -442,6 +442,9 @@ def _drawing_process(parent: int) -> None:
     """
     global _PARENT
     _PARENT = parent
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent's to handle (_children_ignore_sigint)
+    if hasattr(signal, "pthread_sigmask"):
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
     if sys.platform.startswith("linux"):
         try:
             ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGKILL, 0, 0, 0)  # 1: PR_SET_PDEATHSIG
@@ -640,13 +643,27 @@ def write_figures(study: "Study", out_dir: str | os.PathLike[str], *, jobs: int 
 def _children_ignore_sigint() -> Iterator[None]:
     """Processes forked inside the block ignore SIGINT: Ctrl-C reaches the whole process group,
     and the drawing processes must leave it to their parent (no KeyboardInterrupt traceback
-    from each of them)."""
+    from each of them).
+
+    This process blocks SIGINT for the block, rather than ignoring it, and the children, born
+    with it blocked, ignore it in their initializer (:func:`_drawing_process`) before unblocking
+    it: a Ctrl-C that lands while they are forked stays pending here and is delivered as the
+    block ends.  Ignored instead, it was lost, and the run went on to exit 0.
+    """
     try:
-        previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
-    except ValueError:  # not the main thread: signals are not ours to change
-        yield
+        mask = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    except (AttributeError, OSError, ValueError):  # no pthread_sigmask here: ignore, as before
+        try:
+            previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+        except ValueError:  # not the main thread: signals are not ours to change
+            yield
+            return
+        try:
+            yield
+        finally:
+            signal.signal(signal.SIGINT, previous)
         return
     try:
         yield
     finally:
-        signal.signal(signal.SIGINT, previous)
+        signal.pthread_sigmask(signal.SIG_SETMASK, mask)  # a pending Ctrl-C arrives here
