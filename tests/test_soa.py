@@ -68,6 +68,41 @@ def test_lanes_match_pinocchio_and_equal_the_scalar_aba(arm):
     assert worst_pin <= TOL, worst_pin
 
 
+def _branching_arm(principal, tmp_path):
+    """Bodies 1 and 2 on body 0, 3 and 5 on body 1, body 4 a second root (6 joints)."""
+    spec = random_spec(77, 6, principal_axes=principal)
+    parents = [None, "b0", "b0", "b1", None, "b1"]
+    bodies = [dataclasses.replace(b, parent=p) for b, p in zip(spec.bodies, parents)]
+    path = tmp_path / "tree.xml"
+    path.write_text(write_mjcf(ChainSpec(spec.name, tuple(bodies), gravity=spec.gravity)))
+    return load_arm(path)
+
+
+@pytest.mark.parametrize("principal", [False, True])
+def test_a_branching_trees_mass_matrix_is_pinocchios_whatever_its_scratch_held(principal, tmp_path):
+    """The CRBA writes M(i, j) along each joint's path to its root; the pairs on no common path
+    are 0 in a tree (here 2 with 3, 1 with 4, the second root 5 with all), written as 0: the engine's M
+    scratch may hold another run's M, and forward_dynamics leaves a Cholesky factor in it.
+    Oracle: pinocchio's ``crba`` (its upper triangle mirrored) and ``aba``, 1e-10, from a scratch
+    full of NaN and after a forward_dynamics call on the same scratch."""
+    arm = _branching_arm(principal, tmp_path)
+    n = arm.n_joints
+    T = rb.pack_tree(arm.tree())
+    model, data = arm.pinocchio_model, arm.pinocchio_model.createData()
+    rng = np.random.default_rng(12)
+    K, M, zero, qdd = rb.workspace(n), np.full((n, n), np.nan), np.zeros(n), np.zeros(n)
+    for _ in range(20):
+        q, qd, tau = (v[:, 0] for v in states(rng, n, 1))
+        rb.crba(T, q, K, M)
+        ref = pin.crba(model, data, q)
+        ref = np.triu(ref) + np.triu(ref, 1).T  # pinocchio's model holds the armature
+        assert close(M, ref) <= TOL
+        assert (M[2, 3], M[1, 4], M[5, 0]) == (0.0, 0.0, 0.0)
+        assert rb.forward_dynamics(T, q, qd, tau, K, M, zero, qdd)  # leaves its factor in M
+        ref = pin.aba(model, data, q, qd, tau - arm.damping * qd - arm.friction * np.sign(qd))
+        assert close(qdd, ref) <= TOL
+
+
 @pytest.mark.parametrize("principal", [False, True])
 def test_a_branching_tree_matches_pinocchio_and_the_scalar_aba(principal, tmp_path):
     """A tree, not a chain (the shipped arms and random chains give every joint one child at most):
@@ -75,12 +110,7 @@ def test_a_branching_tree_matches_pinocchio_and_the_scalar_aba(principal, tmp_pa
     depth first: parents -1, 0, 1, 1, 0, -1).  The lane ABA
     starts a joint's articulated inertia where its first child hands it on and adds the others'
     (pass 2), and hands nothing to the base: against pinocchio (1e-10) and the scalar kernel's bits."""
-    spec = random_spec(77, 6, principal_axes=principal)
-    parents = [None, "b0", "b0", "b1", None, "b1"]
-    bodies = [dataclasses.replace(b, parent=p) for b, p in zip(spec.bodies, parents)]
-    path = tmp_path / "tree.xml"
-    path.write_text(write_mjcf(ChainSpec(spec.name, tuple(bodies), gravity=spec.gravity)))
-    arm = load_arm(path)
+    arm = _branching_arm(principal, tmp_path)
     n = arm.n_joints
     T = rb.pack_tree(arm.tree())
     parent = list(T[:n, rb.T_PARENT].astype(int))

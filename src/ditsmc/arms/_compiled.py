@@ -389,6 +389,11 @@ def _crba_after_kinematics(T, K, M):
         K[par, K_CH] += h0 + m * p0
         K[par, K_CH + 1] += h1 + m * p1
         K[par, K_CH + 2] += h2 + m * p2
+    # the loop below writes the pairs on one path to a root; in a branching tree the others are 0,
+    # and M may hold another tree's M or a Cholesky factor (forward_dynamics overwrites it)
+    for i in range(n):
+        for j in range(n):
+            M[i, j] = 0.0
     for i in range(n):
         ax, ay, az = T[i, T_AXIS], T[i, T_AXIS + 1], T[i, T_AXIS + 2]
         m = K[i, K_CM]
