@@ -107,16 +107,17 @@ def panda_mujoco_loop(n: int) -> None:
 
 def ctrl_step_us(calls: int, method: str = "step") -> float:
     """CPU µs per call of ``ctrl.step`` (the compiled n-joint law) or ``ctrl.step_reference``
-    (the NumPy law) on the Panda, ADITSMC defaults."""
+    (the NumPy law) on the Panda, ADITSMC defaults, along the moving reference (the arm on it):
+    a constant one would let the law reuse M(q_r) after the start-up fade."""
     ctrl = ADITSMC(ditsmc.discretize(robots.load("panda"), TS))
-    q, qd = sines(HOME)(np.array([0.0, TS]))
+    q, qd = sines(HOME)(np.arange(calls + 2) * TS)
     xr = np.hstack([q, qd])
-    x = xr[0].copy()
     step = getattr(ctrl, method)
-    step(x, xr[0], xr[1])
+    step(xr[0].copy(), xr[0], xr[1])
+    rows = [(xr[k].copy(), xr[k], xr[k + 1]) for k in range(1, calls + 1)]
     t0 = time.process_time()
-    for _ in range(calls):
-        step(x, xr[0], xr[1])
+    for x, a, b in rows:
+        step(x, a, b)
     return (time.process_time() - t0) / calls * 1e6
 
 
