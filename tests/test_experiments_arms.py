@@ -146,8 +146,8 @@ def test_a_diverged_run_of_a_loaded_arm(tmp_path: Path) -> None:
 
 
 def test_loaded_arm_sweep_same_bits_in_any_blocks_and_after_an_interruption(tmp_path: Path) -> None:
-    """planar3 runs on the batch engine and, with the sensor's angle noise, through simulate, in
-    the same blocks: the records do not depend on the blocks, and a sweep interrupted after its
+    """planar3 runs on the batch engine, with and without the sensor's angle noise, in the same
+    blocks: the records do not depend on the blocks, and a sweep interrupted after its
     first block resumes to the uninterrupted store, each run key once."""
     import json
 

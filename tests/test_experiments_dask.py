@@ -258,6 +258,6 @@ def test_first_compilations_wait_for_the_machine_wide_lock(tmp_path: Path) -> No
         assert thread.is_alive() and not done  # waiting for the lock
         fcntl.flock(lock, fcntl.LOCK_UN)
     thread.join(60)
-    # planar3 on the n-joint kernel, and through simulate with the sensor: two kinds
+    # planar3 on the n-joint kernel without and with the sensor (its own specialization): two kinds
     assert done == [2]
     assert dx.warm_points(points) == 0  # each kind once per process

@@ -1,7 +1,7 @@
 """Sensors, disturbance estimators and the baseline laws through an experiment file: every stored
 run is the run ditsmc.simulate gives for the same settings and seed, bit for bit, and a run's
 bits do not depend on the runs it shares a block with (a sweep mixing runs the batch engine takes
-with runs it does not)."""
+-- with or without a sensor -- with runs it does not)."""
 
 from __future__ import annotations
 
@@ -59,7 +59,7 @@ def _check_run(store: Path, rec: dict, controller, sensor, *, batched: bool) -> 
     got = [rec["metrics"][k] for k in ("mse", "iafv", "max_abs_e1", "max_abs_e2", "rms_e1", "rms_e2")]
     want = [m.mse, m.iafv, *m.max_abs_error, *m.rms_error]
     if batched:
-        one = ditsmc.simulate_batch([ditsmc.Scenario(controller, disturbance=DIST, seed=rec["seed"])],
+        one = ditsmc.simulate_batch([ditsmc.Scenario(controller, disturbance=DIST, seed=rec["seed"], sensor=sensor)],
                                     ditsmc.PaperReference(), duration=1.0, transient=0.2)
         assert got == [one.mse[0], one.iafv[0], *one.max_abs_error[0], *one.rms_error[0]]
         np.testing.assert_allclose(got, want, rtol=1e-13)
@@ -81,7 +81,7 @@ def test_a_sweep_over_estimators_and_sensor_noise_is_simulate(tmp_path: Path) ->
         est, noise = rec["point"]["controller.estimator"], rec["point"]["sensor.angle_noise_std"]
         sensor = ditsmc.Sensor(angle_noise_std=noise) if noise else None
         _check_run(tmp_path / "s", rec, ditsmc.ADITSMC(MODEL, estimator=est), sensor,
-                   batched=(est == "tde" and sensor is None))
+                   batched=est == "tde")  # the batch engine models the sensor
     # the angle noise reaches the controller: the tde runs with noise differ from those without
     by = {(r["point"]["controller.estimator"], r["point"]["sensor.angle_noise_std"], r["replica"]): r["metrics"]["iafv"]
           for r in recs.values()}

@@ -64,7 +64,7 @@ def test_simulate_records_what_the_controller_saw_and_keeps_the_torque_noise():
     sensor = Sensor(angle_noise_std=1e-4, counts_per_rev=2**16)
     r = ditsmc.simulate(make_controller("ADITSMC"), ref, duration=1.0, disturbance=dist, sensor=sensor, seed=4)
     plain = ditsmc.simulate(make_controller("ADITSMC"), ref, duration=1.0, disturbance=dist, seed=4)
-    assert r.config["engine"] == "python" and r.config["sensor"]["counts_per_rev"] == 2**16
+    assert r.config["engine"] == "compiled" and r.config["sensor"]["counts_per_rev"] == 2**16
     np.testing.assert_array_equal(r.d, plain.d)  # switching the sensor on changes no torque draw
     seen = r.internals["measured"]
     assert seen.shape == (100, 4)
@@ -76,14 +76,14 @@ def test_simulate_records_what_the_controller_saw_and_keeps_the_torque_noise():
     np.testing.assert_array_equal(again.x, r.x)
 
 
-def test_ideal_sensor_changes_nothing_and_compiled_engine_is_refused_otherwise():
+def test_ideal_sensor_changes_nothing_and_a_sensor_runs_compiled():
     ref = setup("paper").reference
     a = ditsmc.simulate(make_controller("DSMC"), ref, duration=1.0, sensor=Sensor())
     b = ditsmc.simulate(make_controller("DSMC"), ref, duration=1.0)
     np.testing.assert_array_equal(a.x, b.x)
-    with pytest.raises(ValueError, match="no sensor model"):
-        ditsmc.simulate(make_controller("DSMC"), ref, duration=1.0, sensor=Sensor(angle_noise_std=1e-4),
-                        engine="compiled")
+    # a sensor runs where the run without it runs: compiled (tests/test_sensor_engine.py)
+    r = ditsmc.simulate(make_controller("DSMC"), ref, duration=1.0, sensor=Sensor(angle_noise_std=1e-4))
+    assert r.config["engine"] == "compiled" and r.config["sensor"]["angle_noise_std"] == 1e-4
 
 
 def test_bad_sensor_options_are_named():

@@ -33,6 +33,7 @@ from .model import Arm
 from .plant import DEFAULT_SUBSTEPS
 from .references import Reference, sample
 from .results import SimulationResult, run_config
+from .sensors import Sensor, SensorStream
 from .simulation import DEFAULT_STATE_BOUND
 
 __all__ = ["BatchResult", "Scenario", "batch_memory", "simulate_batch"]
@@ -55,6 +56,11 @@ class Scenario:
         ``[q, qd]``, rad and rad/s, within the batch's ``state_bound``.  Default ``[q_r(0), 0]``.
     label : str
         Free text carried into the results.
+    sensor : Sensor, optional
+        What the controller measures (:mod:`ditsmc.sensors`), applied after the disturbance's
+        measurement noise on the compiled kernels' sensor specialization: the run's bits are
+        :func:`ditsmc.simulate`'s with ``sensor=`` (in any block, beside any runs).  Default:
+        none (an ideal sensor counts as none).
     """
 
     controller: SlidingModeController
@@ -63,6 +69,7 @@ class Scenario:
     seed: int = 0
     x0: tuple[float, ...] | None = None
     label: str = ""
+    sensor: Sensor | None = None
 
 
 @dataclass(frozen=True)
@@ -222,13 +229,16 @@ def simulate_batch(
         seeds[i] = seed if type(seed) is int and seed >= 0 else seed_value(f"scenarios[{i}].seed", seed)
         if sc.disturbance is not None and not isinstance(sc.disturbance, Disturbance):
             raise ValueError(f"scenarios[{i}].disturbance must be a Disturbance, got {type(sc.disturbance).__name__}")
+        if sc.sensor is not None:
+            _check_sensor(i, sc)
     ref_n = getattr(reference, "n_joints", n)
     if ref_n != n:
         raise ValueError(f"reference has {ref_n} joints; the scenarios' arms have {n}")
     n_steps = sample_count("duration", duration, Ts)
     R = len(scenarios)
     need = batch_memory(R, n_steps, keep_trajectories=bool(keep_trajectories), workers=workers,
-                        block_size=block_size, n_joints=n)
+                        block_size=block_size, n_joints=n,
+                        sensor=any(sc.sensor is not None and not sc.sensor.ideal for sc in scenarios))
     if keep_trajectories:
         check_memory(need, f"keep_trajectories=True for {R:,} runs × {format_count(n_steps)} steps",
                      "shorten duration, pass fewer scenarios per call, or keep_trajectories=False")
@@ -243,6 +253,7 @@ def simulate_batch(
         if sc.x0 is not None:
             x0[i] = initial_state(f"scenarios[{i}].x0", sc.x0, n, state_bound)
     streams = _streams(scenarios, seeds, n, Ts)
+    sensors = _sensor_streams(scenarios, seeds, n, Ts)
     late = np.flatnonzero(t_all >= transient - 1e-9)  # the samples evaluate() counts as late
     if not late.size:
         # evaluate's rule: else a finished run's max |e| and RMS would be NaN
@@ -253,7 +264,7 @@ def simulate_batch(
     run = dict(reference=reference, duration=duration, transient=transient, substeps=substeps,
                state_bound=state_bound, keep_trajectories=keep_trajectories, workers=workers,
                block_size=block_size, t_all=t_all, xr_all=xr_all, late_step=late_step, n_steps=n_steps,
-               Ts=Ts, x0=x0, streams=streams)
+               Ts=Ts, x0=x0, streams=streams, sensors=sensors)
     if route == "arm":
         return _batch_arm(scenarios, n, **run)
     return _batch_two_link(scenarios, **run)
@@ -289,8 +300,41 @@ def _streams(scenarios: tuple[Scenario, ...], seeds: list[int], n: int, Ts: floa
     return streams
 
 
+def _check_sensor(i: int, sc: Scenario) -> None:
+    """Refuse scenario ``i``'s sensor as :func:`ditsmc.simulate` refuses it, naming the scenario."""
+    if not isinstance(sc.sensor, Sensor):
+        raise ValueError(f"scenarios[{i}].sensor must be a ditsmc.Sensor, got {type(sc.sensor).__name__}")
+    if sc.sensor.velocity == "difference" and sc.disturbance is not None and np.any(
+            np.asarray(sc.disturbance.velocity_noise_std, dtype=float) != 0):
+        raise ValueError(f"scenarios[{i}]: disturbance.velocity_noise_std does not apply with sensor "
+                         f"velocity='difference' (the velocity is differenced from the angles); set it to 0")
+
+
+def _sensor_streams(scenarios: tuple[Scenario, ...], seeds: list[int], n: int, Ts: float
+                    ) -> list[SensorStream | None] | None:
+    """Every scenario's ``sensor.stream(n_joints=n, Ts=Ts, seed=seed)`` (``None`` for no sensor or
+    an ideal one), as :func:`_streams` builds the disturbances' (each distinct Sensor validated
+    once, its scenarios' generators seeded together); ``None`` when no scenario has a sensor."""
+    groups: dict[int, list[int]] = {}
+    for i, sc in enumerate(scenarios):
+        if sc.sensor is not None and not sc.sensor.ideal:
+            groups.setdefault(id(sc.sensor), []).append(i)
+    if not groups:
+        return None
+    streams: list[SensorStream | None] = [None] * len(scenarios)
+    for members in groups.values():
+        first = members[0]
+        try:  # built here, so that a bad sensor is named by its scenario
+            template = scenarios[first].sensor.stream(n_joints=n, Ts=Ts, seed=seeds[first])
+        except ValueError as exc:
+            raise ValueError(f"scenarios[{first}].sensor: {exc}") from None
+        for i, stream in zip(members, template.siblings([seeds[i] for i in members])):
+            streams[i] = stream
+    return streams
+
+
 def _batch_two_link(scenarios, *, reference, duration, transient, substeps, state_bound, keep_trajectories,
-                    workers, block_size, t_all, xr_all, late_step, n_steps, Ts, x0, streams):
+                    workers, block_size, t_all, xr_all, late_step, n_steps, Ts, x0, streams, sensors):
     """The paper's arm on the specialised kernel (eq. 57-60 unrolled, vectorized across runs)."""
     params = np.empty((K.N_PARAMS, len(scenarios)))
     packed: dict[tuple[int, int], np.ndarray] = {}
@@ -310,7 +354,8 @@ def _batch_two_link(scenarios, *, reference, duration, transient, substeps, stat
     def work(a: int) -> BlockOutput:
         b = min(a + size, R)
         return run_block(params[:, a:b], x0[a:b], streams[a:b], xr_all, n_steps=n_steps, Ts=Ts,
-                         substeps=substeps, record=keep_trajectories)
+                         substeps=substeps, record=keep_trajectories,
+                         sensors=None if sensors is None else sensors[a:b])
 
     outs = map_blocks(work, starts, workers)
     status = np.concatenate([o.status for o in outs])
@@ -346,7 +391,7 @@ def _batch_two_link(scenarios, *, reference, duration, transient, substeps, stat
 
 
 def _batch_arm(scenarios, n, *, reference, duration, transient, substeps, state_bound, keep_trajectories,
-               workers, block_size, t_all, xr_all, late_step, n_steps, Ts, x0, streams):
+               workers, block_size, t_all, xr_all, late_step, n_steps, Ts, x0, streams, sensors):
     """Any loaded arm on the n-joint kernels (:mod:`ditsmc.engine.arm`): within a block, the plant of
     up to 32 runs at once (the lane kernel, for 4 or more runs of one tree structure) or one run after
     another; the blocks on the threads.  A run's bits do not depend on which."""
@@ -370,7 +415,8 @@ def _batch_arm(scenarios, n, *, reference, duration, transient, substeps, state_
     def work(a: int) -> EA.ArmBlockOutput:
         b = min(a + size, R)
         return EA.run_arm_block(P[a:b], TM[a:b], TP[a:b], x0[a:b], streams[a:b], xr_all, n_steps=n_steps,
-                                Ts=Ts, substeps=substeps, record=keep_trajectories)
+                                Ts=Ts, substeps=substeps, record=keep_trajectories,
+                                sensors=None if sensors is None else sensors[a:b])
 
     outs = map_blocks(work, starts, workers)
     status = np.concatenate([o.status for o in outs])
@@ -429,7 +475,7 @@ _CALL_FIXED = 65_536
 
 
 def batch_memory(n_runs: int, n_steps: int, *, keep_trajectories: bool, workers: int = 1,
-                 block_size: int = 256, n_joints: int = 2) -> int:
+                 block_size: int = 256, n_joints: int = 2, sensor: bool = False) -> int:
     """Peak bytes :func:`simulate_batch` holds for ``n_runs`` runs of ``n_steps`` samples.
 
     With ``keep_trajectories`` the peak comes as the results are built: 392 B per run-step
@@ -440,7 +486,9 @@ def batch_memory(n_runs: int, n_steps: int, *, keep_trajectories: bool, workers:
     x 10,000 steps): 3.93 MB peak and 2.165 MB kept per run per 10,000 steps; the peak RSS of
     20 runs x 100,000 steps grew by 3.95 MB per run per 10,000 steps.  ``tests/test_results.py``
     holds the estimate to a tracemalloc measurement.  An arm of ``n_joints`` > 2 (the n-joint
-    engine) holds about n/2 times as much per run-step.
+    engine) holds about n/2 times as much per run-step.  With a ``sensor`` (any run's), the
+    chunk's sensor noise and the recorded measured state add 2n floats per run-step each (the
+    measured state also in each kept result): an estimate from the arrays, not measured.
     """
     # the runs in flight: every worker's block (blocks are split evenly over the workers)
     in_flight = min(n_runs, workers * block_split(n_runs, workers, block_size))
@@ -448,10 +496,12 @@ def batch_memory(n_runs: int, n_steps: int, *, keep_trajectories: bool, workers:
     # the last, shorter chunk's replace them, never held beside them)
     steps = min(CHUNK, n_steps)
     per_joint = max(n_joints, 2) / 2  # an n-joint arm's channels are n/2 times the paper's arm's
-    chunk = int(8 * steps * (6 + (K.REC_WIDTH if keep_trajectories else 0)) * per_joint)
+    sensed = 16 * n_joints if sensor else 0  # 2n floats: the sensor noise, the measured state
+    chunk = int(8 * steps * (6 + (K.REC_WIDTH if keep_trajectories else 0)) * per_joint) + steps * sensed * (
+        2 if keep_trajectories else 1)
     shared = _SHARED_STEP * (n_steps + 1)
-    run_step = int(_RUN_STEP * per_joint)
-    result_step = int(_RESULT_STEP * per_joint)
+    run_step = int(_RUN_STEP * per_joint) + sensed
+    result_step = int(_RESULT_STEP * per_joint) + sensed
     fixed = _CALL_FIXED + n_runs * _RUN_FIXED
     running = in_flight * chunk + shared + (n_runs * run_step * n_steps if keep_trajectories else 0)
     building = n_runs * (run_step + result_step) * n_steps + shared + n_runs * _RESULT_FIXED if keep_trajectories else 0
@@ -467,7 +517,11 @@ def _as_result(sc, rec, d, t_all, xr_all, x0, keep, code, cause, duration, n_ste
 
 def _result(sc, x, u, internals, d, t_all, xr_all, x0, keep, ok, cause, duration, n_steps, substeps,
             state_bound, reference, saturation=None):
-    """A :class:`SimulationResult` from one run's recorded channels (both engines)."""
+    """A :class:`SimulationResult` from one run's recorded channels (both engines); a run without
+    a sensor in a block with sensor runs drops the measured state the block recorded (its
+    state plus noise), as ``simulate`` records none for it."""
+    sensed = sc.sensor is not None and not sc.sensor.ideal
+    internals = {k: v for k, v in internals.items() if sensed or k != "measured"}
     return SimulationResult(
         t=t_all[:keep].copy(), x=x.copy(), xr=xr_all[:keep].copy(), u=u.copy(), d=d[:keep].copy(),
         internals={k: v.copy() for k, v in internals.items()},
@@ -476,6 +530,7 @@ def _result(sc, x, u, internals, d, t_all, xr_all, x0, keep, ok, cause, duration
             disturbance=sc.disturbance or Disturbance(), duration=duration, n_steps=n_steps,
             substeps=substeps, integrator="rk4", engine="compiled", state_bound=state_bound, x0=x0,
             label=sc.label,
+            **({} if sc.sensor is None or sc.sensor.ideal else {"sensor": sc.sensor.describe()}),
         ),
         seed=int(sc.seed), saturation=saturation, status="ok" if ok else "diverged",
         diverged_at=None if ok else keep, cause=cause,

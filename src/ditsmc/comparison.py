@@ -125,6 +125,14 @@ def _time_controller(ctrl: Controller, measured: np.ndarray, xr: np.ndarray, rep
     return dt * 1e6
 
 
+def _engine(sensor: Sensor) -> str:
+    """The engine of a comparison run: with a (non-ideal) sensor the Python engine, for every
+    design alike, as before the compiled engines modelled sensors.  So the tables keep their
+    bits, and ``ditsmc reproduce`` (whose report runs these) does not compile the batch kernel's
+    sensor specialization on a cold start; without a sensor, wherever ``simulate`` puts the run."""
+    return "auto" if sensor.ideal else "python"
+
+
 def tracking(
     *,
     duration: float = 100.0,
@@ -169,7 +177,7 @@ def tracking(
     for label in labels or designs:
         ctrl = designs[label](model, bandwidth)
         r = simulate(ctrl, PaperReference(), duration=duration, disturbance=dist, sensor=sensor, seed=seed,
-                     plant=plant, on_divergence="return")
+                     plant=plant, on_divergence="return", engine=_engine(sensor))
         if not r.ok or len(r.t) * PAPER_TS <= transient:
             rows.append(TrackingRow(label, r.status, math.nan, math.nan, math.nan, math.nan, math.nan,
                                     r.config["engine"]))
@@ -189,9 +197,9 @@ def step_load_recovery(label: str, *, load: float = 20.0, at: float = 100.0, aft
     within :data:`BOUND` on every joint (``inf`` if it does not within ``after`` s)."""
     model = discretize(TwoLinkArm(), PAPER_TS)
     dist = Disturbance(torque_noise_std=PAPER_TORQUE_NOISE_STD, load=load, load_time=at)
+    sensor = sensor or Sensor(angle_noise_std=ANGLE_NOISE)
     r = simulate(DESIGNS[label](model, bandwidth), PaperReference(), duration=at + after, disturbance=dist,
-                 sensor=sensor or Sensor(angle_noise_std=ANGLE_NOISE), seed=seed, plant=plant,
-                 on_divergence="return")
+                 sensor=sensor, seed=seed, plant=plant, on_divergence="return", engine=_engine(sensor))
     if not r.ok:
         return math.inf
     k0 = int(round(at / PAPER_TS))

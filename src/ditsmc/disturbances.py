@@ -296,8 +296,9 @@ class _SpawnedState(ISeedSequence):
 
 
 def spawned_states(seeds: Sequence[int], child: int) -> np.ndarray:
-    """``SeedSequence(seed).spawn(2)[child].generate_state(4, np.uint64)`` for every seed
-    below 2**64, vectorized over the seeds: shape (R, 4) uint64.
+    """``SeedSequence(seed).spawn(child + 1)[child].generate_state(4, np.uint64)`` for every seed
+    below 2**64, vectorized over the seeds: shape (R, 4) uint64 (child 0 and 1: the
+    disturbance's torque and measurement streams; 2: the sensor's, :mod:`ditsmc.sensors`).
 
     NumPy's algorithm word for word (``mix_entropy``, ``hashmix``, ``mix``, ``generate_state``):
     a child's entropy is the seed's 32-bit words, padded with zeros to the pool size (4,
@@ -340,7 +341,7 @@ def spawned_states(seeds: Sequence[int], child: int) -> np.ndarray:
 
 
 def spawned_generators(seeds: Sequence[int], child: int) -> list[np.random.Generator]:
-    """``np.random.default_rng(SeedSequence(seed).spawn(2)[child])`` for every seed, the same
+    """``np.random.default_rng(SeedSequence(seed).spawn(child + 1)[child])`` for every seed, the same
     generators (same PCG64 state, same draws) at about 2 us each instead of 20 us."""
     seeds = [int(x) for x in seeds]
     small = [x < 2**64 for x in seeds]
@@ -350,5 +351,5 @@ def spawned_generators(seeds: Sequence[int], child: int) -> list[np.random.Gener
         if ok:
             out.append(np.random.Generator(np.random.PCG64(_SpawnedState(seed, child, states[i]))))
         else:  # beyond 64 bits: NumPy's own path
-            out.append(np.random.default_rng(np.random.SeedSequence(seed).spawn(2)[child]))
+            out.append(np.random.default_rng(np.random.SeedSequence(seed).spawn(child + 1)[child]))
     return out

@@ -21,20 +21,32 @@ v_raw(0) = 0 and v(0) = 0.
 Seeds: the sensor's noise comes from the third child of ``numpy.random.SeedSequence(seed)``
 (the first two are the disturbance's torque and measurement streams), so switching a sensor
 on changes no other draw, and a run is the same bit for bit wherever it runs.
+
+Where it runs: the Python engine calls :meth:`SensorStream.measure` once per sample; the
+compiled engines (:mod:`ditsmc.engine`, both the paper's arm and the n-joint arm, single runs
+and batches) take the stream's kernel row (:meth:`SensorStream.kernel_row`) and its noise
+drawn chunk by chunk beforehand (:meth:`SensorStream.draw_into`: the same 2n normals per
+sample, angles then velocities, in the same order), and apply these equations in
+:func:`ditsmc.engine._sensor.sense`, the same arithmetic as :meth:`~SensorStream.measure`.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
 
 from ._validation import one_of, positive_float, positive_int, seed_value
-from .disturbances import _per_joint
+from .disturbances import _per_joint, _scaled_normals, spawned_generators
 
-__all__ = ["Sensor", "SensorStream", "quantize"]
+__all__ = ["SENSOR_ROW", "Sensor", "SensorStream", "quantize"]
+
+#: The entries of a run's sensor row for the compiled engines (:meth:`SensorStream.kernel_row`):
+#: noise on (0/1), Delta (rad; 0 = no encoder), velocity differenced (0/1), the filter's a.
+SENSOR_ROW = ("noisy", "delta", "difference", "a")
 
 
 def quantize(q: np.ndarray, counts_per_rev: int) -> np.ndarray:
@@ -133,6 +145,51 @@ class SensorStream:
         self._a = 0.0 if bw is None else math.exp(-bw * self.Ts)
         self._q_prev: np.ndarray | None = None
         self._v = np.zeros(n)
+        self._next = 0  # the next sample draw_into draws
+
+    @property
+    def has_noise(self) -> bool:
+        """Whether the sensor draws noise (a normal per angle and velocity each sample)."""
+        return self._rng is not None
+
+    def kernel_row(self) -> np.ndarray:
+        """The run's sensor for the compiled engines, shape (4,) (:data:`SENSOR_ROW`): noise on
+        (1.0 / 0.0), Delta = 2 pi / counts_per_rev in rad (0.0: no encoder), velocity
+        differenced (1.0 / 0.0) and the filter's a = exp(-omega_f Ts) (0.0: no filter), each
+        computed as :meth:`measure` computes it (the same bits)."""
+        s = self.sensor
+        delta = 0.0 if s.counts_per_rev is None else 2.0 * math.pi / s.counts_per_rev  # as quantize()
+        return np.array([float(self.has_noise), delta, float(s.velocity == "difference"), self._a])
+
+    def draw_into(self, k0: int, out: np.ndarray) -> None:
+        """The scaled noise of samples k0 .. k0 + count - 1 into ``out``, shape (count, 2n):
+        row k is what :meth:`measure` adds at sample k0 + k, ``[angle_noise_std * z[:n],
+        velocity_noise_std * z[n:]]`` from the same 2n normals z (rad, rad/s), the same bits.
+        Chunks must be drawn in order, without gaps, and only when :attr:`has_noise`; a stream
+        drawn this way is not also :meth:`measure`-d."""
+        if self._rng is None:
+            raise ValueError("this sensor draws no noise (angle_noise_std and velocity_noise_std are 0)")
+        if k0 != self._next:
+            raise ValueError(f"chunks must be drawn in order: expected k0={self._next}, got {k0}")
+        if out.shape[1:] != (2 * self.n,):
+            raise ValueError(f"out must have shape (count, {2 * self.n}), got {out.shape}")
+        self._next = k0 + out.shape[0]
+        _scaled_normals(self._rng, np.concatenate([self.angle_sd, self.velocity_sd]), out)
+
+    def siblings(self, seeds: Sequence[int]) -> list[SensorStream]:
+        """Streams with this one's (validated) settings, one per seed, each drawing exactly what
+        ``SensorStream(sensor, n_joints=n, Ts=Ts, seed=seed)`` draws (the third child of
+        ``SeedSequence(seed)``, seeded through
+        :func:`ditsmc.disturbances.spawned_generators`, about 2 us a run instead of 20).
+        ``seeds`` must be valid (:func:`ditsmc._validation.seed_value`)."""
+        gens = spawned_generators(seeds, 2) if self._rng is not None else [None] * len(seeds)
+        out = []
+        for g in gens:
+            sib = object.__new__(SensorStream)
+            sib.__dict__.update(self.__dict__)
+            sib._rng, sib._next, sib._q_prev, sib._v = g, 0, None, np.zeros(self.n)
+            out.append(sib)
+        return out
 
     def measure(self, x: np.ndarray) -> np.ndarray:
         """The measured state [q_m, qd_m], shape (2n,), of the state ``x`` at the next sample."""

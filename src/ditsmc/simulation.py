@@ -96,9 +96,11 @@ def simulate(
     sensor : Sensor, optional
         What the controller measures (:mod:`ditsmc.sensors`): angle noise, encoder
         quantization, a velocity from differenced angles.  Applied after the disturbance's
-        measurement noise; runs in the Python engine (``"auto"`` picks it; ``"compiled"`` is
-        refused).  What the controller saw is recorded as ``internals["measured"]``, shape
-        (N, 2n).  Default: none (the state plus the disturbance's measurement noise).
+        measurement noise, in whichever engine runs the same run without a sensor (compiled:
+        the paper's arm on the batch kernel as a block of one, a loaded arm on the n-joint
+        kernel; the same bits as in any batch, 1e-12 rad from the Python engine).  What the
+        controller saw is recorded as ``internals["measured"]``, shape (N, 2n), rad and rad/s.
+        Default: none (the state plus the disturbance's measurement noise).
 
     Returns
     -------
@@ -169,19 +171,19 @@ def simulate(
         route, why_not = compiled_route(controller, plant, state_bound=state_bound)
         if integrator != "rk4":
             route, why_not = None, "the compiled engine integrates with RK4 only"
-    if sensor is not None:
-        route, why_not = None, "the compiled engine has no sensor model (sensor=)"
     if engine == "compiled" and why_not:
         raise ValueError(f"engine='compiled' cannot run this: {why_not}")
     engine_used = "python" if (engine == "python" or why_not) else "compiled"
-    check_memory(n_steps * BYTES_PER_STEP[engine_used] * max(n, 2) // 2,  # before the first allocation
+    # before the first allocation; a sensor records what the law saw besides (2n floats per step)
+    check_memory(n_steps * (BYTES_PER_STEP[engine_used] * max(n, 2) // 2 + (16 * n if sensor else 0)),
                  f"duration={duration:g} s ({format_count(n_steps)} steps of Ts={Ts:g} s, {engine_used} engine)",
                  "shorten duration (simulate keeps every sample; for metrics alone over a long "
                  "horizon, simulate_batch keeps none)")
     from .engine import single_kernel_pays
 
     paper_omega = None
-    if engine_used == "compiled" and route == "two_link" and type(reference) is PaperReference and single_kernel_pays():
+    if (engine_used == "compiled" and route == "two_link" and sensor is None and type(reference) is PaperReference
+            and single_kernel_pays()):
         # the single-run kernel samples the paper's reference itself, as sample() does (the same
         # bits), in the shadow of its arithmetic: here only x_r(0), for x0
         paper_omega = reference.omega
@@ -201,10 +203,10 @@ def simulate(
             controller, advance, x, xr_all, stream, n_steps, state_bound, sensor_stream)
     elif route == "arm":
         keep, X, U, D, internals, stop, saturation = _run_compiled_arm(
-            controller, plant, x, xr_all, stream, n_steps, substeps, state_bound)
+            controller, plant, x, xr_all, stream, n_steps, substeps, state_bound, sensor_stream)
     else:
         keep, X, U, D, internals, stop = _run_compiled(
-            controller, plant, x, xr_all, stream, n_steps, substeps, state_bound, paper_omega)
+            controller, plant, x, xr_all, stream, n_steps, substeps, state_bound, paper_omega, sensor_stream)
 
     config = run_config(
         controller=controller, plant=plant.describe() if mujoco_plant else plant, reference=reference, disturbance=disturbance,
@@ -308,11 +310,14 @@ def _run_python(controller, advance, x, xr_all, stream, n_steps, state_bound, se
     return keep, X[:keep], U[:keep], dist.d[:keep], internals, stop, saturation
 
 
-def _run_compiled(controller, plant, x, xr_all, stream, n_steps, substeps, state_bound, paper_omega=None):
+def _run_compiled(controller, plant, x, xr_all, stream, n_steps, substeps, state_bound, paper_omega=None,
+                  sensor=None):
     """The compiled engine's single-run kernel, every step recorded; or the batch kernel with a
-    block of one where that one is loaded and the single-run kernel would compile (the same bits).
-    With ``paper_omega`` (the single-run kernel only), ``xr_all`` holds x_r(0) and the kernel
-    samples the paper's reference into it."""
+    block of one where that one is loaded and the single-run kernel would compile (the same bits),
+    and for a run with a ``sensor`` (a SensorStream: the batch kernel's sensor specialization; the
+    single-run kernel has no sensor model, and a block of one gives a run the bits it has in any
+    batch).  With ``paper_omega`` (the single-run kernel only), ``xr_all`` holds x_r(0) and the
+    kernel samples the paper's reference into it."""
     from .engine import _kernel as K
     from .engine import cause_text, pack_params, run_block, run_single, single_kernel_pays, split_record
 
@@ -320,10 +325,10 @@ def _run_compiled(controller, plant, x, xr_all, stream, n_steps, substeps, state
     kw = {"n_steps": n_steps, "Ts": controller.Ts, "substeps": substeps, "record": True}
     if paper_omega is not None:
         out = run_single(params, x, stream, xr_all, paper_omega=paper_omega, **kw)
-    elif single_kernel_pays():
+    elif sensor is None and single_kernel_pays():
         out = run_single(params, x, stream, xr_all, **kw)
     else:
-        out = run_block(params[:, None], x[None, :], [stream], xr_all, **kw)
+        out = run_block(params[:, None], x[None, :], [stream], xr_all, sensors=None if sensor is None else [sensor], **kw)
     code = int(out.status[0])
     stop = None if code == K.OK else (int(out.stop[0]), cause_text(code, out.aux[:, 0], out.last_u[0], state_bound,
                                                                     out.last_d[0]))
@@ -333,14 +338,16 @@ def _run_compiled(controller, plant, x, xr_all, stream, n_steps, substeps, state
     return keep, x_rec, u_rec, out.d[0, :keep], internals, stop
 
 
-def _run_compiled_arm(controller, plant, x, xr_all, stream, n_steps, substeps, state_bound):
-    """The compiled engine for a loaded arm as a batch of one, every step recorded."""
+def _run_compiled_arm(controller, plant, x, xr_all, stream, n_steps, substeps, state_bound, sensor=None):
+    """The compiled engine for a loaded arm as a batch of one, every step recorded (with the
+    run's ``sensor``, a SensorStream, if any)."""
     from .engine import arm as EA
 
     n = controller.n_joints
     P, TM, TP = EA.pack_arm(controller, plant, state_bound=state_bound, late_step=n_steps)
     out = EA.run_arm_block(P[None], TM[None], TP[None], x[None, :], [stream], xr_all, n_steps=n_steps,
-                           Ts=controller.Ts, substeps=substeps, record=True)
+                           Ts=controller.Ts, substeps=substeps, record=True,
+                           sensors=None if sensor is None else [sensor])
     code = int(out.status[0])
     stop = None if code == 0 else (int(out.stop[0]), EA.arm_cause_text(code, out.aux[0], out.last_u[0], state_bound,
                                                                         n, out.last_d[0]))

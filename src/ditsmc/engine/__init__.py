@@ -19,7 +19,9 @@ import numpy as np
 
 from .._validation import positive_int
 from ..disturbances import Disturbance, DisturbanceStream
+from ..sensors import SensorStream
 from . import _kernel as K
+from . import _sensor as SK
 from . import _single
 from .pack import pack_params, unsupported_reason
 
@@ -72,6 +74,7 @@ def run_block(
     substeps: int,
     record: bool,
     chunk: int = CHUNK,
+    sensors: Sequence[SensorStream | None] | None = None,
 ) -> BlockOutput:
     """Run R packed scenarios for ``n_steps`` samples.
 
@@ -94,9 +97,14 @@ def run_block(
         Keep every step (``BlockOutput.rec`` and ``.d``); otherwise metrics only.
     chunk : int
         Samples per kernel call (bounds the noise and record buffers).
+    sensors : sequence of R (SensorStream or None), optional
+        Each run's sensor (:mod:`ditsmc.sensors`; ``None``: the state measured exactly).  With
+        any, the block runs the kernel's sensor specialization (:mod:`._sensor`; a run
+        without one keeps its bits there) and the record holds the measured state too
+        (``SENSED_WIDTH`` columns, ``split_record``'s ``"measured"``).  Default: none.
     """
     return _run_two_link(K.advance, params, x0, streams, xr, n_steps=n_steps, Ts=Ts, substeps=substeps,
-                         record=record, chunk=chunk)
+                         record=record, chunk=chunk, sensors=sensors)
 
 
 def run_single(
@@ -181,7 +189,8 @@ def single_kernel_pays() -> bool:
     return not (K.advance.signatures and will_compile(_single.advance))
 
 
-def _run_two_link(kernel, params, x0, streams, xr, *, n_steps, Ts, substeps, record, chunk) -> BlockOutput:
+def _run_two_link(kernel, params, x0, streams, xr, *, n_steps, Ts, substeps, record, chunk,
+                  sensors=None) -> BlockOutput:
     """Set up a block's arrays and drive ``kernel`` (either two-link kernel: the same arguments)."""
     if xr.shape != (n_steps + 1, 4):
         raise ValueError(f"xr must have shape ({n_steps + 1}, 4), got {xr.shape}")
@@ -194,14 +203,34 @@ def _run_two_link(kernel, params, x0, streams, xr, *, n_steps, Ts, substeps, rec
     aux = np.zeros((2, R))
     acc = np.zeros((K.N_ACC, R))
     cqr = np.cos(xr[:, 1])
-
-    def advance(k0: int, k1: int, D: np.ndarray, NZ: np.ndarray, rec: np.ndarray) -> None:
-        kernel(k0, k1, P, S, status, stop, aux, acc, xr, cqr, D, NZ, Ts, substeps, rec)
+    sensed = sensors is not None and any(s is not None for s in sensors)
+    if not sensed:
+        def advance(k0: int, k1: int, D: np.ndarray, NZ: np.ndarray, rec: np.ndarray) -> None:
+            kernel(k0, k1, P, S, status, stop, aux, acc, xr, cqr, D, NZ, Ts, substeps, rec)
+    else:
+        advance = _sensed_advance(sensors, R, 2, lambda k0, k1, D, NZ, rec, sensor: kernel(
+            k0, k1, P, S, status, stop, aux, acc, xr, cqr, D, NZ, Ts, substeps, rec, sensor))
 
     rec_all, d_all, last_d = drive_chunks(streams, advance, status, stop, n_steps=n_steps, chunk=chunk,
-                                          n_torque=2, width=K.REC_WIDTH, record=record)
+                                          n_torque=2, width=K.SENSED_WIDTH if sensed else K.REC_WIDTH,
+                                          record=record)
     return BlockOutput(status=status, stop=stop, aux=aux, acc=acc, last_u=S[K.S_UP:K.S_UP + 2].T.copy(),
                        rec=rec_all, d=d_all, last_d=last_d)
+
+
+def _sensed_advance(sensors: Sequence[SensorStream | None], R: int, n: int, kernel):
+    """A chunk step ``advance(k0, k1, D, NZ, rec)`` for :func:`drive_chunks` that draws the
+    block's sensor noise for the chunk (:func:`._sensor.sensor_chunk`) and calls
+    ``kernel(k0, k1, D, NZ, rec, (SP, SS, SN))``, the block's sensor memory kept across chunks."""
+    SP, SS, noisy = SK.sensor_arrays(sensors, R, n)
+    buf = {"SN": None}
+
+    def advance(k0: int, k1: int, D: np.ndarray, NZ: np.ndarray, rec: np.ndarray) -> None:
+        if noisy:
+            buf["SN"] = SK.sensor_chunk(sensors, k0, k1 - k0, n, buf["SN"])
+        kernel(k0, k1, D, NZ, rec, (SP, SS, buf["SN"] if noisy else K.empty3()))
+
+    return advance
 
 
 def drive_chunks(streams: Sequence[DisturbanceStream], advance, status: np.ndarray, stop: np.ndarray, *,
@@ -265,8 +294,12 @@ def drive_chunks(streams: Sequence[DisturbanceStream], advance, status: np.ndarr
 
 def split_record(rec: np.ndarray) -> tuple[np.ndarray, np.ndarray, dict[str, np.ndarray]]:
     """Views of one run's record (N, REC_WIDTH): state x (N, 4), torque u (N, 2) and the
-    controller internals (``sigma``, ``s``, ``E``, ``beta_hat``, ``switching``, ``D_hat``)."""
+    controller internals (``sigma``, ``s``, ``E``, ``beta_hat``, ``switching``, ``D_hat``);
+    a sensor run's record (N, SENSED_WIDTH) adds ``measured`` (N, 4), what the law saw."""
     cols = {name: rec[:, a:b] for name, (a, b) in K.REC_FIELDS.items()}
+    if rec.shape[1] == K.SENSED_WIDTH:
+        name, (a, b) = K.SENSED_FIELD
+        cols[name] = rec[:, a:b]
     return cols.pop("x"), cols.pop("u"), cols
 
 

@@ -50,6 +50,7 @@ from ..controllers._compiled_arm import (  # noqa: F401 -- the parameter row's l
 
 # status codes: the two-link kernel's, so that one chunk loop (engine.drive_chunks) reads both
 from ._kernel import OK, STATE_BOUND, STATE_NONFINITE, TORQUE_NONFINITE
+from ._sensor import sense
 
 # accumulators: squared error, IAFV, samples, late samples; then per joint max |e|, late e^2, clips
 A_SE2, A_IAFV, A_N, A_NLATE, A_END = 0, 1, 2, 3, 4
@@ -58,7 +59,8 @@ REC_KEYS = ("x", "u", "sigma", "s", "E", "beta_hat", "switching", "D_hat", "satu
 
 
 def rec_fields(n: int) -> dict[str, tuple[int, int]]:
-    """Columns of each recorded channel in a run's record row (width ``11 n``)."""
+    """Columns of each recorded channel in a run's record row (width ``11 n``; with a sensor
+    ``13 n``, the measured state [q_m, qd_m] in the last 2n columns, :func:`sensed_field`)."""
     widths = {"x": 2 * n, "u": n, "sigma": n, "s": n, "E": n, "beta_hat": n, "switching": n,
               "D_hat": 2 * n, "saturated": n}
     out, a = {}, 0
@@ -66,6 +68,11 @@ def rec_fields(n: int) -> dict[str, tuple[int, int]]:
         out[key] = (a, a + widths[key])
         a += widths[key]
     return out
+
+
+def sensed_field(n: int) -> tuple[str, tuple[int, int]]:
+    """The record's measured-state columns with a sensor: ``("measured", (11 n, 13 n))``."""
+    return "measured", (11 * n, 13 * n)
 
 
 def n_acc(n: int) -> int:
@@ -102,7 +109,7 @@ def _score(k, r, n, x, u, inner, XR, late, acc, Sr):
 
 
 @njit(cache=True, nogil=True, error_model="numpy", no_cfunc_wrapper=True)
-def advance(k0, k1, P, TM, TP, S, status, stop, aux, acc, XR, D, NZ, Ts, substeps, rec):
+def advance(k0, k1, P, TM, TP, S, status, stop, aux, acc, XR, D, NZ, Ts, substeps, rec, sensor=None):
     """Advance every live run from sample k0 to k1 (the chunk's arrays hold samples k0..k1-1).
 
     Parameters
@@ -115,7 +122,12 @@ def advance(k0, k1, P, TM, TP, S, status, stop, aux, acc, XR, D, NZ, Ts, substep
     acc : (R, n_acc(n)) float64, updated
     XR : (N + 1, 2n) float64 -- reference states, shared
     D : (R, K, n) -- torque disturbance for the chunk; NZ : (R, K, 2n) or (0, 0, 0)
-    rec : (R, K, 11 n) or (0, 0, 0)
+    rec : (R, K, 11 n) or (0, 0, 0); (R, K, 13 n) with a sensor (the measured state last)
+    sensor : tuple (SP, SS, SN), optional
+        The runs' sensors (:mod:`._sensor`: rows (R, N_SP), memory (R, 1 + 2n), updated, noise
+        (R, K, 2n) or (0, 0, 0)), applied to x + NZ before the law.  Omitted (not ``None``
+        passed: another numba type), numba prunes the sensor's branches: the kernel is the
+        one without a sensor.
     """
     R = S.shape[0]
     n = TM.shape[1] - 1
@@ -155,6 +167,8 @@ def advance(k0, k1, P, TM, TP, S, status, stop, aux, acc, XR, D, NZ, Ts, substep
                 xm[i] = x[i] + NZ[r, j, i] if has_noise else x[i]
                 xr0[i] = XR[k, i]
                 xr1[i] = XR[k + 1, i]
+            if sensor is not None:
+                sense(xm, r, j, sensor[0], sensor[1], sensor[2], Ts)
             control(k, Pr, Tmr, Sr, xm, xr0, xr1, Ts, K, Mm, Mw, zero, u, inner, ax, bu, y, tmp)
             finite = True
             for i in range(n):
@@ -171,6 +185,9 @@ def advance(k0, k1, P, TM, TP, S, status, stop, aux, acc, XR, D, NZ, Ts, substep
                     rec[r, j, m + i] = u[i]
                 for i in range(8 * n):
                     rec[r, j, m + n + i] = inner[i]
+                if sensor is not None:
+                    for i in range(m):
+                        rec[r, j, 11 * n + i] = xm[i]
             _score(k, r, n, x, u, inner, XR, late, acc, Sr)
             for i in range(n):
                 tau[i] = u[i] + D[r, j, i]
@@ -222,7 +239,7 @@ def advance(k0, k1, P, TM, TP, S, status, stop, aux, acc, XR, D, NZ, Ts, substep
 
 
 @njit(cache=True, nogil=True, error_model="numpy", no_cfunc_wrapper=True)
-def advance_lanes(k0, k1, P, TM, TL, S, status, stop, aux, acc, XR, D, NZ, Ts, substeps, rec):
+def advance_lanes(k0, k1, P, TM, TL, S, status, stop, aux, acc, XR, D, NZ, Ts, substeps, rec, sensor=None):
     """:func:`advance` for W <= ``soa.LANES`` runs whose plants share one tree structure, the
     plant integrated for all W at once (:func:`ditsmc.arms._compiled_soa.aba_lanes`).
 
@@ -233,8 +250,8 @@ def advance_lanes(k0, k1, P, TM, TL, S, status, stop, aux, acc, XR, D, NZ, Ts, s
     lane integrates a zero state (its own state is kept as it stopped), so it costs a lane but
     touches neither its results nor the other lanes.
 
-    Parameters as :func:`advance`, except ``TL`` -- the plants' lane table
-    (:func:`ditsmc.arms._compiled_soa.lane_trees`, W columns) in place of ``TP``.
+    Parameters as :func:`advance` (``sensor`` too: the block's W rows), except ``TL`` -- the
+    plants' lane table (:func:`ditsmc.arms._compiled_soa.lane_trees`, W columns) in place of ``TP``.
     """
     prefer_512_bit_vectors()
     W = S.shape[0]
@@ -277,6 +294,8 @@ def advance_lanes(k0, k1, P, TM, TL, S, status, stop, aux, acc, XR, D, NZ, Ts, s
             late = Pr[H_LATE]
             for i in range(m):
                 xm[i] = xr_[i] + NZ[r, j, i] if has_noise else xr_[i]
+            if sensor is not None:
+                sense(xm, r, j, sensor[0], sensor[1], sensor[2], Ts)
             control(k, Pr, TM[r], Sr, xm, XR[k], XR[k + 1], Ts, K, Mm, Mw, zero, u, inner, ax, bu, y, tmp)
             finite = True
             for i in range(n):
@@ -299,6 +318,9 @@ def advance_lanes(k0, k1, P, TM, TL, S, status, stop, aux, acc, XR, D, NZ, Ts, s
                     o[m + i] = u[i]
                 for i in range(8 * n):
                     o[m + n + i] = inner[i]
+                if sensor is not None:
+                    for i in range(m):
+                        o[11 * n + i] = xm[i]
             _score(k, r, n, xr_, u, inner, XR, late, acc, Sr)
             for i in range(n):
                 tau[i, r] = u[i] + D[r, j, i]

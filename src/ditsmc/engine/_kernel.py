@@ -55,8 +55,10 @@ from ..controllers._compiled import (  # noqa: F401  (the law's layout, re-expor
     W_SG,
     _control_phase,
     _remember,
+    _sigma,
     _sliding_error,
 )
+from ._sensor import sense
 
 # parameter rows of the plant and the run, after the law's (controllers._compiled)
 (P_PV, P_PQ01, P_PQ02, P_PG, P_PG1, P_PG2, P_PK11, P_BOUND, P_LATE) = range(N_LAW_PARAMS, N_LAW_PARAMS + 9)
@@ -70,6 +72,9 @@ OK, TORQUE_NONFINITE, STATE_NONFINITE, STATE_BOUND = 0, 1, 2, 3
 REC_FIELDS = {"x": (0, 4), "u": (4, 6), "sigma": (6, 8), "s": (8, 10), "E": (10, 12),
               "beta_hat": (12, 14), "switching": (14, 16), "D_hat": (16, 20)}
 REC_WIDTH = 20
+# with a sensor, the record also holds what the controller measured, [q_m, qd_m] (4 columns)
+SENSED_FIELD = ("measured", (20, 24))
+SENSED_WIDTH = 24
 
 
 @njit(inline="always", cache=True, nogil=True, error_model="numpy")
@@ -104,6 +109,35 @@ def _record(j, S, status, W, O, rec):
         o[7] = W[W_SG + 1, r]
         for i in range(12):
             o[8 + i] = O[O_S + i, r]
+
+
+@njit(inline="always", cache=True, nogil=True, error_model="numpy")
+def _sensed_error(k, j, P, S, XR, NZ, has_noise, W, SP, SS, SN, Ts, m):
+    """:func:`~ditsmc.controllers._compiled._sliding_error` with each run's sensor
+    (:func:`._sensor.sense`) applied to x + noise before sigma is formed; ``m`` (4,) scratch."""
+    R = S.shape[1]
+    xr0 = XR[k, 0]
+    xr1 = XR[k, 1]
+    xr2 = XR[k, 2]
+    xr3 = XR[k, 3]
+    for r in range(R):
+        for i in range(4):
+            m[i] = S[S_X + i, r] + NZ[r, j, i] if has_noise else S[S_X + i, r]
+        sense(m, r, j, SP, SS, SN, Ts)
+        for i in range(4):
+            W[W_M + i, r] = m[i]
+        W[W_SG, r], W[W_SG + 1, r] = _sigma(P, r, m[0], m[1], m[2], m[3], xr0, xr1, xr2, xr3)
+
+
+@njit(inline="always", cache=True, nogil=True, error_model="numpy")
+def _record_measured(j, status, W, rec):
+    """This step's measured state of the live runs into ``rec[:, j, 20:24]`` (with a sensor)."""
+    R = status.shape[0]
+    for r in range(R):
+        if status[r] != OK:
+            continue
+        for i in range(4):
+            rec[r, j, REC_WIDTH + i] = W[W_M + i, r]
 
 
 @njit(inline="always", cache=True, nogil=True, error_model="numpy")
@@ -217,7 +251,7 @@ def _check_phase(k, P, S, status, stop, aux):
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def advance(k0, k1, P, S, status, stop, aux, M, XR, CQR, D, NZ, Ts, substeps, rec):
+def advance(k0, k1, P, S, status, stop, aux, M, XR, CQR, D, NZ, Ts, substeps, rec, sensor=None):
     """Advance every live run from sample k0 to k1.
 
     Parameters
@@ -236,6 +270,11 @@ def advance(k0, k1, P, S, status, stop, aux, M, XR, CQR, D, NZ, Ts, substeps, re
     Ts : float
     substeps : int
     rec : (R, K, REC_WIDTH) float64 or (0, 0, 0) -- per-step record when non-empty
+        (``(R, K, SENSED_WIDTH)`` with a sensor: the measured state in the last 4 columns)
+    sensor : tuple (SP, SS, SN), optional
+        The runs' sensors (:mod:`._sensor`: rows (R, N_SP), memory (R, 5), updated, noise
+        (R, K, 4) or (0, 0, 0)).  Without it (omitted, not ``None`` passed: another numba
+        type) numba prunes the sensor's branches: the kernel is the one without a sensor.
     """
     prefer_512_bit_vectors()
     R = S.shape[1]
@@ -248,14 +287,21 @@ def advance(k0, k1, P, S, status, stop, aux, M, XR, CQR, D, NZ, Ts, substeps, re
     alpha = P[P_ALPHA].copy()
     work_f = np.zeros(R)
     work_i = work_f.view(np.int64)
+    if sensor is not None:
+        m = np.zeros(4)  # a run's measured state, for the sensor
     for k in range(k0, k1):
         j = k - k0
-        _sliding_error(k, j, P, S, XR, NZ, has_noise, W)
+        if sensor is None:
+            _sliding_error(k, j, P, S, XR, NZ, has_noise, W)
+        else:
+            _sensed_error(k, j, P, S, XR, NZ, has_noise, W, sensor[0], sensor[1], sensor[2], Ts, m)
         abs_pow(W[W_SG], alpha, W[W_PW], work_f, work_i)
         abs_pow(W[W_SG + 1], alpha, W[W_PW + 1], work_f, work_i)
         _control_phase(k, P, S, W, O, XR, CQR[k], Ts)
         if record:
             _record(j, S, status, W, O, rec)
+            if sensor is not None:
+                _record_measured(j, status, W, rec)
         _remember(S, O)
         _metrics_phase(k, j, P, S, status, stop, O, TQ, XR, D, M)
         for _ in range(substeps):

@@ -19,8 +19,9 @@ from ..arms._compiled import is_stock_rigid_body
 from ..controllers import _compiled_arm as law
 from ..controllers._compiled import kernel_array
 from ..disturbances import DisturbanceStream
+from ..sensors import SensorStream
 from . import _arm_kernel as AK
-from . import drive_chunks
+from . import _sensed_advance, drive_chunks
 from .pack import MAX_STATE_BOUND
 
 __all__ = ["ArmBlockOutput", "arm_unsupported_reason", "is_stock_rigid_body", "pack_arm", "run_arm_block"]
@@ -94,7 +95,8 @@ class ArmBlockOutput:
 
 def run_arm_block(P: np.ndarray, TM: np.ndarray, TP: np.ndarray, x0: np.ndarray,
                   streams: Sequence[DisturbanceStream], xr: np.ndarray, *, n_steps: int, Ts: float,
-                  substeps: int, record: bool, chunk: int = 2048) -> ArmBlockOutput:
+                  substeps: int, record: bool, chunk: int = 2048,
+                  sensors: Sequence[SensorStream | None] | None = None) -> ArmBlockOutput:
     """Run R packed scenarios of an n-joint arm for ``n_steps`` samples.
 
     Parameters
@@ -105,6 +107,10 @@ def run_arm_block(P: np.ndarray, TM: np.ndarray, TP: np.ndarray, x0: np.ndarray,
     x0 : ndarray (R, 2n)
     streams : sequence of R DisturbanceStream
     xr : ndarray (n_steps + 1, 2n)
+    sensors : sequence of R (SensorStream or None), optional
+        Each run's sensor (``None``: the state measured exactly).  With any, both kernels run
+        their sensor specialization (:mod:`._sensor`, compiled on a first sensor run) and the
+        record is ``13 n`` wide, the measured state last (:func:`split_arm_record`).
     """
     R = P.shape[0]
     n = TM.shape[1] - 1
@@ -118,6 +124,7 @@ def run_arm_block(P: np.ndarray, TM: np.ndarray, TP: np.ndarray, x0: np.ndarray,
     acc = np.zeros((R, AK.n_acc(n)))
     P, TM, TP, xr = (kernel_array(a) for a in (P, TM, TP, xr))
     groups = lane_groups(TP)
+    sensed = sensors is not None and any(s is not None for s in sensors)
     if groups is None:
         announce_compile(AK.advance, "the arm engine", "about 10 s")
         if will_compile(AK.advance):
@@ -125,6 +132,9 @@ def run_arm_block(P: np.ndarray, TM: np.ndarray, TP: np.ndarray, x0: np.ndarray,
 
         def advance(k0: int, k1: int, D: np.ndarray, NZ: np.ndarray, rec: np.ndarray) -> None:
             AK.advance(k0, k1, P, TM, TP, S, status, stop, aux, acc, xr, D, NZ, Ts, substeps, rec)
+
+        def sensed_step(k0, k1, D, NZ, rec, sensor) -> None:
+            AK.advance(k0, k1, P, TM, TP, S, status, stop, aux, acc, xr, D, NZ, Ts, substeps, rec, sensor)
     else:
         announce_compile(AK.advance_lanes, "the arm engine's batch kernel", "about 20 s")
         tables = [soa.lane_trees(TP[a:b]) for a, b in groups]
@@ -136,8 +146,19 @@ def run_arm_block(P: np.ndarray, TM: np.ndarray, TP: np.ndarray, x0: np.ndarray,
                 AK.advance_lanes(k0, k1, P[a:b], TM[a:b], TL, S[a:b], status[a:b], stop[a:b], aux[a:b],
                                  acc[a:b], xr, D[a:b], NZ[a:b], Ts, substeps, rec[a:b])
 
+        def sensed_step(k0, k1, D, NZ, rec, sensor) -> None:
+            SP, SS, SN = sensor
+            for (a, b), TL in zip(groups, tables):
+                if not (status[a:b] == AK.OK).any():
+                    continue
+                AK.advance_lanes(k0, k1, P[a:b], TM[a:b], TL, S[a:b], status[a:b], stop[a:b], aux[a:b],
+                                 acc[a:b], xr, D[a:b], NZ[a:b], Ts, substeps, rec[a:b],
+                                 (SP[a:b], SS[a:b], SN[a:b]))
+
+    if sensed:
+        advance = _sensed_advance(sensors, R, n, sensed_step)
     rec_all, d_all, last_d = drive_chunks(streams, advance, status, stop, n_steps=n_steps, chunk=chunk,
-                                          n_torque=n, width=11 * n, record=record)
+                                          n_torque=n, width=13 * n if sensed else 11 * n, record=record)
     return ArmBlockOutput(status=status, stop=stop, aux=aux, acc=acc, last_u=S[:, 5 * n:6 * n].copy(),
                           rec=rec_all, d=d_all, last_d=last_d)
 
@@ -162,8 +183,12 @@ def lane_groups(TP: np.ndarray) -> list[tuple[int, int]] | None:
 
 
 def split_arm_record(rec: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray, dict[str, np.ndarray]]:
-    """Views of one run's record (N, 11 n): x (N, 2n), u (N, n), the internals and the clip flags."""
+    """Views of one run's record (N, 11 n): x (N, 2n), u (N, n), the internals and the clip flags;
+    a sensor run's record (N, 13 n) adds ``measured`` (N, 2n), what the law saw."""
     cols = {name: rec[:, a:b] for name, (a, b) in AK.rec_fields(n).items()}
+    if rec.shape[1] == 13 * n:
+        name, (a, b) = AK.sensed_field(n)
+        cols[name] = rec[:, a:b]
     return cols.pop("x"), cols.pop("u"), cols
 
 

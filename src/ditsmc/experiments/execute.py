@@ -4,18 +4,18 @@ local executor.
 A block is runs that share a reference, a duration and the engine settings.  Each run goes the
 way its own settings allow, whatever else is in its block: the runs the compiled engine
 supports -- the paper's arm on its two-link kernel, a loaded :class:`~ditsmc.RigidBodyArm`
-(a shipped robot, a URDF or MJCF file) on the n-joint kernel -- go to one
-:func:`ditsmc.simulate_batch` call per kernel (all cores, threads); the others (a MuJoCo plant,
-a sensor model, an estimator other than "tde", a baseline law) run through
-:func:`ditsmc.simulate` one by one.  So a run's numbers depend only on the run: the same bits
-in any block, on any executor.
+(a shipped robot, a URDF or MJCF file) on the n-joint kernel, with or without a sensor model
+(``Scenario.sensor``) -- go to one :func:`ditsmc.simulate_batch` call per kernel (all cores,
+threads); the others (a MuJoCo plant, an estimator other than "tde", a baseline law) run
+through :func:`ditsmc.simulate` one by one.  So a run's numbers depend only on the run: the
+same bits in any block, on any executor.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Callable, Iterable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -48,7 +48,7 @@ class Block:
         ``scenarios[i]`` is ``specs[i]``'s run.
     sensors : tuple of (Sensor or None)
         ``sensors[i]`` measures ``specs[i]``'s run (``None``: the ideal sensor); empty: every
-        run's sensor is ideal.
+        run's sensor is ideal.  It overrides ``scenarios[i].sensor``.
     """
 
     key: str
@@ -86,11 +86,12 @@ def _record(spec: RunSpec, status: str, cause: str | None, diverged_at: int | No
     }
 
 
-def batch_route(scenario: Scenario, sensor: Any, *, state_bound: float) -> str | None:
+def batch_route(scenario: Scenario, sensor: Any = None, *, state_bound: float) -> str | None:
     """The compiled kernel that runs this run in :func:`ditsmc.simulate_batch` (``"two_link"``
-    or ``"arm"``), or ``None``: it runs through :func:`ditsmc.simulate`."""
-    if sensor is not None or not isinstance(scenario.controller, SlidingModeController):
-        return None  # simulate_batch has no sensor model and runs the sliding-mode laws only
+    or ``"arm"``), or ``None``: it runs through :func:`ditsmc.simulate`.  A ``sensor`` does not
+    change the route: both kernels model it (``Scenario.sensor``)."""
+    if not isinstance(scenario.controller, SlidingModeController):
+        return None  # simulate_batch runs the sliding-mode laws only
     route, _ = compiled_route(scenario.controller, scenario.plant or scenario.controller.model.arm,
                               state_bound=state_bound)
     return route
@@ -102,7 +103,7 @@ def execute_block(block: Block, workers: int | None = None) -> BlockDone:
     workers = default_workers() if workers is None else workers
     run = block.run
     keep = bool(run["keep_trajectories"])
-    sensors = block.sensors or (None,) * len(block)
+    sensors = block.sensors or tuple(sc.sensor for sc in block.scenarios)
     seen: dict[tuple[int, int, int], str | None] = {}  # runs share controllers, plants, sensors
     by_route: dict[str | None, list[int]] = {}
     for i, (sc, sensor) in enumerate(zip(block.scenarios, sensors)):
@@ -116,15 +117,18 @@ def execute_block(block: Block, workers: int | None = None) -> BlockDone:
         if route is None:
             _one_by_one(block, idx, sensors, keep, records, trajectories)
         else:
-            _batch(block, idx, workers, keep, records, trajectories)
+            _batch(block, idx, sensors, workers, keep, records, trajectories)
     return BlockDone(key=block.key, records=records, trajectories=trajectories)  # type: ignore[arg-type]
 
 
-def _batch(block: Block, idx: list[int], workers: int, keep: bool, records: list, trajectories: dict) -> None:
+def _batch(block: Block, idx: list[int], sensors: tuple[Any, ...], workers: int, keep: bool, records: list,
+           trajectories: dict) -> None:
     run = block.run
     R = len(idx)
+    scenarios = [block.scenarios[i] if block.scenarios[i].sensor is sensors[i] else
+                 replace(block.scenarios[i], sensor=sensors[i]) for i in idx]
     res = simulate_batch(
-        [block.scenarios[i] for i in idx], block.reference, duration=run["duration"], transient=run["transient"],
+        scenarios, block.reference, duration=run["duration"], transient=run["transient"],
         substeps=run["substeps"], state_bound=run["state_bound"], keep_trajectories=keep,
         workers=workers, block_size=max(1, min(256, -(-R // workers))),
     )

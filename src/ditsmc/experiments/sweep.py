@@ -143,7 +143,7 @@ def build_block(builder: Builder, key: str, specs: tuple[RunSpec, ...]) -> Block
     points = [builder.point(spec.point) for spec in specs]
     scenarios = tuple(
         Scenario(controller=pt.controller, plant=pt.plant, disturbance=pt.disturbance, seed=spec.seed,
-                 x0=tuple(pt.run["x0"]) if "x0" in pt.run else None, label=spec.run_key)
+                 x0=tuple(pt.run["x0"]) if "x0" in pt.run else None, label=spec.run_key, sensor=pt.sensor)
         for spec, pt in zip(specs, points)
     )
     sensors = tuple(pt.sensor for pt in points)
