@@ -6,6 +6,11 @@ recorded; see :func:`single_kernel_pays` for the one exception); :func:`simulate
 Each run's arithmetic and random draws depend only on its own scenario, and the two kernels do
 the same arithmetic in the same order, so a scenario gives the same bits alone, in any batch,
 in any block or on any worker.
+
+A run with a :class:`~ditsmc.Sensor` runs the batch kernels' sensor specialization
+(:mod:`._sensor`: ``sensors=`` of :func:`run_block` and :func:`.arm.run_arm_block`), compiled on
+a first sensor run only; ``simulate`` runs it as a block of one, so again the same bits alone
+or in any batch.
 """
 
 from __future__ import annotations
@@ -46,7 +51,8 @@ class BlockOutput:
     last_u : ndarray (R, 2)
         The last torque computed for each run.
     rec : ndarray (R, N, REC_WIDTH) or None
-        Per-step record (see ``_kernel.REC_WIDTH``).
+        Per-step record (see ``_kernel.REC_WIDTH``; ``SENSED_WIDTH`` wide with sensors, the
+        measured state last).
     d : ndarray (R, N, 2) or None
         The torque disturbance applied, when recorded.
     last_d : ndarray (R, 2) or None

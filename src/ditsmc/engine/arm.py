@@ -78,6 +78,7 @@ class ArmBlockOutput:
         Metric accumulators (see ``_arm_kernel``).
     last_u : ndarray (R, n)
     rec : ndarray (R, N, 11 n) or None
+        ``13 n`` wide with sensors (the measured state last).
     d : ndarray (R, N, n) or None
     last_d : ndarray (R, n)
         The disturbance held over the sample after which a run's state stopped (zeros otherwise).
