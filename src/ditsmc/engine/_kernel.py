@@ -115,18 +115,14 @@ def _record(j, S, status, W, O, rec):
 def _sensed_error(k, j, P, S, XR, NZ, has_noise, W, SP, SS, SN, Ts, m):
     """:func:`~ditsmc.controllers._compiled._sliding_error` with each run's sensor
     (:func:`._sensor.sense`) applied to x + noise before sigma is formed; ``m`` (4,) scratch."""
-    R = S.shape[1]
-    xr0 = XR[k, 0]
-    xr1 = XR[k, 1]
-    xr2 = XR[k, 2]
-    xr3 = XR[k, 3]
-    for r in range(R):
+    _sliding_error(k, j, P, S, XR, NZ, has_noise, W)  # x + noise into W_M (its sigma replaced below)
+    for r in range(S.shape[1]):
         for i in range(4):
-            m[i] = S[S_X + i, r] + NZ[r, j, i] if has_noise else S[S_X + i, r]
+            m[i] = W[W_M + i, r]
         sense(m, r, j, SP, SS, SN, Ts)
         for i in range(4):
             W[W_M + i, r] = m[i]
-        W[W_SG, r], W[W_SG + 1, r] = _sigma(P, r, m[0], m[1], m[2], m[3], xr0, xr1, xr2, xr3)
+        W[W_SG, r], W[W_SG + 1, r] = _sigma(P, r, m[0], m[1], m[2], m[3], XR[k, 0], XR[k, 1], XR[k, 2], XR[k, 3])
 
 
 @njit(inline="always", cache=True, nogil=True, error_model="numpy")
