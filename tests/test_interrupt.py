@@ -77,6 +77,7 @@ def test_a_ctrl_c_while_the_drawing_processes_fork_is_delivered_after_not_lost()
     import multiprocessing
     import os
     import signal
+    import threading
     import time
 
     from ditsmc import figures
@@ -87,7 +88,9 @@ def test_a_ctrl_c_while_the_drawing_processes_fork_is_delivered_after_not_lost()
         with figures._children_ignore_sigint():
             pool = multiprocessing.get_context("fork").Pool(1, initializer=figures._drawing_process,
                                                              initargs=(os.getpid(),))
-            os.kill(os.getpid(), signal.SIGINT)
+            # to this thread, which blocks it (a signal to the process may go to another thread that
+            # earlier tests left running, and from there interrupt this one at once: not lost either)
+            signal.pthread_kill(threading.main_thread().ident, signal.SIGINT)
             time.sleep(0.05)  # blocked: nothing happens yet
             reached_end = True
     try:
