@@ -273,8 +273,8 @@ def _start_reproduce(out, *extra, **env):
 
 
 #: What ``ditsmc reproduce`` logs once :func:`ditsmc.figures.draw_ahead` has returned: the drawing
-#: processes run, and the parent no longer ignores SIGINT (it does while it forks them, so that
-#: they inherit SIG_IGN: a Ctrl-C inside that window is lost -- the race this marker closes).
+#: processes run, and the parent no longer holds SIGINT back (it blocks it while it forks them; a
+#: Ctrl-C inside that window arrives as the window ends, which tests/test_interrupt.py checks).
 DRAWING = re.compile(r"\] drawing \d+ figures in 2 processes, beside what follows\n")  # the whole line:
 # tqdm.write writes the newline apart from the text
 
@@ -283,7 +283,7 @@ def _wait_for_drawing_processes(proc, timeout=120.0):
     """Read ``proc``'s stderr up to the line :data:`DRAWING` and return (the text read, the
     drawing processes: two children besides the forked share of "Beyond the paper").  Waiting
     for the line, not for the children to appear, is what makes the tests below deterministic:
-    the children appear inside the window in which the parent ignores SIGINT.  Read from the
+    the children appear inside the window in which the parent blocks SIGINT.  Read from the
     descriptor (not the text file object, whose read-ahead ``communicate`` would not see)."""
     import select
 

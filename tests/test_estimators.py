@@ -149,8 +149,10 @@ def test_tde_is_bit_identical_to_before_and_the_python_engine_within_1e_12(name)
 
 
 # The Python engine only (the compiled paper's-arm kernel takes neither): x at 5 s, u at samples 0, 1
-# and the last, and sum |u|, recorded on the EPYC and held to 1e-9 relative -- far above the 1e-14 that
-# separates CPUs, far below any change of the law (dropping D_hat(0) = -B G moves u(0) by 190 N*m).
+# and the last, and sum |u|, recorded on the EPYC and held to 1e-11 relative -- 20x what parts two
+# implementations of these runs (the compiled and Python engines: 2e-11 N*m at u of 40 N*m and more),
+# so above what parts two CPUs' NumPy, and far below any change of the law (dropping D_hat(0) = -B G
+# moves u(0) by 190 N*m).
 GRAVITY_AND_PER_JOINT = (
     ({"d_hat0": "gravity"},
      [0.12465078519481591, 0.9926676856518815, 0.023765020238036536, -0.0034909107217453725],
@@ -167,9 +169,9 @@ GRAVITY_AND_PER_JOINT = (
 def test_tde_with_gravity_start_and_per_joint_gains_as_recorded(kw, x_end, u_at, u_abs_sum):
     r = ditsmc.simulate(make_controller("ADITSMC", **kw), setup("paper").reference, duration=5.0, x0=[0.1, 0.9, 0, 0],
                         seed=3, engine="python", disturbance=ditsmc.Disturbance(**_NOISE))
-    np.testing.assert_allclose(r.x[-1], x_end, rtol=1e-9)
-    np.testing.assert_allclose(r.u[[0, 1, -1]].ravel(), u_at, rtol=1e-9)
-    assert abs(float(np.abs(r.u).sum()) / u_abs_sum - 1.0) < 1e-9
+    np.testing.assert_allclose(r.x[-1], x_end, rtol=1e-11)
+    np.testing.assert_allclose(r.u[[0, 1, -1]].ravel(), u_at, rtol=1e-11)
+    assert abs(float(np.abs(r.u).sum()) / u_abs_sum - 1.0) < 1e-11
 
 
 def test_other_estimators_pick_the_python_engine_and_refuse_the_compiled_one():

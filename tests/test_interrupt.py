@@ -68,16 +68,24 @@ def test_the_cli_says_interrupted_not_internal_error(monkeypatch, capsys):
 
 
 # ---------------------------------------------------------------- Ctrl-C while the drawing processes fork
-@pytest.mark.skipif(not hasattr(__import__("signal"), "pthread_sigmask"), reason="needs pthread_sigmask")
+needs_sigmask = pytest.mark.skipif(not hasattr(__import__("signal"), "pthread_sigmask"), reason="needs pthread_sigmask")
+
+
+def _main_thread_sigint():
+    # to the main thread, which blocks it (a signal to the process may go to another thread that
+    # earlier tests left running, and from there interrupt this one at once: not lost either)
+    import signal
+    import threading
+
+    signal.pthread_kill(threading.main_thread().ident, signal.SIGINT)
+
+
+@needs_sigmask
 def test_a_ctrl_c_while_the_drawing_processes_fork_is_delivered_after_not_lost():
     """A SIGINT sent inside ``figures._children_ignore_sigint`` (where the drawing processes are
     forked) arrives as KeyboardInterrupt as the block ends; it used to be ignored there and lost
-    (the run then exited 0).  A process forked inside the block, after the drawing processes'
-    initializer, ignores SIGINT and keeps running; the parent's own mask is as before."""
-    import multiprocessing
-    import os
+    (the run then exited 0).  The parent's own mask is as before."""
     import signal
-    import threading
     import time
 
     from ditsmc import figures
@@ -86,19 +94,43 @@ def test_a_ctrl_c_while_the_drawing_processes_fork_is_delivered_after_not_lost()
     reached_end = False
     with pytest.raises(KeyboardInterrupt):
         with figures._children_ignore_sigint():
-            pool = multiprocessing.get_context("fork").Pool(1, initializer=figures._drawing_process,
-                                                             initargs=(os.getpid(),))
-            # to this thread, which blocks it (a signal to the process may go to another thread that
-            # earlier tests left running, and from there interrupt this one at once: not lost either)
-            signal.pthread_kill(threading.main_thread().ident, signal.SIGINT)
+            _main_thread_sigint()
             time.sleep(0.05)  # blocked: nothing happens yet
             reached_end = True
+    assert reached_end
+    assert signal.pthread_sigmask(signal.SIG_BLOCK, set()) == mask
+
+
+@needs_sigmask
+def test_drawing_processes_ignore_ctrl_c_and_one_landing_as_they_start_stops_them(monkeypatch):
+    """``figures._drawing_pool``: its processes ignore SIGINT (one sent to a worker leaves it
+    working); a SIGINT that lands while they are forked raises KeyboardInterrupt as they start,
+    and the pool is terminated, not left running idle."""
+    import multiprocessing
+    import os
+    import signal
+
+    from ditsmc import figures
+
+    pool = figures._drawing_pool(1)
     try:
-        assert reached_end
-        assert signal.pthread_sigmask(signal.SIG_BLOCK, set()) == mask
         (child,) = pool._pool
         os.kill(child.pid, signal.SIGINT)
         assert pool.apply(os.getpid, ()) == child.pid  # still there, still working
     finally:
         pool.terminate()
         pool.join()
+
+    ctx = multiprocessing.get_context("fork")
+    made = []
+
+    def pool_then_ctrl_c(*args, **kwargs):
+        made.append(type(ctx).Pool(ctx, *args, **kwargs))
+        _main_thread_sigint()
+        return made[-1]
+
+    monkeypatch.setattr(ctx, "Pool", pool_then_ctrl_c)
+    with pytest.raises(KeyboardInterrupt):
+        figures._drawing_pool(2)
+    (started,) = made
+    assert len(started._pool) == 2 and not any(w.is_alive() for w in started._pool)

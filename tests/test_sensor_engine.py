@@ -265,6 +265,17 @@ def test_batch_sensor_errors_name_the_scenario() -> None:
     with pytest.raises(ValueError, match=r"scenarios\[0\]: disturbance.velocity_noise_std does not apply"):
         simulate_batch([Scenario(ctrl, sensor=Sensor(velocity="difference"),
                                  disturbance=Disturbance(velocity_noise_std=0.1))], PaperReference(), duration=1.0)
-    with pytest.raises(ValueError, match=r"scenarios\[0\]\.sensor: angle_noise_std must be a scalar or have shape \(2,\)"):
+    with pytest.raises(ValueError, match=r"scenarios\[0\]\.sensor\.angle_noise_std must be a scalar or have shape \(2,\)"):
         simulate_batch([Scenario(ctrl, sensor=Sensor(angle_noise_std=(1e-4, 1e-4, 1e-4)))], PaperReference(),
                        duration=1.0)
+    # all zeros is an ideal sensor, dropped before its streams are built: the length is still checked
+    with pytest.raises(ValueError, match=r"scenarios\[1\]\.sensor\.velocity_noise_std must be a scalar or have shape \(2,\)"):
+        simulate_batch([Scenario(ctrl), Scenario(ctrl, sensor=Sensor(velocity_noise_std=(0.0, 0.0, 0.0, 0.0)))],
+                       PaperReference(), duration=1.0)
+
+
+@pytest.mark.parametrize("sensor", [Sensor(angle_noise_std=(0.0, 0.0, 0.0)), Sensor(angle_noise_std=(1e-4, 1e-4, 1e-4))],
+                         ids=["ideal", "noisy"])
+def test_simulate_names_the_sensors_field_of_the_wrong_length(sensor) -> None:
+    with pytest.raises(ValueError, match=r"^sensor\.angle_noise_std must be a scalar or have shape \(2,\), got shape \(3,\)$"):
+        simulate(make_controller("DSMC"), PaperReference(), duration=1.0, sensor=sensor)

@@ -230,7 +230,7 @@ def simulate_batch(
         if sc.disturbance is not None and not isinstance(sc.disturbance, Disturbance):
             raise ValueError(f"scenarios[{i}].disturbance must be a Disturbance, got {type(sc.disturbance).__name__}")
         if sc.sensor is not None:
-            _check_sensor(i, sc)
+            _check_sensor(i, sc, n)
     ref_n = getattr(reference, "n_joints", n)
     if ref_n != n:
         raise ValueError(f"reference has {ref_n} joints; the scenarios' arms have {n}")
@@ -300,10 +300,14 @@ def _streams(scenarios: tuple[Scenario, ...], seeds: list[int], n: int, Ts: floa
     return streams
 
 
-def _check_sensor(i: int, sc: Scenario) -> None:
+def _check_sensor(i: int, sc: Scenario, n: int) -> None:
     """Refuse scenario ``i``'s sensor as :func:`ditsmc.simulate` refuses it, naming the scenario."""
     if not isinstance(sc.sensor, Sensor):
         raise ValueError(f"scenarios[{i}].sensor must be a ditsmc.Sensor, got {type(sc.sensor).__name__}")
+    try:
+        sc.sensor.check_joints(n)
+    except ValueError as exc:
+        raise ValueError(f"scenarios[{i}].sensor.{exc}") from None
     if sc.sensor.velocity == "difference" and sc.disturbance is not None and np.any(
             np.asarray(sc.disturbance.velocity_noise_std, dtype=float) != 0):
         raise ValueError(f"scenarios[{i}]: disturbance.velocity_noise_std does not apply with sensor "

@@ -560,7 +560,6 @@ def draw_ahead(study: Study, *, jobs: int) -> Ahead | None:
     jobs = min(int(jobs), len(keys))
     if jobs <= 1 or not _can_fork():
         return None
-    import multiprocessing
     import tempfile
 
     _mpl()  # import before forking, so that children inherit it
@@ -569,9 +568,7 @@ def draw_ahead(study: Study, *, jobs: int) -> Ahead | None:
     shares = [ordered[i::jobs] for i in range(jobs)]
     _FORKED = (study, tmp)
     try:
-        with _children_ignore_sigint():
-            pool = multiprocessing.get_context("fork").Pool(jobs, initializer=_drawing_process,
-                                                             initargs=(os.getpid(),))
+        pool = _drawing_pool(jobs)
     except BaseException:
         _FORKED = None
         import shutil
@@ -616,16 +613,12 @@ def write_figures(study: "Study", out_dir: str | os.PathLike[str], *, jobs: int 
     _mpl()  # import before forking, so that children inherit it
     jobs = min(int(jobs), len(keys))
     if jobs > 1 and _can_fork():
-        import multiprocessing
-
         # The literal figure is the slowest: give it a share of its own.
         ordered = ["literal"] + [k for k in keys if k != "literal"] if "literal" in keys else keys
         shares = [ordered[i::jobs] for i in range(jobs)]
         _FORKED = (study, out)
         try:
-            with _children_ignore_sigint():
-                pool = multiprocessing.get_context("fork").Pool(jobs, initializer=_drawing_process,
-                                                                 initargs=(os.getpid(),))
+            pool = _drawing_pool(jobs)
             with pool:  # leaving it, normally or not, terminates the children
                 parts = pool.map(_render_forked, shares)
         except BaseException:
@@ -639,15 +632,33 @@ def write_figures(study: "Study", out_dir: str | os.PathLike[str], *, jobs: int 
     return {key: done[key] for key in keys}
 
 
+def _drawing_pool(jobs: int) -> Any:
+    """``jobs`` forked drawing processes (a ``multiprocessing`` pool with :func:`_drawing_process`
+    as initializer).  A Ctrl-C that lands while they start arrives as the signal block ends
+    (:func:`_children_ignore_sigint`); the pool is terminated before it goes on."""
+    import multiprocessing
+
+    pool = None
+    try:
+        with _children_ignore_sigint():
+            pool = multiprocessing.get_context("fork").Pool(jobs, initializer=_drawing_process,
+                                                             initargs=(os.getpid(),))
+    except BaseException:
+        if pool is not None:
+            pool.terminate()
+            pool.join()
+        raise
+    return pool
+
+
 @contextlib.contextmanager
 def _children_ignore_sigint() -> Iterator[None]:
-    """Processes forked inside the block ignore SIGINT: Ctrl-C reaches the whole process group,
-    and the drawing processes must leave it to their parent (no KeyboardInterrupt traceback
-    from each of them).
+    """SIGINT held back while the drawing processes fork: Ctrl-C reaches the whole process group,
+    and they must leave it to their parent (no KeyboardInterrupt traceback from each of them).
 
     This process blocks SIGINT for the block, rather than ignoring it, and the children, born
-    with it blocked, ignore it in their initializer (:func:`_drawing_process`) before unblocking
-    it: a Ctrl-C that lands while they are forked stays pending here and is delivered as the
+    with it blocked (any process forked inside the block is), ignore it in their initializer
+    (:func:`_drawing_process`) before unblocking it: a Ctrl-C that lands while they are forked stays pending here and is delivered as the
     block ends.  Ignored instead, it was lost, and the run went on to exit 0.
     """
     try:

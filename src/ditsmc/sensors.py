@@ -113,6 +113,12 @@ class Sensor:
                 and not np.any(np.asarray(self.angle_noise_std, dtype=float))
                 and not np.any(np.asarray(self.velocity_noise_std, dtype=float)))
 
+    def check_joints(self, n_joints: int) -> None:
+        """Refuse per-joint noise levels whose length is not ``n_joints``, even all-zero ones (an
+        ideal sensor is dropped before its streams are built): ValueError naming the field."""
+        _per_joint("angle_noise_std", self.angle_noise_std, n_joints, nonneg=True)
+        _per_joint("velocity_noise_std", self.velocity_noise_std, n_joints, nonneg=True)
+
     def stream(self, *, n_joints: int, Ts: float, seed: int) -> SensorStream:
         """The sensor of one run: call :meth:`SensorStream.measure` once per sample, in order."""
         return SensorStream(self, n_joints=n_joints, Ts=Ts, seed=seed)

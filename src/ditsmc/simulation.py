@@ -98,7 +98,9 @@ def simulate(
         quantization, a velocity from differenced angles.  Applied after the disturbance's
         measurement noise, in whichever engine runs the same run without a sensor (compiled:
         the paper's arm on the batch kernel as a block of one, a loaded arm on the n-joint
-        kernel; the same bits as in any batch, 1e-12 rad from the Python engine).  What the
+        kernel; the same bits as in any batch, 1e-12 rad from the Python engine but with an
+        encoder and ``velocity="difference"``, whose quantized angles let the engines' 1e-14
+        roundings part them by a count after a few hundred samples).  What the
         controller saw is recorded as ``internals["measured"]``, shape (N, 2n), rad and rad/s.
         Default: none (the state plus the disturbance's measurement noise).
 
@@ -143,6 +145,11 @@ def simulate(
         raise ValueError(f"disturbance must be a ditsmc.Disturbance, got {type(disturbance).__name__}")
     if sensor is not None and not isinstance(sensor, Sensor):
         raise ValueError(f"sensor must be a ditsmc.Sensor, got {type(sensor).__name__}")
+    if sensor is not None:
+        try:
+            sensor.check_joints(n)
+        except ValueError as exc:
+            raise ValueError(f"sensor.{exc}") from None
     if sensor is not None and sensor.velocity == "difference" and np.any(
             np.asarray(disturbance.velocity_noise_std, dtype=float) != 0):
         raise ValueError("disturbance.velocity_noise_std does not apply with sensor velocity='difference' "

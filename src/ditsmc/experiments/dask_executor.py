@@ -75,9 +75,8 @@ def _kind(pt: Point, run: dict[str, Any]) -> str:
     """What decides which numba functions, with which signatures, a run calls."""
     from ..batch import Scenario
 
-    route = batch_route(Scenario(controller=pt.controller, plant=pt.plant), pt.sensor,
-                        state_bound=run["state_bound"])
-    sensor = None if pt.sensor is None else (pt.sensor.velocity, pt.sensor.counts_per_rev is None)
+    route = batch_route(Scenario(controller=pt.controller, plant=pt.plant), state_bound=run["state_bound"])
+    sensor = pt.sensor is not None  # the kernels' sensor specialization (an ideal sensor is None here)
     return repr((route, type(pt.controller).__name__, getattr(pt.controller, "estimator", None),
                  type(pt.controller.model.arm).__name__, type(pt.plant).__name__, pt.n_joints, sensor,
                  bool(run["keep_trajectories"])))

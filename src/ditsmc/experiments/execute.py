@@ -86,9 +86,9 @@ def _record(spec: RunSpec, status: str, cause: str | None, diverged_at: int | No
     }
 
 
-def batch_route(scenario: Scenario, sensor: Any = None, *, state_bound: float) -> str | None:
+def batch_route(scenario: Scenario, *, state_bound: float) -> str | None:
     """The compiled kernel that runs this run in :func:`ditsmc.simulate_batch` (``"two_link"``
-    or ``"arm"``), or ``None``: it runs through :func:`ditsmc.simulate`.  A ``sensor`` does not
+    or ``"arm"``), or ``None``: it runs through :func:`ditsmc.simulate`.  A sensor does not
     change the route: both kernels model it (``Scenario.sensor``)."""
     if not isinstance(scenario.controller, SlidingModeController):
         return None  # simulate_batch runs the sliding-mode laws only
@@ -104,12 +104,12 @@ def execute_block(block: Block, workers: int | None = None) -> BlockDone:
     run = block.run
     keep = bool(run["keep_trajectories"])
     sensors = block.sensors or tuple(sc.sensor for sc in block.scenarios)
-    seen: dict[tuple[int, int, int], str | None] = {}  # runs share controllers, plants, sensors
+    seen: dict[tuple[int, int], str | None] = {}  # runs share controllers and plants
     by_route: dict[str | None, list[int]] = {}
-    for i, (sc, sensor) in enumerate(zip(block.scenarios, sensors)):
-        key = (id(sc.controller), id(sc.plant), id(sensor))
+    for i, sc in enumerate(block.scenarios):
+        key = (id(sc.controller), id(sc.plant))
         if key not in seen:
-            seen[key] = batch_route(sc, sensor, state_bound=run["state_bound"])
+            seen[key] = batch_route(sc, state_bound=run["state_bound"])
         by_route.setdefault(seen[key], []).append(i)
     records: list[dict[str, Any] | None] = [None] * len(block)
     trajectories: dict[str, SimulationResult] = {}
