@@ -853,6 +853,76 @@ def test_offset_holds_the_plants_damping_and_friction(tmp_path, dynamics):
     assert np.abs(bare.max_offset / e_sim - 1).max() > 10 * OFFSET_DYNAMICS_RTOL
 
 
+# DITSMC (Table 1) on the paper's arm as a RigidBodyArm with f = 2 N*m of dry friction on both
+# joints, the §4.2 reference, no noise, 70 s (past q_r1's reversal at 62.5 s).  Measured
+# F(k) = S (D_hat(k+1) - D_hat(k)) (eq. 26 with D_hat(k) = D(k-1), eq. 16), k >= 1:
+#   max |F| 5.72e-3 rad/s at 0.08 s (the start from rest), 4.76e-3 at 62.5 s (the reversal);
+#   kappa without kappa_friction 6.90e-4 (exceeded 8.3 x, on 31 samples), kappa_friction 2.25e-2,
+#   kappa 2.32e-2 (max |F| = 0.25 kappa).
+FRICTION_EXCEEDS = 4.0  # the old kappa is exceeded by more than this factor (measured 8.3, 6.9)
+
+
+def test_kappa_friction_bounds_the_reversal(tmp_path):
+    """Oracle: simulation of the frictional plant, F(k) read off the controller's recorded delay
+    estimate.  Bound, not an estimate: max |F| over k >= 1 (F(0) = S D(0) has no D(-1), eq. 16)
+    must be <= kappa, and > FRICTION_EXCEEDS x the kappa without the friction term, both over the
+    run and in the reversal's window 62-64 s, so dropping the term (or applying it nowhere) fails."""
+    plant = _paper_rigid_body(tmp_path, friction=2.0)
+    ctrl = DITSMC(discretize(ARM, TS))
+    quiet = Disturbance(torque_noise_std=0.0)
+    qs = check_design(ctrl, PaperReference(), plant=plant, disturbance=quiet, duration=70).quasi_sliding
+    res = ditsmc.simulate(ctrl, PaperReference(), plant=plant, duration=70, disturbance=quiet)
+    assert res.status == "ok"
+    F = np.abs(np.diff(res.internals["D_hat"], axis=0) @ np.asarray(ctrl.S).T).max(axis=1)[1:]
+    old = qs.kappa_noise + qs.kappa_model + qs.kappa_load
+    assert F.max() <= qs.kappa
+    assert qs.kappa == old + qs.kappa_friction
+    assert F.max() > FRICTION_EXCEEDS * old
+    k = np.arange(1, len(F) + 1)
+    assert F[(k >= 6200) & (k < 6400)].max() > FRICTION_EXCEEDS * old
+
+
+def test_kappa_friction_is_zero_without_friction_or_reversal(tmp_path):
+    """Invariant: kappa_friction = 0 exactly (kappa's bits those of the sum before) for a plant
+    without dry friction, and for a frictional plant on a reference whose velocity keeps its sign
+    from the plant's start velocity on; a reference that reverses one joint gets the term, and
+    the text and JSON name it; its value is kappa_load's for the step load 2 f on that joint
+    (rtol 1e-12)."""
+    from ditsmc.check.output import check_as_dict
+
+    ctrl = DITSMC(discretize(ARM, TS))
+    kw = dict(disturbance=NOISE, duration=20, n_points=21)
+    for plant in (None, _paper_rigid_body(tmp_path)):
+        chk = check_design(ctrl, PaperReference(), **({} if plant is None else {"plant": plant}), **kw)
+        qs = chk.quasi_sliding
+        assert qs.kappa_friction == 0.0 and qs.kappa == qs.kappa_noise + qs.kappa_model + qs.kappa_load
+
+    def ramp(t):  # qd = (0.1, 0.2) rad/s throughout: no reversal
+        t = np.asarray(t, float)[:, None]
+        return np.array([0.3, 1.0]) + np.array([0.1, 0.2]) * t, np.broadcast_to(np.array([0.1, 0.2]), (len(t), 2))
+
+    def turn(t):  # joint 2 reverses at 5 s
+        t = np.asarray(t, float)[:, None]
+        q, qd = ramp(t[:, 0])
+        return q + np.hstack([0 * t, -0.02 * t**2]), qd + np.hstack([0 * t, -0.04 * t])
+
+    fric = _paper_rigid_body(tmp_path, friction=2.0)
+    x0 = [0.3, 1.0, 0.1, 0.2]
+    flat = check_design(ctrl, FunctionReference(ramp), plant=fric, x0=x0, **kw)
+    assert flat.quasi_sliding.kappa_friction == 0.0
+    rest = check_design(ctrl, FunctionReference(ramp), plant=fric, x0=[0.3, 1.0, 0.0, 0.0], **kw)
+    rev = check_design(ctrl, FunctionReference(turn), plant=fric, x0=x0, **kw)
+    assert rev.quasi_sliding.kappa_friction > 0 and rest.quasi_sliding.kappa_friction > 0  # rest: the start from rest
+    # the derivation's invariant: the reversal is the step load 2 f on the joint that reverses
+    # (B_p does not depend on f: d sign(qd)/d qd = 0 off qd = 0), to rounding
+    load = check_design(ctrl, FunctionReference(turn), plant=_paper_rigid_body(tmp_path), x0=x0,
+                        **{**kw, "disturbance": Disturbance(torque_noise_std=0.039, load=[0.0, 4.0])})
+    assert load.quasi_sliding.kappa_load > 0
+    np.testing.assert_allclose(rev.quasi_sliding.kappa_friction, load.quasi_sliding.kappa_load, rtol=1e-12, atol=0)
+    assert f"friction reversal {rev.quasi_sliding.kappa_friction:.3g})" in rev.format()
+    assert check_as_dict(rev)["quasi_sliding"]["kappa_friction"] == rev.quasi_sliding.kappa_friction
+
+
 def test_offset_says_what_it_leaves_out_of_the_settings(capsys):
     """Part (f) leaves out the torque noise, measurement noise and a load: the report says which
     of them were set (text and JSON), and says nothing where none was (--noise 0); the paper's

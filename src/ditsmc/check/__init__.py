@@ -11,7 +11,8 @@
 (b) the delay-estimation margin rho(I - (S B_model)^-1 S B_plant) and its inertia form
     rho(I - Mbar M_plant(q)^-1) over the reference;
 (c) the quasi-sliding band eps = kappa + beta (eq. 22, 51) and the reaching-step bound of
-    eq. 23/43 with eq. 42 corrected to s_i(0)^2, kappa estimated from the disturbance;
+    eq. 23/43 with eq. 42 corrected to s_i(0)^2, kappa estimated from the disturbance
+    and the plant's dry friction reversing (a step seen once by the eq. 16 estimate);
 (d) the terminal term's discrete 2-cycle, the loop linearized about it, and the (-1)^k chatter
     it forces in velocity and torque;
 (e) the verdict, with its reasons in words;

@@ -49,6 +49,7 @@ def check_as_dict(check: Any, *, profile: bool = False) -> dict[str, Any]:
             "kappa_noise": check.quasi_sliding.kappa_noise,
             "kappa_model": check.quasi_sliding.kappa_model,
             "kappa_load": check.quasi_sliding.kappa_load,
+            "kappa_friction": check.quasi_sliding.kappa_friction,
             "quantile": check.quasi_sliding.quantile,
             "beta": _plain(check.quasi_sliding.beta),
             "band": _plain(check.quasi_sliding.band),
@@ -161,7 +162,8 @@ def format_check(check: Any) -> str:
     beta_txt = "beta_hat = (Ts/zeta)|s|" if qs.beta is None else f"beta = {_num(qs.beta, '.3g')}"
     lines.append(
         f"(c) quasi-sliding band: kappa = {qs.kappa:.3g} {u} (noise {qs.kappa_noise:.3g} at the "
-        f"{100 * qs.quantile:g}% quantile, model {qs.kappa_model:.3g}, load {qs.kappa_load:.3g}); "
+        f"{100 * qs.quantile:g}% quantile, model {qs.kappa_model:.3g}, load {qs.kappa_load:.3g}, "
+        f"friction reversal {qs.kappa_friction:.3g}); "
         f"{beta_txt}; band = {_num(qs.band, '.3g')} {u}"
     )
     steps = "void (beta <= kappa)" if qs.void else f"{qs.steps} steps"

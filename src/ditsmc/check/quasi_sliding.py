@@ -18,21 +18,37 @@ class QuasiSlidingReport:
 
     kappa bounds |F_i(k)| = |(S [D(k) - D_hat(k)])_i| (eq. 26, 29), estimated as
 
-        kappa = kappa_noise + kappa_model + kappa_load,
+        kappa = kappa_noise + kappa_model + kappa_load + kappa_friction,
 
     kappa_noise = z_q * max_i,k std(F_i) for the white torque noise d (F = S B_p (d(k) - d(k-1)))
     and the measurement noise n (F = -S (A_c + (1 - G) I) n(k) + S A_c n(k-1)), z_q the two-sided
     Gaussian quantile ``quantile``; kappa_model = max_k |S (D_nom(k) - D_nom(k-1))| for the
     deterministic model error along the reference, D_nom(k) = x_plant(k+1) - A_c x_r(k) - B_c
     u_ff(k + 1/2) (u_ff = M q_r'' + C q_r' + G + b q_r' + f sign(q_r') of the plant, its damping
-    and dry friction included; x_plant(k+1) the plant's RK4 step from
-    x_r(k)); kappa_load = max_i |(S B_p L)_i| for a step load L (it enters F once).
+    and dry friction included; x_plant(k+1) the plant's RK4 step from x_r(k)).
 
-    Left out: the plant's dry friction reversing.  Where a joint's velocity changes sign, D(k)
-    jumps by up to 2 f_i B_p e_i -- like a load step, once per reversal, but kappa_model only sees
-    the checked points.  Measured: DITSMC (Table 1) on the paper's arm with f = 2 N*m, the §4.2
-    reference, |F| reaches 4.8e-3 rad/s = 1.8 kappa (2.7e-3) at q_r1's reversal at 62.5 s, over
-    kappa for 11 samples, without torque noise (the bound 2 f |S B e_1| is 1.8e-2 rad/s).
+    kappa_load and kappa_friction are steps of the disturbance.  D(k) = x(k+1) - A x(k) - B u(k)
+    (eq. 16, one sample on) takes a torque tau_d acting over the sample as about B_p tau_d (the
+    plant's ZOH input matrix, as d in kappa_noise); the law uses the delay estimate D_hat(k) =
+    D(k-1) (eq. 16-17), so F(k) = S [D(k) - D(k-1)] (eq. 26) sees a step Delta tau_d at sample
+    k0 once: F(k0) = S B_p Delta tau_d, and nothing of it after.  So
+
+        kappa_load     = max_i,k |(S B_p(k) L)_i|,           L the step load (N*m, per joint),
+        kappa_friction = max_i,k |(S B_p(k) (2 f o r))_i|,   r_j = 1 where joint j reverses,
+
+    f the plant's dry friction (``plant.friction``, the Coulomb law f sign(qd), sign(0) = 0, of
+    :class:`~ditsmc.arms.RigidBodyArm`'s forward dynamics) and o the element-wise product:
+    where joint j's velocity changes sign its friction torque jumps by 2 f_j (f_j where it
+    leaves or reaches rest), a step kappa_model sees only if a checked sample straddles it.
+    r_j = 1 if sign(qd) takes more than one value over the plant's start velocity x0[n:] and
+    the reference velocity q_r'(k Ts) at every sample k = 0..N of the checked horizon (not only
+    the checked points); all r_j = 0 (or f = 0) gives kappa_friction = 0 exactly, kappa's bits
+    unchanged.  The plant's velocity crosses 0 near the reference's crossing, maybe more than
+    once (each crossing a step of at most 2 f_j, seen once), so |F| stays under kappa at each.
+    Measured (tests/test_check.py::test_kappa_friction_bounds_the_reversal): DITSMC (Table 1),
+    the paper's arm as a RigidBodyArm with f = 2 N*m, the §4.2 reference, no noise, 70 s:
+    max |F| = 5.7e-3 rad/s (the start from rest, 0.08 s; 4.8e-3 at q_r1's reversal at 62.5 s)
+    against kappa without the term 6.9e-4 and with it (see the test).
 
     All values are in sliding-error units (rad literal, rad/s corrected); the reaching bound uses
     s = lambda1 sigma + lambda2 E(k-1), for which the corrected eq. 25 reads s(k+1) = s(k) -
@@ -40,7 +56,7 @@ class QuasiSlidingReport:
 
     Attributes
     ----------
-    kappa, kappa_noise, kappa_model, kappa_load : float
+    kappa, kappa_noise, kappa_model, kappa_load, kappa_friction : float
     quantile : float
     beta : float, ndarray (n,) or None
         The switching gain in sigma-units (``beta_eff``); None for ADITSMC (beta_hat = (Ts/zeta)|s|).
@@ -63,6 +79,7 @@ class QuasiSlidingReport:
     kappa_noise: float
     kappa_model: float
     kappa_load: float
+    kappa_friction: float
     quantile: float
     beta: float | None
     band: float
@@ -105,7 +122,8 @@ def _quasi_sliding(
     load = np.asarray(disturbance.load, dtype=float)
     load = np.full(n, float(load)) if load.ndim == 0 else load
     kappa_load = float(np.abs(SBp @ load).max()) if load.any() else 0.0
-    kappa = kappa_noise + kappa_model + kappa_load
+    kappa_friction = _kappa_friction(plant, SBp, reference, Ts, N, x0[n:])
+    kappa = kappa_noise + kappa_model + kappa_load + kappa_friction
 
     lam1 = getattr(controller, "lambda1", 1.0)
     sigma0 = S @ (x0 - np.concatenate([qr[0], qdr[0]]))
@@ -137,7 +155,7 @@ def _quasi_sliding(
             f"and {how}."
         )
         return QuasiSlidingReport(
-            kappa=kappa, kappa_noise=kappa_noise, kappa_model=kappa_model, kappa_load=kappa_load,
+            kappa=kappa, kappa_noise=kappa_noise, kappa_model=kappa_model, kappa_load=kappa_load, kappa_friction=kappa_friction,
             quantile=quantile, beta=None, band=band, s0=s0, r_hat=r_hat, steps=steps, void=steps is None,
             note=note,
         )
@@ -163,7 +181,7 @@ def _quasi_sliding(
             "Eq. 42 as corrected: (s_i(0)^2 - (kappa+beta)^2)/(beta^2 - kappa^2)."
         )
     return QuasiSlidingReport(
-        kappa=kappa, kappa_noise=kappa_noise, kappa_model=kappa_model, kappa_load=kappa_load,
+        kappa=kappa, kappa_noise=kappa_noise, kappa_model=kappa_model, kappa_load=kappa_load, kappa_friction=kappa_friction,
         quantile=quantile, beta=beta, band=band, s0=s0, r_hat=r_hat, steps=steps, void=void,
         note=note,
     )
@@ -202,3 +220,28 @@ def _kappa_model(controller, plant, S, reference, Ts, ks, N) -> float:
         F = S @ (d_nom(int(k)) - d_nom(int(k) - 1))
         worst = max(worst, float(np.abs(F).max()))
     return worst
+
+
+def _kappa_friction(plant, SBp: np.ndarray, reference, Ts: float, N: int, qd0: np.ndarray) -> float:
+    """max_i,k |(S B_p(k) (2 f o r))_i|, the dry friction's step where a joint reverses (eq. 16:
+    seen once by the delay estimate), rad/s corrected; see :class:`QuasiSlidingReport`.
+
+    ``SBp`` is S B_p at the checked points, shape (K, n, n); ``qd0`` the plant's start velocity
+    (n,), rad/s; r_j = 1 where sign(qd_j) takes more than one value over qd0 and the reference
+    velocity at every sample 0..N."""
+    n = SBp.shape[-1]
+    f = np.asarray(getattr(plant, "friction", 0.0), dtype=float)
+    f = np.full(n, float(f)) if f.ndim == 0 else f
+    if not f.any():
+        return 0.0
+    seen_pos, seen_neg, seen_zero = qd0 > 0, qd0 < 0, qd0 == 0
+    # every sample, in chunks so that a long horizon does not hold all of q_r' at once
+    for start in range(0, N + 1, 65536):
+        _, qd = reference(np.arange(start, min(start + 65536, N + 1)) * Ts)
+        qd = np.asarray(qd, dtype=float)
+        seen_pos |= (qd > 0).any(axis=0)
+        seen_neg |= (qd < 0).any(axis=0)
+        seen_zero |= (qd == 0).any(axis=0)
+    reverses = (seen_pos.astype(int) + seen_neg + seen_zero) > 1
+    step = 2.0 * f * reverses  # N*m
+    return float(np.abs(SBp @ step).max()) if step.any() else 0.0
