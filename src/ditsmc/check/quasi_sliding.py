@@ -48,7 +48,8 @@ class QuasiSlidingReport:
     Measured (tests/test_check.py::test_kappa_friction_bounds_the_reversal): DITSMC (Table 1),
     the paper's arm as a RigidBodyArm with f = 2 N*m, the §4.2 reference, no noise, 70 s:
     max |F| = 5.7e-3 rad/s (the start from rest, 0.08 s; 4.8e-3 at q_r1's reversal at 62.5 s)
-    against kappa without the term 6.9e-4 and with it (see the test).
+    against kappa 6.9e-4 without the term (exceeded on 31 samples) and 2.32e-2 with it
+    (kappa_friction 2.25e-2, both joints flagged: the sum bounds simultaneous steps).
 
     All values are in sliding-error units (rad literal, rad/s corrected); the reaching bound uses
     s = lambda1 sigma + lambda2 E(k-1), for which the corrected eq. 25 reads s(k+1) = s(k) -
