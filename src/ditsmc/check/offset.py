@@ -146,6 +146,7 @@ def left_out(disturbance) -> tuple[str, ...]:
 
 
 def _values(v: np.ndarray) -> str:
+    """One value when every joint's is the same, else all of them: ``87`` or ``(87, 12)``."""
     v = np.atleast_1d(v)
     return f"{float(v[0]):g}" if np.all(v == v[0]) else "(" + ", ".join(f"{x:g}" for x in v) + ")"
 

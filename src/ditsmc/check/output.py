@@ -9,6 +9,7 @@ import numpy as np
 
 from ..disturbances import Disturbance
 from ..model import Arm
+from .offset import _values
 
 if TYPE_CHECKING:
     from .closed_loop import LoopReport
@@ -313,18 +314,12 @@ def _plant_text(plant: Arm, model_arm: Arm) -> str:
     for name, label, unit in (("damping", "damping", "N*m*s/rad"), ("friction", "dry friction", "N*m")):
         v = np.asarray(getattr(plant, name, 0.0), float)
         if v.any():
-            text += f", {label} {_shown(v)} {unit} (in the feed-forward)"
+            text += f", {label} {_values(v)} {unit} (in the feed-forward)"
     limits = getattr(plant, "torque_limits", None)
     if limits is not None and np.isfinite(np.asarray(limits, float)).any():
         v = np.asarray(limits, float)
-        text += f", torque limits {_shown(v)} N*m not modelled (every part of the check is unsaturated)"
+        text += f", torque limits {_values(v)} N*m not modelled (every part of the check is unsaturated)"
     return text
-
-
-def _shown(v: np.ndarray) -> str:
-    """One value when every joint's is the same, else all of them: ``87`` or ``(87, 12)``."""
-    v = np.atleast_1d(v)
-    return f"{v[0]:g}" if np.all(v == v[0]) else "(" + ", ".join(f"{x:g}" for x in v) + ")"
 
 
 def _disturbance_text(dist: Disturbance) -> str:
