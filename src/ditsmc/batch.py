@@ -33,7 +33,7 @@ from .model import Arm
 from .plant import DEFAULT_SUBSTEPS
 from .references import Reference, sample
 from .results import SimulationResult, run_config
-from .sensors import Sensor, SensorStream
+from .sensors import Sensor, SensorStream, check_run_sensor
 from .simulation import DEFAULT_STATE_BOUND
 
 __all__ = ["BatchResult", "Scenario", "batch_memory", "simulate_batch"]
@@ -230,7 +230,7 @@ def simulate_batch(
         if sc.disturbance is not None and not isinstance(sc.disturbance, Disturbance):
             raise ValueError(f"scenarios[{i}].disturbance must be a Disturbance, got {type(sc.disturbance).__name__}")
         if sc.sensor is not None:
-            _check_sensor(i, sc, n)
+            check_run_sensor(sc.sensor, sc.disturbance, n, scenario=i)
     ref_n = getattr(reference, "n_joints", n)
     if ref_n != n:
         raise ValueError(f"reference has {ref_n} joints; the scenarios' arms have {n}")
@@ -300,20 +300,6 @@ def _streams(scenarios: tuple[Scenario, ...], seeds: list[int], n: int, Ts: floa
     return streams
 
 
-def _check_sensor(i: int, sc: Scenario, n: int) -> None:
-    """Refuse scenario ``i``'s sensor as :func:`ditsmc.simulate` refuses it, naming the scenario."""
-    if not isinstance(sc.sensor, Sensor):
-        raise ValueError(f"scenarios[{i}].sensor must be a ditsmc.Sensor, got {type(sc.sensor).__name__}")
-    try:
-        sc.sensor.check_joints(n)
-    except ValueError as exc:
-        raise ValueError(f"scenarios[{i}].sensor.{exc}") from None
-    if sc.sensor.velocity == "difference" and sc.disturbance is not None and np.any(
-            np.asarray(sc.disturbance.velocity_noise_std, dtype=float) != 0):
-        raise ValueError(f"scenarios[{i}]: disturbance.velocity_noise_std does not apply with sensor "
-                         f"velocity='difference' (the velocity is differenced from the angles); set it to 0")
-
-
 def _sensor_streams(scenarios: tuple[Scenario, ...], seeds: list[int], n: int, Ts: float
                     ) -> list[SensorStream | None] | None:
     """Every scenario's ``sensor.stream(n_joints=n, Ts=Ts, seed=seed)`` (``None`` for no sensor or
@@ -328,10 +314,7 @@ def _sensor_streams(scenarios: tuple[Scenario, ...], seeds: list[int], n: int, T
     streams: list[SensorStream | None] = [None] * len(scenarios)
     for members in groups.values():
         first = members[0]
-        try:  # built here, so that a bad sensor is named by its scenario
-            template = scenarios[first].sensor.stream(n_joints=n, Ts=Ts, seed=seeds[first])
-        except ValueError as exc:
-            raise ValueError(f"scenarios[{first}].sensor: {exc}") from None
+        template = scenarios[first].sensor.stream(n_joints=n, Ts=Ts, seed=seeds[first])  # checked above
         for i, stream in zip(members, template.siblings([seeds[i] for i in members])):
             streams[i] = stream
     return streams
@@ -534,7 +517,7 @@ def _result(sc, x, u, internals, d, t_all, xr_all, x0, keep, ok, cause, duration
             disturbance=sc.disturbance or Disturbance(), duration=duration, n_steps=n_steps,
             substeps=substeps, integrator="rk4", engine="compiled", state_bound=state_bound, x0=x0,
             label=sc.label,
-            **({} if sc.sensor is None or sc.sensor.ideal else {"sensor": sc.sensor.describe()}),
+            **({"sensor": sc.sensor.describe()} if sensed else {}),
         ),
         seed=int(sc.seed), saturation=saturation, status="ok" if ok else "diverged",
         diverged_at=None if ok else keep, cause=cause,

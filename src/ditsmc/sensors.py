@@ -42,7 +42,7 @@ import numpy as np
 from ._validation import one_of, positive_float, positive_int, seed_value
 from .disturbances import _per_joint, _scaled_normals, spawned_generators
 
-__all__ = ["SENSOR_ROW", "Sensor", "SensorStream", "quantize"]
+__all__ = ["SENSOR_ROW", "Sensor", "SensorStream", "check_run_sensor", "quantize"]
 
 #: The entries of a run's sensor row for the compiled engines (:meth:`SensorStream.kernel_row`):
 #: noise on (0/1), Delta (rad; 0 = no encoder), velocity differenced (0/1), the filter's a.
@@ -54,6 +54,24 @@ def quantize(q: np.ndarray, counts_per_rev: int) -> np.ndarray:
     ``counts_per_rev``, ties upwards, |reading - q| <= Delta / 2."""
     delta = 2.0 * math.pi / counts_per_rev
     return delta * np.floor(np.asarray(q, dtype=float) / delta + 0.5)
+
+
+def check_run_sensor(sensor: object, disturbance: object, n_joints: int, *, scenario: int | None = None) -> None:
+    """Refuse a run's ``sensor`` as :func:`ditsmc.simulate` and :func:`ditsmc.simulate_batch` do:
+    not a :class:`Sensor`, a per-joint noise level not of ``n_joints`` (all-zero ones too), or a
+    differenced velocity beside the ``disturbance``'s velocity noise (``None``: no disturbance).
+    The ValueError names the argument, with ``scenarios[i]`` in front for a batch's ``scenario=i``."""
+    where, run = ("", "") if scenario is None else (f"scenarios[{scenario}].", f"scenarios[{scenario}]: ")
+    if not isinstance(sensor, Sensor):
+        raise ValueError(f"{where}sensor must be a ditsmc.Sensor, got {type(sensor).__name__}")
+    try:
+        sensor.check_joints(n_joints)
+    except ValueError as exc:
+        raise ValueError(f"{where}sensor.{exc}") from None
+    if sensor.velocity == "difference" and disturbance is not None and np.any(
+            np.asarray(disturbance.velocity_noise_std, dtype=float) != 0):
+        raise ValueError(f"{run}disturbance.velocity_noise_std does not apply with sensor velocity='difference' "
+                         "(the velocity is differenced from the angles); set it to 0")
 
 
 @dataclass(frozen=True)

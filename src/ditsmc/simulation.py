@@ -19,7 +19,7 @@ from .model import Arm
 from .mujoco_plant import MujocoPlant
 from .plant import DEFAULT_SUBSTEPS, make_sample_map
 from .references import PaperReference, Reference, sample, sample_times
-from .sensors import Sensor
+from .sensors import Sensor, check_run_sensor
 from .results import SimulationDiverged, SimulationResult, run_config
 
 __all__ = ["simulate", "DEFAULT_STATE_BOUND"]
@@ -143,17 +143,8 @@ def simulate(
     disturbance = Disturbance() if disturbance is None else disturbance
     if not isinstance(disturbance, Disturbance):
         raise ValueError(f"disturbance must be a ditsmc.Disturbance, got {type(disturbance).__name__}")
-    if sensor is not None and not isinstance(sensor, Sensor):
-        raise ValueError(f"sensor must be a ditsmc.Sensor, got {type(sensor).__name__}")
     if sensor is not None:
-        try:
-            sensor.check_joints(n)
-        except ValueError as exc:
-            raise ValueError(f"sensor.{exc}") from None
-    if sensor is not None and sensor.velocity == "difference" and np.any(
-            np.asarray(disturbance.velocity_noise_std, dtype=float) != 0):
-        raise ValueError("disturbance.velocity_noise_std does not apply with sensor velocity='difference' "
-                         "(the velocity is differenced from the angles); set it to 0")
+        check_run_sensor(sensor, disturbance, n)
     if sensor is not None and sensor.ideal:
         sensor = None  # measures the state exactly: nothing to model
     if integrator == "dop853" and substeps is not None:
