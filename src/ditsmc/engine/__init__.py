@@ -210,12 +210,12 @@ def _run_two_link(kernel, params, x0, streams, xr, *, n_steps, Ts, substeps, rec
     acc = np.zeros((K.N_ACC, R))
     cqr = np.cos(xr[:, 1])
     sensed = sensors is not None and any(s is not None for s in sensors)
-    if not sensed:
-        def advance(k0: int, k1: int, D: np.ndarray, NZ: np.ndarray, rec: np.ndarray) -> None:
-            kernel(k0, k1, P, S, status, stop, aux, acc, xr, cqr, D, NZ, Ts, substeps, rec)
-    else:
-        advance = _sensed_advance(sensors, R, 2, lambda k0, k1, D, NZ, rec, sensor: kernel(
-            k0, k1, P, S, status, stop, aux, acc, xr, cqr, D, NZ, Ts, substeps, rec, sensor))
+
+    def advance(k0: int, k1: int, D: np.ndarray, NZ: np.ndarray, rec: np.ndarray, *sensor) -> None:
+        kernel(k0, k1, P, S, status, stop, aux, acc, xr, cqr, D, NZ, Ts, substeps, rec, *sensor)
+
+    if sensed:  # the same step with the block's (SP, SS, SN) appended
+        advance = _sensed_advance(sensors, R, 2, advance)
 
     rec_all, d_all, last_d = drive_chunks(streams, advance, status, stop, n_steps=n_steps, chunk=chunk,
                                           n_torque=2, width=K.SENSED_WIDTH if sensed else K.REC_WIDTH,

@@ -133,33 +133,22 @@ def run_arm_block(P: np.ndarray, TM: np.ndarray, TP: np.ndarray, x0: np.ndarray,
         if will_compile(AK.advance):
             AK.compile_in_two_processes(n)  # a cold cache: the plant and the law on two cores
 
-        def advance(k0: int, k1: int, D: np.ndarray, NZ: np.ndarray, rec: np.ndarray) -> None:
-            AK.advance(k0, k1, P, TM, TP, S, status, stop, aux, acc, xr, D, NZ, Ts, substeps, rec)
-
-        def sensed_step(k0, k1, D, NZ, rec, sensor) -> None:
-            AK.advance(k0, k1, P, TM, TP, S, status, stop, aux, acc, xr, D, NZ, Ts, substeps, rec, sensor)
+        def advance(k0: int, k1: int, D: np.ndarray, NZ: np.ndarray, rec: np.ndarray, *sensor) -> None:
+            AK.advance(k0, k1, P, TM, TP, S, status, stop, aux, acc, xr, D, NZ, Ts, substeps, rec, *sensor)
     else:
         announce_compile(AK.advance_lanes, "the arm engine's batch kernel", "about 20 s")
         tables = [soa.lane_trees(TP[a:b]) for a, b in groups]
 
-        def advance(k0: int, k1: int, D: np.ndarray, NZ: np.ndarray, rec: np.ndarray) -> None:
+        def advance(k0: int, k1: int, D: np.ndarray, NZ: np.ndarray, rec: np.ndarray, *sensor) -> None:
             for (a, b), TL in zip(groups, tables):
                 if not (status[a:b] == AK.OK).any():
                     continue
+                rows = (tuple(x[a:b] for x in sensor[0]),) if sensor else ()  # this group's SP, SS, SN
                 AK.advance_lanes(k0, k1, P[a:b], TM[a:b], TL, S[a:b], status[a:b], stop[a:b], aux[a:b],
-                                 acc[a:b], xr, D[a:b], NZ[a:b], Ts, substeps, rec[a:b])
+                                 acc[a:b], xr, D[a:b], NZ[a:b], Ts, substeps, rec[a:b], *rows)
 
-        def sensed_step(k0, k1, D, NZ, rec, sensor) -> None:
-            SP, SS, SN = sensor
-            for (a, b), TL in zip(groups, tables):
-                if not (status[a:b] == AK.OK).any():
-                    continue
-                AK.advance_lanes(k0, k1, P[a:b], TM[a:b], TL, S[a:b], status[a:b], stop[a:b], aux[a:b],
-                                 acc[a:b], xr, D[a:b], NZ[a:b], Ts, substeps, rec[a:b],
-                                 (SP[a:b], SS[a:b], SN[a:b]))
-
-    if sensed:
-        advance = _sensed_advance(sensors, R, n, sensed_step)
+    if sensed:  # the same step with the block's (SP, SS, SN) appended
+        advance = _sensed_advance(sensors, R, n, advance)
     rec_all, d_all, last_d = drive_chunks(streams, advance, status, stop, n_steps=n_steps, chunk=chunk,
                                           n_torque=n, width=13 * n if sensed else 11 * n, record=record)
     return ArmBlockOutput(status=status, stop=stop, aux=aux, acc=acc, last_u=S[:, 5 * n:6 * n].copy(),
