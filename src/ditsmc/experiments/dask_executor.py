@@ -101,8 +101,7 @@ def warm_points(points: Iterable[Point]) -> int:
             x0 = tuple(pt.run["x0"]) if "x0" in pt.run else None
             block = Block(key="warm-up", reference=pt.reference, run=run, specs=(spec,),
                           scenarios=(Scenario(controller=pt.controller, plant=pt.plant, disturbance=pt.disturbance,
-                                              x0=x0, sensor=pt.sensor),),
-                          sensors=(pt.sensor,) if pt.sensor is not None else ())
+                                              x0=x0, sensor=pt.sensor),))
             execute_block(block, 1)
             _WARMED.add(kind)
     return len(todo)

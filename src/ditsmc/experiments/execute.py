@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Iterable
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -45,10 +45,7 @@ class Block:
         keep_trajectories).
     specs : tuple of RunSpec
     scenarios : tuple of Scenario
-        ``scenarios[i]`` is ``specs[i]``'s run.
-    sensors : tuple of (Sensor or None)
-        ``sensors[i]`` measures ``specs[i]``'s run (``None``: the ideal sensor); empty: every
-        run's sensor is ideal.  It overrides ``scenarios[i].sensor``.
+        ``scenarios[i]`` is ``specs[i]``'s run, its sensor included (``Scenario.sensor``).
     """
 
     key: str
@@ -56,7 +53,6 @@ class Block:
     run: dict[str, Any]
     specs: tuple[RunSpec, ...]
     scenarios: tuple[Scenario, ...]
-    sensors: tuple[Any, ...] = ()
 
     def __len__(self) -> int:
         return len(self.specs)
@@ -103,7 +99,6 @@ def execute_block(block: Block, workers: int | None = None) -> BlockDone:
     workers = default_workers() if workers is None else workers
     run = block.run
     keep = bool(run["keep_trajectories"])
-    sensors = block.sensors or tuple(sc.sensor for sc in block.scenarios)
     seen: dict[tuple[int, int], str | None] = {}  # runs share controllers and plants
     by_route: dict[str | None, list[int]] = {}
     for i, sc in enumerate(block.scenarios):
@@ -115,20 +110,17 @@ def execute_block(block: Block, workers: int | None = None) -> BlockDone:
     trajectories: dict[str, SimulationResult] = {}
     for route, idx in by_route.items():
         if route is None:
-            _one_by_one(block, idx, sensors, keep, records, trajectories)
+            _one_by_one(block, idx, keep, records, trajectories)
         else:
-            _batch(block, idx, sensors, workers, keep, records, trajectories)
+            _batch(block, idx, workers, keep, records, trajectories)
     return BlockDone(key=block.key, records=records, trajectories=trajectories)  # type: ignore[arg-type]
 
 
-def _batch(block: Block, idx: list[int], sensors: tuple[Any, ...], workers: int, keep: bool, records: list,
-           trajectories: dict) -> None:
+def _batch(block: Block, idx: list[int], workers: int, keep: bool, records: list, trajectories: dict) -> None:
     run = block.run
     R = len(idx)
-    scenarios = [block.scenarios[i] if block.scenarios[i].sensor is sensors[i] else
-                 replace(block.scenarios[i], sensor=sensors[i]) for i in idx]
     res = simulate_batch(
-        scenarios, block.reference, duration=run["duration"], transient=run["transient"],
+        [block.scenarios[i] for i in idx], block.reference, duration=run["duration"], transient=run["transient"],
         substeps=run["substeps"], state_bound=run["state_bound"], keep_trajectories=keep,
         workers=workers, block_size=max(1, min(256, -(-R // workers))),
     )
@@ -156,15 +148,14 @@ def score(result: SimulationResult, transient: float) -> dict[str, float | None]
     return out
 
 
-def _one_by_one(block: Block, idx: list[int], sensors: tuple[Any, ...], keep: bool, records: list,
-                trajectories: dict) -> None:
+def _one_by_one(block: Block, idx: list[int], keep: bool, records: list, trajectories: dict) -> None:
     run = block.run
     for i in idx:
         spec, sc = block.specs[i], block.scenarios[i]
         res = simulate(sc.controller, block.reference, duration=run["duration"], plant=sc.plant,
                        x0=None if sc.x0 is None else np.asarray(sc.x0), disturbance=sc.disturbance,
                        seed=sc.seed, substeps=run["substeps"], state_bound=run["state_bound"],
-                       on_divergence="return", sensor=sensors[i])
+                       on_divergence="return", sensor=sc.sensor)
         records[i] = _record(spec, res.status, res.cause, res.diverged_at, score(res, run["transient"]), keep)
         if keep:
             trajectories[spec.run_key] = res

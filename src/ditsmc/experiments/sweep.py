@@ -146,9 +146,7 @@ def build_block(builder: Builder, key: str, specs: tuple[RunSpec, ...]) -> Block
                  x0=tuple(pt.run["x0"]) if "x0" in pt.run else None, label=spec.run_key, sensor=pt.sensor)
         for spec, pt in zip(specs, points)
     )
-    sensors = tuple(pt.sensor for pt in points)
-    return Block(key=key, reference=points[0].reference, run=points[0].run, specs=specs, scenarios=scenarios,
-                 sensors=sensors if any(s is not None for s in sensors) else ())
+    return Block(key=key, reference=points[0].reference, run=points[0].run, specs=specs, scenarios=scenarios)
 
 
 def make_blocks(builder: Builder, specs: list[RunSpec], *, block_size: int | None, executor: str,
